@@ -1,0 +1,461 @@
+//! Scenario configuration: arena, counts, ranges, dynamics, presets and validation.
+
+use core::fmt;
+
+use crate::fidelity::Fidelity;
+use crate::reward::RewardWeights;
+use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
+
+/// Everything that defines a scenario. Build one from a preset
+/// ([`Scenario::reference`], [`Scenario::paper`]) and adjust fields; a
+/// [`crate::World`] only accepts it after [`Scenario::validate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scenario {
+    /// Arena length along x, metres.
+    pub length_m: f32,
+    /// Arena breadth along y, metres.
+    pub breadth_m: f32,
+    /// Arena height along z, metres; the ground is at `floor(-height/2)`.
+    pub height_m: f32,
+    /// Number of UAVs, 1..=[`MAX_UAVS`].
+    pub num_uavs: usize,
+    /// Number of ground targets, 1..=[`MAX_TARGETS`].
+    pub num_targets: usize,
+    /// Number of hidden mines, 0..=[`MAX_MINES`].
+    pub num_mines: usize,
+    /// UAVs per horizontal plane of the start grid (the reference's `uavs_at_plane`).
+    pub uavs_per_plane: usize,
+    /// Radius within which a UAV discovers a mine, metres (measured to the mine body).
+    pub detection_range_m: f32,
+    /// Radius within which a UAV destroys a target, metres.
+    pub destruction_range_m: f32,
+    /// Radius of a mine's radar: a UAV body entering it is destroyed with the mine, metres.
+    pub mine_radar_range_m: f32,
+    /// Height of a target box standing on the ground, metres.
+    pub target_height_m: f32,
+    /// Side of a target box's square footprint, metres.
+    pub target_footprint_m: f32,
+    /// Least horizontal distance from a mine to any target in drawn layouts,
+    /// in addition to the mine radar range, metres.
+    pub target_clearance_m: f32,
+    /// Radius of the UAV and mine body spheres, metres.
+    pub body_radius_m: f32,
+    /// Displacement of a UAV per UAV-UAV contact, metres.
+    pub contact_push_m: f32,
+    /// Maximum speed per axis, metres per second.
+    pub max_speed_mps: f32,
+    /// Maximum acceleration per axis, metres per second squared.
+    pub max_accel_mps2: f32,
+    /// Duration of one step, seconds.
+    pub dt_s: f32,
+    /// Episode length limit, steps.
+    pub max_steps: u32,
+    /// Reference quirks or the paper's model.
+    pub fidelity: Fidelity,
+    /// Weights of the seven reward terms.
+    pub reward_weights: RewardWeights,
+    /// Candidate draws per mine before a seeded layout gives up.
+    pub layout_attempts_per_mine: u32,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl Scenario {
+    /// The reference code's numbers (D-GLIDE `constants.py`), in its length units:
+    /// 100 x 100 x 50 arena, 4 UAVs, 4 mines, 8 targets.
+    pub const fn reference() -> Self {
+        Self {
+            length_m: 100.0,
+            breadth_m: 100.0,
+            height_m: 50.0,
+            num_uavs: 4,
+            num_targets: 8,
+            num_mines: 4,
+            uavs_per_plane: 4,
+            detection_range_m: 30.0,
+            destruction_range_m: 10.0,
+            mine_radar_range_m: 5.0,
+            target_height_m: 4.0,
+            target_footprint_m: 1.0,
+            target_clearance_m: 1.0,
+            body_radius_m: 0.5,
+            contact_push_m: 2.0,
+            max_speed_mps: 9.0,
+            max_accel_mps2: 5.0,
+            dt_s: 1.0,
+            max_steps: 300,
+            fidelity: Fidelity::REFERENCE,
+            reward_weights: RewardWeights::UNIT,
+            layout_attempts_per_mine: 64,
+        }
+    }
+
+    /// The paper's Table 3 in metres: 1000 x 1000 x 500 field, 4 UAVs, 4 mines,
+    /// 4 targets. Every length is ten times the reference's.
+    pub const fn paper() -> Self {
+        Self {
+            length_m: 1000.0,
+            breadth_m: 1000.0,
+            height_m: 500.0,
+            num_uavs: 4,
+            num_targets: 4,
+            num_mines: 4,
+            uavs_per_plane: 4,
+            detection_range_m: 300.0,
+            destruction_range_m: 100.0,
+            mine_radar_range_m: 50.0,
+            target_height_m: 40.0,
+            target_footprint_m: 10.0,
+            target_clearance_m: 10.0,
+            body_radius_m: 5.0,
+            contact_push_m: 20.0,
+            max_speed_mps: 90.0,
+            max_accel_mps2: 50.0,
+            dt_s: 1.0,
+            max_steps: 300,
+            fidelity: Fidelity::REFERENCE,
+            reward_weights: RewardWeights::UNIT,
+            layout_attempts_per_mine: 64,
+        }
+    }
+
+    /// The same scenario with other entity counts.
+    pub const fn with_counts(mut self, uavs: usize, mines: usize, targets: usize) -> Self {
+        self.num_uavs = uavs;
+        self.num_mines = mines;
+        self.num_targets = targets;
+        self
+    }
+
+    /// The same scenario with another fidelity.
+    pub const fn with_fidelity(mut self, fidelity: Fidelity) -> Self {
+        self.fidelity = fidelity;
+        self
+    }
+
+    /// Number of start slots the reference's start grid offers for this scenario.
+    pub fn start_slot_count(&self) -> usize {
+        let k = self.uavs_per_plane / 2;
+        let planes = self.num_uavs.div_ceil(self.uavs_per_plane.max(1));
+        k * k * planes
+    }
+
+    /// Checks every field; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let arena = [
+            ("length_m", self.length_m),
+            ("breadth_m", self.breadth_m),
+            ("height_m", self.height_m),
+        ];
+        for (field, value) in arena {
+            finite(field, value)?;
+            // floor(size/2) normalizes observations: it must be at least 1.
+            if value < 2.0 {
+                return Err(ConfigError::ArenaTooSmall { field, value });
+            }
+        }
+        let positive = [
+            ("detection_range_m", self.detection_range_m),
+            ("destruction_range_m", self.destruction_range_m),
+            ("mine_radar_range_m", self.mine_radar_range_m),
+            ("target_height_m", self.target_height_m),
+            ("target_footprint_m", self.target_footprint_m),
+            ("body_radius_m", self.body_radius_m),
+            ("max_speed_mps", self.max_speed_mps),
+            ("max_accel_mps2", self.max_accel_mps2),
+            ("dt_s", self.dt_s),
+        ];
+        for (field, value) in positive {
+            finite(field, value)?;
+            if value <= 0.0 {
+                return Err(ConfigError::NotPositive { field, value });
+            }
+        }
+        let non_negative = [
+            ("target_clearance_m", self.target_clearance_m),
+            ("contact_push_m", self.contact_push_m),
+        ];
+        for (field, value) in non_negative {
+            finite(field, value)?;
+            if value < 0.0 {
+                return Err(ConfigError::Negative { field, value });
+            }
+        }
+        let counts = [
+            ("num_uavs", self.num_uavs, 1, MAX_UAVS),
+            ("num_targets", self.num_targets, 1, MAX_TARGETS),
+            ("num_mines", self.num_mines, 0, MAX_MINES),
+        ];
+        for (field, value, min, max) in counts {
+            if value < min {
+                return Err(ConfigError::Zero { field });
+            }
+            if value > max {
+                return Err(ConfigError::OverCapacity {
+                    field,
+                    value,
+                    capacity: max,
+                });
+            }
+        }
+        if self.max_steps == 0 {
+            return Err(ConfigError::Zero { field: "max_steps" });
+        }
+        if self.layout_attempts_per_mine == 0 {
+            return Err(ConfigError::Zero {
+                field: "layout_attempts_per_mine",
+            });
+        }
+        if self.uavs_per_plane < 2 {
+            return Err(ConfigError::UavsPerPlaneTooSmall {
+                value: self.uavs_per_plane,
+            });
+        }
+        let slots = self.start_slot_count();
+        if slots < self.num_uavs {
+            return Err(ConfigError::TooFewStartSlots {
+                slots,
+                uavs: self.num_uavs,
+                uavs_per_plane: self.uavs_per_plane,
+            });
+        }
+        for (term, weight) in self.reward_weights.named() {
+            if !weight.is_finite() {
+                return Err(ConfigError::NotFinite {
+                    field: term,
+                    value: weight,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+fn finite(field: &'static str, value: f32) -> Result<(), ConfigError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::NotFinite { field, value })
+    }
+}
+
+/// A scenario field that fails validation. Field names are those of [`Scenario`]
+/// (reward weights as `reward_weights.<term>`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ConfigError {
+    /// The field is NaN or infinite.
+    NotFinite {
+        /// Offending field.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// The field must be strictly positive.
+    NotPositive {
+        /// Offending field.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// The field must not be negative.
+    Negative {
+        /// Offending field.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// An arena extent below 2 m would make the observation's normalizer zero.
+    ArenaTooSmall {
+        /// Offending field.
+        field: &'static str,
+        /// Its value, metres.
+        value: f32,
+    },
+    /// The count must be at least one.
+    Zero {
+        /// Offending field.
+        field: &'static str,
+    },
+    /// The count exceeds the kernel's fixed capacity.
+    OverCapacity {
+        /// Offending field.
+        field: &'static str,
+        /// Requested count.
+        value: usize,
+        /// Capacity compiled into the kernel.
+        capacity: usize,
+    },
+    /// The start grid needs at least two UAVs per plane.
+    UavsPerPlaneTooSmall {
+        /// Requested `uavs_per_plane`.
+        value: usize,
+    },
+    /// The start grid has fewer slots than UAVs (the reference silently breaks here).
+    TooFewStartSlots {
+        /// Slots the grid offers: `floor(uavs_per_plane/2)^2 * ceil(num_uavs/uavs_per_plane)`.
+        slots: usize,
+        /// UAVs requested.
+        uavs: usize,
+        /// The grid's `uavs_per_plane`.
+        uavs_per_plane: usize,
+    },
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::NotFinite { field, value } => write!(f, "{field} must be finite, got {value}"),
+            Self::NotPositive { field, value } => {
+                write!(f, "{field} must be greater than 0, got {value}")
+            }
+            Self::Negative { field, value } => {
+                write!(f, "{field} must not be negative, got {value}")
+            }
+            Self::ArenaTooSmall { field, value } => {
+                write!(f, "{field} must be at least 2 m, got {value}")
+            }
+            Self::Zero { field } => write!(f, "{field} must be at least 1"),
+            Self::OverCapacity {
+                field,
+                value,
+                capacity,
+            } => write!(
+                f,
+                "{field} = {value} exceeds the kernel's capacity of {capacity}"
+            ),
+            Self::UavsPerPlaneTooSmall { value } => {
+                write!(f, "uavs_per_plane must be at least 2, got {value}")
+            }
+            Self::TooFewStartSlots {
+                slots,
+                uavs,
+                uavs_per_plane,
+            } => write!(
+                f,
+                "num_uavs = {uavs} needs more start slots than the {slots} that uavs_per_plane = {uavs_per_plane} gives"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for ConfigError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid() {
+        assert_eq!(Scenario::reference().validate(), Ok(()));
+        assert_eq!(Scenario::paper().validate(), Ok(()));
+        assert_eq!(Scenario::paper().with_counts(16, 16, 16).validate(), Ok(()));
+    }
+
+    #[test]
+    fn paper_lengths_are_ten_times_the_reference() {
+        let r = Scenario::reference();
+        let p = Scenario::paper();
+        let pairs = [
+            (r.length_m, p.length_m),
+            (r.breadth_m, p.breadth_m),
+            (r.height_m, p.height_m),
+            (r.detection_range_m, p.detection_range_m),
+            (r.destruction_range_m, p.destruction_range_m),
+            (r.mine_radar_range_m, p.mine_radar_range_m),
+            (r.target_height_m, p.target_height_m),
+            (r.target_footprint_m, p.target_footprint_m),
+            (r.target_clearance_m, p.target_clearance_m),
+            (r.body_radius_m, p.body_radius_m),
+            (r.contact_push_m, p.contact_push_m),
+            (r.max_speed_mps, p.max_speed_mps),
+            (r.max_accel_mps2, p.max_accel_mps2),
+        ];
+        for (a, b) in pairs {
+            assert_eq!(a * 10.0, b);
+        }
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let mut s = Scenario::paper();
+        s.detection_range_m = f32::NAN;
+        assert!(matches!(
+            s.validate(),
+            Err(ConfigError::NotFinite {
+                field: "detection_range_m",
+                ..
+            })
+        ));
+        let mut s = Scenario::paper();
+        s.max_speed_mps = 0.0;
+        assert!(matches!(
+            s.validate(),
+            Err(ConfigError::NotPositive {
+                field: "max_speed_mps",
+                ..
+            })
+        ));
+        let mut s = Scenario::paper();
+        s.contact_push_m = -1.0;
+        assert!(matches!(
+            s.validate(),
+            Err(ConfigError::Negative {
+                field: "contact_push_m",
+                ..
+            })
+        ));
+        let mut s = Scenario::paper();
+        s.height_m = 1.5;
+        assert!(matches!(
+            s.validate(),
+            Err(ConfigError::ArenaTooSmall {
+                field: "height_m",
+                ..
+            })
+        ));
+        assert_eq!(
+            Scenario::paper().with_counts(0, 4, 4).validate(),
+            Err(ConfigError::Zero { field: "num_uavs" })
+        );
+        assert_eq!(
+            Scenario::paper().with_counts(4, 4, 0).validate(),
+            Err(ConfigError::Zero {
+                field: "num_targets"
+            })
+        );
+        assert_eq!(Scenario::paper().with_counts(4, 0, 4).validate(), Ok(()));
+        assert_eq!(
+            Scenario::paper()
+                .with_counts(4, MAX_MINES + 1, 4)
+                .validate(),
+            Err(ConfigError::OverCapacity {
+                field: "num_mines",
+                value: MAX_MINES + 1,
+                capacity: MAX_MINES
+            })
+        );
+        let mut s = Scenario::paper().with_counts(5, 4, 4);
+        s.uavs_per_plane = 3; // one slot per plane, two planes
+        assert_eq!(
+            s.validate(),
+            Err(ConfigError::TooFewStartSlots {
+                slots: 2,
+                uavs: 5,
+                uavs_per_plane: 3
+            })
+        );
+        let mut s = Scenario::paper();
+        s.reward_weights.time = f32::INFINITY;
+        assert!(matches!(
+            s.validate(),
+            Err(ConfigError::NotFinite {
+                field: "reward_weights.time",
+                ..
+            })
+        ));
+    }
+}

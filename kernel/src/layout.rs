@@ -1,0 +1,303 @@
+//! Where the targets and mines lie: explicit points, or drawn from a seed.
+
+use core::fmt;
+
+use heapless::Vec;
+use rand_core::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use crate::config::Scenario;
+use crate::geometry::Geometry;
+use crate::{MAX_MINES, MAX_TARGETS};
+
+/// Ground positions (x, y), metres, of every target and mine of an episode.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Layout {
+    /// Target ground points, in target index order.
+    pub targets: Vec<[f32; 2], MAX_TARGETS>,
+    /// Mine ground points, in mine index order.
+    pub mines: Vec<[f32; 2], MAX_MINES>,
+}
+
+/// Kind of entity a layout error refers to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Entity {
+    /// A ground target.
+    Target,
+    /// A mine.
+    Mine,
+}
+
+impl fmt::Display for Entity {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Target => "target",
+            Self::Mine => "mine",
+        })
+    }
+}
+
+/// A layout that does not fit its scenario.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LayoutError {
+    /// More points than the kernel's capacity.
+    OverCapacity {
+        /// Which entity.
+        entity: Entity,
+        /// Points given.
+        count: usize,
+        /// Capacity compiled into the kernel.
+        capacity: usize,
+    },
+    /// The number of points differs from the scenario's count.
+    WrongCount {
+        /// Which entity.
+        entity: Entity,
+        /// The scenario's count.
+        expected: usize,
+        /// Points in the layout.
+        got: usize,
+    },
+    /// A coordinate is NaN or infinite.
+    NotFinite {
+        /// Which entity.
+        entity: Entity,
+        /// Its index.
+        index: usize,
+    },
+    /// A point lies outside the arena's footprint.
+    OutsideArena {
+        /// Which entity.
+        entity: Entity,
+        /// Its index.
+        index: usize,
+        /// Its x, metres.
+        x: f32,
+        /// Its y, metres.
+        y: f32,
+    },
+    /// A seeded draw could not place every mine clear of the targets.
+    MinesDoNotFit {
+        /// Mines placed before the attempts ran out.
+        placed: usize,
+        /// Mines required.
+        required: usize,
+        /// Candidates drawn.
+        attempts: u32,
+    },
+}
+
+impl fmt::Display for LayoutError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::OverCapacity {
+                entity,
+                count,
+                capacity,
+            } => write!(
+                f,
+                "{count} {entity}s exceed the kernel's capacity of {capacity}"
+            ),
+            Self::WrongCount {
+                entity,
+                expected,
+                got,
+            } => write!(
+                f,
+                "the scenario has {expected} {entity}s but the layout gives {got}"
+            ),
+            Self::NotFinite { entity, index } => {
+                write!(f, "{entity} {index} has a non-finite coordinate")
+            }
+            Self::OutsideArena {
+                entity,
+                index,
+                x,
+                y,
+            } => {
+                write!(f, "{entity} {index} at ({x}, {y}) m lies outside the arena")
+            }
+            Self::MinesDoNotFit {
+                placed,
+                required,
+                attempts,
+            } => write!(
+                f,
+                "placed only {placed} of {required} mines clear of the targets in {attempts} draws: \
+                 enlarge the arena, or lower num_mines, mine_radar_range_m or target_clearance_m"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for LayoutError {}
+
+impl Layout {
+    /// A layout from explicit ground points, metres.
+    pub fn from_points(targets: &[[f32; 2]], mines: &[[f32; 2]]) -> Result<Self, LayoutError> {
+        let over = |entity, count, capacity| LayoutError::OverCapacity {
+            entity,
+            count,
+            capacity,
+        };
+        Ok(Self {
+            targets: Vec::from_slice(targets)
+                .map_err(|_| over(Entity::Target, targets.len(), MAX_TARGETS))?,
+            mines: Vec::from_slice(mines)
+                .map_err(|_| over(Entity::Mine, mines.len(), MAX_MINES))?,
+        })
+    }
+
+    /// Draws a layout from `seed` (xoshiro256++): targets uniformly over the
+    /// arena floor, then mines by rejection, each at least
+    /// `mine_radar_range + target_clearance` from every target, with at most
+    /// `layout_attempts_per_mine * num_mines` candidates in all.
+    /// The scenario must be valid.
+    pub fn seeded(scenario: &Scenario, seed: u64) -> Result<Self, LayoutError> {
+        let geometry = Geometry::new(scenario);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut draw = |lo: f32, hi: f32| {
+            // 24 random bits: a uniform f32 in [0, 1).
+            let u = (rng.next_u64() >> 40) as f32 * (1.0 / 16_777_216.0);
+            lo + (hi - lo) * u
+        };
+        let (lo, hi) = (geometry.lo, geometry.hi);
+        let mut layout = Self::default();
+        for _ in 0..scenario.num_targets.min(MAX_TARGETS) {
+            let x = draw(lo.x, hi.x);
+            let y = draw(lo.y, hi.y);
+            let _ = layout.targets.push([x, y]);
+        }
+        let clearance = scenario.mine_radar_range_m + scenario.target_clearance_m;
+        let required = scenario.num_mines.min(MAX_MINES);
+        let budget = scenario
+            .layout_attempts_per_mine
+            .saturating_mul(required as u32);
+        let mut attempts = 0;
+        while layout.mines.len() < required {
+            if attempts == budget {
+                return Err(LayoutError::MinesDoNotFit {
+                    placed: layout.mines.len(),
+                    required,
+                    attempts,
+                });
+            }
+            attempts += 1;
+            let x = draw(lo.x, hi.x);
+            let y = draw(lo.y, hi.y);
+            let clear = layout.targets.iter().all(|t| {
+                let (dx, dy) = (x - t[0], y - t[1]);
+                libm::sqrtf(dx * dx + dy * dy) >= clearance
+            });
+            if clear {
+                let _ = layout.mines.push([x, y]);
+            }
+        }
+        Ok(layout)
+    }
+
+    /// Checks the layout against a scenario: counts, finiteness, inside the arena.
+    pub fn check(&self, scenario: &Scenario, geometry: &Geometry) -> Result<(), LayoutError> {
+        let groups = [
+            (Entity::Target, &self.targets[..], scenario.num_targets),
+            (Entity::Mine, &self.mines[..], scenario.num_mines),
+        ];
+        for (entity, points, expected) in groups {
+            if points.len() != expected {
+                return Err(LayoutError::WrongCount {
+                    entity,
+                    expected,
+                    got: points.len(),
+                });
+            }
+            for (index, &[x, y]) in points.iter().enumerate() {
+                if !(x.is_finite() && y.is_finite()) {
+                    return Err(LayoutError::NotFinite { entity, index });
+                }
+                if !geometry.contains_ground_point(x, y) {
+                    return Err(LayoutError::OutsideArena {
+                        entity,
+                        index,
+                        x,
+                        y,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeded_layouts_are_reproducible_valid_and_clear() {
+        let s = Scenario::paper();
+        let g = Geometry::new(&s);
+        let a = Layout::seeded(&s, 7).unwrap();
+        assert_eq!(a, Layout::seeded(&s, 7).unwrap());
+        assert_ne!(a, Layout::seeded(&s, 8).unwrap());
+        assert_eq!(a.check(&s, &g), Ok(()));
+        for m in &a.mines {
+            for t in &a.targets {
+                let d = libm::sqrtf((m[0] - t[0]).powi(2) + (m[1] - t[1]).powi(2));
+                assert!(d >= s.mine_radar_range_m + s.target_clearance_m);
+            }
+        }
+    }
+
+    #[test]
+    fn crowded_mines_fail_with_a_clear_error() {
+        let mut s = Scenario::reference().with_counts(4, 8, 8);
+        s.mine_radar_range_m = 200.0;
+        let err = Layout::seeded(&s, 1).unwrap_err();
+        assert_eq!(
+            err,
+            LayoutError::MinesDoNotFit {
+                placed: 0,
+                required: 8,
+                attempts: 8 * 64
+            }
+        );
+    }
+
+    #[test]
+    fn check_names_the_problem() {
+        let s = Scenario::reference().with_counts(4, 1, 1);
+        let g = Geometry::new(&s);
+        let ok = Layout::from_points(&[[0.0, 0.0]], &[[10.0, 10.0]]).unwrap();
+        assert_eq!(ok.check(&s, &g), Ok(()));
+        let l = Layout::from_points(&[[0.0, 0.0], [1.0, 1.0]], &[[10.0, 10.0]]).unwrap();
+        assert_eq!(
+            l.check(&s, &g),
+            Err(LayoutError::WrongCount {
+                entity: Entity::Target,
+                expected: 1,
+                got: 2
+            })
+        );
+        let l = Layout::from_points(&[[0.0, 0.0]], &[[f32::NAN, 0.0]]).unwrap();
+        assert_eq!(
+            l.check(&s, &g),
+            Err(LayoutError::NotFinite {
+                entity: Entity::Mine,
+                index: 0
+            })
+        );
+        let l = Layout::from_points(&[[60.0, 0.0]], &[[0.0, 0.0]]).unwrap();
+        assert!(matches!(
+            l.check(&s, &g),
+            Err(LayoutError::OutsideArena {
+                entity: Entity::Target,
+                index: 0,
+                ..
+            })
+        ));
+        assert!(matches!(
+            Layout::from_points(&[[0.0; 2]; MAX_TARGETS + 1], &[]),
+            Err(LayoutError::OverCapacity { .. })
+        ));
+    }
+}

@@ -1,0 +1,200 @@
+//! The reward: the reference's seven terms, reported separately and summed
+//! with configurable weights (all 1 by default, which is the reference).
+
+use glam::Vec3;
+
+use crate::fidelity::MineProximity;
+use crate::sensing::distance2;
+use crate::state::{Mine, MineStatus, Target};
+
+/// Closeness `C(d, r)`: 1 within `r`, `r/d` beyond (`d`, `r` in metres).
+pub fn closeness(d: f32, r: f32) -> f32 {
+    if d <= r { 1.0 } else { r / d }
+}
+
+/// Weights of the seven terms, in the order they are summed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RewardWeights {
+    /// Weight of [`RewardTerms::uav_destroyed`].
+    pub uav_destroyed: f32,
+    /// Weight of [`RewardTerms::target_proximity`].
+    pub target_proximity: f32,
+    /// Weight of [`RewardTerms::mine_proximity`].
+    pub mine_proximity: f32,
+    /// Weight of [`RewardTerms::targets_destroyed`].
+    pub targets_destroyed: f32,
+    /// Weight of [`RewardTerms::mines_found`].
+    pub mines_found: f32,
+    /// Weight of [`RewardTerms::time`].
+    pub time: f32,
+    /// Weight of [`RewardTerms::live_uavs`].
+    pub live_uavs: f32,
+}
+
+impl RewardWeights {
+    /// Every weight 1: the reference's reward.
+    pub const UNIT: Self = Self {
+        uav_destroyed: 1.0,
+        target_proximity: 1.0,
+        mine_proximity: 1.0,
+        targets_destroyed: 1.0,
+        mines_found: 1.0,
+        time: 1.0,
+        live_uavs: 1.0,
+    };
+
+    /// The weights with their configuration names, in summation order.
+    pub fn named(&self) -> [(&'static str, f32); 7] {
+        [
+            ("reward_weights.uav_destroyed", self.uav_destroyed),
+            ("reward_weights.target_proximity", self.target_proximity),
+            ("reward_weights.mine_proximity", self.mine_proximity),
+            ("reward_weights.targets_destroyed", self.targets_destroyed),
+            ("reward_weights.mines_found", self.mines_found),
+            ("reward_weights.time", self.time),
+            ("reward_weights.live_uavs", self.live_uavs),
+        ]
+    }
+}
+
+impl Default for RewardWeights {
+    fn default() -> Self {
+        Self::UNIT
+    }
+}
+
+/// The seven terms of one step's reward, unweighted.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RewardTerms {
+    /// `-(UAVs destroyed this step) / N`.
+    pub uav_destroyed: f32,
+    /// `sum over surviving UAVs of (C(d_target, R_destruction) - 1) / N`, in [-1, 0];
+    /// `d_target` is the distance to the nearest operational target centre.
+    pub target_proximity: f32,
+    /// `-sum over surviving UAVs of C(d_mine, R_radar) / N`, in [-1, 0];
+    /// `d_mine` is the distance to the nearest mine counted by [`MineProximity`].
+    pub mine_proximity: f32,
+    /// `(targets destroyed so far) / T`: every destroyed target pays every step.
+    pub targets_destroyed: f32,
+    /// `(mines currently found, not destroyed) / M`, 0 without mines.
+    pub mines_found: f32,
+    /// `-1`: the time penalty.
+    pub time: f32,
+    /// `(operational UAVs) / N - 1`.
+    pub live_uavs: f32,
+}
+
+impl RewardTerms {
+    /// The weighted sum, left to right in field order.
+    pub fn total(&self, w: &RewardWeights) -> f32 {
+        w.uav_destroyed * self.uav_destroyed
+            + w.target_proximity * self.target_proximity
+            + w.mine_proximity * self.mine_proximity
+            + w.targets_destroyed * self.targets_destroyed
+            + w.mines_found * self.mines_found
+            + w.time * self.time
+            + w.live_uavs * self.live_uavs
+    }
+}
+
+/// Sums collected over the per-UAV phase.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PerUavSums {
+    /// UAVs destroyed this step.
+    pub destroyed: u32,
+    /// UAVs that survived the phase.
+    pub live: u32,
+    /// Sum of `C(d_target) - 1`.
+    pub target_proximity: f32,
+    /// Sum of `-C(d_mine)`.
+    pub mine_proximity: f32,
+}
+
+impl PerUavSums {
+    /// Adds the proximity terms of a UAV that survived the phase at `p`.
+    pub fn add_survivor(
+        &mut self,
+        p: Vec3,
+        targets: &[Target],
+        mines: &[Mine],
+        destruction_range: f32,
+        mine_radar_range: f32,
+        counted: MineProximity,
+    ) {
+        self.live += 1;
+        let nearest_target = targets
+            .iter()
+            .filter(|t| t.is_operational())
+            .map(|t| distance2(p, t.centre))
+            .fold(f32::INFINITY, f32::min);
+        let nearest_mine = mines
+            .iter()
+            .filter(|m| counted == MineProximity::AllMines || m.status != MineStatus::Destroyed)
+            .map(|m| distance2(p, m.position))
+            .fold(f32::INFINITY, f32::min);
+        self.target_proximity += closeness(libm::sqrtf(nearest_target), destruction_range) - 1.0;
+        self.mine_proximity -= closeness(libm::sqrtf(nearest_mine), mine_radar_range);
+    }
+
+    /// The seven terms, given the statuses after the step.
+    pub fn terms(
+        &self,
+        n: usize,
+        t: usize,
+        m: usize,
+        targets_down: u32,
+        mines_found: u32,
+    ) -> RewardTerms {
+        let n = n as f32;
+        RewardTerms {
+            uav_destroyed: -(self.destroyed as f32) / n,
+            target_proximity: self.target_proximity / n,
+            mine_proximity: self.mine_proximity / n,
+            targets_destroyed: targets_down as f32 / t as f32,
+            mines_found: if m == 0 {
+                0.0
+            } else {
+                mines_found as f32 / m as f32
+            },
+            time: -1.0,
+            live_uavs: self.live as f32 / n - 1.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closeness_is_one_inside_and_r_over_d_outside() {
+        assert_eq!(closeness(3.0, 10.0), 1.0);
+        assert_eq!(closeness(10.0, 10.0), 1.0);
+        assert_eq!(closeness(20.0, 10.0), 0.5);
+        assert_eq!(closeness(f32::INFINITY, 5.0), 0.0);
+    }
+
+    #[test]
+    fn terms_and_weights() {
+        let sums = PerUavSums {
+            destroyed: 1,
+            live: 3,
+            target_proximity: -2.0,
+            mine_proximity: -1.0,
+        };
+        let t = sums.terms(4, 4, 0, 2, 0);
+        assert_eq!(t.uav_destroyed, -0.25);
+        assert_eq!(t.target_proximity, -0.5);
+        assert_eq!(t.mine_proximity, -0.25);
+        assert_eq!(t.targets_destroyed, 0.5);
+        assert_eq!(t.mines_found, 0.0);
+        assert_eq!(t.live_uavs, -0.25);
+        assert_eq!(
+            t.total(&RewardWeights::UNIT),
+            -0.25 - 0.5 - 0.25 + 0.5 - 1.0 - 0.25
+        );
+        let mut w = RewardWeights::UNIT;
+        w.time = 0.0;
+        assert_eq!(t.total(&w), -0.25 - 0.5 - 0.25 + 0.5 - 0.25);
+    }
+}

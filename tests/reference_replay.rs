@@ -1,0 +1,355 @@
+//! Replays golden traces of the reference simulator through the kernel.
+//!
+//! Reads every `*.jsonl` in `../shared/reference/traces/`, or in the directory
+//! named by `GLIDE_TRACES_DIR`, rebuilds the scenario and layout from each
+//! header, feeds the stored float64 actions, and requires for every step:
+//! statuses, events and done exactly equal; positions, velocities and
+//! observations within 1e-4; rewards within 1e-5. Schema:
+//! `../shared/reference/traces/README.md`. Traces use the reference's y-up axes;
+//! glide's (x, y, z) is their (x, z, y).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use glide::kernel::{
+    EntitySet, Layout, MineStatus, Scenario, TargetStatus, UavStatus, Vec3, World,
+};
+use serde_json::Value;
+
+const STATE_TOL: f64 = 1e-4;
+const REWARD_TOL: f64 = 1e-5;
+
+fn traces_dir() -> PathBuf {
+    match std::env::var_os("GLIDE_TRACES_DIR") {
+        Some(dir) => PathBuf::from(dir),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/traces"),
+    }
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64()
+        .unwrap_or_else(|| panic!("expected a number, got {v}"))
+}
+
+fn field<'a>(v: &'a Value, key: &str) -> &'a Value {
+    v.get(key).unwrap_or_else(|| panic!("missing key `{key}`"))
+}
+
+fn list(v: &Value) -> &Vec<Value> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("expected an array, got {v}"))
+}
+
+/// A reference (x, y_up, z) triple as a glide vector (x, z, y_up), rounded to f32.
+fn glide_vec(v: &Value) -> Vec3 {
+    let a = list(v);
+    Vec3::new(num(&a[0]) as f32, num(&a[2]) as f32, num(&a[1]) as f32)
+}
+
+fn index_set(v: &Value) -> EntitySet {
+    let mut s = EntitySet::EMPTY;
+    for i in list(v) {
+        s.insert(num(i) as usize);
+    }
+    s
+}
+
+/// The reference observation reordered to glide's axes: per UAV the reference
+/// has (live, x, y_up, z, vx, vy_up, vz).
+fn glide_obs(reference: &Value, uavs: usize) -> Vec<f32> {
+    let mut obs: Vec<f32> = list(reference).iter().map(|v| num(v) as f32).collect();
+    let start = obs.len() - 7 * uavs;
+    for u in obs[start..].chunks_exact_mut(7) {
+        u.swap(2, 3);
+        u.swap(5, 6);
+    }
+    obs
+}
+
+fn scenario_of(config: &Value) -> Scenario {
+    let c = |k: &str| num(field(config, k));
+    let mut s = Scenario::reference().with_counts(
+        c("num_uav") as usize,
+        c("num_mine") as usize,
+        c("num_target") as usize,
+    );
+    s.length_m = c("length") as f32;
+    s.breadth_m = c("bredth") as f32;
+    s.height_m = c("max_height") as f32;
+    s.max_steps = c("max_time") as u32;
+    s.uavs_per_plane = c("uavs_at_plane") as usize;
+    s.detection_range_m = c("detection_range") as f32;
+    s.destruction_range_m = c("distruction_range") as f32;
+    s.max_speed_mps = c("max_uav_speed_dir") as f32;
+    s.max_accel_mps2 = c("max_accleration") as f32;
+    s.mine_radar_range_m = c("mine_radar_range") as f32;
+    s.target_height_m = c("target_height") as f32;
+    s.target_clearance_m = c("target_clearence") as f32;
+    s
+}
+
+fn ground_points(v: &Value) -> Vec<[f32; 2]> {
+    list(v)
+        .iter()
+        .map(|p| {
+            let a = list(p);
+            [num(&a[0]) as f32, num(&a[2]) as f32]
+        })
+        .collect()
+}
+
+#[derive(Default)]
+struct Deviation {
+    position: f64,
+    velocity: f64,
+    observation: f64,
+    reward: f64,
+    mismatches: Vec<String>,
+}
+
+impl Deviation {
+    fn vec(max: &mut f64, a: Vec3, b: Vec3) {
+        for k in 0..3 {
+            *max = max.max((a[k] as f64 - b[k] as f64).abs());
+        }
+    }
+
+    fn mismatch(
+        &mut self,
+        t: u64,
+        what: &str,
+        ours: impl std::fmt::Debug,
+        theirs: impl std::fmt::Debug,
+    ) {
+        if self.mismatches.len() < 8 {
+            self.mismatches.push(format!(
+                "step {t}: {what}: kernel {ours:?}, reference {theirs:?}"
+            ));
+        }
+    }
+
+    fn within_tolerance(&self) -> bool {
+        self.mismatches.is_empty()
+            && self.position <= STATE_TOL
+            && self.velocity <= STATE_TOL
+            && self.observation <= STATE_TOL
+            && self.reward <= REWARD_TOL
+    }
+}
+
+fn uav_status(s: &str) -> UavStatus {
+    match s {
+        "operational" => UavStatus::Operational,
+        "destroyed" => UavStatus::Destroyed,
+        other => panic!("unknown UAV status {other}"),
+    }
+}
+
+fn target_status(s: &str) -> TargetStatus {
+    match s {
+        "operational" => TargetStatus::Operational,
+        "destroyed" => TargetStatus::Destroyed,
+        other => panic!("unknown target status {other}"),
+    }
+}
+
+fn mine_status(s: &str) -> MineStatus {
+    match s {
+        "hidden" => MineStatus::Hidden,
+        "found" => MineStatus::Found,
+        "destroyed" => MineStatus::Destroyed,
+        other => panic!("unknown mine status {other}"),
+    }
+}
+
+fn statuses<T>(v: &Value, parse: fn(&str) -> T) -> Vec<T> {
+    list(v)
+        .iter()
+        .map(|s| parse(s.as_str().expect("status string")))
+        .collect()
+}
+
+fn replay(path: &Path) -> Deviation {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).expect("valid JSON line"));
+    let header = lines.next().expect("a header line");
+    assert_eq!(field(&header, "type"), "header");
+    let scenario = scenario_of(field(&header, "config"));
+    let layout_v = field(&header, "layout");
+    let layout = Layout::from_points(
+        &ground_points(field(layout_v, "targets_ground_raw")),
+        &ground_points(field(layout_v, "mines_raw")),
+    )
+    .expect("layout within capacity");
+    let mut world = World::new(scenario, &layout).expect("valid scenario and layout");
+    let n = scenario.num_uavs;
+    let mut dev = Deviation::default();
+    let mut obs = vec![0.0f32; world.global_obs_dim()];
+
+    for (u, start) in world.uavs().iter().zip(list(field(layout_v, "uav_start"))) {
+        Deviation::vec(&mut dev.position, u.position, glide_vec(start));
+    }
+    for (t, centre) in world
+        .targets()
+        .iter()
+        .zip(list(field(layout_v, "target_centers")))
+    {
+        Deviation::vec(&mut dev.position, t.centre, glide_vec(centre));
+    }
+    world.write_global_observation(&mut obs).unwrap();
+    for (a, b) in obs.iter().zip(glide_obs(field(&header, "obs0"), n)) {
+        dev.observation = dev.observation.max((*a as f64 - b as f64).abs());
+    }
+
+    let mut done = false;
+    for line in lines {
+        match field(&line, "type").as_str() {
+            Some("step") => {}
+            Some("summary") => {
+                let stat = field(&line, "stat");
+                let st = world.stats();
+                let pairs = [
+                    ("num_live_uav", st.uavs_live),
+                    ("num_destroyed_targets", st.targets_destroyed),
+                    ("num_destroyed_mines", st.mines_destroyed),
+                ];
+                for (key, ours) in pairs {
+                    let theirs = num(field(stat, key)) as u32;
+                    if ours != theirs {
+                        dev.mismatch(st.steps as u64, key, ours, theirs);
+                    }
+                }
+                let ret = num(field(&line, "episode_return"));
+                let steps = num(field(&line, "steps")).max(1.0);
+                // The return sums f32 step rewards: allow the per-step tolerance per step.
+                if (st.episode_return as f64 - ret).abs() > REWARD_TOL * steps {
+                    dev.mismatch(st.steps as u64, "episode_return", st.episode_return, ret);
+                }
+                continue;
+            }
+            other => panic!("unknown line type {other:?}"),
+        }
+        let t = num(field(&line, "t")) as u64;
+        if done {
+            dev.mismatch(t, "step after done", "episode over", "step");
+            break;
+        }
+        // Reference actions are (x, y_up, z) per UAV: glide's (x, y, z_up) swaps the last two.
+        let mut actions: Vec<f64> = list(field(&line, "action")).iter().map(num).collect();
+        for a in actions.chunks_exact_mut(3) {
+            a.swap(1, 2);
+        }
+        let out = world.step(&actions).expect("step accepted");
+        done = out.end.is_some();
+        let want_done = field(&line, "done").as_bool().expect("done flag");
+        if done != want_done {
+            dev.mismatch(t, "done", done, want_done);
+        }
+        dev.reward = dev
+            .reward
+            .max((out.reward as f64 - num(field(&line, "reward"))).abs());
+
+        for (u, (p, v)) in world.uavs().iter().zip(
+            list(field(&line, "uav_pos"))
+                .iter()
+                .zip(list(field(&line, "uav_vel"))),
+        ) {
+            Deviation::vec(&mut dev.position, u.position, glide_vec(p));
+            Deviation::vec(&mut dev.velocity, u.velocity, glide_vec(v));
+        }
+        let ours: Vec<_> = world.uavs().iter().map(|u| u.status).collect();
+        let theirs = statuses(field(&line, "uav_status"), uav_status);
+        if ours != theirs {
+            dev.mismatch(t, "uav_status", ours, theirs);
+        }
+        let ours: Vec<_> = world.targets().iter().map(|x| x.status).collect();
+        let theirs = statuses(field(&line, "target_status"), target_status);
+        if ours != theirs {
+            dev.mismatch(t, "target_status", ours, theirs);
+        }
+        let ours: Vec<_> = world.mines().iter().map(|x| x.status).collect();
+        let theirs = statuses(field(&line, "mine_status"), mine_status);
+        if ours != theirs {
+            dev.mismatch(t, "mine_status", ours, theirs);
+        }
+
+        let ev = field(&line, "events");
+        let e = &out.events;
+        let sets = [
+            ("targets_destroyed", e.targets_destroyed),
+            ("mines_found", e.mines_found),
+            ("mines_destroyed", e.mines_destroyed),
+            ("uavs_destroyed", e.uavs_destroyed),
+        ];
+        for (key, ours) in sets {
+            let theirs = index_set(field(ev, key));
+            if ours != theirs {
+                dev.mismatch(
+                    t,
+                    key,
+                    ours.iter().collect::<Vec<_>>(),
+                    theirs.iter().collect::<Vec<_>>(),
+                );
+            }
+        }
+        let mut pushed = EntitySet::EMPTY;
+        let mut contacts = 0u32;
+        for c in list(field(ev, "uav_uav_contacts")) {
+            pushed.insert(num(field(c, "uav")) as usize);
+            let shift = glide_vec(field(c, "shift"));
+            contacts += (shift.length() / scenario.contact_push_m).round() as u32;
+        }
+        if e.uavs_pushed != pushed || e.contacts != contacts {
+            dev.mismatch(
+                t,
+                "uav_uav_contacts",
+                (e.uavs_pushed.iter().collect::<Vec<_>>(), e.contacts),
+                (pushed.iter().collect::<Vec<_>>(), contacts),
+            );
+        }
+
+        world.write_global_observation(&mut obs).unwrap();
+        for (a, b) in obs.iter().zip(glide_obs(field(&line, "obs"), n)) {
+            dev.observation = dev.observation.max((*a as f64 - b as f64).abs());
+        }
+    }
+    if !done {
+        dev.mismatch(world.steps() as u64, "episode end", "still running", "done");
+    }
+    dev
+}
+
+#[test]
+fn replays_every_reference_trace() {
+    let dir = traces_dir();
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("cannot read the traces directory {}: {e}", dir.display()))
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "jsonl"))
+        .collect();
+    paths.sort();
+    assert!(!paths.is_empty(), "no *.jsonl traces in {}", dir.display());
+
+    let mut failed = String::new();
+    for path in &paths {
+        let name = path.file_name().unwrap().to_string_lossy();
+        let d = replay(path);
+        println!(
+            "{name}: max |dp| {:.3e} m, |dv| {:.3e} m/s, |dobs| {:.3e}, |dr| {:.3e}, mismatches {}",
+            d.position,
+            d.velocity,
+            d.observation,
+            d.reward,
+            d.mismatches.len()
+        );
+        for m in &d.mismatches {
+            println!("    {m}");
+        }
+        if !d.within_tolerance() {
+            let _ = write!(failed, " {name}");
+        }
+    }
+    assert!(failed.is_empty(), "traces that deviate:{failed}");
+}
