@@ -3,5 +3,20 @@
 //! Facade over the GLIDE crates: [`kernel`] (the deterministic UAV simulator)
 //! and [`runtime`] (allocation-free inference of exported actors). The trainer
 //! and the `glide` command line live in `glide-trainer`.
+//!
+//! ```
+//! use glide::kernel::{Scenario, World};
+//!
+//! let mut world = World::seeded(Scenario::paper(), 42)?; // validated scenario, seeded layout
+//! let mut obs = vec![0.0f32; world.global_obs_dim()];
+//! let actions = vec![0.0f32; world.action_dim()]; // 3 normalized accelerations per UAV
+//! while !world.is_done() {
+//!     let out = world.step(&actions)?; // reward, 7 terms, events, end reason
+//!     world.write_global_observation(&mut obs)?;
+//!     assert!(out.reward.is_finite());
+//! }
+//! assert_eq!(world.stats().steps, 300);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 pub use glide_kernel as kernel;
 pub use glide_policy_runtime as runtime;

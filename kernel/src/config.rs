@@ -223,6 +223,15 @@ impl Scenario {
                 uavs_per_plane: self.uavs_per_plane,
             });
         }
+        let geometry = crate::geometry::Geometry::new(self);
+        for (slot, p) in geometry.start_slots.iter().enumerate() {
+            if !(p.cmpge(geometry.lo).all() && p.cmple(geometry.hi).all()) {
+                return Err(ConfigError::StartSlotOutsideArena {
+                    slot,
+                    position: p.to_array(),
+                });
+            }
+        }
         for (term, weight) in self.reward_weights.named() {
             if !weight.is_finite() {
                 return Err(ConfigError::NotFinite {
@@ -303,6 +312,30 @@ pub enum ConfigError {
         /// The grid's `uavs_per_plane`.
         uavs_per_plane: usize,
     },
+    /// A UAV start slot of the reference's start grid falls outside the arena.
+    StartSlotOutsideArena {
+        /// Slot index.
+        slot: usize,
+        /// Its position, metres.
+        position: [f32; 3],
+    },
+}
+
+impl ConfigError {
+    /// The offending field, where one field is to blame.
+    pub fn field(&self) -> Option<&'static str> {
+        match *self {
+            Self::NotFinite { field, .. }
+            | Self::NotPositive { field, .. }
+            | Self::Negative { field, .. }
+            | Self::ArenaTooSmall { field, .. }
+            | Self::Zero { field }
+            | Self::OverCapacity { field, .. } => Some(field),
+            Self::UavsPerPlaneTooSmall { .. } => Some("uavs_per_plane"),
+            Self::TooFewStartSlots { .. } => Some("num_uavs"),
+            Self::StartSlotOutsideArena { .. } => None,
+        }
+    }
 }
 
 impl fmt::Display for ConfigError {
@@ -337,6 +370,13 @@ impl fmt::Display for ConfigError {
             } => write!(
                 f,
                 "num_uavs = {uavs} needs more start slots than the {slots} that uavs_per_plane = {uavs_per_plane} gives"
+            ),
+            Self::StartSlotOutsideArena { slot, position } => write!(
+                f,
+                "UAV start slot {slot} at {position:?} m lies outside the arena: the start grid \
+                 (a base box of length/10 x breadth/10 x height/2 in the +x, -y corner, planes \
+                 down to 2 * mine_radar_range_m above its floor) does not fit; enlarge the arena \
+                 or lower mine_radar_range_m"
             ),
         }
     }

@@ -48,7 +48,7 @@ pub use observe::{ObservationError, global_obs_dim};
 pub use physics::ActionComponent;
 pub use reward::{RewardTerms, RewardWeights};
 pub use state::{Mine, MineStatus, Target, TargetStatus, Uav, UavStatus};
-pub use world::{StepError, StepOutcome, World, WorldError};
+pub use world::{PlacementError, StepError, StepOutcome, World, WorldError};
 
 pub use glam::Vec3;
 

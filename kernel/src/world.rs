@@ -80,6 +80,40 @@ impl fmt::Display for StepError {
 
 impl core::error::Error for StepError {}
 
+/// A UAV placement that [`World::place_uav`] refuses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlacementError {
+    /// No UAV has this index.
+    NoSuchUav {
+        /// Index given.
+        index: usize,
+    },
+    /// The UAV is destroyed; destroyed UAVs stay where they fell.
+    Destroyed {
+        /// Index given.
+        index: usize,
+    },
+    /// The position is non-finite or outside the arena box.
+    PositionOutsideArena,
+    /// The velocity is non-finite or exceeds the speed bound on some axis.
+    VelocityOutOfBounds,
+}
+
+impl fmt::Display for PlacementError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NoSuchUav { index } => write!(f, "there is no UAV {index}"),
+            Self::Destroyed { index } => write!(f, "UAV {index} is destroyed and cannot be moved"),
+            Self::PositionOutsideArena => f.write_str("the position is not inside the arena box"),
+            Self::VelocityOutOfBounds => {
+                f.write_str("the velocity exceeds max_speed_mps on some axis, or is not finite")
+            }
+        }
+    }
+}
+
+impl core::error::Error for PlacementError {}
+
 /// What one step produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepOutcome {
@@ -328,6 +362,35 @@ impl World {
         st.end
     }
 
+    /// Moves live UAV `index` to `position` (m) with `velocity` (m/s), for
+    /// scripted set-ups and tests. Contacts are not evaluated until the next step.
+    pub fn place_uav(
+        &mut self,
+        index: usize,
+        position: Vec3,
+        velocity: Vec3,
+    ) -> Result<(), PlacementError> {
+        let uav = self
+            .uavs
+            .get(index)
+            .ok_or(PlacementError::NoSuchUav { index })?;
+        if !uav.is_live() {
+            return Err(PlacementError::Destroyed { index });
+        }
+        let l = &self.limits;
+        let inside =
+            position.is_finite() && position.cmpge(l.lo).all() && position.cmple(l.hi).all();
+        if !inside {
+            return Err(PlacementError::PositionOutsideArena);
+        }
+        if !(velocity.is_finite() && velocity.abs().cmple(Vec3::splat(l.max_speed)).all()) {
+            return Err(PlacementError::VelocityOutOfBounds);
+        }
+        self.uavs[index].position = position;
+        self.uavs[index].velocity = velocity;
+        Ok(())
+    }
+
     /// Writes the global observation into `out`; see [`crate::observe`].
     pub fn write_global_observation(&self, out: &mut [f32]) -> Result<(), ObservationError> {
         observe::write_global(self, out)
@@ -407,5 +470,142 @@ impl World {
     /// Whether the episode has ended.
     pub fn is_done(&self) -> bool {
         self.stats.end.is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fidelity::Fidelity;
+
+    /// Reference units, one target far away in the -x half, mines as given.
+    fn world(fidelity: Fidelity, mines: &[[f32; 2]]) -> World {
+        let s = Scenario::reference()
+            .with_counts(4, mines.len(), 1)
+            .with_fidelity(fidelity);
+        World::new(s, &Layout::from_points(&[[-45.0, 45.0]], mines).unwrap()).unwrap()
+    }
+
+    const HOLD: [f32; 12] = [0.0; 12];
+
+    #[test]
+    fn finished_episodes_refuse_to_step() {
+        let mut s = Scenario::reference().with_counts(4, 0, 1);
+        s.max_steps = 2;
+        let mut w = World::new(s, &Layout::from_points(&[[-45.0, 45.0]], &[]).unwrap()).unwrap();
+        assert_eq!(w.step(&HOLD).unwrap().end, None);
+        assert_eq!(w.step(&HOLD).unwrap().end, Some(EndReason::TimeLimit));
+        assert_eq!(
+            w.step(&HOLD),
+            Err(StepError::EpisodeOver(EndReason::TimeLimit))
+        );
+        assert_eq!(
+            World::new(s, &Layout::from_points(&[[-45.0, 45.0]], &[]).unwrap())
+                .unwrap()
+                .step(&[0.0f32; 3]),
+            Err(StepError::WrongActionLength {
+                expected: 12,
+                got: 3
+            })
+        );
+        w.reset_seeded(3).unwrap();
+        assert!(w.step(&HOLD).is_ok());
+    }
+
+    #[test]
+    fn contact_pushes_towards_origin_in_reference_and_apart_when_corrected() {
+        for fidelity in [Fidelity::REFERENCE, Fidelity::CORRECTED] {
+            let mut w = world(fidelity, &[]);
+            // UAV 1 sits 0.8 m in +x of UAV 0; UAV 0 queries first and touches it.
+            w.place_uav(0, Vec3::new(20.0, 10.0, 0.0), Vec3::ZERO)
+                .unwrap();
+            w.place_uav(1, Vec3::new(20.8, 10.0, 0.0), Vec3::ZERO)
+                .unwrap();
+            let out = w.step(&HOLD).unwrap();
+            let p0 = w.uavs()[0].position;
+            match fidelity.contact {
+                ContactResponse::PushTowardsOrigin => {
+                    // UAV 0 moved 2 m towards the origin; UAV 1 then no longer touches it.
+                    let expected = Vec3::new(20.0, 10.0, 0.0) * (1.0 - 2.0 / libm::sqrtf(500.0));
+                    assert!((p0 - expected).length() < 1e-5, "{p0}");
+                    assert_eq!(out.events.contacts, 1);
+                }
+                ContactResponse::Separate => {
+                    assert_eq!(p0, Vec3::new(18.0, 10.0, 0.0));
+                    assert_eq!(out.events.contacts, 1);
+                }
+            }
+            assert!(out.events.uavs_pushed.contains(0));
+            assert!(!out.events.uavs_pushed.contains(1));
+        }
+    }
+
+    #[test]
+    fn destroyed_mines_count_in_the_proximity_penalty_only_in_reference() {
+        let mut penalties = [0.0; 2];
+        for (slot, fidelity) in [Fidelity::REFERENCE, Fidelity::CORRECTED]
+            .into_iter()
+            .enumerate()
+        {
+            let mut w = world(fidelity, &[[0.0, 0.0]]);
+            // UAV 0 lands on the mine (both die); UAV 1 hovers 6 m from it, just outside the radar.
+            w.place_uav(0, Vec3::new(0.0, 0.0, -24.0), Vec3::ZERO)
+                .unwrap();
+            w.place_uav(1, Vec3::new(6.0, 0.0, -24.0), Vec3::ZERO)
+                .unwrap();
+            let out = w.step(&HOLD).unwrap();
+            assert_eq!(out.events.uavs_destroyed.bits(), 1);
+            assert_eq!(out.events.mines_destroyed.bits(), 1);
+            assert_eq!(w.mines()[0].status, MineStatus::Destroyed);
+            penalties[slot] = out.terms.mine_proximity;
+        }
+        // Reference: UAV 1 is penalized 5/6 by the dead mine, the two far UAVs a little.
+        assert!(penalties[0] < -0.2, "{penalties:?}");
+        assert_eq!(penalties[1], 0.0);
+    }
+
+    #[test]
+    fn mine_contention_kills_only_the_first_uav() {
+        let mut w = world(Fidelity::REFERENCE, &[[0.0, 0.0]]);
+        w.place_uav(0, Vec3::new(1.0, 0.0, -24.0), Vec3::ZERO)
+            .unwrap();
+        w.place_uav(1, Vec3::new(-1.0, 0.0, -24.0), Vec3::ZERO)
+            .unwrap();
+        let out = w.step(&HOLD).unwrap();
+        assert_eq!(out.events.uavs_destroyed.bits(), 0b01);
+        assert_eq!(w.uavs()[1].status, UavStatus::Operational);
+        assert_eq!(w.stats().uavs_live, 3);
+        assert_eq!(out.terms.uav_destroyed, -0.25);
+        assert_eq!(out.terms.live_uavs, -0.25);
+    }
+
+    #[test]
+    fn placement_is_validated() {
+        let mut w = world(Fidelity::REFERENCE, &[]);
+        assert_eq!(
+            w.place_uav(9, Vec3::ZERO, Vec3::ZERO),
+            Err(PlacementError::NoSuchUav { index: 9 })
+        );
+        assert_eq!(
+            w.place_uav(0, Vec3::new(0.0, 0.0, 26.0), Vec3::ZERO),
+            Err(PlacementError::PositionOutsideArena)
+        );
+        assert_eq!(
+            w.place_uav(0, Vec3::ZERO, Vec3::new(0.0, 9.5, 0.0)),
+            Err(PlacementError::VelocityOutOfBounds)
+        );
+    }
+
+    #[test]
+    fn observation_length_is_checked() {
+        let w = world(Fidelity::REFERENCE, &[]);
+        let mut short = [0.0; 5];
+        assert_eq!(
+            w.write_global_observation(&mut short),
+            Err(ObservationError {
+                expected: 3 + 28,
+                got: 5
+            })
+        );
     }
 }

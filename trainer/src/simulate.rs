@@ -1,0 +1,170 @@
+//! `glide simulate`: one episode of a scenario, its events and its statistics.
+
+use std::fmt::Write as _;
+
+use clap::{Args as ClapArgs, ValueEnum};
+use glide_kernel::{EndReason, Events, Fidelity, Scenario, World};
+use rand_core::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// A scenario preset.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// The paper's Table 3 in metres (1000 x 1000 x 500 m, 4 UAVs, 4 mines, 4 targets).
+    #[default]
+    Paper,
+    /// The reference code's units (100 x 100 x 50, 4 UAVs, 4 mines, 8 targets).
+    Reference,
+}
+
+/// Simulator fidelity.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum FidelityArg {
+    /// The reference simulator quirk for quirk.
+    #[default]
+    Reference,
+    /// The model the paper describes.
+    Corrected,
+}
+
+/// How the UAVs act.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum PolicyArg {
+    /// Uniform random accelerations in [-1, 1]^3.
+    #[default]
+    Random,
+}
+
+/// Arguments of `glide simulate`.
+#[derive(ClapArgs, Clone, Debug)]
+pub struct Args {
+    /// Scenario preset.
+    #[arg(long, value_enum, default_value_t = Preset::Paper)]
+    pub scenario: Preset,
+    /// Number of UAVs (default: the preset's).
+    #[arg(long)]
+    pub uavs: Option<usize>,
+    /// Number of mines (default: the preset's).
+    #[arg(long)]
+    pub mines: Option<usize>,
+    /// Number of targets (default: the preset's).
+    #[arg(long)]
+    pub targets: Option<usize>,
+    /// Simulator fidelity.
+    #[arg(long, value_enum, default_value_t = FidelityArg::Reference)]
+    pub fidelity: FidelityArg,
+    /// Policy driving the UAVs.
+    #[arg(long, value_enum, default_value_t = PolicyArg::Random)]
+    pub policy: PolicyArg,
+    /// Seed of the layout and of the policy's randomness.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+impl Default for Args {
+    fn default() -> Self {
+        Self {
+            scenario: Preset::Paper,
+            uavs: None,
+            mines: None,
+            targets: None,
+            fidelity: FidelityArg::Reference,
+            policy: PolicyArg::Random,
+            seed: 1,
+        }
+    }
+}
+
+/// The scenario these arguments describe (not yet validated).
+pub fn scenario(args: &Args) -> Scenario {
+    let mut s = match args.scenario {
+        Preset::Paper => Scenario::paper(),
+        Preset::Reference => Scenario::reference(),
+    };
+    s.num_uavs = args.uavs.unwrap_or(s.num_uavs);
+    s.num_mines = args.mines.unwrap_or(s.num_mines);
+    s.num_targets = args.targets.unwrap_or(s.num_targets);
+    s.fidelity = match args.fidelity {
+        FidelityArg::Reference => Fidelity::REFERENCE,
+        FidelityArg::Corrected => Fidelity::CORRECTED,
+    };
+    s
+}
+
+fn describe(step: u32, e: &Events, out: &mut String) {
+    for i in e.targets_destroyed.iter() {
+        let _ = writeln!(out, "  t={step:>3}  target {i} destroyed");
+    }
+    for i in e.mines_found.iter() {
+        let _ = writeln!(out, "  t={step:>3}  mine {i} discovered");
+    }
+    for i in e.uavs_destroyed.iter() {
+        let _ = writeln!(out, "  t={step:>3}  UAV {i} destroyed by a mine");
+    }
+    for i in e.mines_destroyed.iter() {
+        let _ = writeln!(out, "  t={step:>3}  mine {i} triggered");
+    }
+    for i in e.uavs_pushed.iter() {
+        let _ = writeln!(out, "  t={step:>3}  UAV {i} pushed by a contact");
+    }
+}
+
+/// Runs one episode and prints its events and statistics.
+pub fn run(args: &Args) -> Result<(), String> {
+    let s = scenario(args);
+    let mut world = World::seeded(s, args.seed).map_err(|e| e.to_string())?;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.seed ^ 0x5eed_0fac_710d_e5e5);
+    let mut actions = vec![0.0f32; world.action_dim()];
+    let mut log = String::new();
+    println!(
+        "glide simulate: {:?} scenario, {} UAVs, {} mines, {} targets, {:?} fidelity, {:?} policy, seed {}",
+        args.scenario,
+        s.num_uavs,
+        s.num_mines,
+        s.num_targets,
+        args.fidelity,
+        args.policy,
+        args.seed
+    );
+    println!(
+        "arena {} x {} x {} m, {} s per step, at most {} steps",
+        s.length_m, s.breadth_m, s.height_m, s.dt_s, s.max_steps
+    );
+    let end = loop {
+        for a in actions.iter_mut() {
+            *a = (rng.next_u64() >> 40) as f32 / 8_388_608.0 - 1.0;
+        }
+        let out = world.step(&actions).map_err(|e| e.to_string())?;
+        describe(world.steps(), &out.events, &mut log);
+        if let Some(end) = out.end {
+            break end;
+        }
+    };
+    print!("{log}");
+    let st = world.stats();
+    println!(
+        "episode over after {} steps: {}",
+        st.steps,
+        match end {
+            EndReason::AllTargetsDestroyed => "all targets destroyed",
+            EndReason::TimeLimit => "step limit reached",
+        }
+    );
+    println!("  return              {:>8.2}", st.episode_return);
+    println!(
+        "  targets destroyed   {:>5} / {}",
+        st.targets_destroyed, s.num_targets
+    );
+    println!(
+        "  mines discovered    {:>5} / {}",
+        st.mines_found, s.num_mines
+    );
+    println!(
+        "  mines triggered     {:>5} / {}",
+        st.mines_destroyed, s.num_mines
+    );
+    println!("  UAVs alive          {:>5} / {}", st.uavs_live, s.num_uavs);
+    println!("  task time           {:>8.0} s", st.task_time_s(s.dt_s));
+    println!("  trajectory end hash {:#018x}", world.state_hash());
+    Ok(())
+}
