@@ -56,6 +56,10 @@ pub struct Scenario {
     pub reward_weights: RewardWeights,
     /// Candidate draws per mine before a seeded layout gives up.
     pub layout_attempts_per_mine: u32,
+    /// D-GLIDE broadcast period K, steps: the base broadcasts every K steps, and
+    /// in the step after a report brings mine news. K = 1 is C-GLIDE's
+    /// continuous contact.
+    pub broadcast_period_steps: u32,
 }
 
 impl Default for Scenario {
@@ -91,6 +95,7 @@ impl Scenario {
             fidelity: Fidelity::REFERENCE,
             reward_weights: RewardWeights::UNIT,
             layout_attempts_per_mine: 64,
+            broadcast_period_steps: 4,
         }
     }
 
@@ -120,6 +125,7 @@ impl Scenario {
             fidelity: Fidelity::REFERENCE,
             reward_weights: RewardWeights::UNIT,
             layout_attempts_per_mine: 64,
+            broadcast_period_steps: 4,
         }
     }
 
@@ -208,6 +214,11 @@ impl Scenario {
         if self.layout_attempts_per_mine == 0 {
             return Err(ConfigError::Zero {
                 field: "layout_attempts_per_mine",
+            });
+        }
+        if self.broadcast_period_steps == 0 {
+            return Err(ConfigError::Zero {
+                field: "broadcast_period_steps",
             });
         }
         if self.uavs_per_plane < 2 {

@@ -1,5 +1,7 @@
 //! What happened in one step, as sets of entity indices.
 
+use crate::MAX_UAVS;
+
 /// A set of entity indices below 32, as a bit mask.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct EntitySet(u32);
@@ -40,9 +42,33 @@ impl EntitySet {
     }
 
     /// Indices in increasing order.
-    pub fn iter(&self) -> impl Iterator<Item = usize> + '_ {
-        let bits = self.0;
-        (0..32).filter(move |i| bits & (1 << i) != 0)
+    pub fn iter(&self) -> impl Iterator<Item = usize> + use<> {
+        let mut bits = self.0;
+        core::iter::from_fn(move || {
+            if bits == 0 {
+                return None;
+            }
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            Some(i)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_operations() {
+        let mut s = EntitySet::EMPTY;
+        assert!(s.is_empty());
+        for i in [31, 0, 5] {
+            s.insert(i);
+        }
+        assert_eq!(s.iter().collect::<heapless::Vec<_, 4>>(), [0, 5, 31]);
+        assert_eq!(s.len(), 3);
+        assert!(s.contains(31) && !s.contains(4) && !s.contains(40));
     }
 }
 
@@ -57,6 +83,8 @@ pub struct Events {
     pub mines_destroyed: EntitySet,
     /// UAVs destroyed by a mine this step.
     pub uavs_destroyed: EntitySet,
+    /// For each UAV, the mines it triggered this step (by UAV index).
+    pub mines_triggered_by: [EntitySet; MAX_UAVS],
     /// UAVs displaced by a UAV-UAV contact this step.
     pub uavs_pushed: EntitySet,
     /// UAV-UAV contacts this step, one per (displaced UAV, UAV it touched).

@@ -24,6 +24,7 @@
 //! See `docs/simulator.md`.
 #![cfg_attr(not(test), no_std)]
 
+pub mod comm;
 pub mod config;
 pub mod episode;
 pub mod events;
@@ -34,6 +35,7 @@ pub mod layout;
 pub mod observe;
 pub mod physics;
 pub mod reward;
+pub mod scripted;
 pub mod sensing;
 pub mod state;
 pub mod world;

@@ -3,9 +3,10 @@
 use std::fmt::Write as _;
 
 use clap::{Args as ClapArgs, ValueEnum};
+use glide_kernel::comm::Fleet;
 use glide_kernel::{EndReason, Events, Fidelity, Scenario, World};
-use rand_core::{Rng, SeedableRng};
-use rand_xoshiro::Xoshiro256PlusPlus;
+
+use glide_trainer::control::{Controller, RandomController, ScriptedController};
 
 /// A scenario preset.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
@@ -30,8 +31,10 @@ pub enum FidelityArg {
 /// How the UAVs act.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
 pub enum PolicyArg {
-    /// Uniform random accelerations in [-1, 1]^3.
+    /// The scripted baseline: each UAV flies on its own D-GLIDE local view.
     #[default]
+    Scripted,
+    /// Uniform random accelerations in [-1, 1]^3.
     Random,
 }
 
@@ -54,8 +57,11 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = FidelityArg::Reference)]
     pub fidelity: FidelityArg,
     /// Policy driving the UAVs.
-    #[arg(long, value_enum, default_value_t = PolicyArg::Random)]
+    #[arg(long, value_enum, default_value_t = PolicyArg::Scripted)]
     pub policy: PolicyArg,
+    /// D-GLIDE broadcast period K, steps (default: the preset's; 1 is C-GLIDE's continuous contact).
+    #[arg(long)]
+    pub broadcast_period: Option<u32>,
     /// Seed of the layout and of the policy's randomness.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -69,7 +75,8 @@ impl Default for Args {
             mines: None,
             targets: None,
             fidelity: FidelityArg::Reference,
-            policy: PolicyArg::Random,
+            policy: PolicyArg::Scripted,
+            broadcast_period: None,
             seed: 1,
         }
     }
@@ -84,6 +91,7 @@ pub fn scenario(args: &Args) -> Scenario {
     s.num_uavs = args.uavs.unwrap_or(s.num_uavs);
     s.num_mines = args.mines.unwrap_or(s.num_mines);
     s.num_targets = args.targets.unwrap_or(s.num_targets);
+    s.broadcast_period_steps = args.broadcast_period.unwrap_or(s.broadcast_period_steps);
     s.fidelity = match args.fidelity {
         FidelityArg::Reference => Fidelity::REFERENCE,
         FidelityArg::Corrected => Fidelity::CORRECTED,
@@ -113,7 +121,12 @@ fn describe(step: u32, e: &Events, out: &mut String) {
 pub fn run(args: &Args) -> Result<(), String> {
     let s = scenario(args);
     let mut world = World::seeded(s, args.seed).map_err(|e| e.to_string())?;
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.seed ^ 0x5eed_0fac_710d_e5e5);
+    let mut fleet = Fleet::perfect(&world);
+    let mut controller: Box<dyn Controller> = match args.policy {
+        PolicyArg::Scripted => Box::new(ScriptedController::default()),
+        PolicyArg::Random => Box::new(RandomController::default()),
+    };
+    controller.reset(&world, args.seed);
     let mut actions = vec![0.0f32; world.action_dim()];
     let mut log = String::new();
     println!(
@@ -127,15 +140,21 @@ pub fn run(args: &Args) -> Result<(), String> {
         args.seed
     );
     println!(
-        "arena {} x {} x {} m, {} s per step, at most {} steps",
-        s.length_m, s.breadth_m, s.height_m, s.dt_s, s.max_steps
+        "arena {} x {} x {} m, {} s per step, at most {} steps, broadcast every {} steps",
+        s.length_m, s.breadth_m, s.height_m, s.dt_s, s.max_steps, s.broadcast_period_steps
     );
     let end = loop {
-        for a in actions.iter_mut() {
-            *a = (rng.next_u64() >> 40) as f32 / 8_388_608.0 - 1.0;
-        }
+        controller.act(&world, &fleet, &mut actions);
         let out = world.step(&actions).map_err(|e| e.to_string())?;
+        let comms = fleet.after_step(&world, &out.events);
         describe(world.steps(), &out.events, &mut log);
+        if comms.broadcast && !world.steps().is_multiple_of(s.broadcast_period_steps) {
+            let _ = writeln!(
+                log,
+                "  t={:>3}  base broadcasts the mine news",
+                world.steps()
+            );
+        }
         if let Some(end) = out.end {
             break end;
         }
@@ -165,6 +184,11 @@ pub fn run(args: &Args) -> Result<(), String> {
     );
     println!("  UAVs alive          {:>5} / {}", st.uavs_live, s.num_uavs);
     println!("  task time           {:>8.0} s", st.task_time_s(s.dt_s));
+    let c = fleet.stats();
+    println!(
+        "  messages            {} reports ({} lost), {} broadcasts",
+        c.reports_sent, c.reports_dropped, c.broadcasts_sent
+    );
     println!("  trajectory end hash {:#018x}", world.state_hash());
     Ok(())
 }

@@ -1,0 +1,80 @@
+//! One full D-GLIDE step: world step, reports, base, broadcast, every UAV's
+//! local observation, against the plain world step with the global observation.
+//!
+//! `cargo bench --bench dglide_step`
+
+use std::hint::black_box;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use glide::kernel::comm::Fleet;
+use glide::kernel::{Layout, Scenario, World};
+
+fn action_table(len: usize, seed: u64) -> Vec<f32> {
+    let mut s = seed;
+    (0..len)
+        .map(|_| {
+            s = s.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = s;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            (z >> 40) as f32 / 8_388_608.0 - 1.0
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("dglide_step");
+    group.throughput(Throughput::Elements(1));
+    for (name, scenario) in [
+        ("4u4m4t", Scenario::paper()),
+        ("16u16m16t", Scenario::paper().with_counts(16, 16, 16)),
+    ] {
+        let layout = Layout::seeded(&scenario, 1).unwrap();
+        let n = scenario.num_uavs;
+        const STEPS: usize = 4096;
+        let actions = action_table(3 * n * STEPS, 7);
+
+        let mut world = World::new(scenario, &layout).unwrap();
+        let mut global = vec![0.0f32; world.global_obs_dim()];
+        let mut t = 0;
+        group.bench_function(format!("world_global_obs/{name}"), |b| {
+            b.iter(|| {
+                if world.is_done() {
+                    world.reset(&layout).unwrap();
+                }
+                let a = &actions[3 * n * t..3 * n * (t + 1)];
+                t = (t + 1) % STEPS;
+                let out = world.step(black_box(a)).unwrap();
+                world.write_global_observation(&mut global).unwrap();
+                black_box((&global, out.reward));
+            })
+        });
+
+        let mut world = World::new(scenario, &layout).unwrap();
+        let mut fleet = Fleet::perfect(&world);
+        let dim = fleet.view(0).obs_dim();
+        let mut local = vec![0.0f32; dim * n];
+        let mut t = 0;
+        group.bench_function(format!("dglide_local_obs/{name}"), |b| {
+            b.iter(|| {
+                if world.is_done() {
+                    world.reset(&layout).unwrap();
+                    fleet.reset(&world);
+                }
+                let a = &actions[3 * n * t..3 * n * (t + 1)];
+                t = (t + 1) % STEPS;
+                let out = world.step(black_box(a)).unwrap();
+                fleet.after_step(&world, &out.events);
+                for (i, o) in local.chunks_exact_mut(dim).enumerate() {
+                    fleet.write_local_observation(i, o).unwrap();
+                }
+                black_box((&local, out.reward));
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,250 @@
+//! The whole D-GLIDE communication schedule around a [`World`]: reports,
+//! base, broadcasts and every UAV's local view.
+
+use heapless::Vec;
+
+use super::MAX_LINK_DELAY_STEPS;
+use super::base::Base;
+use super::link::{Delivery, Link, PerfectLink};
+use super::message::{Broadcast, MineSighting, Report};
+use super::view::LocalView;
+use crate::MAX_UAVS;
+use crate::events::{EntitySet, Events};
+use crate::observe::ObservationError;
+use crate::world::World;
+
+const QUEUE: usize = MAX_UAVS * (MAX_LINK_DELAY_STEPS as usize + 1);
+const BROADCAST_QUEUE: usize = (MAX_LINK_DELAY_STEPS as usize + 1) * MAX_LINK_DELAY_STEPS as usize;
+
+/// Message counters of an episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CommStats {
+    /// Reports sent.
+    pub reports_sent: u32,
+    /// Reports that reached the base.
+    pub reports_delivered: u32,
+    /// Reports lost.
+    pub reports_dropped: u32,
+    /// Broadcasts sent.
+    pub broadcasts_sent: u32,
+    /// (broadcast, UAV) receptions.
+    pub broadcasts_delivered: u32,
+    /// (broadcast, UAV) losses.
+    pub broadcasts_dropped: u32,
+}
+
+/// What the communication phase of one step did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepComms {
+    /// Whether the base broadcast this step.
+    pub broadcast: bool,
+    /// UAVs that received a broadcast this step.
+    pub received: EntitySet,
+}
+
+/// Base, links, in-flight messages and local views of one episode.
+///
+/// Call [`Fleet::after_step`] after every [`World::step`], and
+/// [`Fleet::reset`] after every world reset.
+#[derive(Clone, Debug)]
+pub struct Fleet<U: Link = PerfectLink, D: Link = PerfectLink> {
+    base: Base,
+    views: Vec<LocalView, MAX_UAVS>,
+    uplink: U,
+    downlink: D,
+    reports_in_flight: Vec<(u32, Report), QUEUE>,
+    broadcasts_in_flight: Vec<(u32, EntitySet, Broadcast), BROADCAST_QUEUE>,
+    stats: CommStats,
+}
+
+impl Fleet {
+    /// Perfect links both ways.
+    pub fn perfect(world: &World) -> Self {
+        Self::new(world, PerfectLink, PerfectLink)
+    }
+}
+
+impl<U: Link, D: Link> Fleet<U, D> {
+    /// The fleet of a freshly reset world, with these links. The broadcast
+    /// period is the scenario's `broadcast_period_steps`.
+    pub fn new(world: &World, uplink: U, downlink: D) -> Self {
+        let mut fleet = Self {
+            base: Base::new(world, 1),
+            views: Vec::new(),
+            uplink,
+            downlink,
+            reports_in_flight: Vec::new(),
+            broadcasts_in_flight: Vec::new(),
+            stats: CommStats::default(),
+        };
+        fleet.reset(world);
+        fleet
+    }
+
+    /// Starts a new episode: everyone knows the start state and the targets.
+    pub fn reset(&mut self, world: &World) {
+        let k = world.scenario().broadcast_period_steps;
+        self.base = Base::new(world, k);
+        self.views.clear();
+        for i in 0..world.uavs().len() {
+            let _ = self.views.push(LocalView::new(world, i, k));
+        }
+        self.uplink.reset();
+        self.downlink.reset();
+        self.reports_in_flight.clear();
+        self.broadcasts_in_flight.clear();
+        self.stats = CommStats::default();
+    }
+
+    /// The communication phase after a world step that produced `events`.
+    pub fn after_step(&mut self, world: &World, events: &Events) -> StepComms {
+        let now = world.steps();
+        // 1. Own sensing, and the reports of every UAV live when the step began.
+        let mut news = false;
+        for i in 0..self.views.len() {
+            let was_live = self.views[i].own().is_live();
+            let (seen, destroyed) = self.views[i].sense(world, events);
+            if !was_live {
+                continue;
+            }
+            let report = make_report(world, i, events, seen, destroyed);
+            self.stats.reports_sent += 1;
+            match self.uplink.offer() {
+                Delivery::Dropped => self.stats.reports_dropped += 1,
+                Delivery::After(0) => {
+                    self.stats.reports_delivered += 1;
+                    news |= self.base.receive(&report);
+                }
+                Delivery::After(d) => {
+                    let due = now + d.min(MAX_LINK_DELAY_STEPS);
+                    // Capacity covers every UAV for every step of the longest delay.
+                    let _ = self.reports_in_flight.push((due, report));
+                }
+            }
+        }
+        // 2. Delayed reports due now.
+        let mut i = 0;
+        while i < self.reports_in_flight.len() {
+            if self.reports_in_flight[i].0 <= now {
+                let (_, report) = self.reports_in_flight.remove(i);
+                self.stats.reports_delivered += 1;
+                news |= self.base.receive(&report);
+            } else {
+                i += 1;
+            }
+        }
+        // 3. The broadcast, if due.
+        let mut comms = StepComms::default();
+        if self.base.should_broadcast(now, news) {
+            comms.broadcast = true;
+            self.stats.broadcasts_sent += 1;
+            let b = self.base.broadcast(now);
+            let normalized = self.views.first().map(|v| v.normalize_records(&b));
+            let mut delayed = [EntitySet::EMPTY; MAX_LINK_DELAY_STEPS as usize];
+            for (j, view) in self.views.iter_mut().enumerate() {
+                match self.downlink.offer() {
+                    Delivery::Dropped => self.stats.broadcasts_dropped += 1,
+                    Delivery::After(0) => {
+                        if let Some(n) = &normalized {
+                            view.receive_normalized(&b, n);
+                        }
+                        comms.received.insert(j);
+                        self.stats.broadcasts_delivered += 1;
+                    }
+                    Delivery::After(d) => {
+                        delayed[d.min(MAX_LINK_DELAY_STEPS) as usize - 1].insert(j);
+                    }
+                }
+            }
+            for (d, receivers) in delayed.iter().enumerate() {
+                if !receivers.is_empty() {
+                    let _ =
+                        self.broadcasts_in_flight
+                            .push((now + d as u32 + 1, *receivers, b.clone()));
+                }
+            }
+        }
+        // 4. Delayed broadcasts due now.
+        let mut i = 0;
+        while i < self.broadcasts_in_flight.len() {
+            if self.broadcasts_in_flight[i].0 <= now {
+                let (_, receivers, b) = self.broadcasts_in_flight.remove(i);
+                let Some(normalized) = self.views.first().map(|v| v.normalize_records(&b)) else {
+                    continue;
+                };
+                for j in receivers.iter() {
+                    if let Some(view) = self.views.get_mut(j) {
+                        view.receive_normalized(&b, &normalized);
+                        comms.received.insert(j);
+                        self.stats.broadcasts_delivered += 1;
+                    }
+                }
+            } else {
+                i += 1;
+            }
+        }
+        comms
+    }
+
+    /// UAV `i`'s local view.
+    pub fn view(&self, i: usize) -> &LocalView {
+        &self.views[i]
+    }
+
+    /// Every local view, in UAV order.
+    pub fn views(&self) -> &[LocalView] {
+        &self.views
+    }
+
+    /// The base station.
+    pub fn base(&self) -> &Base {
+        &self.base
+    }
+
+    /// Message counters of this episode.
+    pub fn stats(&self) -> &CommStats {
+        &self.stats
+    }
+
+    /// Writes UAV `i`'s local observation into `out`.
+    pub fn write_local_observation(
+        &self,
+        i: usize,
+        out: &mut [f32],
+    ) -> Result<(), ObservationError> {
+        self.views[i].write_observation(out)
+    }
+}
+
+/// UAV `i`'s report after the step that produced `events`, given the mines
+/// it senses and the targets it destroyed (as [`LocalView::sense`] returns them).
+pub fn make_report(
+    world: &World,
+    i: usize,
+    events: &Events,
+    seen: EntitySet,
+    targets: EntitySet,
+) -> Report {
+    let u = world.uavs()[i];
+    let mut mines = Vec::new();
+    for k in 0..world.mines().len() {
+        let triggered = events.mines_triggered_by[i].contains(k);
+        if triggered || seen.contains(k) {
+            let p = world.mines()[k].position;
+            let _ = mines.push(MineSighting {
+                index: k as u8,
+                position: [p.x, p.y],
+                destroyed: triggered,
+            });
+        }
+    }
+    Report {
+        uav: i as u8,
+        step: world.steps(),
+        live: u.is_live(),
+        position: u.position,
+        velocity: u.velocity,
+        mines,
+        targets_destroyed: targets,
+    }
+}

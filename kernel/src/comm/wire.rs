@@ -1,0 +1,578 @@
+//! Byte encoding of the messages: versioned, little-endian, CRC-protected.
+//!
+//! ```text
+//! offset  size  field
+//! 0       2     magic "GL"
+//! 2       1     kind: 1 report, 2 broadcast
+//! 3       1     format version (1)
+//! 4       ...   payload (below)
+//! end-4   4     CRC-32 (IEEE 802.3, as zlib's crc32) of every byte before it
+//! ```
+//! Report payload: `uav u8, step u32, live u8, position 3 x f32, velocity 3 x f32,
+//! targets_destroyed u32 mask, sightings u8, then per sighting: index u8,
+//! state u8 (1 found, 2 destroyed), x f32, y f32`.
+//! Broadcast payload: `step u32, uavs u8, then per UAV: heard_step u32, live u8,
+//! position 3 x f32, velocity 3 x f32; targets u8, targets_destroyed u32 mask,
+//! mines u8, then per mine: state u8 (0 unknown, 1 found, 2 destroyed), x f32, y f32`
+//! (x, y are 0 for an unknown mine).
+
+use core::fmt;
+
+use crc::{CRC_32_ISO_HDLC, Crc};
+use glam::Vec3;
+use heapless::Vec;
+
+use super::message::{Broadcast, KnownMine, MineSighting, Report, UavRecord};
+use crate::events::EntitySet;
+use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
+
+const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
+/// The two magic bytes that start every message.
+pub const MAGIC: [u8; 2] = *b"GL";
+/// The format version this code writes and reads.
+pub const VERSION: u8 = 1;
+const KIND_REPORT: u8 = 1;
+const KIND_BROADCAST: u8 = 2;
+const HEADER: usize = 4;
+const TRAILER: usize = 4;
+const SIGHTING: usize = 1 + 1 + 8;
+const UAV_RECORD: usize = 4 + 1 + 24;
+const MINE_RECORD: usize = 1 + 8;
+const REPORT_FIXED: usize = 1 + 4 + 1 + 24 + 4 + 1;
+const BROADCAST_FIXED: usize = 4 + 1 + 1 + 4 + 1;
+/// Longest encoded report, bytes.
+pub const MAX_REPORT_LEN: usize = HEADER + REPORT_FIXED + SIGHTING * MAX_MINES + TRAILER;
+/// Longest encoded broadcast, bytes.
+pub const MAX_BROADCAST_LEN: usize =
+    HEADER + BROADCAST_FIXED + UAV_RECORD * MAX_UAVS + MINE_RECORD * MAX_MINES + TRAILER;
+
+/// A message that does not fit the caller's buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EncodeError {
+    /// Bytes the message needs.
+    pub needed: usize,
+    /// Bytes the buffer holds.
+    pub capacity: usize,
+}
+
+impl fmt::Display for EncodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "message needs {} bytes, buffer holds {}",
+            self.needed, self.capacity
+        )
+    }
+}
+
+impl core::error::Error for EncodeError {}
+
+/// Why bytes are not a valid message.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DecodeError {
+    /// Fewer bytes than the message needs.
+    Truncated {
+        /// Bytes needed so far.
+        needed: usize,
+        /// Bytes given.
+        got: usize,
+    },
+    /// The first two bytes are not "GL".
+    BadMagic,
+    /// Not the kind of message asked for (1 report, 2 broadcast).
+    WrongKind {
+        /// Kind byte found.
+        found: u8,
+    },
+    /// A format version this code does not read.
+    UnsupportedVersion {
+        /// Version byte found.
+        found: u8,
+    },
+    /// The CRC-32 does not match: the bytes were corrupted.
+    Checksum {
+        /// CRC stored in the message.
+        stored: u32,
+        /// CRC of the bytes received.
+        computed: u32,
+    },
+    /// A count exceeds the kernel's capacity.
+    CountOverCapacity {
+        /// Which count.
+        field: &'static str,
+        /// Value found.
+        value: u8,
+        /// Capacity.
+        capacity: usize,
+    },
+    /// A field holds a value outside its domain (bad flag, index, state, mask bit, or a non-finite number).
+    BadValue {
+        /// Which field.
+        field: &'static str,
+    },
+    /// Bytes left over after the message.
+    TrailingBytes {
+        /// Extra bytes.
+        extra: usize,
+    },
+}
+
+impl fmt::Display for DecodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::Truncated { needed, got } => {
+                write!(
+                    f,
+                    "truncated message: needs at least {needed} bytes, got {got}"
+                )
+            }
+            Self::BadMagic => f.write_str("not a glide message (bad magic)"),
+            Self::WrongKind { found } => write!(f, "unexpected message kind {found}"),
+            Self::UnsupportedVersion { found } => {
+                write!(
+                    f,
+                    "message format version {found} is not supported (this build reads {VERSION})"
+                )
+            }
+            Self::Checksum { stored, computed } => write!(
+                f,
+                "checksum mismatch: stored {stored:#010x}, computed {computed:#010x}"
+            ),
+            Self::CountOverCapacity {
+                field,
+                value,
+                capacity,
+            } => write!(f, "{field} = {value} exceeds the capacity of {capacity}"),
+            Self::BadValue { field } => write!(f, "invalid value in field {field}"),
+            Self::TrailingBytes { extra } => {
+                write!(f, "{extra} bytes after the end of the message")
+            }
+        }
+    }
+}
+
+impl core::error::Error for DecodeError {}
+
+/// Appends little-endian values to a caller's buffer.
+struct Writer<'a> {
+    buf: &'a mut [u8],
+    len: usize,
+}
+
+impl Writer<'_> {
+    fn put(&mut self, bytes: &[u8]) {
+        // Callers size the buffer first; this never goes out of bounds.
+        self.buf[self.len..self.len + bytes.len()].copy_from_slice(bytes);
+        self.len += bytes.len();
+    }
+    fn u8(&mut self, v: u8) {
+        self.put(&[v]);
+    }
+    fn u32(&mut self, v: u32) {
+        self.put(&v.to_le_bytes());
+    }
+    fn f32(&mut self, v: f32) {
+        self.u32(v.to_bits());
+    }
+    fn vec3(&mut self, v: Vec3) {
+        self.f32(v.x);
+        self.f32(v.y);
+        self.f32(v.z);
+    }
+    fn finish(mut self) -> usize {
+        let crc = CRC32.checksum(&self.buf[..self.len]);
+        self.u32(crc);
+        self.len
+    }
+}
+
+/// Reads little-endian values, never past the end.
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
+        let end = self.pos + n;
+        let got = self
+            .bytes
+            .get(self.pos..end)
+            .ok_or(DecodeError::Truncated {
+                needed: end + TRAILER,
+                got: self.bytes.len() + TRAILER,
+            })?;
+        self.pos = end;
+        Ok(got)
+    }
+    fn u8(&mut self) -> Result<u8, DecodeError> {
+        Ok(self.take(1)?[0])
+    }
+    fn u32(&mut self) -> Result<u32, DecodeError> {
+        let b = self.take(4)?;
+        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+    fn f32(&mut self, field: &'static str) -> Result<f32, DecodeError> {
+        let v = f32::from_bits(self.u32()?);
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(DecodeError::BadValue { field })
+        }
+    }
+    fn vec3(&mut self, field: &'static str) -> Result<Vec3, DecodeError> {
+        Ok(Vec3::new(
+            self.f32(field)?,
+            self.f32(field)?,
+            self.f32(field)?,
+        ))
+    }
+    fn flag(&mut self, field: &'static str) -> Result<bool, DecodeError> {
+        match self.u8()? {
+            0 => Ok(false),
+            1 => Ok(true),
+            _ => Err(DecodeError::BadValue { field }),
+        }
+    }
+    fn count(&mut self, field: &'static str, capacity: usize) -> Result<usize, DecodeError> {
+        let value = self.u8()?;
+        if value as usize > capacity {
+            return Err(DecodeError::CountOverCapacity {
+                field,
+                value,
+                capacity,
+            });
+        }
+        Ok(value as usize)
+    }
+}
+
+fn header(w: &mut Writer<'_>, kind: u8) {
+    w.put(&MAGIC);
+    w.u8(kind);
+    w.u8(VERSION);
+}
+
+/// The byte at `offset`, or the truncation error.
+fn byte_at(bytes: &[u8], offset: usize) -> Result<u8, DecodeError> {
+    bytes.get(offset).copied().ok_or(DecodeError::Truncated {
+        needed: offset + 1,
+        got: bytes.len(),
+    })
+}
+
+/// Total length the counts inside `bytes` announce.
+fn announced_len(bytes: &[u8], kind: u8) -> Result<usize, DecodeError> {
+    Ok(if kind == KIND_REPORT {
+        let sightings = byte_at(bytes, HEADER + REPORT_FIXED - 1)? as usize;
+        HEADER + REPORT_FIXED + SIGHTING * sightings + TRAILER
+    } else {
+        let uavs = byte_at(bytes, HEADER + 4)? as usize;
+        let mines = byte_at(bytes, HEADER + 4 + 1 + UAV_RECORD * uavs + 1 + 4)? as usize;
+        HEADER + BROADCAST_FIXED + UAV_RECORD * uavs + MINE_RECORD * mines + TRAILER
+    })
+}
+
+/// Checks header, length and CRC, in that order; returns a reader over the payload.
+fn open(bytes: &[u8], kind: u8) -> Result<Reader<'_>, DecodeError> {
+    if bytes.len() < HEADER {
+        return Err(DecodeError::Truncated {
+            needed: HEADER,
+            got: bytes.len(),
+        });
+    }
+    if bytes[..2] != MAGIC {
+        return Err(DecodeError::BadMagic);
+    }
+    if bytes[2] != kind {
+        return Err(DecodeError::WrongKind { found: bytes[2] });
+    }
+    if bytes[3] != VERSION {
+        return Err(DecodeError::UnsupportedVersion { found: bytes[3] });
+    }
+    let needed = announced_len(bytes, kind)?;
+    if bytes.len() < needed {
+        return Err(DecodeError::Truncated {
+            needed,
+            got: bytes.len(),
+        });
+    }
+    if bytes.len() > needed {
+        return Err(DecodeError::TrailingBytes {
+            extra: bytes.len() - needed,
+        });
+    }
+    let (body, crc) = bytes.split_at(needed - TRAILER);
+    let stored = u32::from_le_bytes([crc[0], crc[1], crc[2], crc[3]]);
+    let computed = CRC32.checksum(body);
+    if stored != computed {
+        return Err(DecodeError::Checksum { stored, computed });
+    }
+    Ok(Reader {
+        bytes: body,
+        pos: HEADER,
+    })
+}
+
+fn close(r: Reader<'_>) -> Result<(), DecodeError> {
+    let extra = r.bytes.len() - r.pos;
+    if extra == 0 {
+        Ok(())
+    } else {
+        Err(DecodeError::TrailingBytes { extra })
+    }
+}
+
+fn check_mask(mask: u32, count: usize, field: &'static str) -> Result<EntitySet, DecodeError> {
+    if count < 32 && mask >> count != 0 {
+        return Err(DecodeError::BadValue { field });
+    }
+    Ok(EntitySet::from_bits(mask))
+}
+
+impl Report {
+    /// Encoded length, bytes.
+    pub fn encoded_len(&self) -> usize {
+        HEADER + REPORT_FIXED + SIGHTING * self.mines.len() + TRAILER
+    }
+
+    /// Writes the report into `buf`; returns the bytes written.
+    pub fn encode(&self, buf: &mut [u8]) -> Result<usize, EncodeError> {
+        let needed = self.encoded_len();
+        if buf.len() < needed {
+            return Err(EncodeError {
+                needed,
+                capacity: buf.len(),
+            });
+        }
+        let mut w = Writer { buf, len: 0 };
+        header(&mut w, KIND_REPORT);
+        w.u8(self.uav);
+        w.u32(self.step);
+        w.u8(self.live as u8);
+        w.vec3(self.position);
+        w.vec3(self.velocity);
+        w.u32(self.targets_destroyed.bits());
+        w.u8(self.mines.len() as u8);
+        for s in &self.mines {
+            w.u8(s.index);
+            w.u8(if s.destroyed { 2 } else { 1 });
+            w.f32(s.position[0]);
+            w.f32(s.position[1]);
+        }
+        Ok(w.finish())
+    }
+
+    /// Reads a report; every defect is an error, never a panic.
+    pub fn decode(bytes: &[u8]) -> Result<Self, DecodeError> {
+        let mut r = open(bytes, KIND_REPORT)?;
+        let uav = r.u8()?;
+        if uav as usize >= MAX_UAVS {
+            return Err(DecodeError::BadValue { field: "uav" });
+        }
+        let step = r.u32()?;
+        let live = r.flag("live")?;
+        let position = r.vec3("position")?;
+        let velocity = r.vec3("velocity")?;
+        let targets_destroyed = check_mask(r.u32()?, MAX_TARGETS, "targets_destroyed")?;
+        let n = r.count("sightings", MAX_MINES)?;
+        let mut mines = Vec::new();
+        for _ in 0..n {
+            let index = r.u8()?;
+            if index as usize >= MAX_MINES {
+                return Err(DecodeError::BadValue {
+                    field: "sighting.index",
+                });
+            }
+            let destroyed = match r.u8()? {
+                1 => false,
+                2 => true,
+                _ => {
+                    return Err(DecodeError::BadValue {
+                        field: "sighting.state",
+                    });
+                }
+            };
+            let position = [r.f32("sighting.position")?, r.f32("sighting.position")?];
+            let _ = mines.push(MineSighting {
+                index,
+                position,
+                destroyed,
+            });
+        }
+        close(r)?;
+        Ok(Self {
+            uav,
+            step,
+            live,
+            position,
+            velocity,
+            mines,
+            targets_destroyed,
+        })
+    }
+}
+
+impl Broadcast {
+    /// Encoded length, bytes.
+    pub fn encoded_len(&self) -> usize {
+        HEADER
+            + BROADCAST_FIXED
+            + UAV_RECORD * self.uavs.len()
+            + MINE_RECORD * self.mines.len()
+            + TRAILER
+    }
+
+    /// Writes the broadcast into `buf`; returns the bytes written.
+    pub fn encode(&self, buf: &mut [u8]) -> Result<usize, EncodeError> {
+        let needed = self.encoded_len();
+        if buf.len() < needed {
+            return Err(EncodeError {
+                needed,
+                capacity: buf.len(),
+            });
+        }
+        let mut w = Writer { buf, len: 0 };
+        header(&mut w, KIND_BROADCAST);
+        w.u32(self.step);
+        w.u8(self.uavs.len() as u8);
+        for u in &self.uavs {
+            w.u32(u.heard_step);
+            w.u8(u.live as u8);
+            w.vec3(u.position);
+            w.vec3(u.velocity);
+        }
+        w.u8(self.num_targets);
+        w.u32(self.targets_destroyed.bits());
+        w.u8(self.mines.len() as u8);
+        for m in &self.mines {
+            let (state, [x, y]) = match *m {
+                KnownMine::Unknown => (0, [0.0, 0.0]),
+                KnownMine::Found(p) => (1, p),
+                KnownMine::Destroyed(p) => (2, p),
+            };
+            w.u8(state);
+            w.f32(x);
+            w.f32(y);
+        }
+        Ok(w.finish())
+    }
+
+    /// Reads a broadcast; every defect is an error, never a panic.
+    pub fn decode(bytes: &[u8]) -> Result<Self, DecodeError> {
+        let mut r = open(bytes, KIND_BROADCAST)?;
+        let step = r.u32()?;
+        let n = r.count("uavs", MAX_UAVS)?;
+        let mut uavs = Vec::new();
+        for _ in 0..n {
+            let heard_step = r.u32()?;
+            let live = r.flag("uav.live")?;
+            let position = r.vec3("uav.position")?;
+            let velocity = r.vec3("uav.velocity")?;
+            let _ = uavs.push(UavRecord {
+                heard_step,
+                live,
+                position,
+                velocity,
+            });
+        }
+        let num_targets = r.count("targets", MAX_TARGETS)? as u8;
+        let targets_destroyed = check_mask(r.u32()?, num_targets as usize, "targets_destroyed")?;
+        let m = r.count("mines", MAX_MINES)?;
+        let mut mines = Vec::new();
+        for _ in 0..m {
+            let state = r.u8()?;
+            let p = [r.f32("mine.position")?, r.f32("mine.position")?];
+            let known = match state {
+                0 => KnownMine::Unknown,
+                1 => KnownMine::Found(p),
+                2 => KnownMine::Destroyed(p),
+                _ => {
+                    return Err(DecodeError::BadValue {
+                        field: "mine.state",
+                    });
+                }
+            };
+            let _ = mines.push(known);
+        }
+        close(r)?;
+        Ok(Self {
+            step,
+            uavs,
+            num_targets,
+            targets_destroyed,
+            mines,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report() -> Report {
+        let mut mines = Vec::new();
+        let _ = mines.push(MineSighting {
+            index: 3,
+            position: [12.5, -40.0],
+            destroyed: false,
+        });
+        Report {
+            uav: 2,
+            step: 17,
+            live: true,
+            position: Vec3::new(1.0, 2.0, 3.0),
+            velocity: Vec3::new(-9.0, 0.5, 0.0),
+            mines,
+            targets_destroyed: EntitySet::from_bits(0b101),
+        }
+    }
+
+    #[test]
+    fn report_round_trip_and_layout() {
+        let r = report();
+        let mut buf = [0u8; MAX_REPORT_LEN];
+        let n = r.encode(&mut buf).unwrap();
+        assert_eq!(n, r.encoded_len());
+        assert_eq!(&buf[..4], &[b'G', b'L', 1, 1]);
+        assert_eq!(buf[4], 2); // uav
+        assert_eq!(&buf[5..9], &17u32.to_le_bytes());
+        assert_eq!(Report::decode(&buf[..n]), Ok(r));
+    }
+
+    #[test]
+    fn precise_errors() {
+        let r = report();
+        let mut buf = [0u8; MAX_REPORT_LEN];
+        let n = r.encode(&mut buf).unwrap();
+        let bytes = &mut buf[..n];
+        assert!(matches!(
+            Report::decode(&bytes[..3]),
+            Err(DecodeError::Truncated { .. })
+        ));
+        assert_eq!(
+            Broadcast::decode(bytes),
+            Err(DecodeError::WrongKind { found: 1 })
+        );
+        let mut v2 = [0u8; MAX_REPORT_LEN];
+        v2[..n].copy_from_slice(bytes);
+        v2[3] = 2;
+        assert_eq!(
+            Report::decode(&v2[..n]),
+            Err(DecodeError::UnsupportedVersion { found: 2 })
+        );
+        bytes[10] ^= 0x40;
+        assert!(matches!(
+            Report::decode(bytes),
+            Err(DecodeError::Checksum { .. })
+        ));
+        let mut small = [0u8; 8];
+        assert_eq!(
+            r.encode(&mut small),
+            Err(EncodeError {
+                needed: n,
+                capacity: 8
+            })
+        );
+    }
+}

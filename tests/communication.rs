@@ -1,0 +1,300 @@
+//! D-GLIDE communication: the broadcast schedule, local views against the
+//! global state, lossy links, and the wire encoding.
+
+use glide::kernel::comm::{
+    Broadcast, DecodeError, Fleet, KnownMine, LossyLink, MineSighting, PerfectLink, Report,
+    UavRecord, local_obs_dim,
+    wire::{MAX_BROADCAST_LEN, MAX_REPORT_LEN},
+};
+use glide::kernel::{EntitySet, Layout, MineStatus, Scenario, Vec3, World, global_obs_dim};
+use proptest::prelude::*;
+
+/// Deterministic pseudo-random actions in [-1, 1).
+fn actions(step: u32, seed: u64, n: usize) -> Vec<f32> {
+    (0..3 * n)
+        .map(|i| {
+            let mut z = seed ^ ((step as u64) << 20) ^ i as u64;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            (z >> 40) as f32 / 8_388_608.0 - 1.0
+        })
+        .collect()
+}
+
+#[test]
+fn a_mine_found_by_uav_0_at_step_t_reaches_uav_1_at_t_plus_1() {
+    let mut s = Scenario::reference().with_counts(4, 1, 1);
+    s.broadcast_period_steps = 100;
+    let layout = Layout::from_points(&[[-45.0, 45.0]], &[[0.0, 0.0]]).unwrap();
+    let mut world = World::new(s, &layout).unwrap();
+    let mut fleet = Fleet::perfect(&world);
+    // UAV 0 20 m from the mine, the others far away.
+    world
+        .place_uav(0, Vec3::new(20.0, 0.0, -20.0), Vec3::ZERO)
+        .unwrap();
+    let hold = [0.0f32; 12];
+    let out = world.step(&hold).unwrap();
+    assert_eq!(out.events.mines_found.bits(), 1);
+    let c = fleet.after_step(&world, &out.events);
+    assert!(!c.broadcast);
+    let t = world.steps();
+    assert!(matches!(fleet.view(0).mines()[0], KnownMine::Found(_)));
+    assert_eq!(fleet.view(1).mines()[0], KnownMine::Unknown);
+    assert_eq!(fleet.base().mines()[0], KnownMine::Found([0.0, 0.0]));
+
+    let out = world.step(&hold).unwrap();
+    let c = fleet.after_step(&world, &out.events);
+    assert_eq!(world.steps(), t + 1);
+    assert!(c.broadcast, "the step after mine news broadcasts");
+    for i in 1..4 {
+        assert_eq!(fleet.view(i).mines()[0], KnownMine::Found([0.0, 0.0]));
+        assert_eq!(fleet.view(i).broadcast_age(), 0);
+    }
+    // No news, no broadcast.
+    let out = world.step(&hold).unwrap();
+    assert!(!fleet.after_step(&world, &out.events).broadcast);
+    assert_eq!(fleet.view(1).broadcast_age(), 1);
+}
+
+#[test]
+fn teammates_are_exactly_as_of_the_last_periodic_broadcast() {
+    const K: u32 = 5;
+    let mut s = Scenario::paper().with_counts(4, 0, 4);
+    s.broadcast_period_steps = K;
+    let mut world = World::seeded(s, 3).unwrap();
+    let mut fleet = Fleet::perfect(&world);
+    let mut history = vec![world.uavs().to_vec()];
+    for _ in 0..40 {
+        let out = world.step(&actions(world.steps(), 11, 4)).unwrap();
+        let comms = fleet.after_step(&world, &out.events);
+        let t = world.steps();
+        history.push(world.uavs().to_vec());
+        assert_eq!(comms.broadcast, t.is_multiple_of(K), "step {t}");
+        let b = t - t % K;
+        for i in 0..4 {
+            let view = fleet.view(i);
+            assert_eq!(view.broadcast_age(), t - b);
+            assert_eq!(*view.own(), world.uavs()[i], "own state is exact");
+            for j in (0..4).filter(|&j| j != i) {
+                let then = history[b as usize][j];
+                let heard = view.teammates()[j];
+                assert_eq!(
+                    heard.position, then.position,
+                    "step {t}, view {i}, teammate {j}"
+                );
+                assert_eq!(heard.velocity, then.velocity);
+                assert_eq!(heard.heard_step, b);
+            }
+        }
+        if world.is_done() {
+            break;
+        }
+    }
+}
+
+#[test]
+fn with_k_1_and_perfect_links_local_views_equal_the_global_state() {
+    let mut checked_deaths = 0;
+    let mut checked_mines = 0;
+    for seed in 0..12 {
+        let mut s = Scenario::paper();
+        s.broadcast_period_steps = 1;
+        let mut world = World::seeded(s, seed).unwrap();
+        let mut fleet = Fleet::perfect(&world);
+        let (n, m, t) = (4, 4, 4);
+        let mut global = vec![0.0f32; global_obs_dim(n, m, t)];
+        let mut local = vec![0.0f32; local_obs_dim(n, m, t)];
+        while !world.is_done() {
+            let out = world.step(&actions(world.steps(), seed, n)).unwrap();
+            fleet.after_step(&world, &out.events);
+            world.write_global_observation(&mut global).unwrap();
+            let (g_targets, rest) = global.split_at(3 * t);
+            let (g_mines, g_uavs) = rest.split_at(3 * m);
+            for i in 0..n {
+                fleet.write_local_observation(i, &mut local).unwrap();
+                assert_eq!(&local[..7], &g_uavs[7 * i..7 * i + 7], "own state");
+                assert_eq!(&local[7..7 + 3 * t], g_targets, "targets");
+                assert_eq!(&local[7 + 3 * t..7 + 3 * t + 3 * m], g_mines, "mines");
+                let mates = &local[7 + 3 * t + 3 * m..local.len() - 1];
+                let others: Vec<f32> = (0..n)
+                    .filter(|&j| j != i)
+                    .flat_map(|j| g_uavs[7 * j..7 * j + 7].to_vec())
+                    .collect();
+                assert_eq!(mates, &others[..], "teammates");
+                assert_eq!(local[local.len() - 1], 0.0, "age");
+            }
+            checked_deaths += out.events.uavs_destroyed.len();
+            checked_mines += out.events.mines_found.len();
+        }
+        assert!(world.mines().iter().all(|mine| {
+            let known = fleet.base().mines()[world.mines().iter().position(|x| x == mine).unwrap()];
+            (mine.status == MineStatus::Hidden) == (known == KnownMine::Unknown)
+        }));
+    }
+    assert!(
+        checked_deaths > 0 && checked_mines > 0,
+        "the episodes must exercise deaths and discoveries"
+    );
+}
+
+#[test]
+fn lossy_links_reproduce_with_the_same_seed() {
+    let run = |seed: u64| {
+        let mut s = Scenario::paper();
+        s.broadcast_period_steps = 2;
+        let mut world = World::seeded(s, 5).unwrap();
+        let up = LossyLink::new(PerfectLink, 0.3, 1, seed).unwrap();
+        let down = LossyLink::new(PerfectLink, 0.3, 2, seed + 1).unwrap();
+        let mut fleet = Fleet::new(&world, up, down);
+        let mut obs = vec![0.0f32; local_obs_dim(4, 4, 4)];
+        let mut trace = Vec::new();
+        while !world.is_done() {
+            let out = world.step(&actions(world.steps(), 9, 4)).unwrap();
+            fleet.after_step(&world, &out.events);
+            for i in 0..4 {
+                fleet.write_local_observation(i, &mut obs).unwrap();
+                trace.extend(obs.iter().map(|v| v.to_bits()));
+            }
+        }
+        (trace, *fleet.stats())
+    };
+    let (a, sa) = run(1);
+    let (b, sb) = run(1);
+    let (c, sc) = run(2);
+    assert_eq!(a, b);
+    assert_eq!(sa, sb);
+    assert_ne!(a, c);
+    assert!(
+        sa.reports_dropped > 0 && sa.broadcasts_dropped > 0,
+        "{sa:?}"
+    );
+    assert_ne!(sa, sc);
+}
+
+fn sample_broadcast() -> Broadcast {
+    let mut b = Broadcast {
+        step: 42,
+        uavs: Default::default(),
+        num_targets: 4,
+        targets_destroyed: EntitySet::from_bits(0b1010),
+        mines: Default::default(),
+    };
+    for i in 0..4 {
+        b.uavs
+            .push(UavRecord {
+                heard_step: 40 + i,
+                live: i != 2,
+                position: Vec3::new(i as f32, -3.5, 100.25),
+                velocity: Vec3::new(0.0, 90.0, -90.0),
+            })
+            .unwrap();
+    }
+    for m in [
+        KnownMine::Unknown,
+        KnownMine::Found([1.5, -2.0]),
+        KnownMine::Destroyed([400.0, 12.0]),
+    ] {
+        b.mines.push(m).unwrap();
+    }
+    b
+}
+
+#[test]
+fn broadcast_round_trip_and_errors() {
+    let b = sample_broadcast();
+    let mut buf = [0u8; MAX_BROADCAST_LEN];
+    let n = b.encode(&mut buf).unwrap();
+    assert_eq!(n, 4 + 11 + 4 * 29 + 3 * 9 + 4);
+    assert_eq!(Broadcast::decode(&buf[..n]), Ok(b));
+    assert!(matches!(
+        Broadcast::decode(&buf[..n - 1]),
+        Err(DecodeError::Truncated { .. })
+    ));
+    let mut long = buf[..n].to_vec();
+    long.push(0);
+    assert_eq!(
+        Broadcast::decode(&long),
+        Err(DecodeError::TrailingBytes { extra: 1 })
+    );
+    let mut bad = buf[..n].to_vec();
+    bad[0] = b'X';
+    assert_eq!(Broadcast::decode(&bad), Err(DecodeError::BadMagic));
+}
+
+fn vec3() -> impl Strategy<Value = Vec3> {
+    (-1e4f32..1e4, -1e4f32..1e4, -1e4f32..1e4).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+}
+
+prop_compose! {
+    fn report()(
+        uav in 0u8..32,
+        step in any::<u32>(),
+        live in any::<bool>(),
+        position in vec3(),
+        velocity in vec3(),
+        targets in any::<u32>(),
+        sightings in prop::collection::vec((0u8..32, -1e4f32..1e4, -1e4f32..1e4, any::<bool>()), 0..=32),
+    ) -> Report {
+        let mut mines = heapless::Vec::new();
+        for (index, x, y, destroyed) in sightings {
+            mines.push(MineSighting { index, position: [x, y], destroyed }).unwrap();
+        }
+        Report { uav, step, live, position, velocity, mines, targets_destroyed: EntitySet::from_bits(targets) }
+    }
+}
+
+proptest! {
+    #[test]
+    fn reports_round_trip(r in report()) {
+        let mut buf = [0u8; MAX_REPORT_LEN];
+        let n = r.encode(&mut buf).unwrap();
+        prop_assert_eq!(Report::decode(&buf[..n]), Ok(r));
+    }
+
+    #[test]
+    fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..1400), kind in 1u8..=2) {
+        let _ = Report::decode(&bytes);
+        let _ = Broadcast::decode(&bytes);
+        // Past the header too: a valid header followed by garbage.
+        let mut framed = vec![b'G', b'L', kind, 1];
+        framed.extend_from_slice(&bytes);
+        prop_assert!(Report::decode(&framed).is_err() || kind == 1);
+        prop_assert!(Broadcast::decode(&framed).is_err() || kind == 2);
+    }
+
+    #[test]
+    fn mutated_messages_are_refused_or_equal(
+        r in report(),
+        flips in prop::collection::vec((any::<prop::sample::Index>(), 1u8..=255), 1..4),
+        cut in any::<prop::sample::Index>(),
+        truncate in any::<bool>(),
+    ) {
+        let mut buf = [0u8; MAX_REPORT_LEN];
+        let n = r.encode(&mut buf).unwrap();
+        let mut bytes = buf[..n].to_vec();
+        for (at, x) in flips {
+            let i = at.index(n);
+            bytes[i] ^= x;
+        }
+        if truncate {
+            bytes.truncate(cut.index(n));
+        }
+        // A corrupted report must never decode to something else.
+        if let Ok(decoded) = Report::decode(&bytes) {
+            prop_assert_eq!(decoded, r);
+        }
+    }
+
+    #[test]
+    fn mutated_broadcasts_never_panic(flips in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 0..6)) {
+        let mut buf = [0u8; MAX_BROADCAST_LEN];
+        let n = sample_broadcast().encode(&mut buf).unwrap();
+        let mut bytes = buf[..n].to_vec();
+        for (at, x) in flips {
+            let i = at.index(n);
+            bytes[i] ^= x;
+        }
+        let _ = Broadcast::decode(&bytes);
+    }
+}

@@ -1,0 +1,28 @@
+//! The scripted baseline beats uniform random play on the paper's 4/4/4 scenario.
+
+use glide_kernel::Scenario;
+use glide_trainer::control::{RandomController, ScriptedController};
+use glide_trainer::eval::{Summary, evaluate};
+
+#[test]
+fn scripted_baseline_beats_random_play_over_100_episodes() {
+    let s = Scenario::paper();
+    let random = Summary::of(&evaluate(s, 100, 1000, &mut RandomController::default()).unwrap());
+    let scripted =
+        Summary::of(&evaluate(s, 100, 1000, &mut ScriptedController::default()).unwrap());
+    println!("policy    targets  mines_triggered  mines_found  live_uavs  length  return");
+    for (name, m) in [("random", random), ("scripted", scripted)] {
+        println!(
+            "{name:<9} {:>7.2}  {:>15.2}  {:>11.2}  {:>9.2}  {:>6.1}  {:>7.1}",
+            m.targets_destroyed,
+            m.mines_destroyed,
+            m.mines_found,
+            m.uavs_live,
+            m.steps,
+            m.episode_return
+        );
+    }
+    assert!(scripted.targets_destroyed > random.targets_destroyed);
+    assert!(scripted.uavs_live > random.uavs_live);
+    assert!(scripted.mines_destroyed < random.mines_destroyed);
+}
