@@ -1,5 +1,38 @@
 //! # glide-policy-runtime
 //!
-//! Loads exported GLIDE actor weights from bytes and runs them without
-//! allocation, on the host (the trainer's rollouts) and on board (Cortex-M).
-#![cfg_attr(not(test), no_std)]
+//! Loads exported GLIDE actors from bytes and runs them without allocation:
+//! on the host for the trainer's rollouts and evaluation, and on board
+//! (Cortex-M) where each UAV runs its own D-GLIDE actor.
+//!
+//! - [`format`]: the versioned little-endian policy file (`docs/policy-format.md`):
+//!   parsing `&[u8] -> Result<Policy, FormatError>` with one error per defect,
+//!   and the encoder the trainer exports with.
+//! - [`Policy`] / [`Actor`]: zero-copy views over the file's bytes; inference
+//!   with scratch on the stack, layers at most [`MAX_WIDTH`] wide.
+//!
+//! What this crate never does: allocate, panic on any input bytes, or let the
+//! compiler choose a summation order. Every dot product is accumulated in index
+//! order, one rounded multiply and one rounded add at a time, so the host and
+//! the microcontroller produce the same bits.
+#![cfg_attr(not(any(test, feature = "std")), no_std)]
+
+pub mod format;
+pub mod isa;
+mod mlp;
+pub mod policy;
+
+pub use format::{
+    Activation, ActorSpec, Architecture, EncodeError, FormatError, LayerSpec, Normalization,
+    ObsLayout, PolicySpec,
+};
+pub use isa::Isa;
+pub use policy::{Actor, InferenceError, Policy};
+
+/// Widest layer (inputs included) a policy may have.
+pub const MAX_WIDTH: usize = 512;
+/// Most hidden layers a policy may have.
+pub const MAX_HIDDEN_LAYERS: usize = 4;
+/// Most actors one policy file may hold (one per UAV).
+pub const MAX_ACTORS: usize = 32;
+/// Observations the batch entry point processes together, sharing each weight load.
+pub const BATCH_TILE: usize = 4;

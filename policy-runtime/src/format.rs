@@ -1,0 +1,701 @@
+//! The policy file: versioned, little-endian, CRC-32-protected.
+//!
+//! ```text
+//! offset  size      field
+//! 0       4         magic "GLPF"
+//! 4       2         format version (1)
+//! 6       1         architecture: 1 joint, 2 per-UAV, 3 shared
+//! 7       1         activation of the hidden layers: 1 ReLU, 2 tanh
+//! 8       2         observation layout id: 1 global state, 2 D-GLIDE local view
+//! 10      2         observation dimension
+//! 12      1         number of UAVs N of the scenario
+//! 13      1         number of actors A in this file
+//! 14      1         number of hidden layers H (1..=4)
+//! 15      1         flags: bit 0 observation normalization present
+//! 16      2 H       hidden layer widths
+//! ..      2         action dimension per actor (3N joint, 3 otherwise)
+//! ..      4         action scale: m/s^2 that a normalized action of 1 means (f32)
+//! ..      A         UAV index of each actor (255 for joint and shared actors)
+//! ..      pad       zero bytes up to a multiple of 4
+//! [normalization: obs_dim f32 mean, obs_dim f32 inverse std, f32 clip (0: none)]
+//! per actor, per layer: weights d_in x d_out f32 (row-major, y = x W + b), bias d_out f32
+//! end-4   4         CRC-32 (IEEE 802.3, zlib's crc32) of every byte before it
+//! ```
+//!
+//! The actor input is the observation, plus for the shared architecture a
+//! one-hot agent id of N values appended after it.
+
+use core::fmt;
+
+use crc::{CRC_32_ISO_HDLC, Crc};
+
+use crate::{MAX_ACTORS, MAX_HIDDEN_LAYERS, MAX_WIDTH};
+
+pub(crate) const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
+/// The magic bytes that start a policy file.
+pub const MAGIC: [u8; 4] = *b"GLPF";
+/// The format version this code writes and reads.
+pub const VERSION: u16 = 1;
+/// The actor index byte of joint and shared actors.
+pub const NO_UAV: u8 = 255;
+
+/// How the actors of a file relate to the UAVs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Architecture {
+    /// C-GLIDE: one actor over the global state, producing every UAV's action (3N).
+    Joint = 1,
+    /// D-GLIDE: one actor per UAV over its local view, producing its action (3).
+    PerUav = 2,
+    /// D-GLIDE: one actor shared by all UAVs, with a one-hot agent id appended to the input.
+    Shared = 3,
+}
+
+/// Non-linearity of the hidden layers (the output layer is linear).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Activation {
+    /// `max(x, 0)`.
+    Relu = 1,
+    /// `tanh(x)` (libm's `tanhf`).
+    Tanh = 2,
+}
+
+/// Which observation an actor reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObsLayout {
+    /// The kernel's global observation (`3T + 3M + 7N`).
+    Global = 1,
+    /// The kernel's D-GLIDE local view (`3T + 3M + 7N + 1`).
+    LocalView = 2,
+}
+
+/// Why bytes are not a policy file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FormatError {
+    /// Fewer bytes than the header or the declared sizes need.
+    Truncated {
+        /// Bytes needed.
+        needed: usize,
+        /// Bytes given.
+        got: usize,
+    },
+    /// More bytes than the declared sizes account for.
+    SizeMismatch {
+        /// Bytes the header declares.
+        declared: usize,
+        /// Bytes given.
+        got: usize,
+    },
+    /// The file does not start with "GLPF".
+    BadMagic,
+    /// A format version this code does not read.
+    UnsupportedVersion {
+        /// Version found.
+        found: u16,
+    },
+    /// Unknown architecture byte.
+    BadArchitecture {
+        /// Byte found.
+        found: u8,
+    },
+    /// Unknown activation byte.
+    BadActivation {
+        /// Byte found.
+        found: u8,
+    },
+    /// Unknown observation layout id.
+    BadObsLayout {
+        /// Id found.
+        found: u16,
+    },
+    /// A field that must be positive is zero, or a count is inconsistent.
+    BadField {
+        /// Which field.
+        field: &'static str,
+    },
+    /// A layer is wider than [`MAX_WIDTH`] (the input counts as layer 0).
+    LayerTooWide {
+        /// Layer index, 0 for the input.
+        layer: usize,
+        /// Its width.
+        width: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// More hidden layers than [`MAX_HIDDEN_LAYERS`] or more actors than [`MAX_ACTORS`].
+    TooMany {
+        /// What.
+        field: &'static str,
+        /// Count found.
+        count: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// A weight, bias or normalization value is NaN or infinite.
+    NonFiniteWeight {
+        /// Byte offset of the value in the file.
+        offset: usize,
+    },
+    /// The CRC-32 does not match the bytes.
+    Checksum {
+        /// CRC stored in the file.
+        stored: u32,
+        /// CRC of the bytes.
+        computed: u32,
+    },
+}
+
+impl fmt::Display for FormatError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::Truncated { needed, got } => {
+                write!(f, "policy file truncated: needs {needed} bytes, has {got}")
+            }
+            Self::SizeMismatch { declared, got } => write!(
+                f,
+                "policy file size mismatch: the header declares {declared} bytes, the file has {got}"
+            ),
+            Self::BadMagic => f.write_str("not a glide policy file (bad magic)"),
+            Self::UnsupportedVersion { found } => write!(
+                f,
+                "policy format version {found} is not supported (this build reads {VERSION})"
+            ),
+            Self::BadArchitecture { found } => write!(f, "unknown architecture {found}"),
+            Self::BadActivation { found } => write!(f, "unknown activation {found}"),
+            Self::BadObsLayout { found } => write!(f, "unknown observation layout {found}"),
+            Self::BadField { field } => write!(f, "invalid header field {field}"),
+            Self::LayerTooWide { layer, width, max } => {
+                write!(
+                    f,
+                    "layer {layer} is {width} wide, more than the runtime's {max}"
+                )
+            }
+            Self::TooMany { field, count, max } => {
+                write!(f, "{count} {field}, more than the runtime's {max}")
+            }
+            Self::NonFiniteWeight { offset } => {
+                write!(f, "non-finite value at byte {offset} of the policy file")
+            }
+            Self::Checksum { stored, computed } => write!(
+                f,
+                "policy file checksum mismatch: stored {stored:#010x}, computed {computed:#010x}"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for FormatError {}
+
+/// The header of a policy file, validated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Header {
+    /// How actors relate to UAVs.
+    pub architecture: Architecture,
+    /// Hidden-layer non-linearity.
+    pub activation: Activation,
+    /// Observation the actors read.
+    pub obs_layout: ObsLayout,
+    /// Its dimension.
+    pub obs_dim: usize,
+    /// UAVs of the scenario.
+    pub num_uavs: usize,
+    /// Actors in the file.
+    pub num_actors: usize,
+    /// Hidden layers.
+    pub num_hidden: usize,
+    /// Their widths.
+    pub hidden: [usize; MAX_HIDDEN_LAYERS],
+    /// Action values per actor.
+    pub action_dim: usize,
+    /// m/s^2 that a normalized action of 1 means.
+    pub action_scale: f32,
+    /// UAV index of each actor ([`NO_UAV`] for joint and shared).
+    pub actor_uav: [u8; MAX_ACTORS],
+    /// Whether observation normalization is stored.
+    pub normalized: bool,
+    /// Byte offset of the normalization block, or of the first actor's weights.
+    pub body_offset: usize,
+}
+
+impl Header {
+    /// Input width of every actor: the observation, plus N for the shared one-hot id.
+    pub fn input_dim(&self) -> usize {
+        self.obs_dim
+            + if self.architecture == Architecture::Shared {
+                self.num_uavs
+            } else {
+                0
+            }
+    }
+
+    /// Width of layer `l`'s input (0: the actor input) for `l` in `0..=num_hidden`.
+    pub fn layer_in(&self, l: usize) -> usize {
+        if l == 0 {
+            self.input_dim()
+        } else {
+            self.hidden[l - 1]
+        }
+    }
+
+    /// Width of layer `l`'s output.
+    pub fn layer_out(&self, l: usize) -> usize {
+        if l == self.num_hidden {
+            self.action_dim
+        } else {
+            self.hidden[l]
+        }
+    }
+
+    /// f32 values of one actor's weights and biases.
+    pub fn actor_values(&self) -> usize {
+        (0..=self.num_hidden)
+            .map(|l| (self.layer_in(l) + 1) * self.layer_out(l))
+            .sum()
+    }
+
+    /// f32 values of the normalization block.
+    pub fn normalization_values(&self) -> usize {
+        if self.normalized {
+            2 * self.obs_dim + 1
+        } else {
+            0
+        }
+    }
+
+    /// Total file length, bytes.
+    pub fn file_len(&self) -> usize {
+        self.body_offset
+            + 4 * (self.normalization_values() + self.num_actors * self.actor_values())
+            + 4
+    }
+}
+
+fn u16_at(b: &[u8], at: usize) -> u16 {
+    u16::from_le_bytes([b[at], b[at + 1]])
+}
+
+/// Parses and checks the header (not the body, the CRC or the values).
+pub fn parse_header(b: &[u8]) -> Result<Header, FormatError> {
+    const FIXED: usize = 16;
+    let truncated = |needed| FormatError::Truncated {
+        needed,
+        got: b.len(),
+    };
+    if b.len() < 4 {
+        return Err(truncated(4));
+    }
+    if b[..4] != MAGIC {
+        return Err(FormatError::BadMagic);
+    }
+    if b.len() < FIXED {
+        return Err(truncated(FIXED));
+    }
+    let version = u16_at(b, 4);
+    if version != VERSION {
+        return Err(FormatError::UnsupportedVersion { found: version });
+    }
+    let architecture = match b[6] {
+        1 => Architecture::Joint,
+        2 => Architecture::PerUav,
+        3 => Architecture::Shared,
+        found => return Err(FormatError::BadArchitecture { found }),
+    };
+    let activation = match b[7] {
+        1 => Activation::Relu,
+        2 => Activation::Tanh,
+        found => return Err(FormatError::BadActivation { found }),
+    };
+    let obs_layout = match u16_at(b, 8) {
+        1 => ObsLayout::Global,
+        2 => ObsLayout::LocalView,
+        found => return Err(FormatError::BadObsLayout { found }),
+    };
+    let obs_dim = u16_at(b, 10) as usize;
+    let num_uavs = b[12] as usize;
+    let num_actors = b[13] as usize;
+    let num_hidden = b[14] as usize;
+    let flags = b[15];
+    if obs_dim == 0 {
+        return Err(FormatError::BadField { field: "obs_dim" });
+    }
+    if num_uavs == 0 {
+        return Err(FormatError::BadField { field: "num_uavs" });
+    }
+    if num_actors == 0 {
+        return Err(FormatError::BadField {
+            field: "num_actors",
+        });
+    }
+    if num_actors > MAX_ACTORS {
+        return Err(FormatError::TooMany {
+            field: "actors",
+            count: num_actors,
+            max: MAX_ACTORS,
+        });
+    }
+    if num_hidden == 0 {
+        return Err(FormatError::BadField {
+            field: "hidden_layers",
+        });
+    }
+    if num_hidden > MAX_HIDDEN_LAYERS {
+        return Err(FormatError::TooMany {
+            field: "hidden layers",
+            count: num_hidden,
+            max: MAX_HIDDEN_LAYERS,
+        });
+    }
+    if flags & !1 != 0 {
+        return Err(FormatError::BadField { field: "flags" });
+    }
+    let mut at = FIXED;
+    let need = |at: usize| {
+        if b.len() < at {
+            Err(truncated(at))
+        } else {
+            Ok(())
+        }
+    };
+    need(at + 2 * num_hidden + 2 + 4 + num_actors)?;
+    let mut hidden = [0; MAX_HIDDEN_LAYERS];
+    for h in hidden.iter_mut().take(num_hidden) {
+        *h = u16_at(b, at) as usize;
+        at += 2;
+        if *h == 0 {
+            return Err(FormatError::BadField {
+                field: "hidden width",
+            });
+        }
+    }
+    let action_dim = u16_at(b, at) as usize;
+    at += 2;
+    let action_scale = f32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]);
+    at += 4;
+    if !(action_scale.is_finite() && action_scale > 0.0) {
+        return Err(FormatError::BadField {
+            field: "action_scale",
+        });
+    }
+    let mut actor_uav = [NO_UAV; MAX_ACTORS];
+    actor_uav[..num_actors].copy_from_slice(&b[at..at + num_actors]);
+    at += num_actors;
+    let body_offset = at.next_multiple_of(4);
+    let header = Header {
+        architecture,
+        activation,
+        obs_layout,
+        obs_dim,
+        num_uavs,
+        num_actors,
+        num_hidden,
+        hidden,
+        action_dim,
+        action_scale,
+        actor_uav,
+        normalized: flags & 1 != 0,
+        body_offset,
+    };
+    check_consistency(&header)?;
+    Ok(header)
+}
+
+fn check_consistency(h: &Header) -> Result<(), FormatError> {
+    let expected_actions = match h.architecture {
+        Architecture::Joint => 3 * h.num_uavs,
+        Architecture::PerUav | Architecture::Shared => 3,
+    };
+    if h.action_dim != expected_actions {
+        return Err(FormatError::BadField {
+            field: "action_dim",
+        });
+    }
+    match h.architecture {
+        Architecture::Joint | Architecture::Shared => {
+            if h.num_actors != 1 || h.actor_uav[0] != NO_UAV {
+                return Err(FormatError::BadField { field: "actors" });
+            }
+        }
+        Architecture::PerUav => {
+            if h.num_actors > h.num_uavs {
+                return Err(FormatError::BadField { field: "actors" });
+            }
+            for a in 0..h.num_actors {
+                let uav = h.actor_uav[a];
+                let duplicate = h.actor_uav[..a].contains(&uav);
+                if uav as usize >= h.num_uavs || duplicate {
+                    return Err(FormatError::BadField {
+                        field: "actor uav index",
+                    });
+                }
+            }
+        }
+    }
+    for l in 0..=h.num_hidden {
+        let width = if l == 0 { h.input_dim() } else { h.layer_in(l) };
+        if width > MAX_WIDTH {
+            return Err(FormatError::LayerTooWide {
+                layer: l,
+                width,
+                max: MAX_WIDTH,
+            });
+        }
+    }
+    if h.action_dim > MAX_WIDTH {
+        return Err(FormatError::LayerTooWide {
+            layer: h.num_hidden + 1,
+            width: h.action_dim,
+            max: MAX_WIDTH,
+        });
+    }
+    Ok(())
+}
+
+/// Parses the whole file: header, exact length, CRC, every value finite.
+pub(crate) fn parse(b: &[u8]) -> Result<Header, FormatError> {
+    let header = parse_header(b)?;
+    let declared = header.file_len();
+    if b.len() < declared {
+        return Err(FormatError::Truncated {
+            needed: declared,
+            got: b.len(),
+        });
+    }
+    if b.len() > declared {
+        return Err(FormatError::SizeMismatch {
+            declared,
+            got: b.len(),
+        });
+    }
+    let (body, crc) = b.split_at(declared - 4);
+    let stored = u32::from_le_bytes([crc[0], crc[1], crc[2], crc[3]]);
+    let computed = CRC32.checksum(body);
+    if stored != computed {
+        return Err(FormatError::Checksum { stored, computed });
+    }
+    for (i, v) in body[header.body_offset..].chunks_exact(4).enumerate() {
+        if !f32::from_le_bytes([v[0], v[1], v[2], v[3]]).is_finite() {
+            return Err(FormatError::NonFiniteWeight {
+                offset: header.body_offset + 4 * i,
+            });
+        }
+    }
+    Ok(header)
+}
+
+/// One dense layer to encode: `y = x W + b`, `W` row-major `[d_in, d_out]`.
+#[derive(Clone, Copy, Debug)]
+pub struct LayerSpec<'a> {
+    /// Weights, `d_in * d_out` values.
+    pub weight: &'a [f32],
+    /// Biases, `d_out` values.
+    pub bias: &'a [f32],
+}
+
+/// One actor to encode: its layers, hidden ones first.
+#[derive(Clone, Copy, Debug)]
+pub struct ActorSpec<'a> {
+    /// UAV index for per-UAV actors; [`NO_UAV`] for joint and shared ones.
+    pub uav: u8,
+    /// `num_hidden + 1` layers.
+    pub layers: &'a [LayerSpec<'a>],
+}
+
+/// Observation normalization: `x = clamp((obs - mean) * inv_std, -clip, clip)`.
+#[derive(Clone, Copy, Debug)]
+pub struct Normalization<'a> {
+    /// Means, `obs_dim` values.
+    pub mean: &'a [f32],
+    /// Inverse standard deviations, `obs_dim` values.
+    pub inv_std: &'a [f32],
+    /// Clip bound, or 0 for none.
+    pub clip: f32,
+}
+
+/// Everything a policy file holds, for [`PolicySpec::encode`].
+#[derive(Clone, Copy, Debug)]
+pub struct PolicySpec<'a> {
+    /// How actors relate to UAVs.
+    pub architecture: Architecture,
+    /// Hidden-layer non-linearity.
+    pub activation: Activation,
+    /// Observation the actors read.
+    pub obs_layout: ObsLayout,
+    /// Its dimension.
+    pub obs_dim: usize,
+    /// UAVs of the scenario.
+    pub num_uavs: usize,
+    /// Hidden layer widths.
+    pub hidden: &'a [usize],
+    /// m/s^2 that a normalized action of 1 means.
+    pub action_scale: f32,
+    /// Optional observation normalization.
+    pub normalization: Option<Normalization<'a>>,
+    /// The actors.
+    pub actors: &'a [ActorSpec<'a>],
+}
+
+/// A spec that cannot be written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EncodeError {
+    /// The output buffer is too small.
+    BufferTooSmall {
+        /// Bytes needed.
+        needed: usize,
+        /// Bytes available.
+        capacity: usize,
+    },
+    /// The spec is inconsistent; the header it would write fails with this error.
+    Invalid(FormatError),
+    /// A slice has the wrong length.
+    WrongLength {
+        /// Which slice.
+        what: &'static str,
+        /// Its expected length.
+        expected: usize,
+        /// Its length.
+        got: usize,
+    },
+}
+
+impl fmt::Display for EncodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::BufferTooSmall { needed, capacity } => {
+                write!(f, "policy needs {needed} bytes, buffer holds {capacity}")
+            }
+            Self::Invalid(e) => write!(f, "invalid policy: {e}"),
+            Self::WrongLength {
+                what,
+                expected,
+                got,
+            } => write!(f, "{what} has {got} values, expected {expected}"),
+        }
+    }
+}
+
+impl core::error::Error for EncodeError {}
+
+impl PolicySpec<'_> {
+    fn header_bytes(&self, out: &mut [u8]) -> Result<usize, EncodeError> {
+        let invalid = |field| EncodeError::Invalid(FormatError::BadField { field });
+        let num_hidden = self.hidden.len();
+        if num_hidden > MAX_HIDDEN_LAYERS {
+            return Err(EncodeError::Invalid(FormatError::TooMany {
+                field: "hidden layers",
+                count: num_hidden,
+                max: MAX_HIDDEN_LAYERS,
+            }));
+        }
+        if self.actors.len() > MAX_ACTORS {
+            return Err(EncodeError::Invalid(FormatError::TooMany {
+                field: "actors",
+                count: self.actors.len(),
+                max: MAX_ACTORS,
+            }));
+        }
+        if self.obs_dim > u16::MAX as usize {
+            return Err(invalid("obs_dim"));
+        }
+        if self.num_uavs > 254 {
+            return Err(invalid("num_uavs"));
+        }
+        let action_dim = match self.architecture {
+            Architecture::Joint => 3 * self.num_uavs,
+            _ => 3,
+        };
+        let mut h = [0u8; 16 + 2 * MAX_HIDDEN_LAYERS + 6 + MAX_ACTORS + 3];
+        h[..4].copy_from_slice(&MAGIC);
+        h[4..6].copy_from_slice(&VERSION.to_le_bytes());
+        h[6] = self.architecture as u8;
+        h[7] = self.activation as u8;
+        h[8..10].copy_from_slice(&(self.obs_layout as u16).to_le_bytes());
+        h[10..12].copy_from_slice(&(self.obs_dim as u16).to_le_bytes());
+        h[12] = self.num_uavs as u8;
+        h[13] = self.actors.len() as u8;
+        h[14] = num_hidden as u8;
+        h[15] = self.normalization.is_some() as u8;
+        let mut at = 16;
+        for &w in self.hidden {
+            if w > u16::MAX as usize {
+                return Err(invalid("hidden width"));
+            }
+            h[at..at + 2].copy_from_slice(&(w as u16).to_le_bytes());
+            at += 2;
+        }
+        h[at..at + 2].copy_from_slice(&(action_dim as u16).to_le_bytes());
+        at += 2;
+        h[at..at + 4].copy_from_slice(&self.action_scale.to_le_bytes());
+        at += 4;
+        for a in self.actors {
+            h[at] = a.uav;
+            at += 1;
+        }
+        let len = at.next_multiple_of(4);
+        let header = parse_header(&h[..len]).map_err(EncodeError::Invalid)?;
+        if out.len() < len {
+            return Err(EncodeError::BufferTooSmall {
+                needed: header.file_len(),
+                capacity: out.len(),
+            });
+        }
+        out[..len].copy_from_slice(&h[..len]);
+        Ok(len)
+    }
+
+    /// Bytes the encoded file takes.
+    pub fn encoded_len(&self) -> Result<usize, EncodeError> {
+        let mut scratch = [0u8; 16 + 2 * MAX_HIDDEN_LAYERS + 6 + MAX_ACTORS + 3];
+        let len = self.header_bytes(&mut scratch)?;
+        Ok(parse_header(&scratch[..len])
+            .map_err(EncodeError::Invalid)?
+            .file_len())
+    }
+
+    /// Writes the policy file into `out`; returns the bytes written.
+    pub fn encode(&self, out: &mut [u8]) -> Result<usize, EncodeError> {
+        let total = self.encoded_len()?;
+        if out.len() < total {
+            return Err(EncodeError::BufferTooSmall {
+                needed: total,
+                capacity: out.len(),
+            });
+        }
+        let mut at = self.header_bytes(out)?;
+        let header = parse_header(&out[..at]).map_err(EncodeError::Invalid)?;
+        let mut put = |values: &[f32], what: &'static str, expected: usize| {
+            if values.len() != expected {
+                return Err(EncodeError::WrongLength {
+                    what,
+                    expected,
+                    got: values.len(),
+                });
+            }
+            for v in values {
+                out[at..at + 4].copy_from_slice(&v.to_le_bytes());
+                at += 4;
+            }
+            Ok(())
+        };
+        if let Some(n) = &self.normalization {
+            put(n.mean, "normalization mean", self.obs_dim)?;
+            put(n.inv_std, "normalization inverse std", self.obs_dim)?;
+            put(&[n.clip], "normalization clip", 1)?;
+        }
+        for actor in self.actors {
+            if actor.layers.len() != header.num_hidden + 1 {
+                return Err(EncodeError::WrongLength {
+                    what: "actor layers",
+                    expected: header.num_hidden + 1,
+                    got: actor.layers.len(),
+                });
+            }
+            for (l, layer) in actor.layers.iter().enumerate() {
+                let (d_in, d_out) = (header.layer_in(l), header.layer_out(l));
+                put(layer.weight, "layer weight", d_in * d_out)?;
+                put(layer.bias, "layer bias", d_out)?;
+            }
+        }
+        let crc = CRC32.checksum(&out[..at]);
+        out[at..at + 4].copy_from_slice(&crc.to_le_bytes());
+        Ok(at + 4)
+    }
+}

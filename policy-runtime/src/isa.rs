@@ -1,0 +1,120 @@
+//! Instruction sets the forward pass can run on.
+//!
+//! The kernels are written once, as plain Rust with a fixed summation order;
+//! on x86_64 with the `std` feature they are also compiled for AVX2 and
+//! AVX-512 and chosen at run time. Vector width changes how many outputs are
+//! computed at once, never the sequence of rounded operations of any output
+//! (there is no fused multiply-add), so every instruction set gives the same
+//! bits as [`Isa::Portable`], which is what runs on a microcontroller.
+//!
+//! This module holds the crate's only `unsafe`: calling a function compiled
+//! for an instruction set after checking that the CPU has it.
+#![allow(unsafe_code)]
+
+use crate::policy::Actor;
+
+/// An instruction set for the forward pass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// The baseline of the target (SSE2 on x86_64, scalar FPU on Cortex-M4F).
+    Portable,
+    /// x86_64 AVX2 (256-bit vectors).
+    Avx2,
+    /// x86_64 AVX-512F (512-bit vectors).
+    Avx512,
+}
+
+impl Isa {
+    /// The widest instruction set this CPU offers (cached by std after the first call).
+    pub fn detect() -> Self {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Self::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Self::Avx2;
+            }
+        }
+        Self::Portable
+    }
+
+    /// Whether this CPU can run `self`.
+    pub fn available(self) -> bool {
+        match self {
+            Self::Portable => true,
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Self::Avx2 => std::is_x86_feature_detected!("avx2"),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Self::Avx512 => std::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
+            _ => false,
+        }
+    }
+}
+
+/// One forward pass of `actor` (inputs already checked) on `isa`, or on the
+/// portable baseline where the CPU lacks it.
+#[inline(always)]
+pub(crate) fn forward(isa: Isa, actor: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    {
+        if isa == Isa::Avx512 && isa.available() {
+            // SAFETY: the CPU supports AVX-512F, checked just above.
+            return unsafe { x86::forward_avx512(actor, obs, out) };
+        }
+        if isa == Isa::Avx2 && isa.available() {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { x86::forward_avx2(actor, obs, out) };
+        }
+    }
+    let _ = isa;
+    actor.forward::<32>(obs, out);
+}
+
+/// Forward passes of a batch (inputs already checked) on `isa`.
+#[inline(always)]
+pub(crate) fn forward_batch(isa: Isa, actor: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    {
+        if isa == Isa::Avx512 && isa.available() {
+            // SAFETY: the CPU supports AVX-512F, checked just above.
+            return unsafe { x86::forward_batch_avx512(actor, obs, out) };
+        }
+        if isa == Isa::Avx2 && isa.available() {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { x86::forward_batch_avx2(actor, obs, out) };
+        }
+    }
+    let _ = isa;
+    actor.forward_batch::<32, 8>(obs, out);
+}
+
+/// The same kernels, compiled with wider vectors: the `#[inline(always)]`
+/// bodies are inlined here and vectorized for the enabled instruction set.
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+mod x86 {
+    use crate::policy::Actor;
+
+    // Block sizes: 8 vector accumulators for one input, 4 x 2 for a tile.
+
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn forward_avx512(a: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
+        a.forward::<128>(obs, out)
+    }
+
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn forward_batch_avx512(a: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
+        a.forward_batch::<128, 32>(obs, out)
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn forward_avx2(a: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
+        a.forward::<64>(obs, out)
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn forward_batch_avx2(a: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
+        a.forward_batch::<64, 16>(obs, out)
+    }
+}

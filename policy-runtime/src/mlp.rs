@@ -1,0 +1,149 @@
+//! Dense layers over little-endian weight bytes, with a fixed summation order.
+//!
+//! Each output starts at its bias and adds `x[i] * W[i][j]` for i = 0, 1, ...
+//! in turn, one rounded multiply and one rounded add each: the loops run over
+//! outputs (contiguous weights), never re-associating a sum. Vectorizing
+//! across outputs, as compilers do, leaves every output's sequence unchanged.
+
+use crate::BATCH_TILE;
+use crate::format::Activation;
+
+#[inline(always)]
+fn le(b: &[u8]) -> f32 {
+    f32::from_le_bytes([b[0], b[1], b[2], b[3]])
+}
+
+/// Outputs `y[j0..j0 + B]` of one input, their accumulators held in
+/// registers while the inputs stream past.
+#[inline(always)]
+fn block<const B: usize>(x: &[f32], w: &[u8], bias: &[u8], y: &mut [f32], j0: usize) {
+    let d_out = y.len();
+    let mut acc = [0.0f32; B];
+    for (a, b) in acc
+        .iter_mut()
+        .zip(bias[4 * j0..4 * (j0 + B)].chunks_exact(4))
+    {
+        *a = le(b);
+    }
+    for (i, &xi) in x.iter().enumerate() {
+        let at = 4 * (i * d_out + j0);
+        for (a, wj) in acc.iter_mut().zip(w[at..at + 4 * B].chunks_exact(4)) {
+            *a += xi * le(wj);
+        }
+    }
+    y[j0..j0 + B].copy_from_slice(&acc);
+}
+
+/// Outputs `y[t][j0..j0 + B]` of a tile of inputs, sharing each weight load.
+#[inline(always)]
+fn tile_block<const W: usize, const B: usize>(
+    x: &[[f32; W]; BATCH_TILE],
+    d_in: usize,
+    w: &[u8],
+    bias: &[u8],
+    y: &mut [[f32; W]; BATCH_TILE],
+    d_out: usize,
+    j0: usize,
+) {
+    let mut acc = [[0.0f32; B]; BATCH_TILE];
+    for row in acc.iter_mut() {
+        for (a, b) in row
+            .iter_mut()
+            .zip(bias[4 * j0..4 * (j0 + B)].chunks_exact(4))
+        {
+            *a = le(b);
+        }
+    }
+    for i in 0..d_in {
+        let at = 4 * (i * d_out + j0);
+        let mut wv = [0.0f32; B];
+        for (v, wj) in wv.iter_mut().zip(w[at..at + 4 * B].chunks_exact(4)) {
+            *v = le(wj);
+        }
+        for (acc_t, x_t) in acc.iter_mut().zip(x.iter()) {
+            let xi = x_t[i];
+            for (a, v) in acc_t.iter_mut().zip(wv.iter()) {
+                *a += xi * v;
+            }
+        }
+    }
+    for (y_t, acc_t) in y.iter_mut().zip(acc.iter()) {
+        y_t[j0..j0 + B].copy_from_slice(acc_t);
+    }
+}
+
+/// Calls `$run!(B)` for output blocks of `$first`, then of 64, 32, 16, 8, 4
+/// (each at most once, and only below `$first`), then 1, advancing `$j0`.
+macro_rules! blocks {
+    ($d_out:expr, $first:ident, $j0:ident, $run:ident) => {{
+        while $j0 + $first <= $d_out {
+            $run!($first);
+            $j0 += $first;
+        }
+        blocks!(@tail $d_out, $first, $j0, $run, 64, 32, 16, 8, 4);
+        while $j0 < $d_out {
+            $run!(1);
+            $j0 += 1;
+        }
+    }};
+    (@tail $d_out:expr, $first:ident, $j0:ident, $run:ident, $($size:literal),*) => {
+        $(
+            if $size < $first && $j0 + $size <= $d_out {
+                $run!($size);
+                $j0 += $size;
+            }
+        )*
+    };
+}
+
+/// `y = bias + x W` for one input; `w` holds `x.len() * y.len()` values
+/// row-major. `BLOCK` outputs are accumulated together: enough independent
+/// sums to hide the add latency, few enough to stay in registers.
+#[inline(always)]
+pub(crate) fn dense<const BLOCK: usize>(x: &[f32], w: &[u8], bias: &[u8], y: &mut [f32]) {
+    let d_out = y.len();
+    let mut j0 = 0;
+    macro_rules! run {
+        ($b:tt) => {
+            block::<$b>(x, w, bias, y, j0)
+        };
+    }
+    blocks!(d_out, BLOCK, j0, run);
+}
+
+/// [`dense`] for a tile of [`BATCH_TILE`] inputs sharing each weight load;
+/// `x[t][..d_in]` in, `y[t][..d_out]` out. Same bits as [`dense`] per input.
+#[inline(always)]
+pub(crate) fn dense_tile<const W: usize, const BLOCK: usize>(
+    x: &[[f32; W]; BATCH_TILE],
+    d_in: usize,
+    w: &[u8],
+    bias: &[u8],
+    y: &mut [[f32; W]; BATCH_TILE],
+    d_out: usize,
+) {
+    let mut j0 = 0;
+    macro_rules! run {
+        ($b:tt) => {
+            tile_block::<W, $b>(x, d_in, w, bias, y, d_out, j0)
+        };
+    }
+    blocks!(d_out, BLOCK, j0, run);
+}
+
+/// Applies the hidden-layer non-linearity in place.
+pub(crate) fn activate(v: &mut [f32], activation: Activation) {
+    match activation {
+        // `x > 0 ? x : 0` maps -0 and NaN to +0 on every target, unlike `max`.
+        Activation::Relu => {
+            for x in v {
+                *x = if *x > 0.0 { *x } else { 0.0 };
+            }
+        }
+        Activation::Tanh => {
+            for x in v {
+                *x = libm::tanhf(*x);
+            }
+        }
+    }
+}

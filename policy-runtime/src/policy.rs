@@ -1,0 +1,424 @@
+//! Zero-copy views over a validated policy file, and inference.
+
+use core::fmt;
+
+use crate::format::{self, Architecture, FormatError, Header, NO_UAV, ObsLayout};
+use crate::isa::{self, Isa};
+use crate::mlp;
+use crate::{BATCH_TILE, MAX_WIDTH};
+
+/// Why an actor refuses to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InferenceError {
+    /// The observation is of another kind than the policy reads.
+    WrongObsLayout {
+        /// What the policy reads.
+        expected: ObsLayout,
+        /// What was given.
+        got: ObsLayout,
+    },
+    /// The observation (or batch) has the wrong length.
+    WrongObsLength {
+        /// Length needed (a multiple of the dimension for batches).
+        expected: usize,
+        /// Length given.
+        got: usize,
+    },
+    /// The output slice has the wrong length.
+    WrongOutputLength {
+        /// Length needed.
+        expected: usize,
+        /// Length given.
+        got: usize,
+    },
+    /// An observation value is NaN or infinite.
+    NonFiniteObservation {
+        /// Its index in the slice.
+        index: usize,
+    },
+    /// The file holds no actor for this UAV.
+    NoActorForUav {
+        /// UAV index asked for.
+        uav: usize,
+    },
+}
+
+impl fmt::Display for InferenceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::WrongObsLayout { expected, got } => write!(
+                f,
+                "the policy reads {expected:?} observations, got a {got:?} observation"
+            ),
+            Self::WrongObsLength { expected, got } => {
+                write!(f, "observation length {got}, the policy needs {expected}")
+            }
+            Self::WrongOutputLength { expected, got } => {
+                write!(f, "output length {got}, the policy writes {expected}")
+            }
+            Self::NonFiniteObservation { index } => {
+                write!(f, "observation value {index} is not finite")
+            }
+            Self::NoActorForUav { uav } => {
+                write!(f, "the policy file holds no actor for UAV {uav}")
+            }
+        }
+    }
+}
+
+impl core::error::Error for InferenceError {}
+
+/// A validated policy file, borrowing its bytes.
+#[derive(Clone, Copy, Debug)]
+pub struct Policy<'a> {
+    bytes: &'a [u8],
+    header: Header,
+}
+
+impl<'a> Policy<'a> {
+    /// Validates `bytes`: header, exact length, CRC-32, every value finite.
+    pub fn parse(bytes: &'a [u8]) -> Result<Self, FormatError> {
+        let header = format::parse(bytes)?;
+        let policy = Self { bytes, header };
+        if policy.header.normalized {
+            let clip = policy.normalization_value(2 * policy.header.obs_dim);
+            if clip < 0.0 {
+                return Err(FormatError::BadField {
+                    field: "normalization clip",
+                });
+            }
+        }
+        Ok(policy)
+    }
+
+    fn normalization_value(&self, i: usize) -> f32 {
+        let at = self.header.body_offset + 4 * i;
+        let b = &self.bytes[at..at + 4];
+        f32::from_le_bytes([b[0], b[1], b[2], b[3]])
+    }
+
+    /// The parsed header.
+    pub fn header(&self) -> &Header {
+        &self.header
+    }
+
+    /// How the actors relate to the UAVs.
+    pub fn architecture(&self) -> Architecture {
+        self.header.architecture
+    }
+
+    /// The observation the actors read.
+    pub fn obs_layout(&self) -> ObsLayout {
+        self.header.obs_layout
+    }
+
+    /// Its dimension.
+    pub fn obs_dim(&self) -> usize {
+        self.header.obs_dim
+    }
+
+    /// Action values one actor writes (3N joint, 3 otherwise).
+    pub fn action_dim(&self) -> usize {
+        self.header.action_dim
+    }
+
+    /// Actors in the file.
+    pub fn num_actors(&self) -> usize {
+        self.header.num_actors
+    }
+
+    /// Actor `index` of the file (`index < num_actors`).
+    pub fn actor(&self, index: usize) -> Option<Actor<'a>> {
+        if index >= self.header.num_actors {
+            return None;
+        }
+        let h = &self.header;
+        let norm_len = 4 * h.normalization_values();
+        let actor_len = 4 * h.actor_values();
+        let start = h.body_offset + norm_len + index * actor_len;
+        let agent = match h.architecture {
+            Architecture::Shared => Some(0),
+            _ => None,
+        };
+        Some(Actor {
+            header: *h,
+            normalization: &self.bytes[h.body_offset..h.body_offset + norm_len],
+            weights: &self.bytes[start..start + actor_len],
+            agent,
+        })
+    }
+
+    /// The actor that flies UAV `uav`: its own for per-UAV files, the shared
+    /// one with `uav`'s agent id, or the joint actor (which acts for every UAV).
+    pub fn actor_for_uav(&self, uav: usize) -> Result<Actor<'a>, InferenceError> {
+        let h = &self.header;
+        if uav >= h.num_uavs {
+            return Err(InferenceError::NoActorForUav { uav });
+        }
+        match h.architecture {
+            Architecture::Joint => self.actor(0).ok_or(InferenceError::NoActorForUav { uav }),
+            Architecture::Shared => {
+                let mut a = self.actor(0).ok_or(InferenceError::NoActorForUav { uav })?;
+                a.agent = Some(uav);
+                Ok(a)
+            }
+            Architecture::PerUav => (0..h.num_actors)
+                .find(|&i| h.actor_uav[i] as usize == uav && h.actor_uav[i] != NO_UAV)
+                .and_then(|i| self.actor(i))
+                .ok_or(InferenceError::NoActorForUav { uav }),
+        }
+    }
+}
+
+/// One actor network, ready to run.
+#[derive(Clone, Copy, Debug)]
+pub struct Actor<'a> {
+    header: Header,
+    normalization: &'a [u8],
+    weights: &'a [u8],
+    /// For shared actors: the agent id of the one-hot input.
+    agent: Option<usize>,
+}
+
+fn le(b: &[u8], i: usize) -> f32 {
+    f32::from_le_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]])
+}
+
+impl Actor<'_> {
+    /// Observation dimension it reads.
+    pub fn obs_dim(&self) -> usize {
+        self.header.obs_dim
+    }
+
+    /// Action values it writes.
+    pub fn action_dim(&self) -> usize {
+        self.header.action_dim
+    }
+
+    /// Multiply-adds of one forward pass (FLOPs are twice this).
+    pub fn multiply_adds(&self) -> usize {
+        let h = &self.header;
+        (0..=h.num_hidden)
+            .map(|l| h.layer_in(l) * h.layer_out(l))
+            .sum()
+    }
+
+    fn check(
+        &self,
+        layout: ObsLayout,
+        obs: &[f32],
+        out: &[f32],
+        batch: Option<usize>,
+    ) -> Result<(), InferenceError> {
+        let h = &self.header;
+        if layout != h.obs_layout {
+            return Err(InferenceError::WrongObsLayout {
+                expected: h.obs_layout,
+                got: layout,
+            });
+        }
+        let n = batch.unwrap_or(1);
+        if obs.len() != n * h.obs_dim || (batch.is_none() && obs.len() != h.obs_dim) {
+            return Err(InferenceError::WrongObsLength {
+                expected: n * h.obs_dim,
+                got: obs.len(),
+            });
+        }
+        if out.len() != n * h.action_dim {
+            return Err(InferenceError::WrongOutputLength {
+                expected: n * h.action_dim,
+                got: out.len(),
+            });
+        }
+        if let Some(index) = obs.iter().position(|v| !v.is_finite()) {
+            return Err(InferenceError::NonFiniteObservation { index });
+        }
+        Ok(())
+    }
+
+    /// Writes the actor input for `obs` into `x`: normalized observation, then
+    /// the one-hot agent id for shared actors.
+    #[inline(always)]
+    fn input(&self, obs: &[f32], x: &mut [f32]) {
+        let d = self.header.obs_dim;
+        if self.normalization.is_empty() {
+            x[..d].copy_from_slice(obs);
+        } else {
+            let clip = le(self.normalization, 2 * d);
+            for (i, (xi, &o)) in x[..d].iter_mut().zip(obs).enumerate() {
+                let v = (o - le(self.normalization, i)) * le(self.normalization, d + i);
+                // clip is finite and not negative: checked by `Policy::parse`.
+                *xi = if clip > 0.0 { v.clamp(-clip, clip) } else { v };
+            }
+        }
+        if let Some(agent) = self.agent {
+            for (k, xi) in x[d..d + self.header.num_uavs].iter_mut().enumerate() {
+                *xi = if k == agent { 1.0 } else { 0.0 };
+            }
+        }
+    }
+
+    /// Byte ranges of layer `l`'s weights and bias within the actor block.
+    #[inline(always)]
+    fn layer(&self, l: usize) -> (&[u8], &[u8]) {
+        let h = &self.header;
+        let mut at = 0;
+        for k in 0..l {
+            at += 4 * (h.layer_in(k) + 1) * h.layer_out(k);
+        }
+        let (d_in, d_out) = (h.layer_in(l), h.layer_out(l));
+        let w = &self.weights[at..at + 4 * d_in * d_out];
+        let b = &self.weights[at + 4 * d_in * d_out..at + 4 * (d_in + 1) * d_out];
+        (w, b)
+    }
+
+    /// The Gaussian means for one observation of kind `layout`, on the best
+    /// instruction set of this machine ([`Isa::detect`]).
+    pub fn mean(
+        &self,
+        layout: ObsLayout,
+        obs: &[f32],
+        out: &mut [f32],
+    ) -> Result<(), InferenceError> {
+        self.mean_on(Isa::detect(), layout, obs, out)
+    }
+
+    /// [`Actor::mean`] on a chosen instruction set (same bits on every one;
+    /// an unavailable one falls back to [`Isa::Portable`]).
+    pub fn mean_on(
+        &self,
+        isa: Isa,
+        layout: ObsLayout,
+        obs: &[f32],
+        out: &mut [f32],
+    ) -> Result<(), InferenceError> {
+        self.check(layout, obs, out, None)?;
+        isa::forward(isa, self, obs, out);
+        Ok(())
+    }
+
+    /// One forward pass, inputs checked, `BLOCK` outputs accumulated at once.
+    #[inline(always)]
+    pub(crate) fn forward<const BLOCK: usize>(&self, obs: &[f32], out: &mut [f32]) {
+        let h = &self.header;
+        let mut a = [0.0f32; MAX_WIDTH];
+        let mut b = [0.0f32; MAX_WIDTH];
+        self.input(obs, &mut a);
+        let mut width = h.input_dim();
+        for l in 0..=h.num_hidden {
+            let (w, bias) = self.layer(l);
+            let d_out = h.layer_out(l);
+            mlp::dense::<BLOCK>(&a[..width], w, bias, &mut b[..d_out]);
+            if l < h.num_hidden {
+                mlp::activate(&mut b[..d_out], h.activation);
+            }
+            core::mem::swap(&mut a, &mut b);
+            width = d_out;
+        }
+        out.copy_from_slice(&a[..width]);
+    }
+
+    /// The deterministic action for one observation: the mean clipped to [-1, 1].
+    pub fn act(
+        &self,
+        layout: ObsLayout,
+        obs: &[f32],
+        out: &mut [f32],
+    ) -> Result<(), InferenceError> {
+        self.mean(layout, obs, out)?;
+        clip_unit(out);
+        Ok(())
+    }
+
+    /// Means for a batch of observations laid end to end (`obs.len()` a
+    /// multiple of the dimension), in tiles of [`BATCH_TILE`] sharing each
+    /// weight load. Bit-identical to [`Actor::mean`] on each observation.
+    pub fn mean_batch(
+        &self,
+        layout: ObsLayout,
+        obs: &[f32],
+        out: &mut [f32],
+    ) -> Result<(), InferenceError> {
+        self.mean_batch_on(Isa::detect(), layout, obs, out)
+    }
+
+    /// [`Actor::mean_batch`] on a chosen instruction set.
+    pub fn mean_batch_on(
+        &self,
+        isa: Isa,
+        layout: ObsLayout,
+        obs: &[f32],
+        out: &mut [f32],
+    ) -> Result<(), InferenceError> {
+        let h = &self.header;
+        let batch = obs.len() / h.obs_dim;
+        self.check(layout, obs, out, Some(batch))?;
+        isa::forward_batch(isa, self, obs, out);
+        Ok(())
+    }
+
+    /// Forward passes of a batch, inputs checked: full tiles share weight
+    /// loads, the rest run one by one.
+    #[inline(always)]
+    pub(crate) fn forward_batch<const BLOCK: usize, const TILE_BLOCK: usize>(
+        &self,
+        obs: &[f32],
+        out: &mut [f32],
+    ) {
+        let h = &self.header;
+        let d = h.obs_dim;
+        let full = obs.len() / d / BATCH_TILE * BATCH_TILE;
+        let (tiled, rest) = obs.split_at(full * d);
+        let (tiled_out, rest_out) = out.split_at_mut(full * h.action_dim);
+        for (o, y) in rest
+            .chunks_exact(d)
+            .zip(rest_out.chunks_exact_mut(h.action_dim))
+        {
+            self.forward::<BLOCK>(o, y);
+        }
+        let mut a = [[0.0f32; MAX_WIDTH]; BATCH_TILE];
+        let mut b = [[0.0f32; MAX_WIDTH]; BATCH_TILE];
+        for (obs_tile, out_tile) in tiled
+            .chunks_exact(BATCH_TILE * d)
+            .zip(tiled_out.chunks_exact_mut(BATCH_TILE * h.action_dim))
+        {
+            for (t, o) in obs_tile.chunks_exact(d).enumerate() {
+                self.input(o, &mut a[t]);
+            }
+            let mut width = h.input_dim();
+            for l in 0..=h.num_hidden {
+                let (w, bias) = self.layer(l);
+                let d_out = h.layer_out(l);
+                mlp::dense_tile::<MAX_WIDTH, TILE_BLOCK>(&a, width, w, bias, &mut b, d_out);
+                if l < h.num_hidden {
+                    for row in b.iter_mut() {
+                        mlp::activate(&mut row[..d_out], h.activation);
+                    }
+                }
+                core::mem::swap(&mut a, &mut b);
+                width = d_out;
+            }
+            for (t, o) in out_tile.chunks_exact_mut(h.action_dim).enumerate() {
+                o.copy_from_slice(&a[t][..width]);
+            }
+        }
+    }
+
+    /// Deterministic actions for a batch: [`Actor::mean_batch`] clipped to [-1, 1].
+    pub fn act_batch(
+        &self,
+        layout: ObsLayout,
+        obs: &[f32],
+        out: &mut [f32],
+    ) -> Result<(), InferenceError> {
+        self.mean_batch(layout, obs, out)?;
+        clip_unit(out);
+        Ok(())
+    }
+}
+
+fn clip_unit(v: &mut [f32]) {
+    for x in v {
+        *x = x.clamp(-1.0, 1.0);
+    }
+}
