@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The whole glide test suite: formatting, lints, every test in release mode
-# (the reference replay, determinism, properties, unit tests), and the
-# no_std crates built for the Cortex-M4F target. Installs what it needs.
+# (the reference replay, determinism, properties, communication, the policy
+# runtime, the onboard test in QEMU, unit tests), and the no_std crates built
+# for the Cortex-M4F target. Installs what it needs (the rustup target,
+# Debian's qemu-system-arm).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -18,11 +20,27 @@ if ! rustup target list --installed | grep -qx "$TARGET"; then
     rustup target add "$TARGET"
 fi
 
+step "checking qemu-system-arm (the onboard test runs its firmware in it)"
+if ! command -v qemu-system-arm >/dev/null; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        echo "installing qemu-system-arm from Debian (apt-get install qemu-system-arm)"
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends qemu-system-arm
+    else
+        echo "error: qemu-system-arm is missing; install it (Debian: sudo apt-get install qemu-system-arm)" >&2
+        exit 1
+    fi
+fi
+qemu-system-arm --version | head -n 1
+
 step "cargo fmt --check"
 cargo fmt --all --check
+(cd tests/onboard && cargo fmt --check)
+(cd fuzz && cargo fmt --check)
 
 step "cargo clippy (warnings are errors)"
 cargo clippy --workspace --all-targets --release -- -D warnings
+(cd tests/onboard && GLIDE_ONBOARD_POLICY=/dev/null cargo clippy --release -- -D warnings)
 
 step "cargo test --workspace --release"
 cargo test --workspace --release

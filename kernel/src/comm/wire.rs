@@ -484,6 +484,12 @@ impl Broadcast {
             let state = r.u8()?;
             let p = [r.f32("mine.position")?, r.f32("mine.position")?];
             let known = match state {
+                // Canonical: an unknown mine carries no position.
+                0 if p[0].to_bits() != 0 || p[1].to_bits() != 0 => {
+                    return Err(DecodeError::BadValue {
+                        field: "mine.position",
+                    });
+                }
                 0 => KnownMine::Unknown,
                 1 => KnownMine::Found(p),
                 2 => KnownMine::Destroyed(p),

@@ -1,0 +1,204 @@
+//! The onboard test: the same D-GLIDE episode on the host and on an emulated
+//! Cortex-M4F must give identical bits.
+//!
+//! It writes a D-GLIDE policy file (one 256-256 ReLU actor per UAV, seeded
+//! weights), builds the firmware of `tests/onboard/` for
+//! `thumbv7em-none-eabihf` with that file embedded, runs it in
+//! `qemu-system-arm -machine mps2-an386 -cpu cortex-m4` with semihosting, and
+//! compares its output, line by line, with the same episode run here
+//! (`tests/onboard/src/episode.rs` is compiled into both). It also prints the
+//! firmware's footprint and instructions per inference.
+//!
+//! Needs `rustup target add thumbv7em-none-eabihf` and `qemu-system-arm`
+//! (Debian: `apt-get install qemu-system-arm`); `./scripts/test.sh` installs both.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use glide::kernel::comm::local_obs_dim;
+use glide::runtime::{
+    Activation, ActorSpec, Architecture, LayerSpec, ObsLayout, Policy, PolicySpec,
+};
+
+#[path = "onboard/src/episode.rs"]
+mod episode;
+
+const QEMU_TIMEOUT: Duration = Duration::from_secs(300);
+
+fn splitmix(state: &mut u64) -> f32 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    (z >> 40) as f32 / 8_388_608.0 - 1.0
+}
+
+/// A D-GLIDE policy file: one actor per UAV over its local view, seeded
+/// uniform weights scaled by sqrt(3 / fan_in) (unit variance per layer).
+fn dglide_policy() -> Vec<u8> {
+    let s = episode::scenario();
+    let obs_dim = local_obs_dim(s.num_uavs, s.num_mines, s.num_targets);
+    let dims = [obs_dim, 256, 256, 3];
+    let mut state = 42;
+    let weights: Vec<Vec<(Vec<f32>, Vec<f32>)>> = (0..s.num_uavs)
+        .map(|_| {
+            dims.windows(2)
+                .map(|w| {
+                    let scale = (3.0 / w[0] as f32).sqrt();
+                    (
+                        (0..w[0] * w[1])
+                            .map(|_| splitmix(&mut state) * scale)
+                            .collect(),
+                        (0..w[1]).map(|_| splitmix(&mut state) * 0.05).collect(),
+                    )
+                })
+                .collect()
+        })
+        .collect();
+    let layers: Vec<Vec<LayerSpec>> = weights
+        .iter()
+        .map(|a| {
+            a.iter()
+                .map(|(w, b)| LayerSpec { weight: w, bias: b })
+                .collect()
+        })
+        .collect();
+    let actors: Vec<ActorSpec> = layers
+        .iter()
+        .enumerate()
+        .map(|(i, l)| ActorSpec {
+            uav: i as u8,
+            layers: l,
+        })
+        .collect();
+    let spec = PolicySpec {
+        architecture: Architecture::PerUav,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::LocalView,
+        obs_dim,
+        num_uavs: s.num_uavs,
+        hidden: &[256, 256],
+        action_scale: s.max_accel_mps2,
+        normalization: None,
+        actors: &actors,
+    };
+    let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
+    spec.encode(&mut bytes).unwrap();
+    bytes
+}
+
+fn require(tool: &str, args: &[&str], help: &str) {
+    let ok = Command::new(tool)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(ok, "`{tool}` is not available: {help}");
+}
+
+fn build_firmware(policy: &Path) -> PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/onboard");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(cargo)
+        .current_dir(&dir)
+        .args(["build", "--release", "--quiet"])
+        .env("GLIDE_ONBOARD_POLICY", policy)
+        // The host build's settings must not leak into the firmware build.
+        .env_remove("RUSTFLAGS")
+        .env_remove("CARGO_ENCODED_RUSTFLAGS")
+        .env_remove("CARGO_BUILD_TARGET")
+        .env_remove("CARGO_TARGET_DIR")
+        .status()
+        .expect("cargo runs");
+    assert!(status.success(), "the firmware build failed");
+    dir.join("target/thumbv7em-none-eabihf/release/glide-onboard")
+}
+
+fn run_qemu(elf: &Path) -> String {
+    let mut child = Command::new("qemu-system-arm")
+        .args([
+            "-machine",
+            "mps2-an386",
+            "-cpu",
+            "cortex-m4",
+            "-nographic",
+            "-monitor",
+            "none",
+        ])
+        .args([
+            "-serial",
+            "none",
+            "-semihosting-config",
+            "enable=on,target=native",
+        ])
+        .args(["-icount", "shift=0", "-kernel"])
+        .arg(elf)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("qemu-system-arm starts");
+    let start = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("qemu is waitable") {
+            break status;
+        }
+        if start.elapsed() > QEMU_TIMEOUT {
+            let _ = child.kill();
+            panic!("the firmware did not finish within {QEMU_TIMEOUT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut out = String::new();
+    child
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut out)
+        .unwrap();
+    println!(
+        "firmware ran for {:.1} s of host time",
+        start.elapsed().as_secs_f64()
+    );
+    assert!(status.success(), "the firmware failed ({status}):\n{out}");
+    out
+}
+
+#[test]
+fn host_and_cortex_m4f_fly_the_same_episode() {
+    require(
+        "qemu-system-arm",
+        &["--version"],
+        "install it (Debian: apt-get install qemu-system-arm) or run ./scripts/test.sh",
+    );
+    let policy = dglide_policy();
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("onboard-policy.glpf");
+    std::fs::write(&path, &policy).unwrap();
+
+    let mut host = String::new();
+    episode::run(&Policy::parse(&policy).unwrap(), &mut host).unwrap();
+    print!("host:\n{host}");
+
+    let elf = build_firmware(&path);
+    let firmware = run_qemu(&elf);
+    print!("firmware:\n{firmware}");
+
+    let episode_lines: Vec<&str> = firmware
+        .lines()
+        .filter(|l| !l.starts_with("footprint") && !l.starts_with("inference"))
+        .collect();
+    let host_lines: Vec<&str> = host.lines().collect();
+    assert!(
+        host_lines.iter().any(|l| l.starts_with("trajectory")),
+        "{host}"
+    );
+    assert!(!host_lines.iter().any(|l| l.starts_with("error")), "{host}");
+    assert_eq!(episode_lines, host_lines, "host and firmware disagree");
+    assert!(
+        firmware.lines().any(|l| l.starts_with("footprint")),
+        "no footprint report"
+    );
+}

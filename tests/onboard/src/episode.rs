@@ -1,0 +1,86 @@
+//! The D-GLIDE episode the firmware runs, shared word for word with the host
+//! test (`tests/onboard.rs` includes this file): the paper's 4/4/4 scenario,
+//! a fixed layout seed, every UAV flying its own actor on its own local view.
+//! Both sides print the same lines; the host test requires them identical.
+
+use core::fmt::{self, Write};
+
+use glide_kernel::comm::{Fleet, local_obs_dim};
+use glide_kernel::{Fnv1a, MAX_UAVS, Scenario, World};
+use glide_policy_runtime::{Actor, ObsLayout, Policy};
+
+/// Layout seed of the episode.
+pub const LAYOUT_SEED: u64 = 20_261_213;
+
+/// Steps whose joint action is printed, bit for bit.
+pub const REPORTED_STEPS: [u32; 10] = [1, 2, 3, 5, 10, 50, 100, 150, 200, 300];
+
+/// The episode's scenario: the paper's defaults (4 UAVs, 4 mines, 4 targets,
+/// a broadcast every 4 steps).
+pub fn scenario() -> Scenario {
+    Scenario::paper()
+}
+
+/// Largest local observation the firmware's buffer holds.
+const MAX_OBS: usize = 512;
+
+/// Runs the episode, writing one line per reported step and a summary to `out`.
+pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> {
+    let s = scenario();
+    let mut world = match World::seeded(s, LAYOUT_SEED) {
+        Ok(w) => w,
+        Err(e) => return writeln!(out, "error {e}"),
+    };
+    let mut fleet = Fleet::perfect(&world);
+    let n = world.uavs().len();
+    let dim = local_obs_dim(n, world.mines().len(), world.targets().len());
+    let mut actors: [Option<Actor<'_>>; MAX_UAVS] = [None; MAX_UAVS];
+    for (i, a) in actors.iter_mut().enumerate().take(n) {
+        match policy.actor_for_uav(i) {
+            Ok(actor) => *a = Some(actor),
+            Err(e) => return writeln!(out, "error {e}"),
+        }
+    }
+    let mut obs = [0.0f32; MAX_OBS];
+    let mut actions = [0.0f32; 3 * MAX_UAVS];
+    let mut trajectory = Fnv1a::new();
+    world.hash_state(&mut trajectory);
+    while !world.is_done() {
+        for (i, actor) in actors.iter().enumerate().take(n) {
+            let Some(actor) = actor else { continue };
+            let o = &mut obs[..dim];
+            if let Err(e) = fleet.write_local_observation(i, o) {
+                return writeln!(out, "error {e}");
+            }
+            if let Err(e) = actor.act(ObsLayout::LocalView, o, &mut actions[3 * i..3 * i + 3]) {
+                return writeln!(out, "error {e}");
+            }
+        }
+        let outcome = match world.step(&actions[..3 * n]) {
+            Ok(o) => o,
+            Err(e) => return writeln!(out, "error {e}"),
+        };
+        fleet.after_step(&world, &outcome.events);
+        world.hash_state(&mut trajectory);
+        trajectory.write_f32(outcome.reward);
+        if REPORTED_STEPS.contains(&world.steps()) {
+            write!(out, "step {:3} actions", world.steps())?;
+            for a in &actions[..3 * n] {
+                write!(out, " {:08x}", a.to_bits())?;
+            }
+            writeln!(out)?;
+        }
+    }
+    let st = world.stats();
+    writeln!(
+        out,
+        "episode steps {} targets {} mines_found {} mines_triggered {} live {} return {:08x}",
+        st.steps,
+        st.targets_destroyed,
+        st.mines_found,
+        st.mines_destroyed,
+        st.uavs_live,
+        st.episode_return.to_bits()
+    )?;
+    writeln!(out, "trajectory {:016x}", trajectory.finish())
+}
