@@ -61,3 +61,79 @@ impl Controller for ScriptedController {
         }
     }
 }
+
+/// An exported policy flying every UAV through the runtime: the joint actor on
+/// the global state, or each UAV's actor on its own local view.
+pub struct PolicyController<'a> {
+    policy: glide_policy_runtime::Policy<'a>,
+    obs: Vec<f32>,
+}
+
+impl<'a> PolicyController<'a> {
+    /// A controller for a parsed policy file.
+    pub fn new(policy: glide_policy_runtime::Policy<'a>) -> Self {
+        Self {
+            policy,
+            obs: Vec::new(),
+        }
+    }
+
+    /// Checks that the policy fits `world`'s observation and UAVs.
+    pub fn check(&self, world: &World) -> Result<(), String> {
+        use glide_policy_runtime::ObsLayout;
+        let h = self.policy.header();
+        let s = world.scenario();
+        let expected = match h.obs_layout {
+            ObsLayout::Global => world.global_obs_dim(),
+            ObsLayout::LocalView => {
+                glide_kernel::comm::local_obs_dim(s.num_uavs, s.num_mines, s.num_targets)
+            }
+        };
+        if h.num_uavs != s.num_uavs || h.obs_dim != expected {
+            return Err(format!(
+                "the policy was made for {} UAVs and {:?} observations of {} values; this scenario has {} UAVs and needs {}",
+                h.num_uavs, h.obs_layout, h.obs_dim, s.num_uavs, expected
+            ));
+        }
+        for i in 0..s.num_uavs {
+            self.policy.actor_for_uav(i).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+}
+
+impl Controller for PolicyController<'_> {
+    fn reset(&mut self, _world: &World, _episode_seed: u64) {}
+
+    fn act(&mut self, world: &World, fleet: &Fleet, actions: &mut [f32]) {
+        use glide_policy_runtime::{Architecture, ObsLayout};
+        let n = world.uavs().len();
+        if self.policy.architecture() == Architecture::Joint {
+            self.obs.resize(world.global_obs_dim(), 0.0);
+            let ok = world.write_global_observation(&mut self.obs).is_ok()
+                && self
+                    .policy
+                    .actor_for_uav(0)
+                    .and_then(|a| a.act(ObsLayout::Global, &self.obs, actions))
+                    .is_ok();
+            if !ok {
+                actions.fill(0.0);
+            }
+            return;
+        }
+        for i in 0..n {
+            let view = fleet.view(i);
+            self.obs.resize(view.obs_dim(), 0.0);
+            let a = &mut actions[3 * i..3 * i + 3];
+            let ok = view.write_observation(&mut self.obs).is_ok()
+                && self
+                    .policy
+                    .actor_for_uav(i)
+                    .and_then(|actor| actor.act(ObsLayout::LocalView, &self.obs, a))
+                    .is_ok();
+            if !ok {
+                a.fill(0.0);
+            }
+        }
+    }
+}

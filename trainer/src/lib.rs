@@ -1,7 +1,18 @@
 //! # glide-trainer
 //!
-//! The std side of GLIDE: episode runners and evaluation, and the `glide`
-//! command line. (PPO training on burn arrives with the trainer issue.)
+//! The std side of GLIDE: PPO training of C-GLIDE and D-GLIDE on burn,
+//! vectorized rollouts through the policy runtime, checkpoints, export,
+//! evaluation, and the `glide` command line.
 
+pub mod checkpoint;
+pub mod config;
 pub mod control;
 pub mod eval;
+pub mod export;
+pub mod model;
+pub mod nets;
+pub mod ppo;
+pub mod rng;
+pub mod rollout;
+pub mod run;
+pub mod train;

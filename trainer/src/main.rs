@@ -1,8 +1,17 @@
 //! `glide`: the GLIDE command line.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Instant;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
+use glide_policy_runtime::Policy;
+use glide_trainer::checkpoint::Checkpoint;
+use glide_trainer::config::{Algorithm, FidelityChoice, Preset, TrainConfig};
+use glide_trainer::control::{Controller, PolicyController, RandomController, ScriptedController};
+use glide_trainer::eval::{Summary, evaluate};
+use glide_trainer::run::{self, RunDir, TrainOptions};
+use glide_trainer::train::Trainer;
 
 mod simulate;
 
@@ -19,12 +28,332 @@ struct Cli {
 enum Command {
     /// Simulate one episode and print what happened (the default command).
     Simulate(simulate::Args),
+    /// Train C-GLIDE or D-GLIDE with PPO.
+    Train(TrainArgs),
+    /// Write a run's policy file(s) from its checkpoint.
+    Export(ExportArgs),
+    /// Evaluate a policy file, random play or the scripted baseline.
+    Eval(EvalArgs),
+    /// Measure training throughput (rollout and update) without writing a run.
+    BenchTrain(BenchArgs),
+}
+
+/// Overrides of the configuration file.
+#[derive(Args, Clone, Debug, Default)]
+struct Overrides {
+    /// Algorithm.
+    #[arg(long, value_enum)]
+    algorithm: Option<Algorithm>,
+    /// D-GLIDE: one shared actor with an agent id instead of one per UAV.
+    #[arg(long)]
+    shared_actor: bool,
+    /// Total environment steps.
+    #[arg(long)]
+    total_steps: Option<u64>,
+    /// Seed of weights, layouts, noise and minibatches.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Rollout threads (0: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Scenario preset.
+    #[arg(long, value_enum)]
+    preset: Option<Preset>,
+    /// UAVs.
+    #[arg(long)]
+    uavs: Option<usize>,
+    /// Mines.
+    #[arg(long)]
+    mines: Option<usize>,
+    /// Targets.
+    #[arg(long)]
+    targets: Option<usize>,
+    /// Simulator fidelity.
+    #[arg(long, value_enum)]
+    fidelity: Option<FidelityChoice>,
+}
+
+impl Overrides {
+    fn apply(&self, c: &mut TrainConfig) {
+        if let Some(a) = self.algorithm {
+            c.algorithm = a;
+        }
+        c.shared_actor |= self.shared_actor;
+        if let Some(v) = self.total_steps {
+            c.total_steps = v;
+        }
+        if let Some(v) = self.seed {
+            c.seed = v;
+        }
+        if let Some(v) = self.threads {
+            c.threads = v;
+        }
+        if let Some(v) = self.preset {
+            c.scenario.preset = v;
+        }
+        c.scenario.uavs = self.uavs.or(c.scenario.uavs);
+        c.scenario.mines = self.mines.or(c.scenario.mines);
+        c.scenario.targets = self.targets.or(c.scenario.targets);
+        if let Some(v) = self.fidelity {
+            c.scenario.fidelity = v;
+        }
+    }
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    /// A TOML configuration (see docs/training.md); flags override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Run name (default: the configuration's).
+    #[arg(long)]
+    name: Option<String>,
+    /// Directory that holds the runs.
+    #[arg(long, default_value = "runs")]
+    runs_dir: PathBuf,
+    /// Continue the run from its last checkpoint.
+    #[arg(long)]
+    resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    #[command(flatten)]
+    overrides: Overrides,
+}
+
+#[derive(Args)]
+struct ExportArgs {
+    /// The run directory (runs/<name>).
+    run: PathBuf,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// A policy file, `random` or `scripted`.
+    #[arg(long)]
+    policy: String,
+    /// Take the scenario from this run's config.toml (default: the flags below).
+    #[arg(long)]
+    run: Option<PathBuf>,
+    /// Episodes.
+    #[arg(long, default_value_t = 100)]
+    episodes: u32,
+    /// Layout seed of the first episode (then +1 each).
+    #[arg(long, default_value_t = 1_000_000)]
+    seed: u64,
+    /// Write the metrics here as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    #[command(flatten)]
+    overrides: Overrides,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Updates to time (after one warm-up update).
+    #[arg(long, default_value_t = 3)]
+    updates: u64,
+    #[command(flatten)]
+    overrides: Overrides,
+}
+
+fn load_config(path: Option<&PathBuf>) -> Result<TrainConfig, String> {
+    match path {
+        None => Ok(TrainConfig::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+            TrainConfig::from_toml(&text).map_err(|e| format!("{}: {e}", p.display()))
+        }
+    }
+}
+
+fn cmd_train(a: TrainArgs) -> Result<(), String> {
+    let mut cfg = if a.resume && a.config.is_none() {
+        let name = a
+            .name
+            .clone()
+            .unwrap_or_else(|| TrainConfig::default().name);
+        let path = RunDir::new(&a.runs_dir, &name).config();
+        load_config(Some(&path))?
+    } else {
+        load_config(a.config.as_ref())?
+    };
+    if let Some(n) = a.name {
+        cfg.name = n;
+    }
+    a.overrides.apply(&mut cfg);
+    cfg.validate()
+        .map_err(|e| format!("invalid configuration: {e}"))?;
+    let run = RunDir::new(&a.runs_dir, &cfg.name);
+    println!(
+        "glide train: {:?}{} on {:?} {}/{}/{} (UAVs/mines/targets), {} steps -> {}",
+        cfg.algorithm,
+        if cfg.shared_actor {
+            " (shared actor)"
+        } else {
+            ""
+        },
+        cfg.scenario.preset,
+        cfg.scenario.scenario().num_uavs,
+        cfg.scenario.scenario().num_mines,
+        cfg.scenario.scenario().num_targets,
+        cfg.total_steps,
+        run.dir.display()
+    );
+    let start = Instant::now();
+    let rows = run::train(
+        cfg,
+        &a.runs_dir,
+        TrainOptions {
+            resume: a.resume,
+            progress: !a.quiet,
+            max_updates: None,
+        },
+    )?;
+    if let Some(last) = rows.last() {
+        println!(
+            "done: {} updates, {} env steps in {:.0} s; metrics in {}",
+            last.update,
+            last.env_steps,
+            start.elapsed().as_secs_f64(),
+            run.metrics().display()
+        );
+    }
+    println!("policy: {}", run.policy().display());
+    Ok(())
+}
+
+fn cmd_export(a: ExportArgs) -> Result<(), String> {
+    let ckpt = Checkpoint::load(&a.run.join("checkpoint.bin"))?;
+    let cfg = TrainConfig::from_toml(&ckpt.config_toml)?;
+    let trainer = Trainer::resume(cfg, ckpt)?;
+    let run = RunDir { dir: a.run.clone() };
+    for p in run::export(&trainer, &run)? {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn print_summary(name: &str, m: &Summary) {
+    println!(
+        "{name:<10} {:>8.2} {:>9.2} {:>9.2} {:>8.2} {:>9.1} {:>9.1}",
+        m.targets_destroyed,
+        m.mines_destroyed,
+        m.mines_found,
+        m.uavs_live,
+        m.task_time_s,
+        m.episode_return
+    );
+}
+
+fn cmd_eval(a: EvalArgs) -> Result<(), String> {
+    let mut cfg = match &a.run {
+        Some(dir) => load_config(Some(&dir.join("config.toml")))?,
+        None => TrainConfig::default(),
+    };
+    a.overrides.apply(&mut cfg);
+    let scenario = cfg.scenario.scenario();
+    scenario
+        .validate()
+        .map_err(|e| format!("invalid scenario: {e}"))?;
+    let bytes;
+    let mut controller: Box<dyn Controller + '_> = match a.policy.as_str() {
+        "random" => Box::new(RandomController::default()),
+        "scripted" => Box::new(ScriptedController::default()),
+        path => {
+            bytes = std::fs::read(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+            let policy = Policy::parse(&bytes).map_err(|e| format!("{path}: {e}"))?;
+            let c = PolicyController::new(policy);
+            let world = glide_kernel::World::seeded(scenario, a.seed).map_err(|e| e.to_string())?;
+            c.check(&world)?;
+            Box::new(c)
+        }
+    };
+    let episodes =
+        evaluate(scenario, a.episodes, a.seed, controller.as_mut()).map_err(|e| e.to_string())?;
+    let m = Summary::of(&episodes);
+    println!(
+        "{} episodes, layouts seeded {}..{}",
+        a.episodes,
+        a.seed,
+        a.seed + a.episodes as u64
+    );
+    println!("policy      targets     mines     mines     live      task    return");
+    println!("          destroyed triggered discovered  UAVs   time (s)");
+    print_summary(&a.policy, &m);
+    if let Some(path) = a.json {
+        let json = serde_json::json!({
+            "policy": a.policy,
+            "episodes": m.episodes,
+            "seed": a.seed,
+            "targets_destroyed": m.targets_destroyed,
+            "mines_destroyed": m.mines_destroyed,
+            "mines_discovered": m.mines_found,
+            "live_uavs": m.uavs_live,
+            "task_time_s": m.task_time_s,
+            "episode_length": m.steps,
+            "return": m.episode_return,
+        });
+        std::fs::write(
+            &path,
+            serde_json::to_string_pretty(&json).expect("json") + "\n",
+        )
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn cmd_bench(a: BenchArgs) -> Result<(), String> {
+    let mut cfg = TrainConfig::default();
+    a.overrides.apply(&mut cfg);
+    cfg.total_steps = u64::MAX / 2;
+    let mut t = Trainer::new(cfg.clone())?;
+    let warm = t.update()?;
+    println!(
+        "{:?} on {}/{}/{}: warm-up update {:.2} s",
+        cfg.algorithm,
+        cfg.scenario.scenario().num_uavs,
+        cfg.scenario.scenario().num_mines,
+        cfg.scenario.scenario().num_targets,
+        warm.rollout_s + warm.update_s
+    );
+    let (mut rollout, mut update) = (0.0, 0.0);
+    for _ in 0..a.updates {
+        let r = t.update()?;
+        rollout += r.rollout_s;
+        update += r.update_s;
+    }
+    let n = a.updates as f64;
+    let steps = cfg.ppo.batch_size() as f64;
+    let (actor, critic) = t.layout().multiply_adds_per_sample();
+    // Forward + backward ~ 3 forward passes, 2 FLOPs per multiply-add, per sample and epoch,
+    // plus the rollout-wide evaluation pass.
+    let flops = 2.0 * (actor + critic) as f64 * steps * (3.0 * cfg.ppo.update_epochs as f64 + 1.0);
+    println!(
+        "per update of {steps} steps: rollout {:.3} s ({:.0} steps/s), update {:.3} s, total {:.3} s",
+        rollout / n,
+        steps / (rollout / n),
+        update / n,
+        (rollout + update) / n
+    );
+    println!(
+        "training throughput {:.0} env steps/s; update {:.1} GFLOP/s",
+        steps / ((rollout + update) / n),
+        flops / (update / n) / 1e9
+    );
+    Ok(())
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Simulate(args)) => simulate::run(&args),
+        Some(Command::Train(args)) => cmd_train(args),
+        Some(Command::Export(args)) => cmd_export(args),
+        Some(Command::Eval(args)) => cmd_eval(args),
+        Some(Command::BenchTrain(args)) => cmd_bench(args),
         None => simulate::run(&simulate::Args::default()),
     };
     match result {

@@ -1,0 +1,376 @@
+//! The run configuration: one TOML file, every hyper-parameter documented
+//! beside its default (CleanRL style). Defaults are the paper's Table 4 and
+//! the reference code's PPO settings.
+
+use std::fmt;
+
+use glide_kernel::{Fidelity, Scenario};
+use serde::{Deserialize, Serialize};
+
+/// Which GLIDE variant to train.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Algorithm {
+    /// C-GLIDE: one actor over the global state producing every UAV's action.
+    Cglide,
+    /// D-GLIDE: one actor per UAV over its local view; a centralized critic.
+    Dglide,
+}
+
+/// Scenario preset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The paper's Table 3 in metres (4 UAVs, 4 mines, 4 targets).
+    Paper,
+    /// The reference code's units (4 UAVs, 4 mines, 8 targets).
+    Reference,
+}
+
+/// Simulator fidelity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum FidelityChoice {
+    /// The reference simulator, quirks included.
+    Reference,
+    /// The model the paper describes.
+    Corrected,
+}
+
+/// The scenario to train on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScenarioConfig {
+    /// Preset the counts below modify.
+    pub preset: Preset,
+    /// UAVs (default: the preset's).
+    pub uavs: Option<usize>,
+    /// Mines (default: the preset's).
+    pub mines: Option<usize>,
+    /// Targets (default: the preset's).
+    pub targets: Option<usize>,
+    /// Simulator fidelity.
+    pub fidelity: FidelityChoice,
+    /// D-GLIDE broadcast period K in steps (default: the preset's, 4).
+    pub broadcast_period_steps: Option<u32>,
+    /// Step limit of an episode (default: the preset's, 300).
+    pub max_steps: Option<u32>,
+}
+
+impl Default for ScenarioConfig {
+    fn default() -> Self {
+        Self {
+            preset: Preset::Paper,
+            uavs: None,
+            mines: None,
+            targets: None,
+            fidelity: FidelityChoice::Reference,
+            broadcast_period_steps: None,
+            max_steps: None,
+        }
+    }
+}
+
+impl ScenarioConfig {
+    /// The kernel scenario (not yet validated).
+    pub fn scenario(&self) -> Scenario {
+        let mut s = match self.preset {
+            Preset::Paper => Scenario::paper(),
+            Preset::Reference => Scenario::reference(),
+        };
+        s.num_uavs = self.uavs.unwrap_or(s.num_uavs);
+        s.num_mines = self.mines.unwrap_or(s.num_mines);
+        s.num_targets = self.targets.unwrap_or(s.num_targets);
+        s.broadcast_period_steps = self
+            .broadcast_period_steps
+            .unwrap_or(s.broadcast_period_steps);
+        s.max_steps = self.max_steps.unwrap_or(s.max_steps);
+        s.fidelity = match self.fidelity {
+            FidelityChoice::Reference => Fidelity::REFERENCE,
+            FidelityChoice::Corrected => Fidelity::CORRECTED,
+        };
+        s
+    }
+}
+
+/// PPO hyper-parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoConfig {
+    /// Parallel environments (Table 4's buffer of 3072 = 6 x 512).
+    pub num_envs: usize,
+    /// Steps per environment per rollout.
+    pub num_steps: usize,
+    /// Samples per gradient step (Table 4: 768, so 4 minibatches).
+    pub minibatch_size: usize,
+    /// Passes over each rollout (Table 4: 10).
+    pub update_epochs: usize,
+    /// Adam learning rate (Table 4: 2.5e-4).
+    pub learning_rate: f64,
+    /// Anneal the learning rate linearly to 0 over the run (CleanRL's option; off: the reference's constant rate).
+    pub anneal_lr: bool,
+    /// Adam epsilon (CleanRL: 1e-5).
+    pub adam_eps: f64,
+    /// Discount factor (Table 4: 0.99).
+    pub gamma: f64,
+    /// GAE lambda (Table 4: 0.95).
+    pub gae_lambda: f64,
+    /// Surrogate clip range (Table 4: 0.2), also used for the value clip.
+    pub clip_coef: f64,
+    /// Clip the value loss around the rollout's values.
+    pub clip_vloss: bool,
+    /// Entropy bonus coefficient (0.01).
+    pub ent_coef: f64,
+    /// Value loss coefficient (0.5).
+    pub vf_coef: f64,
+    /// Global gradient-norm clip (0.5).
+    pub max_grad_norm: f64,
+    /// Normalize advantages per minibatch.
+    pub norm_adv: bool,
+    /// Scale rewards by a running standard deviation of the discounted return
+    /// (gym's NormalizeReward, which CleanRL uses for continuous control).
+    pub normalize_reward: bool,
+    /// Hidden widths of the actor and the critic (Table 4: 256, 256).
+    pub hidden: Vec<usize>,
+    /// Initial log standard deviation of the action noise.
+    pub init_log_std: f64,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            num_envs: 6,
+            num_steps: 512,
+            minibatch_size: 768,
+            update_epochs: 10,
+            learning_rate: 2.5e-4,
+            anneal_lr: false,
+            adam_eps: 1e-5,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            clip_coef: 0.2,
+            clip_vloss: true,
+            ent_coef: 0.01,
+            vf_coef: 0.5,
+            max_grad_norm: 0.5,
+            norm_adv: true,
+            normalize_reward: true,
+            hidden: vec![256, 256],
+            init_log_std: 0.0,
+        }
+    }
+}
+
+impl PpoConfig {
+    /// Samples per rollout.
+    pub fn batch_size(&self) -> usize {
+        self.num_envs * self.num_steps
+    }
+}
+
+/// Everything a training run needs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// Run name: the run lives in `<runs_dir>/<name>/`.
+    pub name: String,
+    /// C-GLIDE or D-GLIDE.
+    pub algorithm: Algorithm,
+    /// D-GLIDE only: one actor shared by every UAV, with a one-hot agent id,
+    /// instead of separate weights per UAV (the paper's).
+    pub shared_actor: bool,
+    /// Total environment steps (one step of one environment moves all its UAVs).
+    pub total_steps: u64,
+    /// Seed of the initial weights, the layouts, the action noise and the minibatches.
+    pub seed: u64,
+    /// Rollout threads; 0: one per core. Results do not depend on it.
+    pub threads: usize,
+    /// Write a checkpoint every this many updates (and at the end).
+    pub checkpoint_every: u64,
+    /// The scenario.
+    pub scenario: ScenarioConfig,
+    /// PPO hyper-parameters.
+    pub ppo: PpoConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            name: "dglide-paper".into(),
+            algorithm: Algorithm::Dglide,
+            shared_actor: false,
+            total_steps: 1_000_000,
+            seed: 1,
+            threads: 0,
+            checkpoint_every: 10,
+            scenario: ScenarioConfig::default(),
+            ppo: PpoConfig::default(),
+        }
+    }
+}
+
+/// A configuration that cannot run, naming the field.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConfigError {
+    /// The field, as written in the TOML file.
+    pub field: String,
+    /// What is wrong with it.
+    pub problem: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.field, self.problem)
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+fn bad(field: &str, problem: impl Into<String>) -> ConfigError {
+    ConfigError {
+        field: field.into(),
+        problem: problem.into(),
+    }
+}
+
+impl TrainConfig {
+    /// Parses a TOML document; unknown keys are errors.
+    pub fn from_toml(text: &str) -> Result<Self, String> {
+        toml::from_str(text).map_err(|e| e.to_string())
+    }
+
+    /// The configuration as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("the configuration serializes")
+    }
+
+    /// Checks every field; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let name_ok = !self.name.is_empty()
+            && self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+            && !self.name.starts_with('.');
+        if !name_ok {
+            return Err(bad(
+                "name",
+                "use letters, digits, '-', '_' or '.' (not first)",
+            ));
+        }
+        self.scenario.scenario().validate().map_err(|e| {
+            bad(
+                &format!("scenario.{}", e.field().unwrap_or("layout")),
+                e.to_string(),
+            )
+        })?;
+        let p = &self.ppo;
+        let positive = [
+            ("ppo.num_envs", p.num_envs),
+            ("ppo.num_steps", p.num_steps),
+            ("ppo.minibatch_size", p.minibatch_size),
+            ("ppo.update_epochs", p.update_epochs),
+        ];
+        for (field, v) in positive {
+            if v == 0 {
+                return Err(bad(field, "must be at least 1"));
+            }
+        }
+        if p.batch_size() % p.minibatch_size != 0 {
+            return Err(bad(
+                "ppo.minibatch_size",
+                format!("must divide num_envs * num_steps = {}", p.batch_size()),
+            ));
+        }
+        if p.num_envs > 4096 {
+            return Err(bad("ppo.num_envs", "at most 4096"));
+        }
+        let unit = [("ppo.gamma", p.gamma), ("ppo.gae_lambda", p.gae_lambda)];
+        for (field, v) in unit {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(bad(field, "must be in [0, 1]"));
+            }
+        }
+        let positive_f = [
+            ("ppo.learning_rate", p.learning_rate),
+            ("ppo.adam_eps", p.adam_eps),
+            ("ppo.clip_coef", p.clip_coef),
+            ("ppo.max_grad_norm", p.max_grad_norm),
+        ];
+        for (field, v) in positive_f {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(field, "must be a positive number"));
+            }
+        }
+        let non_negative = [("ppo.ent_coef", p.ent_coef), ("ppo.vf_coef", p.vf_coef)];
+        for (field, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(field, "must be a number >= 0"));
+            }
+        }
+        if !p.init_log_std.is_finite() {
+            return Err(bad("ppo.init_log_std", "must be finite"));
+        }
+        if p.hidden.is_empty() || p.hidden.len() > glide_policy_runtime::MAX_HIDDEN_LAYERS {
+            return Err(bad("ppo.hidden", "1 to 4 hidden layers"));
+        }
+        if p.hidden
+            .iter()
+            .any(|&w| w == 0 || w > glide_policy_runtime::MAX_WIDTH)
+        {
+            return Err(bad(
+                "ppo.hidden",
+                format!("widths from 1 to {}", glide_policy_runtime::MAX_WIDTH),
+            ));
+        }
+        if self.total_steps == 0 {
+            return Err(bad("total_steps", "must be at least 1"));
+        }
+        if self.checkpoint_every == 0 {
+            return Err(bad("checkpoint_every", "must be at least 1"));
+        }
+        if self.shared_actor && self.algorithm == Algorithm::Cglide {
+            return Err(bad(
+                "shared_actor",
+                "only D-GLIDE has per-UAV actors to share",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Updates needed to reach `total_steps` (the last may overshoot).
+    pub fn num_updates(&self) -> u64 {
+        self.total_steps.div_ceil(self.ppo.batch_size() as u64)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_round_trip() {
+        let c = TrainConfig::default();
+        c.validate().unwrap();
+        assert_eq!(TrainConfig::from_toml(&c.to_toml()).unwrap(), c);
+        assert_eq!(c.ppo.batch_size(), 3072);
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let e = TrainConfig::from_toml("[ppo]\nlearning_rat = 1.0\n").unwrap_err();
+        assert!(e.contains("learning_rat"), "{e}");
+        let mut c = TrainConfig::default();
+        c.ppo.minibatch_size = 1000;
+        assert_eq!(c.validate().unwrap_err().field, "ppo.minibatch_size");
+        let mut c = TrainConfig::default();
+        c.scenario.uavs = Some(0);
+        assert_eq!(c.validate().unwrap_err().field, "scenario.num_uavs");
+        let mut c = TrainConfig::default();
+        c.ppo.gamma = 1.5;
+        assert_eq!(c.validate().unwrap_err().field, "ppo.gamma");
+        let mut c = TrainConfig::default();
+        c.name = "../x".into();
+        assert_eq!(c.validate().unwrap_err().field, "name");
+    }
+}

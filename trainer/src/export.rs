@@ -1,0 +1,73 @@
+//! Flat parameters -> policy file bytes: exactly what the runtime runs during
+//! rollouts, and what `glide export` writes.
+
+use glide_policy_runtime::format::NO_UAV;
+use glide_policy_runtime::{
+    Activation, ActorSpec, Architecture, EncodeError, LayerSpec, ObsLayout, PolicySpec,
+};
+
+use crate::config::Algorithm;
+use crate::nets::NetLayout;
+
+/// Encodes the actors of `flat` (all of them, or only UAV `only`'s for a
+/// per-UAV file). `action_scale`: the scenario's maximum acceleration, m/s^2.
+pub fn policy_bytes(
+    layout: &NetLayout,
+    flat: &[f32],
+    action_scale: f32,
+    only: Option<usize>,
+) -> Result<Vec<u8>, EncodeError> {
+    let l = layout;
+    let (architecture, obs_layout, obs_dim) = match (l.algorithm, l.shared) {
+        (Algorithm::Cglide, _) => (Architecture::Joint, ObsLayout::Global, l.global_dim),
+        (Algorithm::Dglide, false) => (Architecture::PerUav, ObsLayout::LocalView, l.local_dim),
+        (Algorithm::Dglide, true) => (Architecture::Shared, ObsLayout::LocalView, l.local_dim),
+    };
+    let stacks: Vec<usize> = match only {
+        Some(uav) if architecture == Architecture::PerUav => vec![uav],
+        _ => (0..l.stacks).collect(),
+    };
+    let layers: Vec<Vec<LayerSpec>> = stacks
+        .iter()
+        .map(|&s| {
+            l.actor
+                .iter()
+                .map(|d| {
+                    let w = d.weight + s * d.d_in * d.d_out;
+                    let b = d.bias + s * d.d_out;
+                    LayerSpec {
+                        weight: &flat[w..w + d.d_in * d.d_out],
+                        bias: &flat[b..b + d.d_out],
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let actors: Vec<ActorSpec> = stacks
+        .iter()
+        .zip(&layers)
+        .map(|(&s, layers)| ActorSpec {
+            uav: if architecture == Architecture::PerUav {
+                s as u8
+            } else {
+                NO_UAV
+            },
+            layers,
+        })
+        .collect();
+    let spec = PolicySpec {
+        architecture,
+        activation: Activation::Relu,
+        obs_layout,
+        obs_dim,
+        num_uavs: l.num_uavs,
+        hidden: &l.hidden,
+        action_scale,
+        normalization: None,
+        actors: &actors,
+    };
+    let mut bytes = vec![0u8; spec.encoded_len()?];
+    let n = spec.encode(&mut bytes)?;
+    bytes.truncate(n);
+    Ok(bytes)
+}

@@ -1,0 +1,314 @@
+//! The batched passes on burn: actor means and log-probabilities, values, and
+//! the PPO loss with its gradient. Parameters come in and gradients go out as
+//! flat vectors laid out by [`NetLayout`]; the stacked actors are one batched
+//! matmul per layer.
+
+use burn::tensor::activation::relu;
+use burn::tensor::{Device, Tensor, TensorData};
+
+use crate::nets::NetLayout;
+
+/// Inputs of a batch of samples, host side.
+#[derive(Clone, Debug, Default)]
+pub struct Batch {
+    /// Samples.
+    pub rows: usize,
+    /// Actor inputs, `[stacks, rows * per_stack_rows, actor_in]` flattened.
+    pub actor_obs: Vec<f32>,
+    /// Critic inputs, `[rows, global_dim]`.
+    pub global_obs: Vec<f32>,
+    /// Actions taken, `[rows, 3N]` (unclipped samples).
+    pub actions: Vec<f32>,
+    /// 1 where the UAV owning the component was live when it acted, `[rows, 3N]`.
+    pub mask: Vec<f32>,
+}
+
+/// Per-sample targets of the loss.
+#[derive(Clone, Debug, Default)]
+pub struct Targets {
+    /// Log-probabilities under the rollout's policy.
+    pub old_log_prob: Vec<f32>,
+    /// Values under the rollout's critic.
+    pub old_value: Vec<f32>,
+    /// Advantages (normalized by the caller if asked).
+    pub advantage: Vec<f32>,
+    /// GAE returns.
+    pub ret: Vec<f32>,
+}
+
+/// Loss coefficients.
+#[derive(Clone, Copy, Debug)]
+pub struct LossConfig {
+    /// Surrogate (and value) clip.
+    pub clip: f32,
+    /// Clip the value loss.
+    pub clip_value: bool,
+    /// Entropy coefficient.
+    pub ent_coef: f32,
+    /// Value coefficient.
+    pub vf_coef: f32,
+}
+
+/// What one gradient step saw.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LossStats {
+    /// Clipped surrogate loss.
+    pub policy_loss: f64,
+    /// Value loss.
+    pub value_loss: f64,
+    /// Mean joint entropy over live UAVs.
+    pub entropy: f64,
+    /// `mean((r - 1) - log r)`.
+    pub approx_kl: f64,
+    /// Fraction of samples with `|r - 1| > clip`.
+    pub clip_fraction: f64,
+}
+
+struct Params {
+    actor: Vec<(Tensor<3>, Tensor<3>)>,
+    log_std: Tensor<2>,
+    critic: Vec<(Tensor<2>, Tensor<2>)>,
+}
+
+/// The networks on a burn device.
+pub struct Model {
+    layout: NetLayout,
+    device: Device,
+}
+
+fn tensor<const D: usize>(v: &[f32], shape: [usize; D], device: &Device) -> Tensor<D> {
+    Tensor::from_data(TensorData::new(v.to_vec(), shape), device)
+}
+
+fn host(t: Tensor<2>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().expect("f32 tensor")
+}
+
+const LOG_SQRT_2PI: f32 = 0.918_938_5;
+
+impl Model {
+    /// The networks of `layout` on the flex CPU backend, with autodiff.
+    pub fn new(layout: NetLayout) -> Self {
+        Self {
+            layout,
+            device: Device::flex().autodiff(),
+        }
+    }
+
+    /// The layout.
+    pub fn layout(&self) -> &NetLayout {
+        &self.layout
+    }
+
+    fn params(&self, flat: &[f32], grad: bool) -> Params {
+        let l = &self.layout;
+        let g = |t: Tensor<3>| if grad { t.require_grad() } else { t };
+        let g2 = |t: Tensor<2>| if grad { t.require_grad() } else { t };
+        let s = l.stacks;
+        let actor = l
+            .actor
+            .iter()
+            .map(|d| {
+                let w = &flat[d.weight..d.weight + s * d.d_in * d.d_out];
+                let b = &flat[d.bias..d.bias + s * d.d_out];
+                (
+                    g(tensor(w, [s, d.d_in, d.d_out], &self.device)),
+                    g(tensor(b, [s, 1, d.d_out], &self.device)),
+                )
+            })
+            .collect();
+        let n3 = 3 * l.num_uavs;
+        let log_std = g2(tensor(
+            &flat[l.log_std..l.log_std + n3],
+            [1, n3],
+            &self.device,
+        ));
+        let critic = l
+            .critic
+            .iter()
+            .map(|d| {
+                let w = &flat[d.weight..d.weight + d.d_in * d.d_out];
+                let b = &flat[d.bias..d.bias + d.d_out];
+                (
+                    g2(tensor(w, [d.d_in, d.d_out], &self.device)),
+                    g2(tensor(b, [1, d.d_out], &self.device)),
+                )
+            })
+            .collect();
+        Params {
+            actor,
+            log_std,
+            critic,
+        }
+    }
+
+    /// Actor means `[rows, 3N]`.
+    fn means(&self, p: &Params, batch: &Batch) -> Tensor<2> {
+        let l = &self.layout;
+        let per_stack = batch.actor_obs.len() / (l.stacks * l.actor_in);
+        let mut h = tensor(
+            &batch.actor_obs,
+            [l.stacks, per_stack, l.actor_in],
+            &self.device,
+        );
+        let last = p.actor.len() - 1;
+        for (i, (w, b)) in p.actor.iter().enumerate() {
+            h = h.matmul(w.clone()) + b.clone();
+            if i < last {
+                h = relu(h);
+            }
+        }
+        let n3 = 3 * l.num_uavs;
+        if l.stacks > 1 {
+            // [N, rows, 3] -> [rows, N, 3] -> [rows, 3N]
+            h.swap_dims(0, 1).reshape([batch.rows, n3])
+        } else {
+            h.reshape([batch.rows, n3])
+        }
+    }
+
+    /// Values `[rows, 1]`.
+    fn values(&self, p: &Params, batch: &Batch) -> Tensor<2> {
+        let l = &self.layout;
+        let mut h = tensor(&batch.global_obs, [batch.rows, l.global_dim], &self.device);
+        let last = p.critic.len() - 1;
+        for (i, (w, b)) in p.critic.iter().enumerate() {
+            h = h.matmul(w.clone()) + b.clone();
+            if i < last {
+                h = relu(h);
+            }
+        }
+        h
+    }
+
+    /// Joint log-probability over live UAVs `[rows, 1]`, and the per-sample entropy `[rows, 1]`.
+    fn log_prob_entropy(
+        &self,
+        p: &Params,
+        means: Tensor<2>,
+        batch: &Batch,
+    ) -> (Tensor<2>, Tensor<2>) {
+        let n3 = 3 * self.layout.num_uavs;
+        let actions = tensor(&batch.actions, [batch.rows, n3], &self.device);
+        let mask = tensor(&batch.mask, [batch.rows, n3], &self.device);
+        let z = (actions - means) * p.log_std.clone().neg().exp();
+        let elem = z.square().mul_scalar(-0.5) - p.log_std.clone() - LOG_SQRT_2PI;
+        let log_prob = (elem * mask.clone()).sum_dim(1);
+        let ent = (p.log_std.clone() + (0.5 + LOG_SQRT_2PI)) * mask;
+        (log_prob, ent.sum_dim(1))
+    }
+
+    /// Values and log-probabilities of a whole rollout under `flat`, no gradient.
+    pub fn evaluate(&self, flat: &[f32], batch: &Batch) -> (Vec<f32>, Vec<f32>) {
+        let p = self.params(flat, false);
+        let values = host(self.values(&p, batch));
+        let means = self.means(&p, batch);
+        let (log_prob, _) = self.log_prob_entropy(&p, means, batch);
+        (values, host(log_prob))
+    }
+
+    /// Values only (for bootstrap observations).
+    pub fn values_of(&self, flat: &[f32], global_obs: &[f32]) -> Vec<f32> {
+        let rows = global_obs.len() / self.layout.global_dim;
+        if rows == 0 {
+            return Vec::new();
+        }
+        let p = self.params(flat, false);
+        let batch = Batch {
+            rows,
+            global_obs: global_obs.to_vec(),
+            ..Batch::default()
+        };
+        host(self.values(&p, &batch))
+    }
+
+    /// Actor means of a batch under `flat` (tests compare them with the runtime's).
+    pub fn means_of(&self, flat: &[f32], batch: &Batch) -> Vec<f32> {
+        let p = self.params(flat, false);
+        host(self.means(&p, batch))
+    }
+
+    /// The PPO loss of a minibatch and its gradient, laid out like `flat`.
+    pub fn loss_and_grad(
+        &self,
+        flat: &[f32],
+        batch: &Batch,
+        targets: &Targets,
+        cfg: &LossConfig,
+    ) -> (Vec<f32>, LossStats) {
+        let rows = batch.rows;
+        let col = |v: &[f32]| tensor(v, [rows, 1], &self.device);
+        let p = self.params(flat, true);
+        let means = self.means(&p, batch);
+        let (log_prob, entropy) = self.log_prob_entropy(&p, means, batch);
+        let log_ratio = log_prob - col(&targets.old_log_prob);
+        let ratio = log_ratio.clone().exp();
+        let adv = col(&targets.advantage);
+        let pg1 = adv.clone().neg() * ratio.clone();
+        let pg2 = adv.neg() * ratio.clone().clamp(1.0 - cfg.clip, 1.0 + cfg.clip);
+        let policy_loss = pg1.max_pair(pg2).mean();
+
+        let value = self.values(&p, batch);
+        let ret = col(&targets.ret);
+        let unclipped = (value.clone() - ret.clone()).square();
+        let value_loss = if cfg.clip_value {
+            let old = col(&targets.old_value);
+            let clipped = old.clone() + (value - old).clamp(-cfg.clip, cfg.clip);
+            unclipped
+                .max_pair((clipped - ret).square())
+                .mean()
+                .mul_scalar(0.5)
+        } else {
+            unclipped.mean().mul_scalar(0.5)
+        };
+        let entropy = entropy.mean();
+        let loss = policy_loss.clone() - entropy.clone().mul_scalar(cfg.ent_coef)
+            + value_loss.clone().mul_scalar(cfg.vf_coef);
+        let grads = loss.backward();
+
+        let mut grad = vec![0.0f32; self.layout.len];
+        let l = &self.layout;
+        let mut put = |at: usize, g: Option<Vec<f32>>| {
+            if let Some(g) = g {
+                grad[at..at + g.len()].copy_from_slice(&g);
+            }
+        };
+        let v3 = |t: &Tensor<3>| {
+            t.grad(&grads)
+                .map(|g| g.into_data().try_to_vec::<f32>().expect("f32"))
+        };
+        let v2 = |t: &Tensor<2>| {
+            t.grad(&grads)
+                .map(|g| g.into_data().try_to_vec::<f32>().expect("f32"))
+        };
+        for (d, (w, b)) in l.actor.iter().zip(&p.actor) {
+            put(d.weight, v3(w));
+            put(d.bias, v3(b));
+        }
+        put(l.log_std, v2(&p.log_std));
+        for (d, (w, b)) in l.critic.iter().zip(&p.critic) {
+            put(d.weight, v2(w));
+            put(d.bias, v2(b));
+        }
+
+        let scalar = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().expect("f32")[0] as f64;
+        let ratio = host(ratio.detach());
+        let log_ratio = host(log_ratio.detach());
+        let n = ratio.len().max(1) as f64;
+        let approx_kl = ratio
+            .iter()
+            .zip(&log_ratio)
+            .map(|(r, lr)| ((r - 1.0) - lr) as f64)
+            .sum::<f64>()
+            / n;
+        let clip_fraction = ratio.iter().filter(|r| (*r - 1.0).abs() > cfg.clip).count() as f64 / n;
+        let stats = LossStats {
+            policy_loss: scalar(policy_loss.detach()),
+            value_loss: scalar(value_loss.detach()),
+            entropy: scalar(entropy.detach()),
+            approx_kl,
+            clip_fraction,
+        };
+        (grad, stats)
+    }
+}

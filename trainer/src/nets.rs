@@ -1,0 +1,249 @@
+//! The networks as one flat parameter vector: where each weight lives, and
+//! the initial values. The same layout feeds burn (training), the Adam step,
+//! checkpoints and the exported policy file.
+//!
+//! Actor: `S` stacked MLPs (`S = 1` for C-GLIDE and the shared D-GLIDE actor,
+//! `S = N` for separate D-GLIDE actors), each layer `W [S, d_in, d_out]`, `b [S, d_out]`,
+//! ReLU between layers; a state-independent log-std of `3N`; critic: one MLP
+//! over the global state to one value.
+
+use glide_kernel::comm::local_obs_dim;
+use glide_kernel::{Scenario, global_obs_dim};
+
+use crate::config::Algorithm;
+use crate::rng;
+
+/// One dense layer's place in the flat vector.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Dense {
+    /// Offset of `W`.
+    pub weight: usize,
+    /// Offset of `b`.
+    pub bias: usize,
+    /// Inputs.
+    pub d_in: usize,
+    /// Outputs.
+    pub d_out: usize,
+}
+
+/// Shapes and offsets of every parameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NetLayout {
+    /// C-GLIDE or D-GLIDE.
+    pub algorithm: Algorithm,
+    /// D-GLIDE with one shared actor.
+    pub shared: bool,
+    /// UAVs.
+    pub num_uavs: usize,
+    /// Global observation length.
+    pub global_dim: usize,
+    /// Local observation length.
+    pub local_dim: usize,
+    /// Stacked actors.
+    pub stacks: usize,
+    /// Input width of one actor.
+    pub actor_in: usize,
+    /// Output width of one actor.
+    pub actor_out: usize,
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// Actor layers (weights of all stacks together).
+    pub actor: Vec<Dense>,
+    /// Offset of the `3N` log-stds.
+    pub log_std: usize,
+    /// Critic layers.
+    pub critic: Vec<Dense>,
+    /// Total parameters.
+    pub len: usize,
+}
+
+impl NetLayout {
+    /// The layout for a scenario and algorithm.
+    pub fn new(s: &Scenario, algorithm: Algorithm, shared: bool, hidden: &[usize]) -> Self {
+        let n = s.num_uavs;
+        let global_dim = global_obs_dim(n, s.num_mines, s.num_targets);
+        let local_dim = local_obs_dim(n, s.num_mines, s.num_targets);
+        let (stacks, actor_in, actor_out) = match (algorithm, shared) {
+            (Algorithm::Cglide, _) => (1, global_dim, 3 * n),
+            (Algorithm::Dglide, false) => (n, local_dim, 3),
+            (Algorithm::Dglide, true) => (1, local_dim + n, 3),
+        };
+        let mut at = 0;
+        let mut layers = |stacks: usize, dims: &[usize]| {
+            dims.windows(2)
+                .map(|w| {
+                    let d = Dense {
+                        weight: at,
+                        bias: at + stacks * w[0] * w[1],
+                        d_in: w[0],
+                        d_out: w[1],
+                    };
+                    at = d.bias + stacks * w[1];
+                    d
+                })
+                .collect::<Vec<_>>()
+        };
+        let mut actor_dims = vec![actor_in];
+        actor_dims.extend_from_slice(hidden);
+        actor_dims.push(actor_out);
+        let actor = layers(stacks, &actor_dims);
+        let mut critic_dims = vec![global_dim];
+        critic_dims.extend_from_slice(hidden);
+        critic_dims.push(1);
+        let log_std_at = at_after(&actor, stacks);
+        let mut at2 = log_std_at + 3 * n;
+        let critic = critic_dims
+            .windows(2)
+            .map(|w| {
+                let d = Dense {
+                    weight: at2,
+                    bias: at2 + w[0] * w[1],
+                    d_in: w[0],
+                    d_out: w[1],
+                };
+                at2 = d.bias + w[1];
+                d
+            })
+            .collect();
+        Self {
+            algorithm,
+            shared,
+            num_uavs: n,
+            global_dim,
+            local_dim,
+            stacks,
+            actor_in,
+            actor_out,
+            hidden: hidden.to_vec(),
+            actor,
+            log_std: log_std_at,
+            critic,
+            len: at2,
+        }
+    }
+
+    /// Multiply-adds of one actor pass over one sample (all stacks) and one critic pass.
+    pub fn multiply_adds_per_sample(&self) -> (usize, usize) {
+        let actor = self.actor.iter().map(|d| d.d_in * d.d_out).sum::<usize>()
+            * if self.shared {
+                self.num_uavs
+            } else {
+                self.stacks
+            };
+        let critic = self.critic.iter().map(|d| d.d_in * d.d_out).sum();
+        (actor, critic)
+    }
+
+    /// Initial parameters: orthogonal weights (gain sqrt 2 for hidden layers,
+    /// 0.01 for the actor's output, 1 for the critic's), zero biases, the
+    /// configured log-std. CleanRL's initialization.
+    pub fn init(&self, seed: u64, init_log_std: f32) -> Vec<f32> {
+        let mut p = vec![0.0f32; self.len];
+        let last = self.actor.len() - 1;
+        for (l, d) in self.actor.iter().enumerate() {
+            let gain = if l == last {
+                0.01
+            } else {
+                std::f64::consts::SQRT_2
+            };
+            for s in 0..self.stacks {
+                let m = orthogonal(
+                    d.d_in,
+                    d.d_out,
+                    gain,
+                    rng::key(seed, &[1, l as u64, s as u64]),
+                );
+                let at = d.weight + s * d.d_in * d.d_out;
+                p[at..at + m.len()].copy_from_slice(&m);
+            }
+        }
+        p[self.log_std..self.log_std + 3 * self.num_uavs].fill(init_log_std);
+        let last = self.critic.len() - 1;
+        for (l, d) in self.critic.iter().enumerate() {
+            let gain = if l == last {
+                1.0
+            } else {
+                std::f64::consts::SQRT_2
+            };
+            let m = orthogonal(d.d_in, d.d_out, gain, rng::key(seed, &[2, l as u64]));
+            p[d.weight..d.weight + m.len()].copy_from_slice(&m);
+        }
+        p
+    }
+}
+
+fn at_after(layers: &[Dense], stacks: usize) -> usize {
+    layers.last().map_or(0, |d| d.bias + stacks * d.d_out)
+}
+
+/// A `rows x cols` matrix (row-major) with orthonormal rows or columns, times `gain`.
+fn orthogonal(rows: usize, cols: usize, gain: f64, key: u64) -> Vec<f32> {
+    // Orthonormalize the shorter side's vectors (length = the longer side).
+    let (k, len) = (rows.min(cols), rows.max(cols));
+    let mut v: Vec<Vec<f64>> = (0..k)
+        .map(|i| {
+            (0..len)
+                .map(|j| rng::normal(rng::key(key, &[i as u64, j as u64])))
+                .collect()
+        })
+        .collect();
+    for i in 0..k {
+        for j in 0..i {
+            let dot: f64 = v[i].iter().zip(&v[j]).map(|(a, b)| a * b).sum();
+            let (head, tail) = v.split_at_mut(i);
+            for (a, b) in tail[0].iter_mut().zip(&head[j]) {
+                *a -= dot * b;
+            }
+        }
+        let norm = v[i].iter().map(|a| a * a).sum::<f64>().sqrt().max(1e-12);
+        v[i].iter_mut().for_each(|a| *a /= norm);
+    }
+    let mut m = vec![0.0f32; rows * cols];
+    for r in 0..rows {
+        for c in 0..cols {
+            let x = if rows <= cols { v[r][c] } else { v[c][r] };
+            m[r * cols + c] = (gain * x) as f32;
+        }
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layouts_tile_the_vector() {
+        let s = Scenario::paper();
+        for (alg, shared) in [
+            (Algorithm::Cglide, false),
+            (Algorithm::Dglide, false),
+            (Algorithm::Dglide, true),
+        ] {
+            let l = NetLayout::new(&s, alg, shared, &[256, 256]);
+            let mut at = 0;
+            for d in &l.actor {
+                assert_eq!(d.weight, at);
+                at = d.bias + l.stacks * d.d_out;
+            }
+            assert_eq!(l.log_std, at);
+            at += 12;
+            for d in &l.critic {
+                assert_eq!(d.weight, at);
+                at = d.bias + d.d_out;
+            }
+            assert_eq!(at, l.len);
+        }
+    }
+
+    #[test]
+    fn orthogonal_rows_are_orthonormal() {
+        let m = orthogonal(4, 9, 1.0, 5);
+        for i in 0..4 {
+            for j in 0..4 {
+                let dot: f32 = (0..9).map(|c| m[i * 9 + c] * m[j * 9 + c]).sum();
+                assert!((dot - if i == j { 1.0 } else { 0.0 }).abs() < 1e-5);
+            }
+        }
+    }
+}

@@ -1,0 +1,245 @@
+//! Vectorized rollouts: E kernel worlds split over threads, every action
+//! from the policy runtime running the current exported weights, noise from
+//! counter-based randomness (so results do not depend on the thread count),
+//! episodes auto-reset with fresh seeded layouts.
+
+use glide_kernel::comm::Fleet;
+use glide_kernel::{EndReason, Scenario, World};
+use glide_policy_runtime::{ObsLayout, Policy};
+
+use crate::config::Algorithm;
+use crate::eval::EpisodeMetrics;
+use crate::nets::NetLayout;
+use crate::rng;
+
+/// Layout seed of environment `env`'s episode `episode`.
+pub fn layout_seed(run_seed: u64, env: usize, episode: u64) -> u64 {
+    rng::key(run_seed, &[10, env as u64, episode])
+}
+
+/// One environment and where it stands.
+#[derive(Clone, Debug)]
+pub struct Env {
+    /// Its index.
+    pub index: usize,
+    /// Episodes started so far (the current one included).
+    pub episode: u64,
+    /// Steps taken by this environment since the run began.
+    pub steps: u64,
+    /// The world.
+    pub world: World,
+    /// D-GLIDE communication.
+    pub fleet: Fleet,
+    /// Actions of the current episode (replayed to rebuild it from a checkpoint).
+    pub episode_actions: Vec<f32>,
+}
+
+impl Env {
+    /// Environment `index` at the start of the run.
+    pub fn new(scenario: Scenario, run_seed: u64, index: usize) -> Result<Self, String> {
+        let world =
+            World::seeded(scenario, layout_seed(run_seed, index, 0)).map_err(|e| e.to_string())?;
+        let fleet = Fleet::perfect(&world);
+        Ok(Self {
+            index,
+            episode: 0,
+            steps: 0,
+            world,
+            fleet,
+            episode_actions: Vec::new(),
+        })
+    }
+
+    /// Rebuilds an environment mid-episode by replaying its episode's actions.
+    pub fn restore(
+        scenario: Scenario,
+        run_seed: u64,
+        index: usize,
+        episode: u64,
+        steps: u64,
+        actions: &[f32],
+    ) -> Result<Self, String> {
+        let world = World::seeded(scenario, layout_seed(run_seed, index, episode))
+            .map_err(|e| e.to_string())?;
+        let fleet = Fleet::perfect(&world);
+        let mut env = Self {
+            index,
+            episode,
+            steps,
+            world,
+            fleet,
+            episode_actions: Vec::new(),
+        };
+        let dim = env.world.action_dim();
+        for a in actions.chunks(dim) {
+            let out = env
+                .world
+                .step(a)
+                .map_err(|e| format!("checkpoint replay: {e}"))?;
+            env.fleet.after_step(&env.world, &out.events);
+        }
+        env.episode_actions = actions.to_vec();
+        Ok(env)
+    }
+}
+
+/// What one environment produced in one rollout.
+#[derive(Clone, Debug, Default)]
+pub struct EnvRollout {
+    /// Global observations, `[T, global_dim]`.
+    pub global: Vec<f32>,
+    /// Local observations, `[T, N, local_dim]` (D-GLIDE only).
+    pub local: Vec<f32>,
+    /// Sampled actions, `[T, 3N]`.
+    pub actions: Vec<f32>,
+    /// 1 for UAVs live when they acted, `[T, N]`.
+    pub live: Vec<f32>,
+    /// Rewards, `[T]`.
+    pub reward: Vec<f32>,
+    /// The episode ended with this step, `[T]`.
+    pub done: Vec<bool>,
+    /// Steps that hit the step limit, with the final global observation (for bootstrapping).
+    pub truncated: Vec<(usize, Vec<f32>)>,
+    /// Global observation after the last step.
+    pub next_global: Vec<f32>,
+    /// Episodes that ended in this rollout.
+    pub episodes: Vec<EpisodeMetrics>,
+}
+
+/// Runs `steps` steps of every environment with `policy` and noise `exp(log_std)`.
+pub fn collect(
+    envs: &mut [Env],
+    layout: &NetLayout,
+    policy: &Policy<'_>,
+    log_std: &[f32],
+    steps: usize,
+    run_seed: u64,
+    threads: usize,
+) -> Result<Vec<EnvRollout>, String> {
+    let mut outs: Vec<EnvRollout> = (0..envs.len()).map(|_| EnvRollout::default()).collect();
+    let per_thread = envs.len().div_ceil(threads.max(1));
+    let results: Vec<Result<(), String>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = envs
+            .chunks_mut(per_thread)
+            .zip(outs.chunks_mut(per_thread))
+            .map(|(envs, outs)| {
+                scope.spawn(move || {
+                    for (env, out) in envs.iter_mut().zip(outs.iter_mut()) {
+                        run_env(env, out, layout, policy, log_std, steps, run_seed)?;
+                    }
+                    Ok(())
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err("a rollout thread panicked".into()))
+            })
+            .collect()
+    });
+    for r in results {
+        r?;
+    }
+    Ok(outs)
+}
+
+fn run_env(
+    env: &mut Env,
+    out: &mut EnvRollout,
+    layout: &NetLayout,
+    policy: &Policy<'_>,
+    log_std: &[f32],
+    steps: usize,
+    run_seed: u64,
+) -> Result<(), String> {
+    let n = layout.num_uavs;
+    let (dg, dl) = (layout.global_dim, layout.local_dim);
+    let dglide = layout.algorithm == Algorithm::Dglide;
+    let std: Vec<f32> = log_std.iter().map(|l| libm::expf(*l)).collect();
+    out.global = vec![0.0; steps * dg];
+    out.local = if dglide {
+        vec![0.0; steps * n * dl]
+    } else {
+        Vec::new()
+    };
+    out.actions = vec![0.0; steps * 3 * n];
+    out.live = vec![0.0; steps * n];
+    out.reward = vec![0.0; steps];
+    out.done = vec![false; steps];
+    let actors: Vec<_> = (0..n)
+        .map(|i| policy.actor_for_uav(i).map_err(|e| e.to_string()))
+        .collect::<Result<_, _>>()?;
+    let mut mean = vec![0.0f32; 3 * n];
+    for t in 0..steps {
+        let g = &mut out.global[t * dg..(t + 1) * dg];
+        env.world
+            .write_global_observation(g)
+            .map_err(|e| e.to_string())?;
+        if dglide {
+            for (i, actor) in actors.iter().enumerate() {
+                let o = &mut out.local[(t * n + i) * dl..(t * n + i + 1) * dl];
+                env.fleet
+                    .write_local_observation(i, o)
+                    .map_err(|e| e.to_string())?;
+                actor
+                    .mean(ObsLayout::LocalView, o, &mut mean[3 * i..3 * i + 3])
+                    .map_err(|e| e.to_string())?;
+            }
+        } else {
+            actors[0]
+                .mean(ObsLayout::Global, g, &mut mean)
+                .map_err(|e| e.to_string())?;
+        }
+        let a = &mut out.actions[t * 3 * n..(t + 1) * 3 * n];
+        for (k, (a, m)) in a.iter_mut().zip(&mean).enumerate() {
+            let eps = rng::normal(rng::key(
+                run_seed,
+                &[20, env.index as u64, env.steps, k as u64],
+            ));
+            *a = m + std[k] * eps as f32;
+        }
+        for (i, u) in env.world.uavs().iter().enumerate() {
+            out.live[t * n + i] = if u.is_live() { 1.0 } else { 0.0 };
+        }
+        let outcome = env.world.step(a).map_err(|e| e.to_string())?;
+        env.fleet.after_step(&env.world, &outcome.events);
+        env.steps += 1;
+        out.reward[t] = outcome.reward;
+        match outcome.end {
+            None => env.episode_actions.extend_from_slice(a),
+            Some(end) => {
+                out.done[t] = true;
+                let s = env.world.scenario();
+                let st = env.world.stats();
+                out.episodes.push(EpisodeMetrics {
+                    targets_destroyed: st.targets_destroyed,
+                    mines_destroyed: st.mines_destroyed,
+                    mines_found: st.mines_found,
+                    uavs_live: st.uavs_live,
+                    steps: st.steps,
+                    task_time_s: st.task_time_s(s.dt_s),
+                    episode_return: st.episode_return,
+                });
+                if end == EndReason::TimeLimit {
+                    let mut last = vec![0.0f32; dg];
+                    env.world
+                        .write_global_observation(&mut last)
+                        .map_err(|e| e.to_string())?;
+                    out.truncated.push((t, last));
+                }
+                env.episode += 1;
+                let seed = layout_seed(run_seed, env.index, env.episode);
+                env.world.reset_seeded(seed).map_err(|e| e.to_string())?;
+                env.fleet.reset(&env.world);
+                env.episode_actions.clear();
+            }
+        }
+    }
+    out.next_global = vec![0.0; dg];
+    env.world
+        .write_global_observation(&mut out.next_global)
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}

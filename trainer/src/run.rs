@@ -1,0 +1,176 @@
+//! A run directory: `config.toml` (the resolved configuration),
+//! `metrics.csv` (one row per update), `checkpoint.bin` (atomic), and the
+//! exported policy file(s). `resume` continues bit for bit from the last
+//! checkpoint; rows written after it are dropped first.
+
+use std::fs::{self, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::checkpoint::{Checkpoint, write_atomic};
+use crate::config::{Algorithm, TrainConfig};
+use crate::train::{Trainer, UpdateRow};
+
+/// Files of a run.
+pub struct RunDir {
+    /// The directory.
+    pub dir: PathBuf,
+}
+
+impl RunDir {
+    /// `runs_dir/name`.
+    pub fn new(runs_dir: &Path, name: &str) -> Self {
+        Self {
+            dir: runs_dir.join(name),
+        }
+    }
+    /// `config.toml`.
+    pub fn config(&self) -> PathBuf {
+        self.dir.join("config.toml")
+    }
+    /// `metrics.csv`.
+    pub fn metrics(&self) -> PathBuf {
+        self.dir.join("metrics.csv")
+    }
+    /// `checkpoint.bin`.
+    pub fn checkpoint(&self) -> PathBuf {
+        self.dir.join("checkpoint.bin")
+    }
+    /// `policy.glpf`, all actors.
+    pub fn policy(&self) -> PathBuf {
+        self.dir.join("policy.glpf")
+    }
+    /// `policy-uav<i>.glpf`, UAV i's actor alone (D-GLIDE, separate actors).
+    pub fn uav_policy(&self, i: usize) -> PathBuf {
+        self.dir.join(format!("policy-uav{i}.glpf"))
+    }
+}
+
+/// Writes the policy file(s) of the trainer's current weights.
+pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>, String> {
+    let io = |p: &Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
+    let mut written = vec![run.policy()];
+    write_atomic(&run.policy(), &trainer.policy_bytes(None)).map_err(|e| io(&run.policy(), e))?;
+    let l = trainer.layout();
+    if l.algorithm == Algorithm::Dglide && !l.shared {
+        for i in 0..l.num_uavs {
+            let p = run.uav_policy(i);
+            write_atomic(&p, &trainer.policy_bytes(Some(i))).map_err(|e| io(&p, e))?;
+            written.push(p);
+        }
+    }
+    Ok(written)
+}
+
+/// Options of [`train`].
+#[derive(Clone, Copy, Debug)]
+pub struct TrainOptions {
+    /// Continue from the run's checkpoint.
+    pub resume: bool,
+    /// Show a progress bar.
+    pub progress: bool,
+    /// Stop after this many updates in this call (tests); None: until `total_steps`.
+    pub max_updates: Option<u64>,
+}
+
+/// Trains (or resumes) the run `cfg.name` under `runs_dir`; returns the rows of this call.
+pub fn train(
+    cfg: TrainConfig,
+    runs_dir: &Path,
+    opts: TrainOptions,
+) -> Result<Vec<UpdateRow>, String> {
+    cfg.validate()
+        .map_err(|e| format!("invalid configuration: {e}"))?;
+    let run = RunDir::new(runs_dir, &cfg.name);
+    let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+    let mut trainer = if opts.resume {
+        let ckpt = Checkpoint::load(&run.checkpoint())?;
+        let updates = ckpt.updates;
+        let t = Trainer::resume(cfg, ckpt)?;
+        // Drop rows written after the checkpoint.
+        let text = fs::read_to_string(run.metrics()).map_err(|e| io(&run.metrics(), e))?;
+        let mut kept: Vec<&str> = text.lines().take(1 + updates as usize).collect();
+        if kept.first() != Some(&UpdateRow::HEADER) {
+            return Err(format!(
+                "{}: not a metrics file of this version",
+                run.metrics().display()
+            ));
+        }
+        kept.push("");
+        write_atomic(&run.metrics(), kept.join("\n").as_bytes())
+            .map_err(|e| io(&run.metrics(), e))?;
+        t
+    } else {
+        if run.checkpoint().exists() || run.metrics().exists() {
+            return Err(format!(
+                "{} already holds a run: continue it with --resume, or choose another --name",
+                run.dir.display()
+            ));
+        }
+        let t = Trainer::new(cfg)?;
+        fs::create_dir_all(&run.dir).map_err(|e| io(&run.dir, e))?;
+        write_atomic(
+            &run.metrics(),
+            format!("{}\n", UpdateRow::HEADER).as_bytes(),
+        )
+        .map_err(|e| io(&run.metrics(), e))?;
+        t
+    };
+    write_atomic(&run.config(), trainer.config().to_toml().as_bytes())
+        .map_err(|e| io(&run.config(), e))?;
+
+    let cfg = trainer.config().clone();
+    let total = cfg.num_updates() * cfg.ppo.batch_size() as u64;
+    let bar = if opts.progress {
+        let b = ProgressBar::new(total);
+        b.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps  {per_sec}  ETA {eta}  {msg}",
+            )
+            .expect("valid template"),
+        );
+        b.set_position(trainer.updates() * cfg.ppo.batch_size() as u64);
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+    let mut metrics = OpenOptions::new()
+        .append(true)
+        .open(run.metrics())
+        .map_err(|e| io(&run.metrics(), e))?;
+    let mut rows = Vec::new();
+    let mut last_return = None;
+    while !trainer.finished() && opts.max_updates.is_none_or(|m| (rows.len() as u64) < m) {
+        let row = trainer.update()?;
+        writeln!(metrics, "{}", row.csv()).map_err(|e| io(&run.metrics(), e))?;
+        if row.episodes.episodes > 0 {
+            last_return = Some(row.episodes.episode_return);
+        }
+        bar.set_position(row.update * cfg.ppo.batch_size() as u64);
+        if let Some(r) = last_return {
+            bar.set_message(format!("mean return {r:.1}"));
+        }
+        let at_end = trainer.finished();
+        if row.update.is_multiple_of(cfg.checkpoint_every) || at_end {
+            metrics.sync_all().map_err(|e| io(&run.metrics(), e))?;
+            trainer
+                .checkpoint()
+                .save(&run.checkpoint())
+                .map_err(|e| io(&run.checkpoint(), e))?;
+            export(&trainer, &run)?;
+        }
+        rows.push(row);
+    }
+    if opts.max_updates.is_some() && !trainer.finished() {
+        metrics.sync_all().map_err(|e| io(&run.metrics(), e))?;
+        trainer
+            .checkpoint()
+            .save(&run.checkpoint())
+            .map_err(|e| io(&run.checkpoint(), e))?;
+        export(&trainer, &run)?;
+    }
+    bar.finish_and_clear();
+    Ok(rows)
+}

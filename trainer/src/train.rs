@@ -1,0 +1,464 @@
+//! The PPO training loop, CleanRL's `ppo_continuous_action` in shape:
+//! rollout, GAE, then epochs of minibatch updates of the clipped objective.
+//! The runtime acts (on the exported bytes of the current weights), burn
+//! computes the batched passes and gradients, Adam updates one flat vector.
+
+use std::time::Instant;
+
+use glide_kernel::Scenario;
+use glide_policy_runtime::Policy;
+
+use crate::checkpoint::{Checkpoint, EnvCheckpoint};
+use crate::config::{Algorithm, TrainConfig};
+use crate::eval::{EpisodeMetrics, Summary};
+use crate::export;
+use crate::model::{Batch, LossConfig, LossStats, Model, Targets};
+use crate::nets::NetLayout;
+use crate::ppo::{self, Adam, RunningMeanStd};
+use crate::rng;
+use crate::rollout::{self, Env, EnvRollout};
+
+/// One row of `metrics.csv`: what one update did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UpdateRow {
+    /// Updates done, this one included.
+    pub update: u64,
+    /// Environment steps so far.
+    pub env_steps: u64,
+    /// Environment steps per second of this update (rollout and learning).
+    pub steps_per_s: f64,
+    /// Seconds spent collecting the rollout.
+    pub rollout_s: f64,
+    /// Seconds spent in the batched passes and the PPO update.
+    pub update_s: f64,
+    /// Episodes that ended during the rollout, and their means.
+    pub episodes: Summary,
+    /// Mean clipped surrogate loss over the minibatches.
+    pub policy_loss: f64,
+    /// Mean value loss.
+    pub value_loss: f64,
+    /// Mean entropy.
+    pub entropy: f64,
+    /// Mean approximate KL divergence.
+    pub approx_kl: f64,
+    /// Mean clip fraction.
+    pub clip_fraction: f64,
+    /// Explained variance of the rollout's values.
+    pub explained_variance: f64,
+    /// Mean gradient norm before clipping.
+    pub grad_norm: f64,
+}
+
+impl UpdateRow {
+    /// The CSV header.
+    pub const HEADER: &'static str = "update,env_steps,steps_per_s,rollout_s,update_s,episodes,mean_return,mean_length,targets_destroyed,mines_destroyed,mines_found,live_uavs,task_time_s,policy_loss,value_loss,entropy,approx_kl,clip_fraction,explained_variance,grad_norm";
+
+    /// Columns whose values depend on wall-clock time.
+    pub const TIMING_COLUMNS: [usize; 3] = [2, 3, 4];
+
+    /// The CSV line (no newline). Means of zero episodes are empty cells.
+    pub fn csv(&self) -> String {
+        let e = &self.episodes;
+        let ep = |v: f64| {
+            if e.episodes == 0 {
+                String::new()
+            } else {
+                format!("{v}")
+            }
+        };
+        format!(
+            "{},{},{:.1},{:.4},{:.4},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            self.update,
+            self.env_steps,
+            self.steps_per_s,
+            self.rollout_s,
+            self.update_s,
+            e.episodes,
+            ep(e.episode_return),
+            ep(e.steps),
+            ep(e.targets_destroyed),
+            ep(e.mines_destroyed),
+            ep(e.mines_found),
+            ep(e.uavs_live),
+            ep(e.task_time_s),
+            self.policy_loss,
+            self.value_loss,
+            self.entropy,
+            self.approx_kl,
+            self.clip_fraction,
+            self.explained_variance,
+            self.grad_norm,
+        )
+    }
+}
+
+/// A training run in memory.
+pub struct Trainer {
+    cfg: TrainConfig,
+    scenario: Scenario,
+    model: Model,
+    params: Vec<f32>,
+    adam: Adam,
+    envs: Vec<Env>,
+    reward_rms: RunningMeanStd,
+    reward_returns: Vec<f64>,
+    updates: u64,
+    threads: usize,
+}
+
+/// The rollout of all environments, flattened environment-major (sample `e * T + t`).
+struct Rollout {
+    samples: usize,
+    global: Vec<f32>,
+    local: Vec<f32>,
+    actions: Vec<f32>,
+    mask: Vec<f32>,
+}
+
+impl Trainer {
+    /// A fresh run of a valid configuration.
+    pub fn new(cfg: TrainConfig) -> Result<Self, String> {
+        cfg.validate().map_err(|e| e.to_string())?;
+        let scenario = cfg.scenario.scenario();
+        let layout = NetLayout::new(&scenario, cfg.algorithm, cfg.shared_actor, &cfg.ppo.hidden);
+        let params = layout.init(cfg.seed, cfg.ppo.init_log_std as f32);
+        let envs = (0..cfg.ppo.num_envs)
+            .map(|e| Env::new(scenario, cfg.seed, e))
+            .collect::<Result<_, _>>()?;
+        let threads = match cfg.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n,
+        };
+        Ok(Self {
+            adam: Adam::new(layout.len, cfg.ppo.adam_eps as f32),
+            reward_returns: vec![0.0; cfg.ppo.num_envs],
+            model: Model::new(layout),
+            scenario,
+            params,
+            envs,
+            reward_rms: RunningMeanStd::default(),
+            updates: 0,
+            threads,
+            cfg,
+        })
+    }
+
+    /// A run continued from a checkpoint; `cfg` may differ only in `total_steps`
+    /// and `threads`.
+    pub fn resume(cfg: TrainConfig, ckpt: Checkpoint) -> Result<Self, String> {
+        let saved = TrainConfig::from_toml(&ckpt.config_toml)
+            .map_err(|e| format!("the checkpoint's configuration does not parse: {e}"))?;
+        let comparable = |c: &TrainConfig| TrainConfig {
+            total_steps: 0,
+            threads: 0,
+            ..c.clone()
+        };
+        if comparable(&saved) != comparable(&cfg) {
+            return Err(
+                "the configuration differs from the checkpoint's (only total_steps and threads may change on resume)"
+                    .into(),
+            );
+        }
+        let mut t = Self::new(cfg)?;
+        if ckpt.params.len() != t.params.len() || ckpt.envs.len() != t.envs.len() {
+            return Err("the checkpoint does not match this configuration's networks".into());
+        }
+        t.params = ckpt.params;
+        t.adam = ckpt.adam;
+        t.reward_rms = ckpt.reward_rms;
+        t.reward_returns = ckpt.reward_returns;
+        t.updates = ckpt.updates;
+        t.envs = ckpt
+            .envs
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                Env::restore(
+                    t.scenario,
+                    t.cfg.seed,
+                    i,
+                    e.episode,
+                    e.steps,
+                    &e.episode_actions,
+                )
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(t)
+    }
+
+    /// The state to save.
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            config_toml: self.cfg.to_toml(),
+            updates: self.updates,
+            params: self.params.clone(),
+            adam: self.adam.clone(),
+            reward_rms: self.reward_rms,
+            reward_returns: self.reward_returns.clone(),
+            envs: self
+                .envs
+                .iter()
+                .map(|e| EnvCheckpoint {
+                    episode: e.episode,
+                    steps: e.steps,
+                    episode_actions: e.episode_actions.clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TrainConfig {
+        &self.cfg
+    }
+
+    /// Updates done.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// Whether `total_steps` is reached.
+    pub fn finished(&self) -> bool {
+        self.updates >= self.cfg.num_updates()
+    }
+
+    /// The current parameters.
+    pub fn params(&self) -> &[f32] {
+        &self.params
+    }
+
+    /// The network layout.
+    pub fn layout(&self) -> &NetLayout {
+        self.model.layout()
+    }
+
+    /// The burn model (for tests and benchmarks).
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The policy file of the current weights (all actors, or UAV `only`'s).
+    pub fn policy_bytes(&self, only: Option<usize>) -> Vec<u8> {
+        export::policy_bytes(
+            self.layout(),
+            &self.params,
+            self.scenario.max_accel_mps2,
+            only,
+        )
+        .expect("the layout always encodes")
+    }
+
+    fn flatten(&self, outs: &[EnvRollout]) -> Rollout {
+        let l = self.layout();
+        let n = l.num_uavs;
+        let mut r = Rollout {
+            samples: 0,
+            global: Vec::new(),
+            local: Vec::new(),
+            actions: Vec::new(),
+            mask: Vec::new(),
+        };
+        for o in outs {
+            r.samples += o.reward.len();
+            r.global.extend_from_slice(&o.global);
+            r.local.extend_from_slice(&o.local);
+            r.actions.extend_from_slice(&o.actions);
+            for live in o.live.chunks_exact(n) {
+                for &x in live {
+                    r.mask.extend_from_slice(&[x, x, x]);
+                }
+            }
+        }
+        r
+    }
+
+    fn batch(&self, r: &Rollout, idx: &[usize]) -> Batch {
+        let l = self.layout();
+        let (n, dg, dl) = (l.num_uavs, l.global_dim, l.local_dim);
+        let mut b = Batch {
+            rows: idx.len(),
+            ..Batch::default()
+        };
+        for &s in idx {
+            b.global_obs
+                .extend_from_slice(&r.global[s * dg..(s + 1) * dg]);
+            b.actions
+                .extend_from_slice(&r.actions[s * 3 * n..(s + 1) * 3 * n]);
+            b.mask
+                .extend_from_slice(&r.mask[s * 3 * n..(s + 1) * 3 * n]);
+        }
+        match (l.algorithm, l.shared) {
+            (Algorithm::Cglide, _) => b.actor_obs = b.global_obs.clone(),
+            (Algorithm::Dglide, false) => {
+                for i in 0..n {
+                    for &s in idx {
+                        let at = (s * n + i) * dl;
+                        b.actor_obs.extend_from_slice(&r.local[at..at + dl]);
+                    }
+                }
+            }
+            (Algorithm::Dglide, true) => {
+                for &s in idx {
+                    for i in 0..n {
+                        let at = (s * n + i) * dl;
+                        b.actor_obs.extend_from_slice(&r.local[at..at + dl]);
+                        b.actor_obs
+                            .extend((0..n).map(|k| if k == i { 1.0 } else { 0.0 }));
+                    }
+                }
+            }
+        }
+        b
+    }
+
+    /// One rollout and one PPO update.
+    pub fn update(&mut self) -> Result<UpdateRow, String> {
+        let start = Instant::now();
+        let p = self.cfg.ppo.clone();
+        let l = self.layout().clone();
+        let bytes = self.policy_bytes(None);
+        let policy = Policy::parse(&bytes).map_err(|e| format!("exported policy: {e}"))?;
+        let n3 = 3 * l.num_uavs;
+        let log_std = self.params[l.log_std..l.log_std + n3].to_vec();
+        let outs = rollout::collect(
+            &mut self.envs,
+            &l,
+            &policy,
+            &log_std,
+            p.num_steps,
+            self.cfg.seed,
+            self.threads,
+        )?;
+        let rollout_s = start.elapsed().as_secs_f64();
+        let learn_start = Instant::now();
+
+        let (envs, steps) = (p.num_envs, p.num_steps);
+        let gamma = p.gamma as f32;
+        // Reward scaling, in (step, environment) order.
+        let mut rewards: Vec<Vec<f32>> = outs.iter().map(|o| o.reward.clone()).collect();
+        if p.normalize_reward {
+            for t in 0..steps {
+                let rets: Vec<f64> = (0..envs)
+                    .map(|e| {
+                        self.reward_returns[e] =
+                            self.reward_returns[e] * p.gamma + outs[e].reward[t] as f64;
+                        self.reward_returns[e]
+                    })
+                    .collect();
+                self.reward_rms.update(&rets);
+                let scale = 1.0 / (self.reward_rms.var + 1e-8).sqrt();
+                for e in 0..envs {
+                    rewards[e][t] = (outs[e].reward[t] as f64 * scale) as f32;
+                    if outs[e].done[t] {
+                        self.reward_returns[e] = 0.0;
+                    }
+                }
+            }
+        }
+
+        let r = self.flatten(&outs);
+        let all: Vec<usize> = (0..r.samples).collect();
+        let full = self.batch(&r, &all);
+        let (values, old_log_prob) = self.model.evaluate(&self.params, &full);
+        let next: Vec<f32> = outs.iter().flat_map(|o| o.next_global.clone()).collect();
+        let next_values = self.model.values_of(&self.params, &next);
+        let finals: Vec<f32> = outs
+            .iter()
+            .flat_map(|o| o.truncated.iter().flat_map(|(_, g)| g.clone()))
+            .collect();
+        let final_values = self.model.values_of(&self.params, &finals);
+        let mut k = 0;
+        for (e, o) in outs.iter().enumerate() {
+            for (t, _) in &o.truncated {
+                rewards[e][*t] += gamma * final_values[k];
+                k += 1;
+            }
+        }
+        let mut advantages = Vec::with_capacity(r.samples);
+        let mut returns = Vec::with_capacity(r.samples);
+        for (e, o) in outs.iter().enumerate() {
+            let v = &values[e * steps..(e + 1) * steps];
+            let (a, ret) = ppo::gae(
+                &rewards[e],
+                v,
+                &o.done,
+                next_values[e],
+                gamma,
+                p.gae_lambda as f32,
+            );
+            advantages.extend(a);
+            returns.extend(ret);
+        }
+
+        let loss_cfg = LossConfig {
+            clip: p.clip_coef as f32,
+            clip_value: p.clip_vloss,
+            ent_coef: p.ent_coef as f32,
+            vf_coef: p.vf_coef as f32,
+        };
+        let lr = if p.anneal_lr {
+            let frac = 1.0 - self.updates as f64 / self.cfg.num_updates() as f64;
+            (p.learning_rate * frac) as f32
+        } else {
+            p.learning_rate as f32
+        };
+        let mut sum = LossStats::default();
+        let mut grad_norm = 0.0f64;
+        let mut minibatches = 0;
+        for epoch in 0..p.update_epochs {
+            let order = rng::permutation(
+                r.samples,
+                rng::key(self.cfg.seed, &[30, self.updates, epoch as u64]),
+            );
+            for idx in order.chunks(p.minibatch_size) {
+                let batch = self.batch(&r, idx);
+                let mut adv: Vec<f32> = idx.iter().map(|&s| advantages[s]).collect();
+                if p.norm_adv && adv.len() > 1 {
+                    let m = adv.iter().map(|&a| a as f64).sum::<f64>() / adv.len() as f64;
+                    let var = adv.iter().map(|&a| (a as f64 - m).powi(2)).sum::<f64>()
+                        / (adv.len() - 1) as f64;
+                    let sd = var.sqrt() + 1e-8;
+                    adv.iter_mut()
+                        .for_each(|a| *a = ((*a as f64 - m) / sd) as f32);
+                }
+                let targets = Targets {
+                    old_log_prob: idx.iter().map(|&s| old_log_prob[s]).collect(),
+                    old_value: idx.iter().map(|&s| values[s]).collect(),
+                    advantage: adv,
+                    ret: idx.iter().map(|&s| returns[s]).collect(),
+                };
+                let (mut grad, stats) =
+                    self.model
+                        .loss_and_grad(&self.params, &batch, &targets, &loss_cfg);
+                grad_norm += ppo::clip_grad_norm(&mut grad, p.max_grad_norm as f32) as f64;
+                self.adam.step(&mut self.params, &grad, lr);
+                sum.policy_loss += stats.policy_loss;
+                sum.value_loss += stats.value_loss;
+                sum.entropy += stats.entropy;
+                sum.approx_kl += stats.approx_kl;
+                sum.clip_fraction += stats.clip_fraction;
+                minibatches += 1;
+            }
+        }
+        let m = minibatches.max(1) as f64;
+        self.updates += 1;
+        let update_s = learn_start.elapsed().as_secs_f64();
+        let episodes: Vec<EpisodeMetrics> = outs.iter().flat_map(|o| o.episodes.clone()).collect();
+        let env_steps = self.envs.iter().map(|e| e.steps).sum();
+        Ok(UpdateRow {
+            update: self.updates,
+            env_steps,
+            steps_per_s: r.samples as f64 / start.elapsed().as_secs_f64(),
+            rollout_s,
+            update_s,
+            episodes: Summary::of(&episodes),
+            policy_loss: sum.policy_loss / m,
+            value_loss: sum.value_loss / m,
+            entropy: sum.entropy / m,
+            approx_kl: sum.approx_kl / m,
+            clip_fraction: sum.clip_fraction / m,
+            explained_variance: ppo::explained_variance(&values, &returns),
+            grad_norm: grad_norm / m,
+        })
+    }
+}
