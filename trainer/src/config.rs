@@ -276,7 +276,7 @@ impl TrainConfig {
                 return Err(bad(field, "must be at least 1"));
             }
         }
-        if p.batch_size() % p.minibatch_size != 0 {
+        if !p.batch_size().is_multiple_of(p.minibatch_size) {
             return Err(bad(
                 "ppo.minibatch_size",
                 format!("must divide num_envs * num_steps = {}", p.batch_size()),
@@ -369,8 +369,10 @@ mod tests {
         let mut c = TrainConfig::default();
         c.ppo.gamma = 1.5;
         assert_eq!(c.validate().unwrap_err().field, "ppo.gamma");
-        let mut c = TrainConfig::default();
-        c.name = "../x".into();
+        let c = TrainConfig {
+            name: "../x".into(),
+            ..TrainConfig::default()
+        };
         assert_eq!(c.validate().unwrap_err().field, "name");
     }
 }

@@ -15,6 +15,9 @@ use glide_trainer::train::Trainer;
 
 mod simulate;
 
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// GLIDE: multi-agent reinforcement learning for UAV fleets that destroy
 /// ground targets while discovering and avoiding hidden mines.
 #[derive(Parser)]

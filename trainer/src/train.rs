@@ -347,9 +347,9 @@ impl Trainer {
                     .collect();
                 self.reward_rms.update(&rets);
                 let scale = 1.0 / (self.reward_rms.var + 1e-8).sqrt();
-                for e in 0..envs {
-                    rewards[e][t] = (outs[e].reward[t] as f64 * scale) as f32;
-                    if outs[e].done[t] {
+                for (e, (out, scaled)) in outs.iter().zip(rewards.iter_mut()).enumerate() {
+                    scaled[t] = (out.reward[t] as f64 * scale) as f32;
+                    if out.done[t] {
                         self.reward_returns[e] = 0.0;
                     }
                 }

@@ -1,0 +1,308 @@
+//! The trainer: burn's loss against the plain formulas, export against burn's
+//! forward pass, resume against an uninterrupted run, and a short training run
+//! that must learn.
+
+use std::path::Path;
+
+use glide_policy_runtime::{ObsLayout, Policy};
+use glide_trainer::checkpoint::Checkpoint;
+use glide_trainer::config::{Algorithm, TrainConfig};
+use glide_trainer::model::{Batch, LossConfig, Targets};
+use glide_trainer::ppo;
+use glide_trainer::run::{self, RunDir, TrainOptions};
+use glide_trainer::train::{Trainer, UpdateRow};
+
+fn small(algorithm: Algorithm, shared: bool) -> TrainConfig {
+    let mut c = TrainConfig {
+        name: format!("{algorithm:?}-{shared}").to_lowercase(),
+        algorithm,
+        shared_actor: shared,
+        total_steps: 4 * 2 * 64,
+        seed: 7,
+        threads: 2,
+        checkpoint_every: 1,
+        ..TrainConfig::default()
+    };
+    c.scenario.uavs = Some(2);
+    c.scenario.mines = Some(2);
+    c.scenario.targets = Some(2);
+    c.ppo.num_envs = 2;
+    c.ppo.num_steps = 64;
+    c.ppo.minibatch_size = 32;
+    c.ppo.update_epochs = 2;
+    c.ppo.hidden = vec![32, 24];
+    c
+}
+
+fn pseudo(n: usize, seed: u64) -> Vec<f32> {
+    (0..n)
+        .map(|i| {
+            let z = glide_trainer::rng::mix(seed ^ (i as u64).wrapping_mul(0x9e37_79b9));
+            (z >> 40) as f32 / 8_388_608.0 - 1.0
+        })
+        .collect()
+}
+
+/// A batch of `rows` pseudo-random observations laid out for `layout`.
+fn batch(t: &Trainer, rows: usize) -> Batch {
+    let l = t.layout();
+    let n = l.num_uavs;
+    let global = pseudo(rows * l.global_dim, 1);
+    let local = pseudo(rows * n * l.local_dim, 2);
+    let mut actor_obs = Vec::new();
+    match (l.algorithm, l.shared) {
+        (Algorithm::Cglide, _) => actor_obs = global.clone(),
+        (Algorithm::Dglide, false) => {
+            for i in 0..n {
+                for r in 0..rows {
+                    let at = (r * n + i) * l.local_dim;
+                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
+                }
+            }
+        }
+        (Algorithm::Dglide, true) => {
+            for r in 0..rows {
+                for i in 0..n {
+                    let at = (r * n + i) * l.local_dim;
+                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
+                    actor_obs.extend((0..n).map(|k| if k == i { 1.0 } else { 0.0 }));
+                }
+            }
+        }
+    }
+    let mut mask = vec![1.0f32; rows * 3 * n];
+    mask[3..6].fill(0.0); // UAV 1 of sample 0 is dead
+    Batch {
+        rows,
+        actor_obs,
+        global_obs: global,
+        actions: pseudo(rows * 3 * n, 3),
+        mask,
+    }
+}
+
+#[test]
+fn exported_policies_match_burn_within_1e_5() {
+    for (alg, shared) in [
+        (Algorithm::Cglide, false),
+        (Algorithm::Dglide, false),
+        (Algorithm::Dglide, true),
+    ] {
+        let mut cfg = small(alg, shared);
+        cfg.ppo.init_log_std = -0.5;
+        let mut t = Trainer::new(cfg).unwrap();
+        t.update().unwrap(); // move the weights away from their initial values
+        let b = batch(&t, 5);
+        let burn = t.model().means_of(t.params(), &b);
+        let bytes = t.policy_bytes(None);
+        let policy = Policy::parse(&bytes).unwrap();
+        let l = t.layout();
+        let n = l.num_uavs;
+        let mut worst = 0.0f32;
+        for r in 0..5 {
+            let mut mean = vec![0.0f32; 3 * n];
+            if alg == Algorithm::Cglide {
+                let o = &b.global_obs[r * l.global_dim..(r + 1) * l.global_dim];
+                policy
+                    .actor_for_uav(0)
+                    .unwrap()
+                    .mean(ObsLayout::Global, o, &mut mean)
+                    .unwrap();
+            } else {
+                let local = pseudo(5 * n * l.local_dim, 2);
+                for i in 0..n {
+                    let at = (r * n + i) * l.local_dim;
+                    policy
+                        .actor_for_uav(i)
+                        .unwrap()
+                        .mean(
+                            ObsLayout::LocalView,
+                            &local[at..at + l.local_dim],
+                            &mut mean[3 * i..3 * i + 3],
+                        )
+                        .unwrap();
+                }
+            }
+            for (a, b) in mean.iter().zip(&burn[r * 3 * n..(r + 1) * 3 * n]) {
+                worst = worst.max((a - b).abs());
+            }
+        }
+        println!("{alg:?} shared={shared}: max |runtime - burn| = {worst:e}");
+        assert!(worst < 1e-5, "{alg:?} shared={shared}: {worst}");
+    }
+}
+
+#[test]
+fn burn_loss_matches_the_plain_formulas() {
+    let t = Trainer::new(small(Algorithm::Dglide, false)).unwrap();
+    let b = batch(&t, 6);
+    let l = t.layout();
+    let n3 = 3 * l.num_uavs;
+    let means = t.model().means_of(t.params(), &b);
+    let values = t.model().values_of(t.params(), &b.global_obs);
+    let log_std = &t.params()[l.log_std..l.log_std + n3];
+    let targets = Targets {
+        old_log_prob: pseudo(6, 4).iter().map(|x| x - 5.0).collect(),
+        old_value: values
+            .iter()
+            .zip(pseudo(6, 5))
+            .map(|(v, d)| v + 0.5 * d)
+            .collect(),
+        advantage: pseudo(6, 6),
+        ret: pseudo(6, 7),
+    };
+    let cfg = LossConfig {
+        clip: 0.2,
+        clip_value: true,
+        ent_coef: 0.01,
+        vf_coef: 0.5,
+    };
+    let (_, stats) = t.model().loss_and_grad(t.params(), &b, &targets, &cfg);
+    let (mut pg, mut vl, mut ent) = (0.0, 0.0, 0.0);
+    for r in 0..6 {
+        let mut logp = 0.0;
+        for k in 0..n3 {
+            if b.mask[r * n3 + k] > 0.0 {
+                logp += ppo::gaussian_log_prob(
+                    b.actions[r * n3 + k] as f64,
+                    means[r * n3 + k] as f64,
+                    log_std[k] as f64,
+                );
+                ent += ppo::gaussian_entropy(log_std[k] as f64);
+            }
+        }
+        let ratio = (logp - targets.old_log_prob[r] as f64).exp();
+        pg += ppo::clipped_surrogate(targets.advantage[r] as f64, ratio, 0.2);
+        vl += ppo::clipped_value_loss(
+            values[r] as f64,
+            targets.old_value[r] as f64,
+            targets.ret[r] as f64,
+            0.2,
+        );
+    }
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-4 * (1.0 + b.abs());
+    assert!(
+        close(stats.policy_loss, pg / 6.0),
+        "{} vs {}",
+        stats.policy_loss,
+        pg / 6.0
+    );
+    assert!(
+        close(stats.value_loss, vl / 6.0),
+        "{} vs {}",
+        stats.value_loss,
+        vl / 6.0
+    );
+    assert!(
+        close(stats.entropy, ent / 6.0),
+        "{} vs {}",
+        stats.entropy,
+        ent / 6.0
+    );
+}
+
+fn rows_without_timing(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|line| {
+            line.split(',')
+                .enumerate()
+                .filter(|(i, _)| !UpdateRow::TIMING_COLUMNS.contains(i))
+                .map(|(_, v)| v)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+#[test]
+fn resume_equals_uninterrupted_training() {
+    let dir = std::env::temp_dir().join(format!("glide-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    for (alg, shared) in [(Algorithm::Cglide, false), (Algorithm::Dglide, false)] {
+        let cfg = small(alg, shared);
+        let straight = dir.join("straight");
+        let split = dir.join("split");
+        let opts = |resume, max| TrainOptions {
+            resume,
+            progress: false,
+            max_updates: max,
+        };
+        run::train(cfg.clone(), &straight, opts(false, None)).unwrap();
+        run::train(cfg.clone(), &split, opts(false, Some(2))).unwrap();
+        // A fresh start over an existing run is refused, not overwritten.
+        let err = run::train(cfg.clone(), &split, opts(false, None)).unwrap_err();
+        assert!(err.contains("--resume"), "{err}");
+        // Threads do not change the result.
+        let mut more_threads = cfg.clone();
+        more_threads.threads = 1;
+        run::train(more_threads, &split, opts(true, None)).unwrap();
+        let a = RunDir::new(&straight, &cfg.name);
+        let b = RunDir::new(&split, &cfg.name);
+        assert_eq!(
+            rows_without_timing(&a.metrics()),
+            rows_without_timing(&b.metrics())
+        );
+        assert_eq!(rows_without_timing(&a.metrics()).len(), 1 + 4);
+        // The same state, bit for bit (the configurations differ in `threads` only).
+        let ca = Checkpoint::load(&a.checkpoint()).unwrap();
+        let cb = Checkpoint::load(&b.checkpoint()).unwrap();
+        assert!(
+            ca.params == cb.params && ca.adam == cb.adam,
+            "parameters differ"
+        );
+        assert!(
+            ca.envs == cb.envs && ca.reward_rms == cb.reward_rms,
+            "environments differ"
+        );
+        assert!(
+            std::fs::read(a.policy()).unwrap() == std::fs::read(b.policy()).unwrap(),
+            "policies differ"
+        );
+    }
+    // An unreadable checkpoint is a clear error.
+    let cfg = small(Algorithm::Cglide, false);
+    let run = RunDir::new(&dir.join("split"), &cfg.name);
+    std::fs::write(run.checkpoint(), b"garbage").unwrap();
+    let err = run::train(
+        cfg,
+        &dir.join("split"),
+        TrainOptions {
+            resume: true,
+            progress: false,
+            max_updates: None,
+        },
+    )
+    .unwrap_err();
+    assert!(err.contains("not a glide checkpoint"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_short_run_learns() {
+    for alg in [Algorithm::Cglide, Algorithm::Dglide] {
+        let mut cfg = TrainConfig {
+            name: "learn".into(),
+            algorithm: alg,
+            total_steps: 20 * 3072,
+            seed: 3,
+            ..TrainConfig::default()
+        };
+        cfg.scenario.uavs = Some(1);
+        cfg.scenario.mines = Some(0);
+        cfg.scenario.targets = Some(1);
+        let mut t = Trainer::new(cfg).unwrap();
+        let mut returns = Vec::new();
+        while !t.finished() {
+            let row = t.update().unwrap();
+            if row.episodes.episodes > 0 {
+                returns.push(row.episodes.episode_return);
+            }
+        }
+        let first = returns[..3].iter().sum::<f64>() / 3.0;
+        let last = returns[returns.len() - 3..].iter().sum::<f64>() / 3.0;
+        println!("{alg:?}: mean return {first:.1} -> {last:.1}");
+        assert!(last > first + 100.0, "{alg:?}: {first} -> {last}");
+    }
+}
