@@ -11,6 +11,7 @@ pub mod eval;
 pub mod export;
 pub mod model;
 pub mod nets;
+pub mod plot;
 pub mod ppo;
 pub mod rng;
 pub mod rollout;

@@ -29,7 +29,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Simulate one episode and print what happened (the default command).
+    /// The main job (the default command): train D-GLIDE on the default
+    /// scenario (or continue the run), then evaluate it against random play and
+    /// the scripted baseline.
+    Run(RunArgs),
+    /// Simulate one episode and print what happened.
     Simulate(simulate::Args),
     /// Train C-GLIDE or D-GLIDE with PPO.
     Train(TrainArgs),
@@ -39,6 +43,34 @@ enum Command {
     Eval(EvalArgs),
     /// Measure training throughput (rollout and update) without writing a run.
     BenchTrain(BenchArgs),
+    /// Draw learning curves of runs to a PNG.
+    Plot(PlotArgs),
+}
+
+#[derive(Args)]
+struct PlotArgs {
+    /// Run directories (runs/<name>), drawn together.
+    #[arg(required = true)]
+    runs: Vec<PathBuf>,
+    /// Output PNG.
+    #[arg(long, default_value = "learning.png")]
+    out: PathBuf,
+}
+
+fn cmd_plot(a: PlotArgs) -> Result<(), String> {
+    let curves = a
+        .runs
+        .iter()
+        .map(|r| {
+            let label = r
+                .file_name()
+                .map_or("run".into(), |n| n.to_string_lossy().into_owned());
+            glide_trainer::plot::read(&r.join("metrics.csv"), &label)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    glide_trainer::plot::draw(&curves, &a.out)?;
+    println!("wrote {}", a.out.display());
+    Ok(())
 }
 
 /// Overrides of the configuration file.
@@ -122,6 +154,19 @@ struct TrainArgs {
     quiet: bool,
     #[command(flatten)]
     overrides: Overrides,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// Directory that holds the runs.
+    #[arg(long, default_value = "runs")]
+    runs_dir: PathBuf,
+    /// Environment steps of training.
+    #[arg(long, default_value_t = TrainConfig::default().total_steps)]
+    total_steps: u64,
+    /// Evaluation episodes per policy.
+    #[arg(long, default_value_t = 100)]
+    episodes: u32,
 }
 
 #[derive(Args)]
@@ -224,6 +269,66 @@ fn cmd_train(a: TrainArgs) -> Result<(), String> {
         );
     }
     println!("policy: {}", run.policy().display());
+    Ok(())
+}
+
+fn cmd_run(a: RunArgs) -> Result<(), String> {
+    let cfg = TrainConfig {
+        total_steps: a.total_steps,
+        ..TrainConfig::default()
+    };
+    let run = RunDir::new(&a.runs_dir, &cfg.name);
+    let resume = run.checkpoint().exists();
+    let done = resume && Checkpoint::load(&run.checkpoint())?.updates >= cfg.num_updates();
+    if done {
+        println!("{} is already trained; evaluating it", run.dir.display());
+    } else {
+        println!(
+            "glide: training D-GLIDE on the paper's 4/4/4 scenario for {} steps{} (about {} min here; Ctrl-C is safe: run `glide` again to continue)",
+            cfg.total_steps,
+            if resume {
+                ", continuing the existing run"
+            } else {
+                ""
+            },
+            cfg.total_steps / 2_000 / 60
+        );
+        run::train(
+            cfg.clone(),
+            &a.runs_dir,
+            TrainOptions {
+                resume,
+                progress: true,
+                max_updates: None,
+            },
+        )?;
+    }
+    let scenario = cfg.scenario.scenario();
+    let bytes =
+        std::fs::read(run.policy()).map_err(|e| format!("{}: {e}", run.policy().display()))?;
+    let policy = Policy::parse(&bytes).map_err(|e| e.to_string())?;
+    let seed = 1_000_000;
+    println!(
+        "\nevaluation over {} episodes (layouts seeded from {seed}):",
+        a.episodes
+    );
+    println!("policy      targets     mines     mines     live      task    return");
+    println!("          destroyed triggered discovered  UAVs   time (s)");
+    let mut trained = PolicyController::new(policy);
+    let controllers: [(&str, &mut dyn Controller); 3] = [
+        ("D-GLIDE", &mut trained),
+        ("scripted", &mut ScriptedController::default()),
+        ("random", &mut RandomController::default()),
+    ];
+    for (name, c) in controllers {
+        let m = Summary::of(&evaluate(scenario, a.episodes, seed, c).map_err(|e| e.to_string())?);
+        print_summary(name, &m);
+    }
+    println!(
+        "\npolicy files: {}; learning curves: glide plot {}",
+        run.dir.display(),
+        run.dir.display()
+    );
     Ok(())
 }
 
@@ -352,12 +457,18 @@ fn cmd_bench(a: BenchArgs) -> Result<(), String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Some(Command::Run(args)) => cmd_run(args),
         Some(Command::Simulate(args)) => simulate::run(&args),
         Some(Command::Train(args)) => cmd_train(args),
         Some(Command::Export(args)) => cmd_export(args),
         Some(Command::Eval(args)) => cmd_eval(args),
         Some(Command::BenchTrain(args)) => cmd_bench(args),
-        None => simulate::run(&simulate::Args::default()),
+        Some(Command::Plot(args)) => cmd_plot(args),
+        None => cmd_run(RunArgs {
+            runs_dir: "runs".into(),
+            total_steps: TrainConfig::default().total_steps,
+            episodes: 100,
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
