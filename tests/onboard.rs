@@ -12,6 +12,9 @@
 //! Needs `rustup target add thumbv7em-none-eabihf` and `qemu-system-arm`
 //! (Debian: `apt-get install qemu-system-arm`); `./scripts/test.sh` installs both.
 
+mod common;
+use common::splitmix;
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -27,14 +30,6 @@ mod episode;
 
 const QEMU_TIMEOUT: Duration = Duration::from_secs(300);
 
-fn splitmix(state: &mut u64) -> f32 {
-    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^= z >> 31;
-    (z >> 40) as f32 / 8_388_608.0 - 1.0
-}
 
 /// A D-GLIDE policy file: one actor per UAV over its local view, seeded
 /// uniform weights scaled by sqrt(3 / fan_in) (unit variance per layer).

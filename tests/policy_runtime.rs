@@ -1,6 +1,9 @@
 //! The policy runtime: file round trips, one error per defect, no panic on any
 //! bytes, and inference that matches a plain reference implementation bit for bit.
 
+mod common;
+use common::splitmix;
+
 use glide::runtime::format::{Header, parse_header};
 use glide::runtime::{
     Activation, ActorSpec, Architecture, EncodeError, FormatError, InferenceError, LayerSpec,
@@ -11,14 +14,6 @@ use proptest::prelude::*;
 /// Weights of one actor: (weight, bias) per layer.
 type Weights = Vec<(Vec<f32>, Vec<f32>)>;
 
-fn splitmix(state: &mut u64) -> f32 {
-    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^= z >> 31;
-    (z >> 40) as f32 / 8_388_608.0 - 1.0
-}
 
 fn random_actor(dims: &[usize], seed: u64) -> Weights {
     let mut s = seed;

@@ -70,6 +70,9 @@ struct Params {
     critic: Vec<(Tensor<2>, Tensor<2>)>,
 }
 
+/// Parameters already on the device; see [`Model::freeze`].
+pub struct Frozen(Params);
+
 /// The networks on a burn device.
 pub struct Model {
     layout: NetLayout,
@@ -92,6 +95,14 @@ impl Model {
         Self {
             layout,
             device: Device::flex().autodiff(),
+        }
+    }
+
+    /// The networks on the flex backend without autodiff: forward passes only.
+    pub fn for_inference(layout: NetLayout) -> Self {
+        Self {
+            layout,
+            device: Device::flex(),
         }
     }
 
@@ -158,12 +169,13 @@ impl Model {
                 h = relu(h);
             }
         }
-        let n3 = 3 * l.num_uavs;
+        // [S, R, out] -> [rows, S * R * out / rows]: 3N values per sample.
+        let per_row = l.stacks * per_stack * l.actor_out / batch.rows.max(1);
         if l.stacks > 1 {
-            // [N, rows, 3] -> [rows, N, 3] -> [rows, 3N]
-            h.swap_dims(0, 1).reshape([batch.rows, n3])
+            // [N, rows, 3] -> [rows, N, 3]
+            h.swap_dims(0, 1).reshape([batch.rows, per_row])
         } else {
-            h.reshape([batch.rows, n3])
+            h.reshape([batch.rows, per_row])
         }
     }
 
@@ -226,6 +238,16 @@ impl Model {
     pub fn means_of(&self, flat: &[f32], batch: &Batch) -> Vec<f32> {
         let p = self.params(flat, false);
         host(self.means(&p, batch))
+    }
+
+    /// Parameters uploaded once, for repeated forward passes (benchmarks).
+    pub fn freeze(&self, flat: &[f32]) -> Frozen {
+        Frozen(self.params(flat, false))
+    }
+
+    /// Actor means under frozen parameters.
+    pub fn means_frozen(&self, frozen: &Frozen, batch: &Batch) -> Vec<f32> {
+        host(self.means(&frozen.0, batch))
     }
 
     /// The PPO loss of a minibatch and its gradient, laid out like `flat`.

@@ -64,6 +64,18 @@ pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>, String> {
     Ok(written)
 }
 
+/// Makes the rows so far durable, then the checkpoint and the policy files.
+fn save(trainer: &Trainer, run: &RunDir, metrics: &fs::File) -> Result<(), String> {
+    let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+    metrics.sync_all().map_err(|e| io(&run.metrics(), e))?;
+    trainer
+        .checkpoint()
+        .save(&run.checkpoint())
+        .map_err(|e| io(&run.checkpoint(), e))?;
+    export(trainer, run)?;
+    Ok(())
+}
+
 /// Options of [`train`].
 #[derive(Clone, Copy, Debug)]
 pub struct TrainOptions {
@@ -154,22 +166,12 @@ pub fn train(
         }
         let at_end = trainer.finished();
         if row.update.is_multiple_of(cfg.checkpoint_every) || at_end {
-            metrics.sync_all().map_err(|e| io(&run.metrics(), e))?;
-            trainer
-                .checkpoint()
-                .save(&run.checkpoint())
-                .map_err(|e| io(&run.checkpoint(), e))?;
-            export(&trainer, &run)?;
+            save(&trainer, &run, &metrics)?;
         }
         rows.push(row);
     }
     if opts.max_updates.is_some() && !trainer.finished() {
-        metrics.sync_all().map_err(|e| io(&run.metrics(), e))?;
-        trainer
-            .checkpoint()
-            .save(&run.checkpoint())
-            .map_err(|e| io(&run.checkpoint(), e))?;
-        export(&trainer, &run)?;
+        save(&trainer, &run, &metrics)?;
     }
     bar.finish_and_clear();
     Ok(rows)

@@ -4,29 +4,10 @@ use std::fmt::Write as _;
 
 use clap::{Args as ClapArgs, ValueEnum};
 use glide_kernel::comm::Fleet;
-use glide_kernel::{EndReason, Events, Fidelity, Scenario, World};
+use glide_kernel::{EndReason, Events, Scenario, World};
+use glide_trainer::config::{FidelityChoice, Preset, ScenarioConfig};
 
 use glide_trainer::control::{Controller, RandomController, ScriptedController};
-
-/// A scenario preset.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
-pub enum Preset {
-    /// The paper's Table 3 in metres (1000 x 1000 x 500 m, 4 UAVs, 4 mines, 4 targets).
-    #[default]
-    Paper,
-    /// The reference code's units (100 x 100 x 50, 4 UAVs, 4 mines, 8 targets).
-    Reference,
-}
-
-/// Simulator fidelity.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
-pub enum FidelityArg {
-    /// The reference simulator quirk for quirk.
-    #[default]
-    Reference,
-    /// The model the paper describes.
-    Corrected,
-}
 
 /// How the UAVs act.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
@@ -54,8 +35,8 @@ pub struct Args {
     #[arg(long)]
     pub targets: Option<usize>,
     /// Simulator fidelity.
-    #[arg(long, value_enum, default_value_t = FidelityArg::Reference)]
-    pub fidelity: FidelityArg,
+    #[arg(long, value_enum, default_value_t = FidelityChoice::Reference)]
+    pub fidelity: FidelityChoice,
     /// Policy driving the UAVs.
     #[arg(long, value_enum, default_value_t = PolicyArg::Scripted)]
     pub policy: PolicyArg,
@@ -74,7 +55,7 @@ impl Default for Args {
             uavs: None,
             mines: None,
             targets: None,
-            fidelity: FidelityArg::Reference,
+            fidelity: FidelityChoice::Reference,
             policy: PolicyArg::Scripted,
             broadcast_period: None,
             seed: 1,
@@ -84,19 +65,16 @@ impl Default for Args {
 
 /// The scenario these arguments describe (not yet validated).
 pub fn scenario(args: &Args) -> Scenario {
-    let mut s = match args.scenario {
-        Preset::Paper => Scenario::paper(),
-        Preset::Reference => Scenario::reference(),
-    };
-    s.num_uavs = args.uavs.unwrap_or(s.num_uavs);
-    s.num_mines = args.mines.unwrap_or(s.num_mines);
-    s.num_targets = args.targets.unwrap_or(s.num_targets);
-    s.broadcast_period_steps = args.broadcast_period.unwrap_or(s.broadcast_period_steps);
-    s.fidelity = match args.fidelity {
-        FidelityArg::Reference => Fidelity::REFERENCE,
-        FidelityArg::Corrected => Fidelity::CORRECTED,
-    };
-    s
+    ScenarioConfig {
+        preset: args.scenario,
+        uavs: args.uavs,
+        mines: args.mines,
+        targets: args.targets,
+        fidelity: args.fidelity,
+        broadcast_period_steps: args.broadcast_period,
+        max_steps: None,
+    }
+    .scenario()
 }
 
 fn describe(step: u32, e: &Events, out: &mut String) {

@@ -24,16 +24,7 @@ impl Base {
     /// The base of a freshly reset world: it knows the start positions and the
     /// targets, no mine. `period_steps` (>= 1) is the broadcast period K.
     pub fn new(world: &World, period_steps: u32) -> Self {
-        let uavs = world
-            .uavs()
-            .iter()
-            .map(|u| UavRecord {
-                heard_step: world.steps(),
-                live: u.is_live(),
-                position: u.position,
-                velocity: u.velocity,
-            })
-            .collect();
+        let uavs = UavRecord::all_of(world);
         let mines = world.mines().iter().map(|_| KnownMine::Unknown).collect();
         Self {
             uavs,

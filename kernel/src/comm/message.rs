@@ -49,6 +49,22 @@ pub struct UavRecord {
     pub velocity: Vec3,
 }
 
+impl UavRecord {
+    /// Every UAV of `world` as it is now, heard at the current step.
+    pub fn all_of(world: &crate::World) -> Vec<UavRecord, MAX_UAVS> {
+        world
+            .uavs()
+            .iter()
+            .map(|u| UavRecord {
+                heard_step: world.steps(),
+                live: u.is_live(),
+                position: u.position,
+                velocity: u.velocity,
+            })
+            .collect()
+    }
+}
+
 /// What is known of one mine. Ordered: knowledge only moves forward.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum KnownMine {

@@ -65,16 +65,7 @@ impl LocalView {
     /// The view of UAV `uav` in a freshly reset world: everyone's start state,
     /// the targets of the mission, no mine; stamped as a broadcast at the reset step.
     pub fn new(world: &World, uav: usize, period_steps: u32) -> Self {
-        let teammates = world
-            .uavs()
-            .iter()
-            .map(|u| UavRecord {
-                heard_step: world.steps(),
-                live: u.is_live(),
-                position: u.position,
-                velocity: u.velocity,
-            })
-            .collect();
+        let teammates = UavRecord::all_of(world);
         let mut view = Self {
             uav,
             own: world.uavs()[uav],
