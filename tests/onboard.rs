@@ -30,7 +30,6 @@ mod episode;
 
 const QEMU_TIMEOUT: Duration = Duration::from_secs(300);
 
-
 /// A D-GLIDE policy file: one actor per UAV over its local view, seeded
 /// uniform weights scaled by sqrt(3 / fan_in) (unit variance per layer).
 fn dglide_policy() -> Vec<u8> {

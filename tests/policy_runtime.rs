@@ -14,7 +14,6 @@ use proptest::prelude::*;
 /// Weights of one actor: (weight, bias) per layer.
 type Weights = Vec<(Vec<f32>, Vec<f32>)>;
 
-
 fn random_actor(dims: &[usize], seed: u64) -> Weights {
     let mut s = seed;
     dims.windows(2)

@@ -43,7 +43,9 @@ fn bench(c: &mut Criterion) {
         let model = glide_trainer::model::Model::for_inference(single);
         let frozen = model.freeze(t.params());
         for batch in [1usize, 6, 64] {
-            let obs: Vec<f32> = (0..batch * dim).map(|i| ((i % 13) as f32 - 6.0) / 6.0).collect();
+            let obs: Vec<f32> = (0..batch * dim)
+                .map(|i| ((i % 13) as f32 - 6.0) / 6.0)
+                .collect();
             let mut out = vec![0.0f32; batch * actor.action_dim()];
             group.throughput(Throughput::Elements(flops * batch as u64));
             group.bench_function(format!("{name}/runtime/batch{batch}"), |b| {
