@@ -13,7 +13,7 @@
 //! (Debian: `apt-get install qemu-system-arm`); `./scripts/test.sh` installs both.
 
 mod common;
-use common::splitmix;
+use common::{Weights, encode, random_weights};
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -21,9 +21,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use glide::kernel::comm::local_obs_dim;
-use glide::runtime::{
-    Activation, ActorSpec, Architecture, LayerSpec, ObsLayout, Policy, PolicySpec,
-};
+use glide::runtime::{Activation, Architecture, ObsLayout, Policy, PolicySpec};
 
 #[path = "onboard/src/episode.rs"]
 mod episode;
@@ -37,38 +35,11 @@ fn dglide_policy() -> Vec<u8> {
     let obs_dim = local_obs_dim(s.num_uavs, s.num_mines, s.num_targets);
     let dims = [obs_dim, 256, 256, 3];
     let mut state = 42;
-    let weights: Vec<Vec<(Vec<f32>, Vec<f32>)>> = (0..s.num_uavs)
-        .map(|_| {
-            dims.windows(2)
-                .map(|w| {
-                    let scale = (3.0 / w[0] as f32).sqrt();
-                    (
-                        (0..w[0] * w[1])
-                            .map(|_| splitmix(&mut state) * scale)
-                            .collect(),
-                        (0..w[1]).map(|_| splitmix(&mut state) * 0.05).collect(),
-                    )
-                })
-                .collect()
-        })
+    let weights: Vec<Weights> = (0..s.num_uavs)
+        .map(|_| random_weights(&dims, 3f32.sqrt(), 0.05, &mut state))
         .collect();
-    let layers: Vec<Vec<LayerSpec>> = weights
-        .iter()
-        .map(|a| {
-            a.iter()
-                .map(|(w, b)| LayerSpec { weight: w, bias: b })
-                .collect()
-        })
-        .collect();
-    let actors: Vec<ActorSpec> = layers
-        .iter()
-        .enumerate()
-        .map(|(i, l)| ActorSpec {
-            uav: i as u8,
-            layers: l,
-        })
-        .collect();
-    let spec = PolicySpec {
+    let uavs: Vec<u8> = (0..s.num_uavs as u8).collect();
+    let base = PolicySpec {
         architecture: Architecture::PerUav,
         activation: Activation::Relu,
         obs_layout: ObsLayout::LocalView,
@@ -77,11 +48,9 @@ fn dglide_policy() -> Vec<u8> {
         hidden: &[256, 256],
         action_scale: s.max_accel_mps2,
         normalization: None,
-        actors: &actors,
+        actors: &[],
     };
-    let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
-    spec.encode(&mut bytes).unwrap();
-    bytes
+    encode(base, &weights, &uavs)
 }
 
 fn require(tool: &str, args: &[&str], help: &str) {

@@ -2,7 +2,7 @@
 //! bytes, and inference that matches a plain reference implementation bit for bit.
 
 mod common;
-use common::splitmix;
+use common::{Weights, encode, random_weights, splitmix};
 
 use glide::runtime::format::{Header, parse_header};
 use glide::runtime::{
@@ -10,22 +10,6 @@ use glide::runtime::{
     Normalization, ObsLayout, Policy, PolicySpec,
 };
 use proptest::prelude::*;
-
-/// Weights of one actor: (weight, bias) per layer.
-type Weights = Vec<(Vec<f32>, Vec<f32>)>;
-
-fn random_actor(dims: &[usize], seed: u64) -> Weights {
-    let mut s = seed;
-    dims.windows(2)
-        .map(|w| {
-            let scale = 1.0 / (w[0] as f32).sqrt();
-            (
-                (0..w[0] * w[1]).map(|_| splitmix(&mut s) * scale).collect(),
-                (0..w[1]).map(|_| splitmix(&mut s) * 0.1).collect(),
-            )
-        })
-        .collect()
-}
 
 struct Built {
     bytes: Vec<u8>,
@@ -57,23 +41,8 @@ fn build(
     let mut dims = vec![input];
     dims.extend_from_slice(hidden);
     dims.push(out);
-    let actors: Vec<Weights> = actor_uavs
-        .iter()
-        .enumerate()
-        .map(|(i, _)| random_actor(&dims, 100 + i as u64))
-        .collect();
-    let layer_specs: Vec<Vec<LayerSpec>> = actors
-        .iter()
-        .map(|a| {
-            a.iter()
-                .map(|(w, b)| LayerSpec { weight: w, bias: b })
-                .collect()
-        })
-        .collect();
-    let actor_specs: Vec<ActorSpec> = layer_specs
-        .iter()
-        .zip(actor_uavs)
-        .map(|(layers, &uav)| ActorSpec { uav, layers })
+    let actors: Vec<Weights> = (0..actor_uavs.len())
+        .map(|i| random_weights(&dims, 1.0, 0.1, &mut (100 + i as u64)))
         .collect();
     let mut s = 7;
     let mean: Vec<f32> = (0..obs_dim).map(|_| splitmix(&mut s) * 0.1).collect();
@@ -91,13 +60,10 @@ fn build(
             inv_std: &inv_std,
             clip: 5.0,
         }),
-        actors: &actor_specs,
+        actors: &[],
     };
-    let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
-    let n = spec.encode(&mut bytes).unwrap();
-    assert_eq!(n, bytes.len());
     Built {
-        bytes,
+        bytes: encode(spec, &actors, actor_uavs),
         actors,
         mean: if normalized { mean } else { vec![] },
         inv_std,

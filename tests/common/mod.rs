@@ -9,3 +9,47 @@ pub fn splitmix(state: &mut u64) -> f32 {
     z ^= z >> 31;
     (z >> 40) as f32 / 8_388_608.0 - 1.0
 }
+
+use glide::runtime::{ActorSpec, LayerSpec, PolicySpec};
+
+/// Weights of one actor: (weight, bias) per layer.
+pub type Weights = Vec<(Vec<f32>, Vec<f32>)>;
+
+/// An actor of widths `dims` with weights uniform in `+-gain / sqrt(fan_in)`
+/// and biases in `+-bias`.
+pub fn random_weights(dims: &[usize], gain: f32, bias: f32, state: &mut u64) -> Weights {
+    dims.windows(2)
+        .map(|w| {
+            let scale = gain / (w[0] as f32).sqrt();
+            (
+                (0..w[0] * w[1]).map(|_| splitmix(state) * scale).collect(),
+                (0..w[1]).map(|_| splitmix(state) * bias).collect(),
+            )
+        })
+        .collect()
+}
+
+/// Encodes `base` with these actors (actor k flies UAV `uavs[k]`).
+pub fn encode(base: PolicySpec<'_>, actors: &[Weights], uavs: &[u8]) -> Vec<u8> {
+    let layers: Vec<Vec<LayerSpec>> = actors
+        .iter()
+        .map(|a| {
+            a.iter()
+                .map(|(w, b)| LayerSpec { weight: w, bias: b })
+                .collect()
+        })
+        .collect();
+    let specs: Vec<ActorSpec> = layers
+        .iter()
+        .zip(uavs)
+        .map(|(layers, &uav)| ActorSpec { uav, layers })
+        .collect();
+    let spec = PolicySpec {
+        actors: &specs,
+        ..base
+    };
+    let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
+    let n = spec.encode(&mut bytes).unwrap();
+    assert_eq!(n, bytes.len());
+    bytes
+}
