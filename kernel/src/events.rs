@@ -31,6 +31,16 @@ impl EntitySet {
         self.0 == 0
     }
 
+    /// Every index in `self` or in `other`.
+    pub fn union(self, other: Self) -> Self {
+        Self(self.0 | other.0)
+    }
+
+    /// The indices below `n` (n <= 32).
+    pub fn below(self, n: usize) -> Self {
+        Self(self.0 & ((1u64 << n.min(32)) - 1) as u32)
+    }
+
     /// The raw bit mask: bit i set when index i is in the set.
     pub fn bits(&self) -> u32 {
         self.0

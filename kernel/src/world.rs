@@ -277,8 +277,7 @@ impl World {
                 self.uavs[i].velocity = Vec3::ZERO;
                 events.uavs_destroyed.insert(i);
                 events.mines_triggered_by[i] = mines_hit;
-                events.mines_destroyed =
-                    crate::EntitySet::from_bits(events.mines_destroyed.bits() | mines_hit.bits());
+                events.mines_destroyed = events.mines_destroyed.union(mines_hit);
             }
             if !touched.is_empty() {
                 events.uavs_pushed.insert(i);

@@ -49,10 +49,9 @@ impl Base {
                 velocity: report.velocity,
             };
         }
-        let mask = (1u64 << self.num_targets) - 1;
-        self.targets_destroyed = EntitySet::from_bits(
-            self.targets_destroyed.bits() | (report.targets_destroyed.bits() & mask as u32),
-        );
+        self.targets_destroyed = self
+            .targets_destroyed
+            .union(report.targets_destroyed.below(self.num_targets as usize));
         let mut news = false;
         for s in &report.mines {
             if let Some(known) = self.mines.get_mut(s.index as usize) {

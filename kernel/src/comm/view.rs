@@ -163,13 +163,14 @@ impl LocalView {
     }
 
     fn learn_targets(&mut self, destroyed: EntitySet) {
-        let mask = ((1u64 << self.target_centres.len()) - 1) as u32;
-        let new = destroyed.bits() & mask & !self.targets_destroyed.bits();
-        if new != 0 {
-            self.targets_destroyed = EntitySet::from_bits(self.targets_destroyed.bits() | new);
-            for k in EntitySet::from_bits(new).iter() {
-                self.write_target(k);
-            }
+        let known = self.targets_destroyed;
+        self.targets_destroyed = known.union(destroyed.below(self.target_centres.len()));
+        for k in self
+            .targets_destroyed
+            .iter()
+            .filter(|&k| !known.contains(k))
+        {
+            self.write_target(k);
         }
     }
 

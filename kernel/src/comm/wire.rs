@@ -247,10 +247,19 @@ impl<'a> Reader<'a> {
     }
 }
 
-fn header(w: &mut Writer<'_>, kind: u8) {
+/// A writer over `buf` with the header of `kind` written, once `buf` holds `needed` bytes.
+fn start(buf: &mut [u8], needed: usize, kind: u8) -> Result<Writer<'_>, EncodeError> {
+    if buf.len() < needed {
+        return Err(EncodeError {
+            needed,
+            capacity: buf.len(),
+        });
+    }
+    let mut w = Writer { buf, len: 0 };
     w.put(&MAGIC);
     w.u8(kind);
     w.u8(VERSION);
+    Ok(w)
 }
 
 /// The byte at `offset`, or the truncation error.
@@ -338,15 +347,7 @@ impl Report {
 
     /// Writes the report into `buf`; returns the bytes written.
     pub fn encode(&self, buf: &mut [u8]) -> Result<usize, EncodeError> {
-        let needed = self.encoded_len();
-        if buf.len() < needed {
-            return Err(EncodeError {
-                needed,
-                capacity: buf.len(),
-            });
-        }
-        let mut w = Writer { buf, len: 0 };
-        header(&mut w, KIND_REPORT);
+        let mut w = start(buf, self.encoded_len(), KIND_REPORT)?;
         w.u8(self.uav);
         w.u32(self.step);
         w.u8(self.live as u8);
@@ -425,15 +426,7 @@ impl Broadcast {
 
     /// Writes the broadcast into `buf`; returns the bytes written.
     pub fn encode(&self, buf: &mut [u8]) -> Result<usize, EncodeError> {
-        let needed = self.encoded_len();
-        if buf.len() < needed {
-            return Err(EncodeError {
-                needed,
-                capacity: buf.len(),
-            });
-        }
-        let mut w = Writer { buf, len: 0 };
-        header(&mut w, KIND_BROADCAST);
+        let mut w = start(buf, self.encoded_len(), KIND_BROADCAST)?;
         w.u32(self.step);
         w.u8(self.uavs.len() as u8);
         for u in &self.uavs {
