@@ -12,7 +12,7 @@ use std::hint::black_box;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glide_policy_runtime::{ObsLayout, Policy};
 use glide_trainer::config::{Algorithm, Preset, TrainConfig};
-use glide_trainer::model::Batch;
+use glide_trainer::engine::Batch;
 use glide_trainer::train::Trainer;
 
 fn bench(c: &mut Criterion) {
@@ -40,7 +40,7 @@ fn bench(c: &mut Criterion) {
         // burn runs the same single actor: a one-stack layout of UAV 0's weights.
         let mut single = l.clone();
         single.stacks = 1;
-        let model = glide_trainer::model::Model::for_inference(single);
+        let model = glide_trainer::engine::burn::Model::for_inference(single);
         let frozen = model.freeze(t.params());
         for batch in [1usize, 6, 64] {
             let obs: Vec<f32> = (0..batch * dim)

@@ -1,10 +1,11 @@
 //! Checkpoints: everything a run needs to continue bit for bit, written
 //! atomically (temporary file, fsync, rename, fsync of the directory).
 //!
-//! Little-endian: magic "GLCK", version u32 (1), the configuration as TOML
+//! Little-endian: magic "GLCK", version u32 (2; 1 is read too), the configuration as TOML
 //! (u32 length + UTF-8), updates done u64, parameters, Adam m and v
 //! (u32 count + f32 each), Adam steps u64, reward-scaling statistics
-//! (mean, var, count f64) and per-environment return f64s, then per
+//! (mean, var, count f64) and per-environment return f64s, the
+//! value-normalization statistics (mean, var, count f64; version 2 on), then per
 //! environment: episode u64, steps u64, the current episode's actions
 //! (u32 count + f32 each); a CRC-32 of everything before it.
 //! Environments are rebuilt by replaying their episode's actions: the kernel
@@ -20,7 +21,7 @@ use crate::ppo::{Adam, RunningMeanStd};
 
 const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
 const MAGIC: &[u8; 4] = b"GLCK";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
 
 /// One environment's place in its episode.
 #[derive(Clone, Debug, PartialEq)]
@@ -48,6 +49,8 @@ pub struct Checkpoint {
     pub reward_rms: RunningMeanStd,
     /// Per-environment discounted returns of the reward scaling.
     pub reward_returns: Vec<f64>,
+    /// Value-normalization statistics (the default where the run has none).
+    pub value_rms: RunningMeanStd,
     /// Environments.
     pub envs: Vec<EnvCheckpoint>,
 }
@@ -127,6 +130,9 @@ impl Checkpoint {
         for r in &self.reward_returns {
             w.f64(*r);
         }
+        w.f64(self.value_rms.mean);
+        w.f64(self.value_rms.var);
+        w.f64(self.value_rms.count);
         w.u32(self.envs.len() as u32);
         for e in &self.envs {
             w.u64(e.episode);
@@ -150,7 +156,7 @@ impl Checkpoint {
         }
         let mut r = R(body, 4);
         let version = r.u32()?;
-        if version != VERSION {
+        if version != VERSION && version != 1 {
             return Err(format!("checkpoint version {version} is not supported"));
         }
         let n = r.u32()? as usize;
@@ -169,6 +175,15 @@ impl Checkpoint {
         };
         let k = r.u32()? as usize;
         let reward_returns = (0..k).map(|_| r.f64()).collect::<Result<_, _>>()?;
+        let value_rms = if version >= 2 {
+            RunningMeanStd {
+                mean: r.f64()?,
+                var: r.f64()?,
+                count: r.f64()?,
+            }
+        } else {
+            RunningMeanStd::default()
+        };
         let e = r.u32()? as usize;
         let mut envs = Vec::with_capacity(e.min(4096));
         for _ in 0..e {
@@ -191,6 +206,7 @@ impl Checkpoint {
             adam: Adam { m, v, t, eps },
             reward_rms,
             reward_returns,
+            value_rms,
             envs,
         })
     }
@@ -241,6 +257,11 @@ mod tests {
             },
             reward_rms: RunningMeanStd::default(),
             reward_returns: vec![0.5, -1.0],
+            value_rms: RunningMeanStd {
+                mean: -3.5,
+                var: 2.0,
+                count: 77.0,
+            },
             envs: vec![EnvCheckpoint {
                 episode: 2,
                 steps: 99,

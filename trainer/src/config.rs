@@ -7,6 +7,8 @@ use std::fmt;
 use glide_kernel::{Fidelity, Scenario};
 use serde::{Deserialize, Serialize};
 
+use crate::engine::EngineKind;
+
 /// Which GLIDE variant to train.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -93,6 +95,26 @@ impl ScenarioConfig {
     }
 }
 
+/// How the surrogate's probability ratio is taken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RatioScope {
+    /// One ratio of the joint action per sample (the reference code).
+    Joint,
+    /// One ratio per live UAV and sample, each clipped on its own (MAPPO).
+    PerUav,
+}
+
+/// Over what the gradient norm is clipped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClipScope {
+    /// One norm over every parameter (PyTorch's `clip_grad_norm_` on the whole model).
+    Global,
+    /// Each actor (with its log-stds) and the critic clipped on its own.
+    PerNetwork,
+}
+
 /// PPO hyper-parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -123,8 +145,15 @@ pub struct PpoConfig {
     pub ent_coef: f64,
     /// Value loss coefficient (0.5).
     pub vf_coef: f64,
-    /// Global gradient-norm clip (0.5).
+    /// Gradient-norm clip (0.5).
     pub max_grad_norm: f64,
+    /// What the gradient-norm clip spans: `global` or `per_network`.
+    pub grad_clip: ClipScope,
+    /// The surrogate's ratio: `joint` or `per_uav`.
+    pub ratio: RatioScope,
+    /// Train the critic on returns normalized by their running mean and
+    /// standard deviation (MAPPO's value normalization).
+    pub normalize_value: bool,
     /// Normalize advantages per minibatch.
     pub norm_adv: bool,
     /// Scale rewards by a running standard deviation of the discounted return
@@ -153,6 +182,9 @@ impl Default for PpoConfig {
             ent_coef: 0.01,
             vf_coef: 0.5,
             max_grad_norm: 0.5,
+            grad_clip: ClipScope::Global,
+            ratio: RatioScope::Joint,
+            normalize_value: false,
             norm_adv: true,
             normalize_reward: true,
             hidden: vec![256, 256],
@@ -183,8 +215,11 @@ pub struct TrainConfig {
     pub total_steps: u64,
     /// Seed of the initial weights, the layouts, the action noise and the minibatches.
     pub seed: u64,
-    /// Rollout threads; 0: one per core. Results do not depend on it.
+    /// Threads of the rollout and the update; 0: one per core. Results do not depend on it.
     pub threads: usize,
+    /// The engine of the batched passes: `fused` (fast, the same bits on every
+    /// x86_64 CPU) or `burn` (its autodiff on the flex CPU backend).
+    pub engine: EngineKind,
     /// Write a checkpoint every this many updates (and at the end).
     pub checkpoint_every: u64,
     /// The scenario.
@@ -203,6 +238,7 @@ impl Default for TrainConfig {
             total_steps: 2_000_000,
             seed: 1,
             threads: 0,
+            engine: EngineKind::Fused,
             checkpoint_every: 10,
             scenario: ScenarioConfig::default(),
             ppo: PpoConfig::default(),

@@ -1,15 +1,15 @@
 //! # glide-trainer
 //!
-//! The std side of GLIDE: PPO training of C-GLIDE and D-GLIDE on burn,
+//! The std side of GLIDE: PPO training of C-GLIDE and D-GLIDE (a fused CPU engine, or burn),
 //! vectorized rollouts through the policy runtime, checkpoints, export,
 //! evaluation, and the `glide` command line.
 
 pub mod checkpoint;
 pub mod config;
 pub mod control;
+pub mod engine;
 pub mod eval;
 pub mod export;
-pub mod model;
 pub mod nets;
 pub mod plot;
 pub mod ppo;

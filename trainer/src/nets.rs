@@ -122,6 +122,41 @@ impl NetLayout {
         }
     }
 
+    /// The parameter ranges of each network: every actor (its layers and
+    /// its log-stds), then the critic.
+    pub fn networks(&self) -> Vec<Vec<std::ops::Range<usize>>> {
+        let n3 = 3 * self.num_uavs;
+        let per_stack = n3 / self.stacks;
+        let mut nets: Vec<Vec<_>> = (0..self.stacks)
+            .map(|s| {
+                let mut r: Vec<_> = self
+                    .actor
+                    .iter()
+                    .flat_map(|d| {
+                        let w = d.weight + s * d.d_in * d.d_out;
+                        let b = d.bias + s * d.d_out;
+                        [w..w + d.d_in * d.d_out, b..b + d.d_out]
+                    })
+                    .collect();
+                let ls = self.log_std + s * per_stack;
+                r.push(ls..ls + per_stack);
+                r
+            })
+            .collect();
+        nets.push(
+            self.critic
+                .iter()
+                .flat_map(|d| {
+                    [
+                        d.weight..d.weight + d.d_in * d.d_out,
+                        d.bias..d.bias + d.d_out,
+                    ]
+                })
+                .collect(),
+        );
+        nets
+    }
+
     /// Multiply-adds of one actor pass over one sample (all stacks) and one critic pass.
     pub fn multiply_adds_per_sample(&self) -> (usize, usize) {
         let actor = self.actor.iter().map(|d| d.d_in * d.d_out).sum::<usize>()
@@ -231,6 +266,15 @@ mod tests {
             for d in &l.critic {
                 assert_eq!(d.weight, at);
                 at = d.bias + d.d_out;
+            }
+            assert_eq!(at, l.len);
+            // The networks' ranges tile the vector too.
+            let mut ranges: Vec<_> = l.networks().into_iter().flatten().collect();
+            ranges.sort_by_key(|r| r.start);
+            let mut at = 0;
+            for r in ranges {
+                assert_eq!(r.start, at);
+                at = r.end;
             }
             assert_eq!(at, l.len);
         }

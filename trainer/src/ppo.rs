@@ -150,6 +150,32 @@ pub fn clip_grad_norm(grad: &mut [f32], max_norm: f32) -> f32 {
     norm
 }
 
+/// [`clip_grad_norm`] for each group of ranges on its own; returns the
+/// global norm before clipping.
+pub fn clip_grad_norm_per_group(
+    grad: &mut [f32],
+    groups: &[Vec<std::ops::Range<usize>>],
+    max_norm: f32,
+) -> f32 {
+    let mut total = 0.0f64;
+    for ranges in groups {
+        let sq: f64 = ranges
+            .iter()
+            .flat_map(|r| grad[r.clone()].iter())
+            .map(|&g| (g as f64) * (g as f64))
+            .sum();
+        total += sq;
+        let norm = sq.sqrt() as f32;
+        let scale = max_norm / (norm + 1e-6);
+        if scale < 1.0 {
+            for r in ranges {
+                grad[r.clone()].iter_mut().for_each(|g| *g *= scale);
+            }
+        }
+    }
+    total.sqrt() as f32
+}
+
 /// `1 - Var(returns - values) / Var(returns)`.
 pub fn explained_variance(values: &[f32], returns: &[f32]) -> f64 {
     let var = |x: &mut dyn Iterator<Item = f64>| {
@@ -223,6 +249,16 @@ mod tests {
         let mut g = vec![3.0f32, 4.0];
         assert_eq!(clip_grad_norm(&mut g, 1.0), 5.0);
         assert!((g[0] - 0.6).abs() < 1e-5 && (g[1] - 0.8).abs() < 1e-5);
+    }
+
+    #[test]
+    fn per_group_clipping_scales_each_group_alone() {
+        let mut g = vec![3.0f32, 4.0, 0.1, 0.2];
+        let groups = vec![vec![0..2], vec![2..4]];
+        let norm = clip_grad_norm_per_group(&mut g, &groups, 1.0);
+        assert!((norm - (25.0f32 + 0.05).sqrt()).abs() < 1e-5);
+        assert!((g[0] - 0.6).abs() < 1e-5 && (g[1] - 0.8).abs() < 1e-5);
+        assert_eq!(&g[2..], &[0.1, 0.2]);
     }
 
     #[test]

@@ -9,10 +9,10 @@ use glide_kernel::Scenario;
 use glide_policy_runtime::Policy;
 
 use crate::checkpoint::{Checkpoint, EnvCheckpoint};
-use crate::config::{Algorithm, TrainConfig};
+use crate::config::{Algorithm, ClipScope, RatioScope, TrainConfig};
+use crate::engine::{self, Batch, Engine, LossConfig, LossStats, Targets, loss};
 use crate::eval::{EpisodeMetrics, Summary};
 use crate::export;
-use crate::model::{Batch, LossConfig, LossStats, Model, Targets};
 use crate::nets::NetLayout;
 use crate::ppo::{self, Adam, RunningMeanStd};
 use crate::rng;
@@ -96,12 +96,15 @@ impl UpdateRow {
 pub struct Trainer {
     cfg: TrainConfig,
     scenario: Scenario,
-    model: Model,
+    engine: Box<dyn Engine>,
+    pool: std::sync::Arc<rayon::ThreadPool>,
     params: Vec<f32>,
     adam: Adam,
     envs: Vec<Env>,
     reward_rms: RunningMeanStd,
     reward_returns: Vec<f64>,
+    /// Statistics of the returns the critic is trained on (value normalization).
+    value_rms: RunningMeanStd,
     updates: u64,
     threads: usize,
 }
@@ -132,11 +135,18 @@ impl Trainer {
         Ok(Self {
             adam: Adam::new(layout.len, cfg.ppo.adam_eps as f32),
             reward_returns: vec![0.0; cfg.ppo.num_envs],
-            model: Model::new(layout),
+            engine: engine::new(cfg.engine, layout),
+            pool: std::sync::Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .map_err(|e| format!("cannot start {threads} threads: {e}"))?,
+            ),
             scenario,
             params,
             envs,
             reward_rms: RunningMeanStd::default(),
+            value_rms: RunningMeanStd::default(),
             updates: 0,
             threads,
             cfg,
@@ -167,6 +177,7 @@ impl Trainer {
         t.adam = ckpt.adam;
         t.reward_rms = ckpt.reward_rms;
         t.reward_returns = ckpt.reward_returns;
+        t.value_rms = ckpt.value_rms;
         t.updates = ckpt.updates;
         t.envs = ckpt
             .envs
@@ -195,6 +206,7 @@ impl Trainer {
             adam: self.adam.clone(),
             reward_rms: self.reward_rms,
             reward_returns: self.reward_returns.clone(),
+            value_rms: self.value_rms,
             envs: self
                 .envs
                 .iter()
@@ -229,12 +241,7 @@ impl Trainer {
 
     /// The network layout.
     pub fn layout(&self) -> &NetLayout {
-        self.model.layout()
-    }
-
-    /// The burn model (for tests and benchmarks).
-    pub fn model(&self) -> &Model {
-        &self.model
+        self.engine.layout()
     }
 
     /// The policy file of the current weights (all actors, or UAV `only`'s).
@@ -272,13 +279,15 @@ impl Trainer {
         r
     }
 
-    fn batch(&self, r: &Rollout, idx: &[usize]) -> Batch {
+    /// Gathers samples `idx` of the rollout into `b` (its buffers reused).
+    fn gather(&self, r: &Rollout, idx: &[usize], b: &mut Batch) {
         let l = self.layout();
         let (n, dg, dl) = (l.num_uavs, l.global_dim, l.local_dim);
-        let mut b = Batch {
-            rows: idx.len(),
-            ..Batch::default()
-        };
+        b.rows = idx.len();
+        b.global_obs.clear();
+        b.actions.clear();
+        b.mask.clear();
+        b.actor_obs.clear();
         for &s in idx {
             b.global_obs
                 .extend_from_slice(&r.global[s * dg..(s + 1) * dg]);
@@ -288,7 +297,7 @@ impl Trainer {
                 .extend_from_slice(&r.mask[s * 3 * n..(s + 1) * 3 * n]);
         }
         match (l.algorithm, l.shared) {
-            (Algorithm::Cglide, _) => b.actor_obs = b.global_obs.clone(),
+            (Algorithm::Cglide, _) => b.actor_obs.extend_from_slice(&b.global_obs),
             (Algorithm::Dglide, false) => {
                 for i in 0..n {
                     for &s in idx {
@@ -308,7 +317,6 @@ impl Trainer {
                 }
             }
         }
-        b
     }
 
     /// One rollout and one PPO update.
@@ -331,6 +339,27 @@ impl Trainer {
         )?;
         let rollout_s = start.elapsed().as_secs_f64();
         let learn_start = Instant::now();
+        let pool = self.pool.clone();
+        let learned = pool.install(|| self.learn(&outs));
+        let update_s = learn_start.elapsed().as_secs_f64();
+        let episodes: Vec<EpisodeMetrics> = outs.iter().flat_map(|o| o.episodes.clone()).collect();
+        let env_steps = self.envs.iter().map(|e| e.steps).sum();
+        let samples = p.batch_size();
+        Ok(UpdateRow {
+            update: self.updates,
+            env_steps,
+            steps_per_s: samples as f64 / start.elapsed().as_secs_f64(),
+            rollout_s,
+            update_s,
+            episodes: Summary::of(&episodes),
+            ..learned
+        })
+    }
+
+    /// GAE and the epochs of minibatch updates on one rollout; the row's
+    /// learning columns.
+    fn learn(&mut self, outs: &[EnvRollout]) -> UpdateRow {
+        let p = self.cfg.ppo.clone();
 
         let (envs, steps) = (p.num_envs, p.num_steps);
         let gamma = p.gamma as f32;
@@ -356,17 +385,36 @@ impl Trainer {
             }
         }
 
-        let r = self.flatten(&outs);
+        let r = self.flatten(outs);
         let all: Vec<usize> = (0..r.samples).collect();
-        let full = self.batch(&r, &all);
-        let (values, old_log_prob) = self.model.evaluate(&self.params, &full);
+        let mut full = Batch::default();
+        self.gather(&r, &all, &mut full);
+        let (raw_values, per_uav_log_prob) = self.engine.evaluate(&self.params, &full);
+        let n = self.layout().num_uavs;
+        let old_log_prob = match p.ratio {
+            RatioScope::PerUav => per_uav_log_prob,
+            RatioScope::Joint => loss::joint(&per_uav_log_prob, n),
+        };
+        let per_sample = old_log_prob.len() / r.samples.max(1);
+        // The critic's outputs in return units (value normalization undone).
+        let (v_mean, v_std) = if p.normalize_value {
+            (self.value_rms.mean, (self.value_rms.var + 1e-8).sqrt())
+        } else {
+            (0.0, 1.0)
+        };
+        let real = |v: Vec<f32>| -> Vec<f32> {
+            v.into_iter()
+                .map(|x| (x as f64 * v_std + v_mean) as f32)
+                .collect()
+        };
+        let values = real(raw_values.clone());
         let next: Vec<f32> = outs.iter().flat_map(|o| o.next_global.clone()).collect();
-        let next_values = self.model.values_of(&self.params, &next);
+        let next_values = real(self.engine.values_of(&self.params, &next));
         let finals: Vec<f32> = outs
             .iter()
             .flat_map(|o| o.truncated.iter().flat_map(|(_, g)| g.clone()))
             .collect();
-        let final_values = self.model.values_of(&self.params, &finals);
+        let final_values = real(self.engine.values_of(&self.params, &finals));
         let mut k = 0;
         for (e, o) in outs.iter().enumerate() {
             for (t, _) in &o.truncated {
@@ -389,12 +437,27 @@ impl Trainer {
             advantages.extend(a);
             returns.extend(ret);
         }
+        // The critic's targets, in its own units.
+        let (value_targets, old_values) = if p.normalize_value {
+            self.value_rms
+                .update(&returns.iter().map(|&x| x as f64).collect::<Vec<_>>());
+            let (m, sd) = (self.value_rms.mean, (self.value_rms.var + 1e-8).sqrt());
+            let t: Vec<f32> = returns
+                .iter()
+                .map(|&x| ((x as f64 - m) / sd) as f32)
+                .collect();
+            (t, raw_values)
+        } else {
+            (returns.clone(), values.clone())
+        };
+        let networks = self.layout().networks();
 
         let loss_cfg = LossConfig {
             clip: p.clip_coef as f32,
             clip_value: p.clip_vloss,
             ent_coef: p.ent_coef as f32,
             vf_coef: p.vf_coef as f32,
+            per_uav_ratio: p.ratio == RatioScope::PerUav,
         };
         let lr = if p.anneal_lr {
             let frac = 1.0 - self.updates as f64 / self.cfg.num_updates() as f64;
@@ -403,6 +466,8 @@ impl Trainer {
             p.learning_rate as f32
         };
         let mut sum = LossStats::default();
+        let mut batch = Batch::default();
+        let mut grad = vec![0.0f32; self.layout().len];
         let mut grad_norm = 0.0f64;
         let mut minibatches = 0;
         for epoch in 0..p.update_epochs {
@@ -411,7 +476,7 @@ impl Trainer {
                 rng::key(self.cfg.seed, &[30, self.updates, epoch as u64]),
             );
             for idx in order.chunks(p.minibatch_size) {
-                let batch = self.batch(&r, idx);
+                self.gather(&r, idx, &mut batch);
                 let mut adv: Vec<f32> = idx.iter().map(|&s| advantages[s]).collect();
                 if p.norm_adv && adv.len() > 1 {
                     let m = adv.iter().map(|&a| a as f64).sum::<f64>() / adv.len() as f64;
@@ -422,15 +487,25 @@ impl Trainer {
                         .for_each(|a| *a = ((*a as f64 - m) / sd) as f32);
                 }
                 let targets = Targets {
-                    old_log_prob: idx.iter().map(|&s| old_log_prob[s]).collect(),
-                    old_value: idx.iter().map(|&s| values[s]).collect(),
+                    old_log_prob: idx
+                        .iter()
+                        .flat_map(|&s| &old_log_prob[s * per_sample..(s + 1) * per_sample])
+                        .copied()
+                        .collect(),
+                    old_value: idx.iter().map(|&s| old_values[s]).collect(),
                     advantage: adv,
-                    ret: idx.iter().map(|&s| returns[s]).collect(),
+                    ret: idx.iter().map(|&s| value_targets[s]).collect(),
                 };
-                let (mut grad, stats) =
-                    self.model
-                        .loss_and_grad(&self.params, &batch, &targets, &loss_cfg);
-                grad_norm += ppo::clip_grad_norm(&mut grad, p.max_grad_norm as f32) as f64;
+                let stats =
+                    self.engine
+                        .loss_and_grad(&self.params, &batch, &targets, &loss_cfg, &mut grad);
+                let max = p.max_grad_norm as f32;
+                grad_norm += match p.grad_clip {
+                    ClipScope::Global => ppo::clip_grad_norm(&mut grad, max),
+                    ClipScope::PerNetwork => {
+                        ppo::clip_grad_norm_per_group(&mut grad, &networks, max)
+                    }
+                } as f64;
                 self.adam.step(&mut self.params, &grad, lr);
                 sum.policy_loss += stats.policy_loss;
                 sum.value_loss += stats.value_loss;
@@ -442,16 +517,8 @@ impl Trainer {
         }
         let m = minibatches.max(1) as f64;
         self.updates += 1;
-        let update_s = learn_start.elapsed().as_secs_f64();
-        let episodes: Vec<EpisodeMetrics> = outs.iter().flat_map(|o| o.episodes.clone()).collect();
-        let env_steps = self.envs.iter().map(|e| e.steps).sum();
-        Ok(UpdateRow {
+        UpdateRow {
             update: self.updates,
-            env_steps,
-            steps_per_s: r.samples as f64 / start.elapsed().as_secs_f64(),
-            rollout_s,
-            update_s,
-            episodes: Summary::of(&episodes),
             policy_loss: sum.policy_loss / m,
             value_loss: sum.value_loss / m,
             entropy: sum.entropy / m,
@@ -459,6 +526,7 @@ impl Trainer {
             clip_fraction: sum.clip_fraction / m,
             explained_variance: ppo::explained_variance(&values, &returns),
             grad_norm: grad_norm / m,
-        })
+            ..UpdateRow::default()
+        }
     }
 }

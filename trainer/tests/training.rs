@@ -7,7 +7,7 @@ use std::path::Path;
 use glide_policy_runtime::{ObsLayout, Policy};
 use glide_trainer::checkpoint::Checkpoint;
 use glide_trainer::config::{Algorithm, TrainConfig};
-use glide_trainer::model::{Batch, LossConfig, Targets};
+use glide_trainer::engine::{self, Batch, EngineKind, LossConfig, Targets};
 use glide_trainer::ppo;
 use glide_trainer::run::{self, RunDir, TrainOptions};
 use glide_trainer::train::{Trainer, UpdateRow};
@@ -82,7 +82,7 @@ fn batch(t: &Trainer, rows: usize) -> Batch {
 }
 
 #[test]
-fn exported_policies_match_burn_within_1e_5() {
+fn exported_policies_match_both_engines_within_1e_5() {
     for (alg, shared) in [
         (Algorithm::Cglide, false),
         (Algorithm::Dglide, false),
@@ -93,7 +93,10 @@ fn exported_policies_match_burn_within_1e_5() {
         let mut t = Trainer::new(cfg).unwrap();
         t.update().unwrap(); // move the weights away from their initial values
         let b = batch(&t, 5);
-        let burn = t.model().means_of(t.params(), &b);
+        let mut burn = engine::new(EngineKind::Burn, t.layout().clone());
+        let mut fused = engine::new(EngineKind::Fused, t.layout().clone());
+        let burn = burn.means_of(t.params(), &b);
+        let fused = fused.means_of(t.params(), &b);
         let bytes = t.policy_bytes(None);
         let policy = Policy::parse(&bytes).unwrap();
         let l = t.layout();
@@ -123,23 +126,33 @@ fn exported_policies_match_burn_within_1e_5() {
                         .unwrap();
                 }
             }
-            for (a, b) in mean.iter().zip(&burn[r * 3 * n..(r + 1) * 3 * n]) {
-                worst = worst.max((a - b).abs());
+            for engine in [&burn, &fused] {
+                for (a, b) in mean.iter().zip(&engine[r * 3 * n..(r + 1) * 3 * n]) {
+                    assert!(!(a - b).is_nan(), "NaN");
+                    worst = worst.max((a - b).abs());
+                }
             }
         }
-        println!("{alg:?} shared={shared}: max |runtime - burn| = {worst:e}");
+        println!("{alg:?} shared={shared}: max |runtime - engine| = {worst:e}");
         assert!(worst < 1e-5, "{alg:?} shared={shared}: {worst}");
     }
 }
 
 #[test]
-fn burn_loss_matches_the_plain_formulas() {
+fn both_engines_losses_match_the_plain_formulas() {
+    for kind in [EngineKind::Burn, EngineKind::Fused] {
+        loss_matches_the_plain_formulas(kind);
+    }
+}
+
+fn loss_matches_the_plain_formulas(kind: EngineKind) {
     let t = Trainer::new(small(Algorithm::Dglide, false)).unwrap();
     let b = batch(&t, 6);
     let l = t.layout();
     let n3 = 3 * l.num_uavs;
-    let means = t.model().means_of(t.params(), &b);
-    let values = t.model().values_of(t.params(), &b.global_obs);
+    let mut engine = engine::new(kind, l.clone());
+    let means = engine.means_of(t.params(), &b);
+    let values = engine.values_of(t.params(), &b.global_obs);
     let log_std = &t.params()[l.log_std..l.log_std + n3];
     let targets = Targets {
         old_log_prob: pseudo(6, 4).iter().map(|x| x - 5.0).collect(),
@@ -156,8 +169,10 @@ fn burn_loss_matches_the_plain_formulas() {
         clip_value: true,
         ent_coef: 0.01,
         vf_coef: 0.5,
+        per_uav_ratio: false,
     };
-    let (_, stats) = t.model().loss_and_grad(t.params(), &b, &targets, &cfg);
+    let mut grad = vec![0.0; l.len];
+    let stats = engine.loss_and_grad(t.params(), &b, &targets, &cfg, &mut grad);
     let (mut pg, mut vl, mut ent) = (0.0, 0.0, 0.0);
     for r in 0..6 {
         let mut logp = 0.0;

@@ -1,68 +1,12 @@
 //! The batched passes on burn: actor means and log-probabilities, values, and
-//! the PPO loss with its gradient. Parameters come in and gradients go out as
-//! flat vectors laid out by [`NetLayout`]; the stacked actors are one batched
-//! matmul per layer.
+//! the PPO loss with its gradient by autodiff. The stacked actors are one
+//! batched matmul per layer.
 
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 
+use super::{Batch, Engine, LossConfig, LossStats, Targets};
 use crate::nets::NetLayout;
-
-/// Inputs of a batch of samples, host side.
-#[derive(Clone, Debug, Default)]
-pub struct Batch {
-    /// Samples.
-    pub rows: usize,
-    /// Actor inputs, `[stacks, rows * per_stack_rows, actor_in]` flattened.
-    pub actor_obs: Vec<f32>,
-    /// Critic inputs, `[rows, global_dim]`.
-    pub global_obs: Vec<f32>,
-    /// Actions taken, `[rows, 3N]` (unclipped samples).
-    pub actions: Vec<f32>,
-    /// 1 where the UAV owning the component was live when it acted, `[rows, 3N]`.
-    pub mask: Vec<f32>,
-}
-
-/// Per-sample targets of the loss.
-#[derive(Clone, Debug, Default)]
-pub struct Targets {
-    /// Log-probabilities under the rollout's policy.
-    pub old_log_prob: Vec<f32>,
-    /// Values under the rollout's critic.
-    pub old_value: Vec<f32>,
-    /// Advantages (normalized by the caller if asked).
-    pub advantage: Vec<f32>,
-    /// GAE returns.
-    pub ret: Vec<f32>,
-}
-
-/// Loss coefficients.
-#[derive(Clone, Copy, Debug)]
-pub struct LossConfig {
-    /// Surrogate (and value) clip.
-    pub clip: f32,
-    /// Clip the value loss.
-    pub clip_value: bool,
-    /// Entropy coefficient.
-    pub ent_coef: f32,
-    /// Value coefficient.
-    pub vf_coef: f32,
-}
-
-/// What one gradient step saw.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct LossStats {
-    /// Clipped surrogate loss.
-    pub policy_loss: f64,
-    /// Value loss.
-    pub value_loss: f64,
-    /// Mean joint entropy over live UAVs.
-    pub entropy: f64,
-    /// `mean((r - 1) - log r)`.
-    pub approx_kl: f64,
-    /// Fraction of samples with `|r - 1| > clip`.
-    pub clip_fraction: f64,
-}
 
 struct Params {
     actor: Vec<(Tensor<3>, Tensor<3>)>,
@@ -193,24 +137,29 @@ impl Model {
         h
     }
 
-    /// Joint log-probability over live UAVs `[rows, 1]`, and the per-sample entropy `[rows, 1]`.
+    /// Per-UAV log-probabilities `[rows, N]` (0 for dead UAVs), and the
+    /// per-sample entropy over live UAVs `[rows, 1]`.
     fn log_prob_entropy(
         &self,
         p: &Params,
         means: Tensor<2>,
         batch: &Batch,
     ) -> (Tensor<2>, Tensor<2>) {
-        let n3 = 3 * self.layout.num_uavs;
-        let actions = tensor(&batch.actions, [batch.rows, n3], &self.device);
-        let mask = tensor(&batch.mask, [batch.rows, n3], &self.device);
+        let n = self.layout.num_uavs;
+        let actions = tensor(&batch.actions, [batch.rows, 3 * n], &self.device);
+        let mask = tensor(&batch.mask, [batch.rows, 3 * n], &self.device);
         let z = (actions - means) * p.log_std.clone().neg().exp();
         let elem = z.square().mul_scalar(-0.5) - p.log_std.clone() - LOG_SQRT_2PI;
-        let log_prob = (elem * mask.clone()).sum_dim(1);
+        let per_uav = (elem * mask.clone())
+            .reshape([batch.rows, n, 3])
+            .sum_dim(2)
+            .reshape([batch.rows, n]);
         let ent = (p.log_std.clone() + (0.5 + LOG_SQRT_2PI)) * mask;
-        (log_prob, ent.sum_dim(1))
+        (per_uav, ent.sum_dim(1))
     }
 
-    /// Values and log-probabilities of a whole rollout under `flat`, no gradient.
+    /// Values and per-UAV log-probabilities `[rows, N]` of a whole rollout
+    /// under `flat`, no gradient.
     pub fn evaluate(&self, flat: &[f32], batch: &Batch) -> (Vec<f32>, Vec<f32>) {
         let p = self.params(flat, false);
         let values = host(self.values(&p, batch));
@@ -262,13 +211,30 @@ impl Model {
         let col = |v: &[f32]| tensor(v, [rows, 1], &self.device);
         let p = self.params(flat, true);
         let means = self.means(&p, batch);
-        let (log_prob, entropy) = self.log_prob_entropy(&p, means, batch);
-        let log_ratio = log_prob - col(&targets.old_log_prob);
+        let (per_uav, entropy) = self.log_prob_entropy(&p, means, batch);
+        let n = self.layout.num_uavs;
+        // The ratio's samples: one per row (joint), or one per live UAV and row.
+        let (log_ratio, weight, count) = if cfg.per_uav_ratio {
+            let live: Vec<f32> = batch.mask.iter().step_by(3).copied().collect();
+            let count = live.iter().filter(|&&m| m > 0.0).count();
+            let old = tensor(&targets.old_log_prob, [rows, n], &self.device);
+            (
+                per_uav - old,
+                Some(tensor(&live, [rows, n], &self.device)),
+                count,
+            )
+        } else {
+            (per_uav.sum_dim(1) - col(&targets.old_log_prob), None, rows)
+        };
         let ratio = log_ratio.clone().exp();
         let adv = col(&targets.advantage);
         let pg1 = adv.clone().neg() * ratio.clone();
         let pg2 = adv.neg() * ratio.clone().clamp(1.0 - cfg.clip, 1.0 + cfg.clip);
-        let policy_loss = pg1.max_pair(pg2).mean();
+        let pg = pg1.max_pair(pg2);
+        let policy_loss = match &weight {
+            Some(w) => (pg * w.clone()).sum().div_scalar(count.max(1) as f32),
+            None => pg.mean(),
+        };
 
         let value = self.values(&p, batch);
         let ret = col(&targets.ret);
@@ -316,14 +282,20 @@ impl Model {
         let scalar = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().expect("f32")[0] as f64;
         let ratio = host(ratio.detach());
         let log_ratio = host(log_ratio.detach());
-        let n = ratio.len().max(1) as f64;
-        let approx_kl = ratio
-            .iter()
-            .zip(&log_ratio)
-            .map(|(r, lr)| ((r - 1.0) - lr) as f64)
+        let live: Vec<bool> = match &weight {
+            Some(w) => host(w.clone()).iter().map(|&m| m > 0.0).collect(),
+            None => vec![true; ratio.len()],
+        };
+        let n = count.max(1) as f64;
+        let samples = || ratio.iter().zip(&log_ratio).zip(&live).filter(|(_, l)| **l);
+        let approx_kl = samples()
+            .map(|((r, lr), _)| ((r - 1.0) - lr) as f64)
             .sum::<f64>()
             / n;
-        let clip_fraction = ratio.iter().filter(|r| (*r - 1.0).abs() > cfg.clip).count() as f64 / n;
+        let clip_fraction = samples()
+            .filter(|((r, _), _)| (*r - 1.0).abs() > cfg.clip)
+            .count() as f64
+            / n;
         let stats = LossStats {
             policy_loss: scalar(policy_loss.detach()),
             value_loss: scalar(value_loss.detach()),
@@ -332,5 +304,36 @@ impl Model {
             clip_fraction,
         };
         (grad, stats)
+    }
+}
+
+impl Engine for Model {
+    fn layout(&self) -> &NetLayout {
+        &self.layout
+    }
+
+    fn evaluate(&mut self, params: &[f32], batch: &Batch) -> (Vec<f32>, Vec<f32>) {
+        Model::evaluate(self, params, batch)
+    }
+
+    fn values_of(&mut self, params: &[f32], global_obs: &[f32]) -> Vec<f32> {
+        Model::values_of(self, params, global_obs)
+    }
+
+    fn means_of(&mut self, params: &[f32], batch: &Batch) -> Vec<f32> {
+        Model::means_of(self, params, batch)
+    }
+
+    fn loss_and_grad(
+        &mut self,
+        params: &[f32],
+        batch: &Batch,
+        targets: &Targets,
+        cfg: &LossConfig,
+        grad: &mut [f32],
+    ) -> LossStats {
+        let (g, stats) = Model::loss_and_grad(self, params, batch, targets, cfg);
+        grad.copy_from_slice(&g);
+        stats
     }
 }

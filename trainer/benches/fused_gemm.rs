@@ -1,0 +1,91 @@
+//! The fused engine's matrix product at the update's shapes, on one thread
+//! and on every core: `768 x 256 x 256` (a hidden layer of a minibatch),
+//! its weight-gradient product `256 x 768 x 256` (A transposed), and the
+//! input-gradient product `768 x 256 x 256` (B transposed). "elem/s" is FLOP/s.
+//!
+//! `cargo bench -p glide-trainer --bench fused_gemm`
+
+use std::hint::black_box;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use glide_trainer::engine::gemm::{self, Epilogue, Gemm, Isa, MatRef};
+
+fn pseudo(n: usize) -> Vec<f32> {
+    (0..n)
+        .map(|i| ((i * 7919) % 1000) as f32 / 500.0 - 1.0)
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("gemm");
+    let (m, k, n) = (768, 256, 256);
+    let x = pseudo(m * k);
+    let w = pseudo(k * n);
+    let dy = pseudo(m * n);
+    let mut out = vec![0.0f32; m * n];
+    let mut dw = vec![0.0f32; k * n];
+    group.throughput(Throughput::Elements((2 * m * k * n) as u64));
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    for threads in [1, cores] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        group.bench_function(format!("forward_768x256x256_{threads}t"), |bch| {
+            bch.iter(|| {
+                pool.install(|| {
+                    gemm::run(
+                        Isa::detect(),
+                        vec![Gemm {
+                            a: MatRef::new(&x, m, k),
+                            b: MatRef::new(&w, k, n),
+                            c: &mut out,
+                            epilogue: Epilogue::Store,
+                        }],
+                    )
+                });
+                black_box(&out);
+            })
+        });
+        group.bench_function(format!("weight_grad_256x768x256_{threads}t"), |bch| {
+            bch.iter(|| {
+                pool.install(|| {
+                    gemm::run(
+                        Isa::detect(),
+                        vec![Gemm {
+                            a: MatRef::new(&x, m, k).t(),
+                            b: MatRef::new(&dy, m, n),
+                            c: &mut dw,
+                            epilogue: Epilogue::Store,
+                        }],
+                    )
+                });
+                black_box(&dw);
+            })
+        });
+        group.bench_function(format!("input_grad_768x256x256_{threads}t"), |bch| {
+            bch.iter(|| {
+                pool.install(|| {
+                    gemm::run(
+                        Isa::detect(),
+                        vec![Gemm {
+                            a: MatRef::new(&dy, m, n),
+                            b: MatRef::new(&w, k, n).t(),
+                            c: &mut out,
+                            epilogue: Epilogue::ReluGate { gate: &dy },
+                        }],
+                    )
+                });
+                black_box(&out);
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(2));
+    targets = bench
+}
+criterion_main!(benches);

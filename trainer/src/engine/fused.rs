@@ -1,0 +1,335 @@
+//! The fused CPU engine: forward and backward passes of the fixed MLP
+//! architecture (dense layers, ReLU between them) written on [`gemm`],
+//! every layer of every network (the actor stacks and the critic) in one
+//! parallel region, the bias and ReLU folded into the products.
+//!
+//! Backward through layer `l` (input `X`, output gradient `dY`):
+//! `dW = X^T dY`, `db = column sums of dY`, `dX = (dY W^T) * [X > 0]`
+//! (skipped for the first layer). Every value is a fixed sequence of rounded
+//! operations ([`gemm`], [`loss`]), so the gradient has the same bits on
+//! every x86_64 CPU and for every thread count.
+
+use rayon::prelude::*;
+
+use super::gemm::{self, Epilogue, Gemm, Isa, MatRef};
+use super::loss::{self, LossGrad};
+use super::{Batch, Engine, LossConfig, LossStats, Targets};
+use crate::nets::NetLayout;
+
+/// One dense layer of one network: where its parameters live.
+#[derive(Clone, Copy, Debug)]
+struct Layer {
+    weight: usize,
+    bias: usize,
+    d_in: usize,
+    d_out: usize,
+}
+
+/// The fused engine and its reusable activation buffers.
+pub struct Fused {
+    layout: NetLayout,
+    isa: Isa,
+    /// Networks: the actor stacks `0..S`, then the critic.
+    nets: Vec<Vec<Layer>>,
+    /// Activations `[net][layer]`, `rows x d_out` each.
+    acts: Vec<Vec<Vec<f32>>>,
+    /// Gradients of the activations, shaped like `acts`.
+    grads: Vec<Vec<Vec<f32>>>,
+}
+
+/// Which networks a pass runs.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Nets {
+    All,
+    Critic,
+}
+
+impl Fused {
+    /// The engine for `layout` on the widest instruction set this CPU has.
+    pub fn new(layout: NetLayout) -> Self {
+        Self::with_isa(layout, Isa::detect())
+    }
+
+    /// The engine on a given instruction set (tests compare them).
+    pub fn with_isa(layout: NetLayout, isa: Isa) -> Self {
+        let s = layout.stacks;
+        let mut nets: Vec<Vec<Layer>> = (0..s)
+            .map(|k| {
+                layout
+                    .actor
+                    .iter()
+                    .map(|d| Layer {
+                        weight: d.weight + k * d.d_in * d.d_out,
+                        bias: d.bias + k * d.d_out,
+                        d_in: d.d_in,
+                        d_out: d.d_out,
+                    })
+                    .collect()
+            })
+            .collect();
+        nets.push(
+            layout
+                .critic
+                .iter()
+                .map(|d| Layer {
+                    weight: d.weight,
+                    bias: d.bias,
+                    d_in: d.d_in,
+                    d_out: d.d_out,
+                })
+                .collect(),
+        );
+        let shape =
+            |nets: &Vec<Vec<Layer>>| nets.iter().map(|n| vec![Vec::new(); n.len()]).collect();
+        Self {
+            acts: shape(&nets),
+            grads: shape(&nets),
+            nets,
+            layout,
+            isa: if isa.available() { isa } else { Isa::Portable },
+        }
+    }
+
+    /// The instruction set in use.
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    fn critic(&self) -> usize {
+        self.nets.len() - 1
+    }
+
+    /// Each network's input and row count for `batch`.
+    fn inputs<'b>(&self, batch: &'b Batch, which: Nets) -> Vec<Option<(&'b [f32], usize)>> {
+        let s = self.layout.stacks;
+        let din = self.layout.actor_in;
+        let actor_rows = batch.actor_obs.len() / (s * din).max(1);
+        (0..self.nets.len())
+            .map(|net| {
+                if net == self.critic() {
+                    Some((&batch.global_obs[..], batch.rows))
+                } else if which == Nets::All {
+                    let len = actor_rows * din;
+                    Some((&batch.actor_obs[net * len..(net + 1) * len], actor_rows))
+                } else {
+                    None
+                }
+            })
+            .collect()
+    }
+
+    /// Runs every selected network layer by layer; `acts` holds the results.
+    fn forward(&mut self, params: &[f32], inputs: &[Option<(&[f32], usize)>]) {
+        let depth = self.nets[0].len();
+        for l in 0..depth {
+            let mut products = Vec::new();
+            for ((layers, acts), input) in self.nets.iter().zip(&mut self.acts).zip(inputs) {
+                let Some((x0, rows)) = *input else { continue };
+                let d = layers[l];
+                let (done, rest) = acts.split_at_mut(l);
+                let x = if l == 0 { x0 } else { &done[l - 1][..] };
+                let out = &mut rest[0];
+                out.resize(rows * d.d_out, 0.0);
+                products.push(Gemm {
+                    a: MatRef::new(x, rows, d.d_in),
+                    b: MatRef::new(&params[d.weight..], d.d_in, d.d_out),
+                    c: out,
+                    epilogue: Epilogue::Bias {
+                        bias: &params[d.bias..d.bias + d.d_out],
+                        relu: l + 1 < depth,
+                    },
+                });
+            }
+            gemm::run(self.isa, products);
+        }
+    }
+
+    /// Backpropagates the output gradients already in `grads[..][last]`
+    /// through every network into `grad`.
+    fn backward(&mut self, params: &[f32], inputs: &[Option<(&[f32], usize)>], grad: &mut [f32]) {
+        let depth = self.nets[0].len();
+        for l in (0..depth).rev() {
+            // This layer's weight and bias gradients of every network:
+            // disjoint ranges of `grad`.
+            let mut ranges = Vec::new();
+            for layers in &self.nets {
+                let d = layers[l];
+                ranges.push((d.weight, d.d_in * d.d_out));
+                ranges.push((d.bias, d.d_out));
+            }
+            let mut slices = carve(grad, &ranges).into_iter();
+            let mut products = Vec::new();
+            let mut bias_sums = Vec::new();
+            for (((layers, acts), grads), input) in self
+                .nets
+                .iter()
+                .zip(&self.acts)
+                .zip(&mut self.grads)
+                .zip(inputs)
+            {
+                let (dw, db) = (
+                    slices.next().expect("carved"),
+                    slices.next().expect("carved"),
+                );
+                let Some((x0, rows)) = *input else { continue };
+                let d = layers[l];
+                let x = if l == 0 { x0 } else { &acts[l - 1][..] };
+                let (below, here) = grads.split_at_mut(l);
+                let dy = &here[0][..rows * d.d_out];
+                products.push(Gemm {
+                    a: MatRef::new(x, rows, d.d_in).t(),
+                    b: MatRef::new(dy, rows, d.d_out),
+                    c: dw,
+                    epilogue: Epilogue::Store,
+                });
+                bias_sums.push((dy, rows, d.d_out, db));
+                if l > 0 {
+                    let dx = &mut below[l - 1];
+                    dx.resize(rows * d.d_in, 0.0);
+                    products.push(Gemm {
+                        a: MatRef::new(dy, rows, d.d_out),
+                        b: MatRef::new(&params[d.weight..], d.d_in, d.d_out).t(),
+                        c: dx,
+                        epilogue: Epilogue::ReluGate { gate: &acts[l - 1] },
+                    });
+                }
+            }
+            let isa = self.isa;
+            rayon::join(
+                || gemm::run(isa, products),
+                || {
+                    bias_sums
+                        .into_par_iter()
+                        .for_each(|(dy, rows, cols, db)| gemm::column_sums(dy, rows, cols, db));
+                },
+            );
+        }
+    }
+
+    /// Actor means `[rows, 3N]` from the last forward pass.
+    fn means(&self, rows: usize) -> Vec<f32> {
+        let l = &self.layout;
+        let n3 = 3 * l.num_uavs;
+        if l.stacks == 1 {
+            return self.acts[0].last().expect("layers")[..rows * n3].to_vec();
+        }
+        let mut means = vec![0.0f32; rows * n3];
+        for s in 0..l.stacks {
+            let out = self.acts[s].last().expect("layers");
+            for r in 0..rows {
+                means[r * n3 + 3 * s..r * n3 + 3 * s + 3].copy_from_slice(&out[r * 3..r * 3 + 3]);
+            }
+        }
+        means
+    }
+
+    /// Writes the loss's gradients into the networks' output gradients.
+    fn seed_output_grads(&mut self, g: &LossGrad, rows: usize) {
+        let l = &self.layout;
+        let n3 = 3 * l.num_uavs;
+        let critic = self.critic();
+        for (net, grads) in self.grads.iter_mut().enumerate() {
+            let out = grads.last_mut().expect("layers");
+            if net == critic {
+                out.clear();
+                out.extend_from_slice(&g.values);
+            } else if l.stacks == 1 {
+                out.clear();
+                out.extend_from_slice(&g.means);
+            } else {
+                out.resize(rows * 3, 0.0);
+                for r in 0..rows {
+                    let at = r * n3 + 3 * net;
+                    out[r * 3..r * 3 + 3].copy_from_slice(&g.means[at..at + 3]);
+                }
+            }
+        }
+    }
+
+    fn values(&self) -> Vec<f32> {
+        self.acts[self.critic()].last().expect("layers").clone()
+    }
+}
+
+/// Disjoint mutable slices `(offset, len)` of `buf`, in the order asked.
+fn carve<'a>(buf: &'a mut [f32], ranges: &[(usize, usize)]) -> Vec<&'a mut [f32]> {
+    let mut order: Vec<usize> = (0..ranges.len()).collect();
+    order.sort_by_key(|&i| ranges[i].0);
+    let mut out: Vec<Option<&'a mut [f32]>> = (0..ranges.len()).map(|_| None).collect();
+    let (mut rest, mut at) = (buf, 0);
+    for i in order {
+        let (offset, len) = ranges[i];
+        assert!(offset >= at, "overlapping parameter ranges");
+        let (_, tail) = std::mem::take(&mut rest).split_at_mut(offset - at);
+        let (mine, tail) = tail.split_at_mut(len);
+        out[i] = Some(mine);
+        rest = tail;
+        at = offset + len;
+    }
+    out.into_iter()
+        .map(|s| s.expect("every range carved"))
+        .collect()
+}
+
+impl Engine for Fused {
+    fn layout(&self) -> &NetLayout {
+        &self.layout
+    }
+
+    fn evaluate(&mut self, params: &[f32], batch: &Batch) -> (Vec<f32>, Vec<f32>) {
+        let inputs = self.inputs(batch, Nets::All);
+        self.forward(params, &inputs);
+        let l = &self.layout;
+        let log_std = &params[l.log_std..l.log_std + 3 * l.num_uavs];
+        let per_uav = loss::log_probs(&self.means(batch.rows), log_std, batch);
+        (self.values(), per_uav)
+    }
+
+    fn values_of(&mut self, params: &[f32], global_obs: &[f32]) -> Vec<f32> {
+        let batch = Batch {
+            rows: global_obs.len() / self.layout.global_dim,
+            global_obs: global_obs.to_vec(),
+            ..Batch::default()
+        };
+        if batch.rows == 0 {
+            return Vec::new();
+        }
+        let inputs = self.inputs(&batch, Nets::Critic);
+        self.forward(params, &inputs);
+        self.values()
+    }
+
+    fn means_of(&mut self, params: &[f32], batch: &Batch) -> Vec<f32> {
+        let inputs = self.inputs(batch, Nets::All);
+        self.forward(params, &inputs);
+        self.means(batch.rows)
+    }
+
+    fn loss_and_grad(
+        &mut self,
+        params: &[f32],
+        batch: &Batch,
+        targets: &Targets,
+        cfg: &LossConfig,
+        grad: &mut [f32],
+    ) -> LossStats {
+        let inputs = self.inputs(batch, Nets::All);
+        self.forward(params, &inputs);
+        let l = self.layout.clone();
+        let n3 = 3 * l.num_uavs;
+        let log_std = &params[l.log_std..l.log_std + n3];
+        let (g, stats) = loss::ppo_loss(
+            &self.means(batch.rows),
+            &self.values(),
+            log_std,
+            batch,
+            targets,
+            cfg,
+        );
+        self.seed_output_grads(&g, batch.rows);
+        // Every other parameter's gradient is written by `backward`.
+        grad[l.log_std..l.log_std + n3].copy_from_slice(&g.log_std);
+        self.backward(params, &inputs, grad);
+        stats
+    }
+}

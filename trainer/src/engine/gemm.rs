@@ -1,0 +1,645 @@
+//! Dense f32 matrix products with one fixed sequence of rounded operations
+//! per output, whatever the instruction set or the thread count.
+//!
+//! Every output `C[i][j]` starts at +0 and takes `fma(A[i][k], B[k][j], acc)`
+//! for k = 0, 1, ... in turn (one rounding each), then the epilogue (bias,
+//! ReLU, gate) in plain f32. The AVX-512 and AVX2 kernels vectorize across
+//! outputs only, never across k, and the portable kernel uses
+//! `f32::mul_add`, which is the same correctly rounded fused operation, so all
+//! three give the same bits. Work is split between threads by blocks of
+//! output rows, never inside a sum, so the thread count changes only who
+//! computes a block.
+//!
+//! Layout: a tile is `MR` rows of A by `NR` columns of B. A is read in place
+//! through its strides (row-major or transposed), except a last panel of
+//! fewer than `MR` rows, which is copied zero-padded. B is packed into
+//! zero-padded panels `[k][NR]`, contiguous for the prefetcher; packed
+//! buffers are reused, never freed between products. An A panel stays in L1
+//! while the B panels stream past from L2.
+//!
+//! This module holds the trainer's only `unsafe`: SIMD loads and stores
+//! within bounds checked by the callers of the kernels, and calling the
+//! kernels compiled for an instruction set after checking that the CPU has it.
+#![allow(unsafe_code)]
+
+use rayon::prelude::*;
+
+/// Rows of a tile.
+pub const MR: usize = 12;
+/// Columns of a tile.
+pub const NR: usize = 32;
+/// Output rows per parallel work item: enough work to amortize a task,
+/// small enough that a 768-row minibatch splits into 16 items.
+const ROW_BLOCK: usize = 4 * MR;
+
+/// An instruction set for the kernels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// `f32::mul_add` loops: any CPU (slow where FMA is emulated).
+    Portable,
+    /// x86_64 AVX2 with FMA (256-bit vectors).
+    Avx2,
+    /// x86_64 AVX-512F (512-bit vectors).
+    Avx512,
+}
+
+impl Isa {
+    /// The widest instruction set this CPU offers.
+    pub fn detect() -> Self {
+        [Self::Avx512, Self::Avx2]
+            .into_iter()
+            .find(|i| i.available())
+            .unwrap_or(Self::Portable)
+    }
+
+    /// Whether this CPU can run `self`.
+    pub fn available(self) -> bool {
+        match self {
+            Self::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Self::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
+            #[cfg(target_arch = "x86_64")]
+            Self::Avx512 => is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+}
+
+/// A read-only strided matrix: element (r, c) is `data[r * rs + c * cs]`.
+#[derive(Clone, Copy, Debug)]
+pub struct MatRef<'a> {
+    data: &'a [f32],
+    /// Rows.
+    pub rows: usize,
+    /// Columns.
+    pub cols: usize,
+    rs: usize,
+    cs: usize,
+}
+
+impl<'a> MatRef<'a> {
+    /// A row-major `rows x cols` matrix; `data` holds at least `rows * cols` values.
+    pub fn new(data: &'a [f32], rows: usize, cols: usize) -> Self {
+        assert!(data.len() >= rows * cols, "matrix data too short");
+        Self {
+            data,
+            rows,
+            cols,
+            rs: cols,
+            cs: 1,
+        }
+    }
+
+    /// The transpose (no copy).
+    pub fn t(self) -> Self {
+        Self {
+            rows: self.cols,
+            cols: self.rows,
+            rs: self.cs,
+            cs: self.rs,
+            ..self
+        }
+    }
+
+    #[inline(always)]
+    fn at(&self, r: usize, c: usize) -> f32 {
+        self.data[r * self.rs + c * self.cs]
+    }
+}
+
+/// What happens to a tile's sums on their way to `C`.
+#[derive(Clone, Copy, Debug)]
+pub enum Epilogue<'a> {
+    /// `C = acc`.
+    Store,
+    /// `C = acc + bias[j]`, then `max(., 0)` if `relu` (as `x > 0 ? x : 0`).
+    Bias {
+        /// One value per column.
+        bias: &'a [f32],
+        /// Apply ReLU.
+        relu: bool,
+    },
+    /// `C = gate[i][j] > 0 ? acc : 0`: backpropagation through a ReLU whose
+    /// output was `gate` (row-major, the shape of `C`).
+    ReluGate {
+        /// The forward pass's activations.
+        gate: &'a [f32],
+    },
+}
+
+/// One product `C = epilogue(A B)`, `C` row-major `A.rows x B.cols`.
+pub struct Gemm<'a> {
+    /// Left operand.
+    pub a: MatRef<'a>,
+    /// Right operand.
+    pub b: MatRef<'a>,
+    /// Output, at least `A.rows * B.cols` values.
+    pub c: &'a mut [f32],
+    /// Bias, activation or gate.
+    pub epilogue: Epilogue<'a>,
+}
+
+/// Copies rows `r0..r0 + rows` (fewer than `MR`) of `a` into one
+/// zero-padded k-major panel `[k][MR]`.
+fn pack_edge(a: &MatRef<'_>, r0: usize, rows: usize, out: &mut Vec<f32>) {
+    out.clear();
+    out.resize(a.cols * MR, 0.0);
+    for (kk, d) in out.chunks_exact_mut(MR).enumerate() {
+        for (i, x) in d[..rows].iter_mut().enumerate() {
+            *x = a.at(r0 + i, kk);
+        }
+    }
+}
+
+/// Packs columns `q * NR..` of `b` into one panel `[k][NR]`, zero-padded;
+/// writes every value of `dst` (`k * NR`).
+fn pack_b_panel(b: &MatRef<'_>, q: usize, dst: &mut [f32]) {
+    let k = b.rows;
+    let live = NR.min(b.cols - q * NR);
+    if b.rs == 1 {
+        // Transposed row-major data: walk each source row once.
+        if live < NR {
+            dst.fill(0.0);
+        }
+        for j in 0..live {
+            let at = (q * NR + j) * b.cs;
+            for (kk, &x) in b.data[at..at + k].iter().enumerate() {
+                dst[kk * NR + j] = x;
+            }
+        }
+    } else {
+        for (kk, d) in dst.chunks_exact_mut(NR).enumerate() {
+            let at = kk * b.rs + q * NR * b.cs;
+            if b.cs == 1 {
+                d[..live].copy_from_slice(&b.data[at..at + live]);
+            } else {
+                for (j, x) in d[..live].iter_mut().enumerate() {
+                    *x = b.data[at + j * b.cs];
+                }
+            }
+            d[live..].fill(0.0);
+        }
+    }
+}
+
+/// The part of `buf` (grown if needed) that holds `len` values from a
+/// 64-byte boundary: whole cache lines for the kernels' loads.
+fn aligned(buf: &mut Vec<f32>, len: usize) -> &mut [f32] {
+    if buf.len() < len + LANES {
+        buf.resize(len + LANES, 0.0);
+    }
+    let off = align_offset(buf);
+    &mut buf[off..off + len]
+}
+
+const LANES: usize = 64 / std::mem::size_of::<f32>();
+
+/// Values to skip from `buf`'s start to a 64-byte boundary.
+fn align_offset(buf: &[f32]) -> usize {
+    let misalign = (buf.as_ptr() as usize % 64) / std::mem::size_of::<f32>();
+    (LANES - misalign) % LANES
+}
+
+/// Where a tile's A values are: row `i`, term `p` at `data[i * rs + p * ks]`.
+#[derive(Clone, Copy)]
+struct APanel<'a> {
+    data: &'a [f32],
+    rs: usize,
+    ks: usize,
+}
+
+/// Sums of one `MR x NR` tile: `acc[i][j] = sum_p a[i][p] * b[p][j]`, one
+/// fused multiply-add per term in p order; `b`'s rows are `ldb` apart.
+#[inline(always)]
+fn tile_portable(k: usize, a: APanel<'_>, b: &[f32], ldb: usize, acc: &mut [f32; MR * NR]) {
+    acc.fill(0.0);
+    for p in 0..k {
+        let bp = &b[p * ldb..p * ldb + NR];
+        for i in 0..MR {
+            let ai = a.data[i * a.rs + p * a.ks];
+            for (c, &bj) in acc[i * NR..i * NR + NR].iter_mut().zip(bp) {
+                *c = ai.mul_add(bj, *c);
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{APanel, MR, NR};
+    use core::arch::x86_64::*;
+
+    /// [`super::tile_portable`] with 24 zmm accumulators.
+    ///
+    /// # Safety
+    /// The CPU has AVX-512F; `a` holds rows `0..MR` and terms `0..k`; `b`
+    /// holds rows `0..k` of `NR` values each, `ldb` apart.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn tile_avx512(
+        k: usize,
+        a: APanel<'_>,
+        b: &[f32],
+        ldb: usize,
+        acc: &mut [f32; MR * NR],
+    ) {
+        let mut c = [[_mm512_setzero_ps(); 2]; MR];
+        let (ap, bp) = (a.data.as_ptr(), b.as_ptr());
+        for p in 0..k {
+            // SAFETY: in bounds by the function's contract.
+            unsafe {
+                let brow = bp.add(p * ldb);
+                let b0 = _mm512_loadu_ps(brow);
+                let b1 = _mm512_loadu_ps(brow.add(16));
+                let arow = ap.add(p * a.ks);
+                for (i, ci) in c.iter_mut().enumerate() {
+                    let ai = _mm512_set1_ps(*arow.add(i * a.rs));
+                    ci[0] = _mm512_fmadd_ps(ai, b0, ci[0]);
+                    ci[1] = _mm512_fmadd_ps(ai, b1, ci[1]);
+                }
+            }
+        }
+        let out = acc.as_mut_ptr();
+        for (i, ci) in c.iter().enumerate() {
+            // SAFETY: `acc` holds MR * NR values.
+            unsafe {
+                _mm512_storeu_ps(out.add(i * NR), ci[0]);
+                _mm512_storeu_ps(out.add(i * NR + 16), ci[1]);
+            }
+        }
+    }
+
+    /// [`super::tile_portable`] as four 6 x 16 sub-tiles of 12 ymm accumulators.
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and FMA; bounds as [`tile_avx512`].
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn tile_avx2(
+        k: usize,
+        a: APanel<'_>,
+        b: &[f32],
+        ldb: usize,
+        acc: &mut [f32; MR * NR],
+    ) {
+        const H: usize = MR / 2;
+        let (ap, bp, out) = (a.data.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
+        for ih in 0..2 {
+            for jh in 0..2 {
+                let mut c = [[_mm256_setzero_ps(); 2]; H];
+                for p in 0..k {
+                    // SAFETY: in bounds by the function's contract.
+                    unsafe {
+                        let brow = bp.add(p * ldb + jh * 16);
+                        let b0 = _mm256_loadu_ps(brow);
+                        let b1 = _mm256_loadu_ps(brow.add(8));
+                        let arow = ap.add(p * a.ks + ih * H * a.rs);
+                        for (i, ci) in c.iter_mut().enumerate() {
+                            let ai = _mm256_set1_ps(*arow.add(i * a.rs));
+                            ci[0] = _mm256_fmadd_ps(ai, b0, ci[0]);
+                            ci[1] = _mm256_fmadd_ps(ai, b1, ci[1]);
+                        }
+                    }
+                }
+                for (i, ci) in c.iter().enumerate() {
+                    // SAFETY: `acc` holds MR * NR values.
+                    unsafe {
+                        let o = out.add((ih * H + i) * NR + jh * 16);
+                        _mm256_storeu_ps(o, ci[0]);
+                        _mm256_storeu_ps(o.add(8), ci[1]);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn tile(isa: Isa, k: usize, a: APanel<'_>, b: &[f32], ldb: usize, acc: &mut [f32; MR * NR]) {
+    assert!(k == 0 || a.data.len() > (MR - 1) * a.rs + (k - 1) * a.ks);
+    assert!(k == 0 || b.len() >= (k - 1) * ldb + NR);
+    #[cfg(target_arch = "x86_64")]
+    match isa {
+        // SAFETY: `run` checked `isa.available()`; bounds asserted above.
+        Isa::Avx512 => return unsafe { x86::tile_avx512(k, a, b, ldb, acc) },
+        // SAFETY: as above.
+        Isa::Avx2 => return unsafe { x86::tile_avx2(k, a, b, ldb, acc) },
+        Isa::Portable => {}
+    }
+    let _ = isa;
+    tile_portable(k, a, b, ldb, acc);
+}
+
+/// One work item: output rows `r0..r0 + rows` of one product.
+struct Item<'s, 'a> {
+    a: MatRef<'a>,
+    /// B's packed panels.
+    b: &'s [f32],
+    k: usize,
+    n: usize,
+    r0: usize,
+    rows: usize,
+    c: &'s mut [f32],
+    epilogue: Epilogue<'a>,
+}
+
+impl Item<'_, '_> {
+    fn run(self, isa: Isa, edge: &mut Vec<f32>) {
+        let (k, n, a) = (self.k, self.n, self.a);
+        let full = self.rows / MR;
+        if full * MR < self.rows {
+            pack_edge(&a, self.r0 + full * MR, self.rows - full * MR, edge);
+        }
+        let mut acc = [0.0f32; MR * NR];
+        // A panel (MR rows, L1-resident) outer, B panels (streamed from L2) inner.
+        for p in 0..self.rows.div_ceil(MR) {
+            let panel = if p < full {
+                let first = self.r0 + p * MR;
+                APanel {
+                    data: &a.data[first * a.rs..],
+                    rs: a.rs,
+                    ks: a.cs,
+                }
+            } else {
+                APanel {
+                    data: edge,
+                    rs: 1,
+                    ks: MR,
+                }
+            };
+            let rows = MR.min(self.rows - p * MR);
+            for q in 0..n.div_ceil(NR) {
+                let cols = NR.min(n - q * NR);
+                tile(
+                    isa,
+                    k,
+                    panel,
+                    &self.b[q * k * NR..(q + 1) * k * NR],
+                    NR,
+                    &mut acc,
+                );
+                for i in 0..rows {
+                    let r = p * MR + i; // row within the item
+                    let at = r * n + q * NR;
+                    self.epilogue.apply(
+                        &acc[i * NR..i * NR + cols],
+                        &mut self.c[at..at + cols],
+                        (self.r0 + r) * n + q * NR,
+                        q * NR,
+                    );
+                }
+            }
+        }
+    }
+}
+
+impl Epilogue<'_> {
+    /// Writes one tile row's sums to `out`: output element `at` of C, column `col`.
+    #[inline(always)]
+    fn apply(&self, sums: &[f32], out: &mut [f32], at: usize, col: usize) {
+        match *self {
+            Epilogue::Store => out.copy_from_slice(sums),
+            Epilogue::Bias { bias, relu } => {
+                let bias = &bias[col..col + out.len()];
+                for ((o, &s), &bj) in out.iter_mut().zip(sums).zip(bias) {
+                    let v = s + bj;
+                    // `v > 0 ? v : 0` (NaN and -0 to +0), as the runtime's ReLU.
+                    *o = if !relu || v > 0.0 { v } else { 0.0 };
+                }
+            }
+            Epilogue::ReluGate { gate } => {
+                let g = &gate[at..at + out.len()];
+                for ((o, &s), &gj) in out.iter_mut().zip(sums).zip(g) {
+                    *o = if gj > 0.0 { s } else { 0.0 };
+                }
+            }
+        }
+    }
+}
+
+thread_local! {
+    /// Each worker's buffer for a last, partial panel of A.
+    static EDGE: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Packed-B buffers, kept between calls so that packing never faults in fresh pages.
+static PACKED_B: std::sync::Mutex<Vec<Vec<f32>>> = std::sync::Mutex::new(Vec::new());
+
+/// Runs independent products in one parallel region (the current rayon
+/// pool), as blocks of output rows. Falls back to [`Isa::Portable`] where the
+/// CPU lacks `isa`. Same bits for every `isa` and thread count.
+pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
+    let isa = if isa.available() { isa } else { Isa::Portable };
+    let spare = || {
+        PACKED_B
+            .lock()
+            .map_or_else(|_| Vec::new(), |mut v| v.pop().unwrap_or_default())
+    };
+    let mut bufs: Vec<Vec<f32>> = products.iter().map(|_| spare()).collect();
+    let mut products = products;
+
+    // Pack every B, panel by panel, in parallel.
+    let mut panels = Vec::new();
+    for (g, buf) in products.iter().zip(bufs.iter_mut()) {
+        assert_eq!(g.a.cols, g.b.rows, "inner dimensions differ");
+        let (m, n, k) = (g.a.rows, g.b.cols, g.b.rows);
+        assert!(g.c.len() >= m * n, "output too short");
+        match g.epilogue {
+            Epilogue::Bias { bias, .. } => assert!(bias.len() >= n, "bias too short"),
+            Epilogue::ReluGate { gate } => assert!(gate.len() >= m * n, "gate too short"),
+            Epilogue::Store => {}
+        }
+        if k * n == 0 {
+            continue;
+        }
+        let dst = aligned(buf, n.div_ceil(NR) * k * NR);
+        panels.extend(dst.chunks_mut(k * NR).enumerate().map(|(q, d)| (g.b, q, d)));
+    }
+    panels
+        .into_par_iter()
+        .for_each(|(b, q, dst)| pack_b_panel(&b, q, dst));
+    // Split every output into row blocks (disjoint mutable slices).
+    let mut items = Vec::new();
+    for (g, buf) in products.iter_mut().zip(&bufs) {
+        let (m, n, k) = (g.a.rows, g.b.cols, g.a.cols);
+        if m * n == 0 {
+            continue;
+        }
+        let off = align_offset(buf);
+        let b = &buf[off..off + n.div_ceil(NR) * k * NR];
+        for (blk, c) in g.c[..m * n].chunks_mut(ROW_BLOCK * n).enumerate() {
+            items.push(Item {
+                a: g.a,
+                b,
+                k,
+                n,
+                r0: blk * ROW_BLOCK,
+                rows: c.len() / n,
+                c,
+                epilogue: g.epilogue,
+            });
+        }
+    }
+    items.into_par_iter().for_each(|item| {
+        EDGE.with(|e| item.run(isa, &mut e.borrow_mut()));
+    });
+    if let Ok(mut spare) = PACKED_B.lock() {
+        spare.extend(bufs);
+    }
+}
+
+/// `out[j] = sum_i m[i][j]` for a row-major `rows x cols` matrix, rows added
+/// in order.
+pub fn column_sums(m: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
+    out[..cols].fill(0.0);
+    for row in m[..rows * cols].chunks_exact(cols.max(1)) {
+        for (o, &x) in out.iter_mut().zip(row) {
+            *o += x;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pseudo(n: usize, seed: u64) -> Vec<f32> {
+        (0..n)
+            .map(|i| {
+                let z = crate::rng::mix(seed ^ (i as u64).wrapping_mul(0x9e37_79b9));
+                (z >> 40) as f32 / 8_388_608.0 - 1.0
+            })
+            .collect()
+    }
+
+    /// The definition, in f64 for the tolerance and in f32 FMA order for the bits.
+    fn naive(a: &MatRef<'_>, b: &MatRef<'_>) -> Vec<f32> {
+        let mut c = vec![0.0f32; a.rows * b.cols];
+        for i in 0..a.rows {
+            for j in 0..b.cols {
+                let mut acc = 0.0f32;
+                for k in 0..a.cols {
+                    acc = a.at(i, k).mul_add(b.at(k, j), acc);
+                }
+                c[i * b.cols + j] = acc;
+            }
+        }
+        c
+    }
+
+    #[test]
+    fn every_isa_and_shape_gives_the_fma_sequence_bits() {
+        let shapes = [
+            (1, 1, 1),
+            (13, 7, 33),
+            (50, 64, 3),
+            (97, 5, 70),
+            (48, 40, 64),
+        ];
+        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
+            if !isa.available() {
+                continue;
+            }
+            for &(m, k, n) in &shapes {
+                for trans in [false, true] {
+                    let ad = pseudo(m * k, 1);
+                    let bd = pseudo(k * n, 2);
+                    let a = if trans {
+                        MatRef::new(&ad, k, m).t()
+                    } else {
+                        MatRef::new(&ad, m, k)
+                    };
+                    let b = MatRef::new(&bd, k, n);
+                    let want = naive(&a, &b);
+                    let mut c = vec![f32::NAN; m * n];
+                    run(
+                        isa,
+                        vec![Gemm {
+                            a,
+                            b,
+                            c: &mut c,
+                            epilogue: Epilogue::Store,
+                        }],
+                    );
+                    let same = c.iter().zip(&want).all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "{isa:?} {m}x{k}x{n} trans={trans}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn epilogues() {
+        let (m, k, n) = (5, 3, 4);
+        let ad = pseudo(m * k, 3);
+        let bd = pseudo(k * n, 4);
+        let bias = pseudo(n, 5);
+        let gate = pseudo(m * n, 6);
+        let (a, b) = (MatRef::new(&ad, m, k), MatRef::new(&bd, k, n));
+        let plain = naive(&a, &b);
+        let mut c1 = vec![0.0; m * n];
+        let mut c2 = vec![0.0; m * n];
+        run(
+            Isa::detect(),
+            vec![
+                Gemm {
+                    a,
+                    b,
+                    c: &mut c1,
+                    epilogue: Epilogue::Bias {
+                        bias: &bias,
+                        relu: true,
+                    },
+                },
+                Gemm {
+                    a,
+                    b,
+                    c: &mut c2,
+                    epilogue: Epilogue::ReluGate { gate: &gate },
+                },
+            ],
+        );
+        for i in 0..m * n {
+            let v = plain[i] + bias[i % n];
+            assert_eq!(c1[i], if v > 0.0 { v } else { 0.0 });
+            assert_eq!(c2[i], if gate[i] > 0.0 { plain[i] } else { 0.0 });
+        }
+        let mut sums = vec![0.0; n];
+        column_sums(&plain, m, n, &mut sums);
+        let want: f32 = (0..m).map(|i| plain[i * n + 1]).sum();
+        assert_eq!(sums[1], want);
+    }
+
+    #[test]
+    fn thread_count_does_not_change_bits() {
+        let (m, k, n) = (200, 70, 96);
+        let ad = pseudo(m * k, 7);
+        let bd = pseudo(k * n, 8);
+        let product = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut c = vec![0.0f32; m * n];
+            pool.install(|| {
+                run(
+                    Isa::detect(),
+                    vec![Gemm {
+                        a: MatRef::new(&ad, m, k),
+                        b: MatRef::new(&bd, k, n),
+                        c: &mut c,
+                        epilogue: Epilogue::Store,
+                    }],
+                )
+            });
+            c
+        };
+        let one = product(1);
+        for t in [2, 3, 5] {
+            assert!(
+                one.iter()
+                    .zip(product(t))
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            );
+        }
+    }
+}

@@ -1,0 +1,125 @@
+//! The batched passes of PPO: values and log-probabilities of a rollout, and
+//! the loss of a minibatch with its gradient. Parameters come in and
+//! gradients go out as flat vectors laid out by [`NetLayout`], so the engines
+//! are interchangeable and checked against each other.
+//!
+//! - [`fused::Fused`] (the default): a forward and backward pass written for
+//!   the fixed MLP architecture on [`gemm`], both cores, one fixed sequence of
+//!   rounded operations, so a run gives the same bits on every x86_64 CPU and
+//!   thread count.
+//! - [`burn::Model`]: burn's autodiff on its flex CPU backend, the reference
+//!   the fused engine's gradients are tested against, and the starting point
+//!   for models the fused engine does not cover.
+
+pub mod burn;
+pub mod fused;
+pub mod gemm;
+pub mod loss;
+
+use serde::{Deserialize, Serialize};
+
+use crate::nets::NetLayout;
+
+/// Inputs of a batch of samples, host side.
+#[derive(Clone, Debug, Default)]
+pub struct Batch {
+    /// Samples.
+    pub rows: usize,
+    /// Actor inputs, `[stacks, rows * per_stack_rows, actor_in]` flattened.
+    pub actor_obs: Vec<f32>,
+    /// Critic inputs, `[rows, global_dim]`.
+    pub global_obs: Vec<f32>,
+    /// Actions taken, `[rows, 3N]` (unclipped samples).
+    pub actions: Vec<f32>,
+    /// 1 where the UAV owning the component was live when it acted, `[rows, 3N]`.
+    pub mask: Vec<f32>,
+}
+
+/// Per-sample targets of the loss.
+#[derive(Clone, Debug, Default)]
+pub struct Targets {
+    /// Log-probabilities under the rollout's policy: joint `[rows]`, or
+    /// per UAV `[rows, N]` for per-UAV ratios.
+    pub old_log_prob: Vec<f32>,
+    /// Values under the rollout's critic.
+    pub old_value: Vec<f32>,
+    /// Advantages (normalized by the caller if asked).
+    pub advantage: Vec<f32>,
+    /// GAE returns.
+    pub ret: Vec<f32>,
+}
+
+/// Loss coefficients.
+#[derive(Clone, Copy, Debug)]
+pub struct LossConfig {
+    /// Surrogate (and value) clip.
+    pub clip: f32,
+    /// Clip the value loss.
+    pub clip_value: bool,
+    /// Entropy coefficient.
+    pub ent_coef: f32,
+    /// Value coefficient.
+    pub vf_coef: f32,
+    /// One clipped ratio per live UAV (MAPPO) instead of one joint ratio per sample.
+    pub per_uav_ratio: bool,
+}
+
+/// What one gradient step saw.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LossStats {
+    /// Clipped surrogate loss.
+    pub policy_loss: f64,
+    /// Value loss.
+    pub value_loss: f64,
+    /// Mean joint entropy over live UAVs.
+    pub entropy: f64,
+    /// `mean((r - 1) - log r)`.
+    pub approx_kl: f64,
+    /// Fraction of samples with `|r - 1| > clip`.
+    pub clip_fraction: f64,
+}
+
+/// Which engine computes the batched passes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum EngineKind {
+    /// The fused CPU engine: fast, the same bits on every x86_64 CPU.
+    #[default]
+    Fused,
+    /// burn's autodiff on its flex CPU backend.
+    Burn,
+}
+
+/// The batched passes over flat parameters.
+pub trait Engine: Send {
+    /// The networks' layout.
+    fn layout(&self) -> &NetLayout;
+
+    /// Values `[rows]` and per-UAV log-probabilities `[rows, N]` of a batch, no gradient.
+    fn evaluate(&mut self, params: &[f32], batch: &Batch) -> (Vec<f32>, Vec<f32>);
+
+    /// Values of global observations `[rows, global_dim]`.
+    fn values_of(&mut self, params: &[f32], global_obs: &[f32]) -> Vec<f32>;
+
+    /// Actor means `[rows, 3N]` of a batch.
+    fn means_of(&mut self, params: &[f32], batch: &Batch) -> Vec<f32>;
+
+    /// The PPO loss of a minibatch; its gradient, laid out like `params`,
+    /// overwrites `grad`.
+    fn loss_and_grad(
+        &mut self,
+        params: &[f32],
+        batch: &Batch,
+        targets: &Targets,
+        cfg: &LossConfig,
+        grad: &mut [f32],
+    ) -> LossStats;
+}
+
+/// An engine of `kind` for `layout`.
+pub fn new(kind: EngineKind, layout: NetLayout) -> Box<dyn Engine> {
+    match kind {
+        EngineKind::Fused => Box::new(fused::Fused::new(layout)),
+        EngineKind::Burn => Box::new(burn::Model::new(layout)),
+    }
+}

@@ -1,0 +1,274 @@
+//! The fused engine against burn's autodiff, on every architecture: values,
+//! log-probabilities, the loss statistics and every gradient. And its own
+//! promise: the same bits on every instruction set and thread count.
+
+use glide_trainer::config::{Algorithm, TrainConfig};
+use glide_trainer::engine::fused::Fused;
+use glide_trainer::engine::gemm::Isa;
+use glide_trainer::engine::{
+    self, Batch, Engine, EngineKind, LossConfig, LossStats, Targets, loss,
+};
+use glide_trainer::nets::NetLayout;
+
+const ARCHITECTURES: [(Algorithm, bool); 3] = [
+    (Algorithm::Cglide, false),
+    (Algorithm::Dglide, false),
+    (Algorithm::Dglide, true),
+];
+
+fn pseudo(n: usize, seed: u64) -> Vec<f32> {
+    (0..n)
+        .map(|i| {
+            let z = glide_trainer::rng::mix(seed ^ (i as u64).wrapping_mul(0x9e37_79b9));
+            (z >> 40) as f32 / 8_388_608.0 - 1.0
+        })
+        .collect()
+}
+
+fn layout(alg: Algorithm, shared: bool) -> NetLayout {
+    let mut c = TrainConfig::default();
+    c.scenario.uavs = Some(3);
+    c.scenario.mines = Some(2);
+    c.scenario.targets = Some(2);
+    NetLayout::new(&c.scenario.scenario(), alg, shared, &[40, 36])
+}
+
+/// Parameters away from their initialization: random weights, log-stds around -0.5.
+fn params(l: &NetLayout) -> Vec<f32> {
+    let mut p: Vec<f32> = l
+        .init(5, -0.5)
+        .iter()
+        .zip(pseudo(l.len, 9))
+        .map(|(w, r)| w + 0.1 * r)
+        .collect();
+    for (k, ls) in p[l.log_std..l.log_std + 3 * l.num_uavs]
+        .iter_mut()
+        .enumerate()
+    {
+        *ls = -0.5 + 0.05 * k as f32;
+    }
+    p
+}
+
+fn batch(l: &NetLayout, rows: usize) -> Batch {
+    let n = l.num_uavs;
+    let global = pseudo(rows * l.global_dim, 1);
+    let local = pseudo(rows * n * l.local_dim, 2);
+    let mut actor_obs = Vec::new();
+    match (l.algorithm, l.shared) {
+        (Algorithm::Cglide, _) => actor_obs = global.clone(),
+        (Algorithm::Dglide, false) => {
+            for i in 0..n {
+                for r in 0..rows {
+                    let at = (r * n + i) * l.local_dim;
+                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
+                }
+            }
+        }
+        (Algorithm::Dglide, true) => {
+            for r in 0..rows {
+                for i in 0..n {
+                    let at = (r * n + i) * l.local_dim;
+                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
+                    actor_obs.extend((0..n).map(|k| if k == i { 1.0 } else { 0.0 }));
+                }
+            }
+        }
+    }
+    // A few dead UAVs.
+    let mask = (0..rows * 3 * n)
+        .map(|k| if (k / 3) % 7 == 3 { 0.0 } else { 1.0 })
+        .collect();
+    Batch {
+        rows,
+        actor_obs,
+        global_obs: global,
+        actions: pseudo(rows * 3 * n, 3).iter().map(|a| 0.8 * a).collect(),
+        mask,
+    }
+}
+
+/// Targets that put samples in every branch: ratios inside and outside the
+/// clip range with both signs of advantage, values clipped and not.
+fn targets(e: &mut dyn Engine, p: &[f32], b: &Batch, per_uav: bool) -> Targets {
+    let (values, per_uav_log_prob) = e.evaluate(p, b);
+    let n = per_uav_log_prob.len() / b.rows;
+    let log_prob = if per_uav {
+        per_uav_log_prob
+    } else {
+        loss::joint(&per_uav_log_prob, n)
+    };
+    let shift = pseudo(log_prob.len(), 4);
+    Targets {
+        old_log_prob: log_prob
+            .iter()
+            .zip(&shift)
+            .map(|(l, s)| l + 0.3 * s)
+            .collect(),
+        old_value: values
+            .iter()
+            .zip(pseudo(b.rows, 5))
+            .map(|(v, d)| v + 0.3 * d)
+            .collect(),
+        advantage: pseudo(b.rows, 6),
+        ret: pseudo(b.rows, 7),
+    }
+}
+
+const LOSS: LossConfig = LossConfig {
+    clip: 0.2,
+    clip_value: true,
+    ent_coef: 0.01,
+    vf_coef: 0.5,
+    per_uav_ratio: false,
+};
+
+/// Largest difference in each parameter block, relative to the block's largest burn gradient.
+fn worst_relative(l: &NetLayout, a: &[f32], b: &[f32]) -> (f64, String) {
+    let mut blocks = Vec::new();
+    for (i, d) in l.actor.iter().enumerate() {
+        blocks.push((format!("actor W{i}"), d.weight, l.stacks * d.d_in * d.d_out));
+        blocks.push((format!("actor b{i}"), d.bias, l.stacks * d.d_out));
+    }
+    blocks.push(("log_std".into(), l.log_std, 3 * l.num_uavs));
+    for (i, d) in l.critic.iter().enumerate() {
+        blocks.push((format!("critic W{i}"), d.weight, d.d_in * d.d_out));
+        blocks.push((format!("critic b{i}"), d.bias, d.d_out));
+    }
+    let mut worst = (0.0f64, String::new());
+    for (name, at, len) in blocks {
+        let scale = b[at..at + len]
+            .iter()
+            .fold(0.0f64, |m, x| m.max(x.abs() as f64));
+        assert!(scale > 0.0, "{name}: burn's gradient is zero");
+        let diff = a[at..at + len]
+            .iter()
+            .zip(&b[at..at + len])
+            .map(|(x, y)| (x - y).abs() as f64)
+            .fold(0.0f64, |m, d| {
+                if d.is_nan() || m.is_nan() {
+                    f64::NAN
+                } else {
+                    m.max(d)
+                }
+            });
+        let rel = diff / scale;
+        if rel.is_nan() || rel > worst.0 {
+            worst = (rel, name);
+        }
+    }
+    worst
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (1.0 + b.abs())
+}
+
+#[test]
+fn fused_gradients_match_burns_on_every_architecture() {
+    for (alg, shared) in ARCHITECTURES {
+        let l = layout(alg, shared);
+        let p = params(&l);
+        let b = batch(&l, 90);
+        let mut burn = engine::new(EngineKind::Burn, l.clone());
+        let mut fused = engine::new(EngineKind::Fused, l.clone());
+        let (vb, lb) = burn.evaluate(&p, &b);
+        let (vf, lf) = fused.evaluate(&p, &b);
+        for (x, y) in vb.iter().zip(&vf).chain(lb.iter().zip(&lf)) {
+            assert!(
+                close(*x as f64, *y as f64, 1e-5),
+                "{alg:?} shared={shared}: {x} vs {y}"
+            );
+        }
+
+        for (clip_value, per_uav_ratio) in [(true, false), (false, false), (true, true)] {
+            let t = targets(burn.as_mut(), &p, &b, per_uav_ratio);
+            let cfg = LossConfig {
+                clip_value,
+                per_uav_ratio,
+                ..LOSS
+            };
+            let mut gb = vec![f32::NAN; l.len];
+            let sb = burn.loss_and_grad(&p, &b, &t, &cfg, &mut gb);
+            let mut gf = vec![f32::NAN; l.len];
+            let sf = fused.loss_and_grad(&p, &b, &t, &cfg, &mut gf);
+            let pairs = |s: &LossStats| [s.policy_loss, s.value_loss, s.entropy, s.approx_kl];
+            for (x, y) in pairs(&sb).iter().zip(pairs(&sf)) {
+                assert!(
+                    close(*x, y, 1e-5),
+                    "{alg:?} shared={shared}: stats {sb:?} vs {sf:?}"
+                );
+            }
+            assert_eq!(sb.clip_fraction, sf.clip_fraction);
+            assert!(
+                sb.clip_fraction > 0.1 && sb.clip_fraction < 0.9,
+                "the targets should clip some samples: {}",
+                sb.clip_fraction
+            );
+            let (rel, block) = worst_relative(&l, &gf, &gb);
+            println!(
+                "{alg:?} shared={shared} clip_value={clip_value} per_uav={per_uav_ratio}: worst gradient difference {rel:.2e} of the block's scale ({block})"
+            );
+            assert!(
+                rel <= 1e-4,
+                "{alg:?} shared={shared}: {block} differs by {rel:e}"
+            );
+        }
+    }
+}
+
+fn fused_run(l: &NetLayout, isa: Isa, threads: usize) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let p = params(l);
+        let b = batch(l, 77);
+        let mut e = Fused::with_isa(l.clone(), isa);
+        assert_eq!(e.isa(), isa);
+        let (values, log_prob) = e.evaluate(&p, &b);
+        let mut grad = vec![f32::NAN; l.len];
+        for per_uav_ratio in [false, true] {
+            let t = targets(&mut e, &p, &b, per_uav_ratio);
+            let cfg = LossConfig {
+                per_uav_ratio,
+                ..LOSS
+            };
+            let mut g = vec![f32::NAN; l.len];
+            e.loss_and_grad(&p, &b, &t, &cfg, &mut g);
+            grad.extend(g);
+        }
+        (values, log_prob, grad)
+    })
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+#[test]
+fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
+    let ci = std::env::var("CI").is_ok_and(|v| v == "true");
+    for (alg, shared) in ARCHITECTURES {
+        let l = layout(alg, shared);
+        let (v, lp, g) = fused_run(&l, Isa::Portable, 1);
+        let mut ran = vec![Isa::Portable];
+        for isa in [Isa::Avx2, Isa::Avx512] {
+            if !isa.available() {
+                println!("{isa:?} is not available on this CPU: not compared");
+                assert!(!ci, "CI claims {isa:?} parity but this CPU cannot run it");
+                continue;
+            }
+            ran.push(isa);
+            for threads in [1, 2, 3] {
+                let (v2, lp2, g2) = fused_run(&l, isa, threads);
+                assert!(
+                    bits(&v) == bits(&v2) && bits(&lp) == bits(&lp2) && bits(&g) == bits(&g2),
+                    "{alg:?} shared={shared}: {isa:?} with {threads} threads differs from the portable kernel"
+                );
+            }
+        }
+        println!("{alg:?} shared={shared}: identical bits on {ran:?}, 1-3 threads");
+    }
+}
