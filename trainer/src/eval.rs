@@ -1,7 +1,10 @@
-//! Seeded evaluation episodes and the paper's metrics.
+//! Seeded evaluation episodes and the paper's metrics, each with a 95%
+//! confidence interval: Student's t for means, Wilson's score interval for
+//! the success rate.
 
 use glide_kernel::comm::Fleet;
 use glide_kernel::{Scenario, World, WorldError};
+use serde::Serialize;
 
 use crate::control::Controller;
 
@@ -22,6 +25,8 @@ pub struct EpisodeMetrics {
     pub task_time_s: f32,
     /// Sum of rewards.
     pub episode_return: f32,
+    /// Every target destroyed.
+    pub success: bool,
 }
 
 /// Means over several episodes.
@@ -63,6 +68,164 @@ impl Summary {
     }
 }
 
+/// A mean with its two-sided 95% confidence interval.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Estimate {
+    /// The sample mean (or proportion).
+    pub mean: f64,
+    /// Lower and upper bounds.
+    pub ci95: [f64; 2],
+}
+
+/// Student's t quantile `t(0.975, df)`: a table to 30 degrees of freedom,
+/// then the Cornish-Fisher expansion (within 1e-3 of the exact value there).
+fn t975(df: usize) -> f64 {
+    const TABLE: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    if (1..=30).contains(&df) {
+        return TABLE[df - 1];
+    }
+    let (z, v) = (Z975, df as f64);
+    z + (z.powi(3) + z) / (4.0 * v)
+        + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * v * v)
+}
+
+/// The standard normal's 0.975 quantile.
+const Z975: f64 = 1.959_963_984_540_054;
+
+impl Estimate {
+    /// The mean of `xs` with Student's t interval (the interval is the mean
+    /// itself for fewer than 2 values or no spread).
+    pub fn mean_of(xs: &[f64]) -> Self {
+        let n = xs.len();
+        let mean = xs.iter().sum::<f64>() / n.max(1) as f64;
+        if n < 2 {
+            return Self {
+                mean,
+                ci95: [mean; 2],
+            };
+        }
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        let half = t975(n - 1) * (var / n as f64).sqrt();
+        Self {
+            mean,
+            ci95: [mean - half, mean + half],
+        }
+    }
+
+    /// The proportion `hits / n` with Wilson's score interval, which stays
+    /// inside [0, 1] and is honest near 0 and 1.
+    pub fn proportion(hits: usize, n: usize) -> Self {
+        if n == 0 {
+            return Self {
+                mean: 0.0,
+                ci95: [0.0, 1.0],
+            };
+        }
+        let (p, nf, z) = (hits as f64 / n as f64, n as f64, Z975);
+        let denom = 1.0 + z * z / nf;
+        let centre = (p + z * z / (2.0 * nf)) / denom;
+        let half = z * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt() / denom;
+        Self {
+            mean: p,
+            ci95: [(centre - half).max(0.0), (centre + half).min(1.0)],
+        }
+    }
+}
+
+/// The paper's metrics over a set of episodes, each with its 95% interval.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Report {
+    /// Episodes.
+    pub episodes: u32,
+    /// Fraction of episodes in which every target was destroyed.
+    pub success_rate: Estimate,
+    /// Targets destroyed.
+    pub targets_destroyed: Estimate,
+    /// Mines triggered (each destroyed a UAV).
+    pub mines_destroyed: Estimate,
+    /// Mines discovered.
+    pub mines_discovered: Estimate,
+    /// UAVs alive at the end.
+    pub live_uavs: Estimate,
+    /// Time until the last target fell (the whole episode where one survived), seconds.
+    pub task_time_s: Estimate,
+    /// Task time over the successful episodes only, seconds.
+    pub success_time_s: Estimate,
+    /// Episode length, steps.
+    pub episode_length: Estimate,
+    /// Return.
+    #[serde(rename = "return")]
+    pub episode_return: Estimate,
+}
+
+impl Report {
+    /// The report of `episodes`.
+    pub fn of(episodes: &[EpisodeMetrics]) -> Self {
+        let est = |f: fn(&EpisodeMetrics) -> f64| {
+            Estimate::mean_of(&episodes.iter().map(f).collect::<Vec<_>>())
+        };
+        let success_times: Vec<f64> = episodes
+            .iter()
+            .filter(|e| e.success)
+            .map(|e| e.task_time_s as f64)
+            .collect();
+        Self {
+            episodes: episodes.len() as u32,
+            success_rate: Estimate::proportion(
+                episodes.iter().filter(|e| e.success).count(),
+                episodes.len(),
+            ),
+            targets_destroyed: est(|e| e.targets_destroyed as f64),
+            mines_destroyed: est(|e| e.mines_destroyed as f64),
+            mines_discovered: est(|e| e.mines_found as f64),
+            live_uavs: est(|e| e.uavs_live as f64),
+            task_time_s: est(|e| e.task_time_s as f64),
+            success_time_s: Estimate::mean_of(&success_times),
+            episode_length: est(|e| e.steps as f64),
+            episode_return: est(|e| e.episode_return as f64),
+        }
+    }
+}
+
+impl Estimate {
+    /// `mean ±half-width` (the interval's larger side, for asymmetric ones).
+    fn short(&self, decimals: usize) -> String {
+        let half = (self.mean - self.ci95[0]).max(self.ci95[1] - self.mean);
+        format!("{:.*} ±{:.*}", decimals, self.mean, decimals, half)
+    }
+}
+
+/// A table of reports, one row per policy: each metric as `mean ±half-width`
+/// of its 95% interval.
+pub fn table(rows: &[(&str, &Report)]) -> String {
+    let mut out = format!(
+        "{:<10} {:>13} {:>12} {:>12} {:>12} {:>12} {:>13} {:>14}\n",
+        "policy", "success", "targets", "mines", "mines", "live", "task", "return"
+    );
+    out += &format!(
+        "{:<10} {:>13} {:>12} {:>12} {:>12} {:>12} {:>13} {:>14}\n",
+        "", "rate", "destroyed", "triggered", "discovered", "UAVs", "time (s)", ""
+    );
+    for (name, r) in rows {
+        out += &format!(
+            "{:<10} {:>13} {:>12} {:>12} {:>12} {:>12} {:>13} {:>14}\n",
+            name,
+            r.success_rate.short(3),
+            r.targets_destroyed.short(2),
+            r.mines_destroyed.short(2),
+            r.mines_discovered.short(2),
+            r.live_uavs.short(2),
+            r.task_time_s.short(1),
+            r.episode_return.short(1),
+        );
+    }
+    out
+}
+
 /// Runs one episode on the layout drawn from `seed`, the controller acting
 /// through a perfect-link D-GLIDE fleet.
 pub fn run_episode(
@@ -90,6 +253,7 @@ pub fn run_episode(
         steps: st.steps,
         task_time_s: st.task_time_s(scenario.dt_s),
         episode_return: st.episode_return,
+        success: st.targets_destroyed == scenario.num_targets as u32,
     })
 }
 
@@ -103,4 +267,29 @@ pub fn evaluate(
     (0..episodes as u64)
         .map(|e| run_episode(scenario, seed + e, controller))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn intervals_by_hand() {
+        let e = Estimate::mean_of(&[1.0, 2.0, 3.0, 4.0, 5.0]);
+        let half = 2.776 * (2.5f64 / 5.0).sqrt();
+        assert_eq!(e.mean, 3.0);
+        assert!((e.ci95[0] - (3.0 - half)).abs() < 1e-9 && (e.ci95[1] - (3.0 + half)).abs() < 1e-9);
+        // Wilson, 95 of 100: [0.8882, 0.9785] (textbook value).
+        let p = Estimate::proportion(95, 100);
+        assert!(
+            (p.ci95[0] - 0.8882).abs() < 5e-4 && (p.ci95[1] - 0.9785).abs() < 5e-4,
+            "{p:?}"
+        );
+        let all = Estimate::proportion(500, 500);
+        assert_eq!(all.ci95[1], 1.0);
+        assert!(all.ci95[0] > 0.99 && all.ci95[0] < 1.0);
+        // The expansion continues the table smoothly: t(0.975, 31) is 2.0395.
+        assert!((t975(31) - 2.0395).abs() < 1e-3 && t975(1000) > Z975);
+        assert_eq!(Estimate::mean_of(&[2.0]).ci95, [2.0, 2.0]);
+    }
 }

@@ -9,7 +9,7 @@ use glide_policy_runtime::Policy;
 use glide_trainer::checkpoint::Checkpoint;
 use glide_trainer::config::{Algorithm, FidelityChoice, Preset, TrainConfig};
 use glide_trainer::control::{Controller, PolicyController, RandomController, ScriptedController};
-use glide_trainer::eval::{Summary, evaluate};
+use glide_trainer::eval::{Report, evaluate, table};
 use glide_trainer::run::{self, RunDir, TrainOptions};
 use glide_trainer::train::Trainer;
 
@@ -312,18 +312,19 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
         "\nevaluation over {} episodes (layouts seeded from {seed}):",
         a.episodes
     );
-    println!("policy      targets     mines     mines     live      task    return");
-    println!("          destroyed triggered discovered  UAVs   time (s)");
     let mut trained = PolicyController::new(policy);
     let controllers: [(&str, &mut dyn Controller); 3] = [
         ("D-GLIDE", &mut trained),
         ("scripted", &mut ScriptedController::default()),
         ("random", &mut RandomController::default()),
     ];
+    let mut reports = Vec::new();
     for (name, c) in controllers {
-        let m = Summary::of(&evaluate(scenario, a.episodes, seed, c).map_err(|e| e.to_string())?);
-        print_summary(name, &m);
+        let episodes = evaluate(scenario, a.episodes, seed, c).map_err(|e| e.to_string())?;
+        reports.push((name, Report::of(&episodes)));
     }
+    let rows: Vec<(&str, &Report)> = reports.iter().map(|(n, r)| (*n, r)).collect();
+    print!("{}", table(&rows));
     println!(
         "\npolicy files: {}; learning curves: glide plot {}",
         run.dir.display(),
@@ -341,18 +342,6 @@ fn cmd_export(a: ExportArgs) -> Result<(), String> {
         println!("wrote {}", p.display());
     }
     Ok(())
-}
-
-fn print_summary(name: &str, m: &Summary) {
-    println!(
-        "{name:<10} {:>8.2} {:>9.2} {:>9.2} {:>8.2} {:>9.1} {:>9.1}",
-        m.targets_destroyed,
-        m.mines_destroyed,
-        m.mines_found,
-        m.uavs_live,
-        m.task_time_s,
-        m.episode_return
-    );
 }
 
 fn cmd_eval(a: EvalArgs) -> Result<(), String> {
@@ -380,29 +369,18 @@ fn cmd_eval(a: EvalArgs) -> Result<(), String> {
     };
     let episodes =
         evaluate(scenario, a.episodes, a.seed, controller.as_mut()).map_err(|e| e.to_string())?;
-    let m = Summary::of(&episodes);
+    let report = Report::of(&episodes);
     println!(
-        "{} episodes, layouts seeded {}..{}",
+        "{} episodes, layouts seeded {}..{}; each metric: mean ±half-width of its 95% confidence interval",
         a.episodes,
         a.seed,
         a.seed + a.episodes as u64
     );
-    println!("policy      targets     mines     mines     live      task    return");
-    println!("          destroyed triggered discovered  UAVs   time (s)");
-    print_summary(&a.policy, &m);
+    print!("{}", table(&[(a.policy.as_str(), &report)]));
     if let Some(path) = a.json {
-        let json = serde_json::json!({
-            "policy": a.policy,
-            "episodes": m.episodes,
-            "seed": a.seed,
-            "targets_destroyed": m.targets_destroyed,
-            "mines_destroyed": m.mines_destroyed,
-            "mines_discovered": m.mines_found,
-            "live_uavs": m.uavs_live,
-            "task_time_s": m.task_time_s,
-            "episode_length": m.steps,
-            "return": m.episode_return,
-        });
+        let mut json = serde_json::to_value(report).expect("json");
+        json["policy"] = a.policy.clone().into();
+        json["seed"] = a.seed.into();
         std::fs::write(
             &path,
             serde_json::to_string_pretty(&json).expect("json") + "\n",

@@ -157,6 +157,16 @@ impl NetLayout {
         nets
     }
 
+    /// The layout a training configuration asks for.
+    pub fn of(cfg: &crate::config::TrainConfig) -> Self {
+        Self::new(
+            &cfg.scenario.scenario(),
+            cfg.algorithm,
+            cfg.shared_actor,
+            &cfg.ppo.hidden,
+        )
+    }
+
     /// Multiply-adds of one actor pass over one sample (all stacks) and one critic pass.
     pub fn multiply_adds_per_sample(&self) -> (usize, usize) {
         let actor = self.actor.iter().map(|d| d.d_in * d.d_out).sum::<usize>()

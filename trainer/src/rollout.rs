@@ -221,6 +221,7 @@ fn run_env(
                     steps: st.steps,
                     task_time_s: st.task_time_s(s.dt_s),
                     episode_return: st.episode_return,
+                    success: st.targets_destroyed == s.num_targets as u32,
                 });
                 if end == EndReason::TimeLimit {
                     let mut last = vec![0.0f32; dg];

@@ -122,8 +122,20 @@ impl Trainer {
     /// A fresh run of a valid configuration.
     pub fn new(cfg: TrainConfig) -> Result<Self, String> {
         cfg.validate().map_err(|e| e.to_string())?;
+        let layout = NetLayout::of(&cfg);
+        Self::with_engine(cfg.clone(), engine::new(cfg.engine, layout))
+    }
+
+    /// A fresh run whose batched passes run on `engine` (built for
+    /// [`NetLayout::of`] this configuration), e.g. the fused engine on a
+    /// chosen instruction set.
+    pub fn with_engine(cfg: TrainConfig, engine: Box<dyn Engine>) -> Result<Self, String> {
+        cfg.validate().map_err(|e| e.to_string())?;
         let scenario = cfg.scenario.scenario();
-        let layout = NetLayout::new(&scenario, cfg.algorithm, cfg.shared_actor, &cfg.ppo.hidden);
+        let layout = NetLayout::of(&cfg);
+        if *engine.layout() != layout {
+            return Err("the engine's networks do not match the configuration".into());
+        }
         let params = layout.init(cfg.seed, cfg.ppo.init_log_std as f32);
         let envs = (0..cfg.ppo.num_envs)
             .map(|e| Env::new(scenario, cfg.seed, e))
@@ -135,7 +147,7 @@ impl Trainer {
         Ok(Self {
             adam: Adam::new(layout.len, cfg.ppo.adam_eps as f32),
             reward_returns: vec![0.0; cfg.ppo.num_envs],
-            engine: engine::new(cfg.engine, layout),
+            engine,
             pool: std::sync::Arc::new(
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)

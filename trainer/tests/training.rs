@@ -321,3 +321,62 @@ fn a_short_run_learns() {
         assert!(last > first + 100.0, "{alg:?}: {first} -> {last}");
     }
 }
+
+/// FNV-1a over bytes.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// The fused engine's promise at the level of a whole run: a short training
+/// run of each architecture lands on the same policy bytes with every kernel
+/// (AVX-512, AVX2, portable) and thread count. The hashes were recorded once;
+/// a deliberate change of the training arithmetic must update them (and say so).
+#[test]
+fn fused_training_runs_have_pinned_bits() {
+    use glide_trainer::engine::fused::Fused;
+    use glide_trainer::engine::gemm::Isa;
+    use glide_trainer::nets::NetLayout;
+    let pinned = [
+        ((Algorithm::Cglide, false), 0xa1b9_3376_5d40_89f4),
+        ((Algorithm::Dglide, false), 0x6186_2bb5_8dd3_9dcc),
+        ((Algorithm::Dglide, true), 0x949a_368f_f834_b262),
+    ];
+    let mut wrong = Vec::new();
+    for ((alg, shared), want) in pinned {
+        let mut cfg = small(alg, shared);
+        cfg.ppo.ratio = glide_trainer::config::RatioScope::PerUav;
+        cfg.ppo.normalize_value = true;
+        for (isa, threads) in [(Isa::Avx512, 2), (Isa::Avx2, 1), (Isa::Portable, 3)] {
+            if !isa.available() {
+                println!("{isa:?} is not available on this CPU: not compared");
+                assert!(
+                    std::env::var("CI").as_deref() != Ok("true"),
+                    "CI needs {isa:?}"
+                );
+                continue;
+            }
+            let cfg = TrainConfig {
+                threads,
+                ..cfg.clone()
+            };
+            let engine = Box::new(Fused::with_isa(NetLayout::of(&cfg), isa));
+            let mut t = Trainer::with_engine(cfg, engine).unwrap();
+            while !t.finished() {
+                t.update().unwrap();
+            }
+            let got = fnv1a(&t.policy_bytes(None));
+            println!("{alg:?} shared={shared} {isa:?} {threads} threads: policy hash {got:#018x}");
+            if got != want {
+                wrong.push(format!(
+                    "{alg:?} shared={shared} {isa:?}: {got:#018x}, pinned {want:#018x}"
+                ));
+            }
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "the training arithmetic changed: {wrong:?}"
+    );
+}
