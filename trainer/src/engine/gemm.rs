@@ -10,12 +10,12 @@
 //! output rows, never inside a sum, so the thread count changes only who
 //! computes a block.
 //!
-//! Layout: a tile is `MR` rows of A by `NR` columns of B. A is read in place
-//! through its strides (row-major or transposed), except a last panel of
-//! fewer than `MR` rows, which is copied zero-padded. B is packed into
-//! zero-padded panels `[k][NR]`, contiguous for the prefetcher; packed
-//! buffers are reused, never freed between products. An A panel stays in L1
-//! while the B panels stream past from L2.
+//! Layout: a tile is `MR` rows of A by `NR` columns of B. Each A panel is
+//! packed k-major (`[k][MR]`, zero-padded) and stays in L1 while B streams
+//! past from L2: B is read in place where row-major and a whole number of
+//! `NR` columns wide, else packed into zero-padded panels `[k][NR]` (a
+//! transposed weight matrix, a narrow output layer). Buffers are reused,
+//! never freed between products.
 //!
 //! This module holds the trainer's only `unsafe`: SIMD loads and stores
 //! within bounds checked by the callers of the kernels, and calling the
@@ -28,6 +28,8 @@ use rayon::prelude::*;
 pub const MR: usize = 12;
 /// Columns of a tile.
 pub const NR: usize = 32;
+/// Terms of a long sum taken at once (see `Item::run`).
+const KC: usize = 256;
 /// Output rows per parallel work item: enough work to amortize a task,
 /// small enough that a 768-row minibatch splits into 16 items.
 const ROW_BLOCK: usize = 4 * MR;
@@ -140,18 +142,6 @@ pub struct Gemm<'a> {
     pub epilogue: Epilogue<'a>,
 }
 
-/// Copies rows `r0..r0 + rows` (fewer than `MR`) of `a` into one
-/// zero-padded k-major panel `[k][MR]`.
-fn pack_edge(a: &MatRef<'_>, r0: usize, rows: usize, out: &mut Vec<f32>) {
-    out.clear();
-    out.resize(a.cols * MR, 0.0);
-    for (kk, d) in out.chunks_exact_mut(MR).enumerate() {
-        for (i, x) in d[..rows].iter_mut().enumerate() {
-            *x = a.at(r0 + i, kk);
-        }
-    }
-}
-
 /// Packs columns `q * NR..` of `b` into one panel `[k][NR]`, zero-padded;
 /// writes every value of `dst` (`k * NR`).
 fn pack_b_panel(b: &MatRef<'_>, q: usize, dst: &mut [f32]) {
@@ -195,29 +185,59 @@ fn aligned(buf: &mut Vec<f32>, len: usize) -> &mut [f32] {
 
 const LANES: usize = 64 / std::mem::size_of::<f32>();
 
+/// Whether B is read in place: row-major, whole panels wide.
+fn in_place(b: &MatRef<'_>) -> bool {
+    b.cs == 1 && b.rs == b.cols && b.cols.is_multiple_of(NR)
+}
+
 /// Values to skip from `buf`'s start to a 64-byte boundary.
 fn align_offset(buf: &[f32]) -> usize {
     let misalign = (buf.as_ptr() as usize % 64) / std::mem::size_of::<f32>();
     (LANES - misalign) % LANES
 }
 
-/// Where a tile's A values are: row `i`, term `p` at `data[i * rs + p * ks]`.
-#[derive(Clone, Copy)]
-struct APanel<'a> {
-    data: &'a [f32],
-    rs: usize,
-    ks: usize,
+/// Packs rows `r0..r0 + rows` (at most `MR`) and terms `k0..k0 + kn` of `a`
+/// into one k-major panel `[kn][MR]`, zero-padded: the kernels then find
+/// every A value at a constant offset, with no address arithmetic beside
+/// their FMAs.
+#[inline(always)]
+fn pack_a(a: &MatRef<'_>, r0: usize, rows: usize, k0: usize, kn: usize, out: &mut Vec<f32>) {
+    out.clear();
+    out.resize(kn * MR, 0.0);
+    if a.rs == 1 {
+        // Transposed row-major data: the panel's rows lie side by side.
+        for (p, d) in out.chunks_exact_mut(MR).enumerate() {
+            let at = (k0 + p) * a.cs + r0;
+            d[..rows].copy_from_slice(&a.data[at..at + rows]);
+        }
+    } else if a.cs == 1 {
+        // Row-major data: gather one term of every row per panel column.
+        let rows_data: [&[f32]; MR] = core::array::from_fn(|i| {
+            let r = r0 + i.min(rows.max(1) - 1);
+            &a.data[r * a.rs + k0..r * a.rs + k0 + kn]
+        });
+        for (p, d) in out.chunks_exact_mut(MR).enumerate() {
+            for (x, row) in d.iter_mut().zip(&rows_data).take(rows) {
+                *x = row[p];
+            }
+        }
+    } else {
+        for i in 0..rows {
+            for (p, d) in out.chunks_exact_mut(MR).enumerate() {
+                d[i] = a.at(r0 + i, k0 + p);
+            }
+        }
+    }
 }
 
-/// Sums of one `MR x NR` tile: `acc[i][j] = sum_p a[i][p] * b[p][j]`, one
-/// fused multiply-add per term in p order; `b`'s rows are `ldb` apart.
+/// Sums of one `MR x NR` tile: `acc[i][j] += a[p][i] * b[p][j]` for p in
+/// order, one fused multiply-add per term. `a`: a packed panel `[k][MR]`;
+/// `b`: rows of `NR` values, `ldb` apart.
 #[inline(always)]
-fn tile_portable(k: usize, a: APanel<'_>, b: &[f32], ldb: usize, acc: &mut [f32; MR * NR]) {
-    acc.fill(0.0);
+fn tile_portable(k: usize, a: &[f32], b: &[f32], ldb: usize, acc: &mut [f32; MR * NR]) {
     for p in 0..k {
         let bp = &b[p * ldb..p * ldb + NR];
-        for i in 0..MR {
-            let ai = a.data[i * a.rs + p * a.ks];
+        for (i, &ai) in a[p * MR..p * MR + MR].iter().enumerate() {
             for (c, &bj) in acc[i * NR..i * NR + NR].iter_mut().zip(bp) {
                 *c = ai.mul_add(bj, *c);
             }
@@ -227,39 +247,45 @@ fn tile_portable(k: usize, a: APanel<'_>, b: &[f32], ldb: usize, acc: &mut [f32;
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::{APanel, MR, NR};
+    use super::{MR, NR};
     use core::arch::x86_64::*;
 
     /// [`super::tile_portable`] with 24 zmm accumulators.
     ///
     /// # Safety
-    /// The CPU has AVX-512F; `a` holds rows `0..MR` and terms `0..k`; `b`
-    /// holds rows `0..k` of `NR` values each, `ldb` apart.
+    /// The CPU has AVX-512F; `a` holds `k * MR` values; `b` holds rows
+    /// `0..k` of `NR` values each, `ldb` apart.
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn tile_avx512(
         k: usize,
-        a: APanel<'_>,
+        a: &[f32],
         b: &[f32],
         ldb: usize,
         acc: &mut [f32; MR * NR],
     ) {
+        let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
         let mut c = [[_mm512_setzero_ps(); 2]; MR];
-        let (ap, bp) = (a.data.as_ptr(), b.as_ptr());
+        for (i, ci) in c.iter_mut().enumerate() {
+            // SAFETY: `acc` holds MR * NR values.
+            unsafe {
+                ci[0] = _mm512_loadu_ps(out.add(i * NR));
+                ci[1] = _mm512_loadu_ps(out.add(i * NR + 16));
+            }
+        }
         for p in 0..k {
             // SAFETY: in bounds by the function's contract.
             unsafe {
                 let brow = bp.add(p * ldb);
                 let b0 = _mm512_loadu_ps(brow);
                 let b1 = _mm512_loadu_ps(brow.add(16));
-                let arow = ap.add(p * a.ks);
+                let arow = ap.add(p * MR);
                 for (i, ci) in c.iter_mut().enumerate() {
-                    let ai = _mm512_set1_ps(*arow.add(i * a.rs));
+                    let ai = _mm512_set1_ps(*arow.add(i));
                     ci[0] = _mm512_fmadd_ps(ai, b0, ci[0]);
                     ci[1] = _mm512_fmadd_ps(ai, b1, ci[1]);
                 }
             }
         }
-        let out = acc.as_mut_ptr();
         for (i, ci) in c.iter().enumerate() {
             // SAFETY: `acc` holds MR * NR values.
             unsafe {
@@ -276,25 +302,33 @@ mod x86 {
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn tile_avx2(
         k: usize,
-        a: APanel<'_>,
+        a: &[f32],
         b: &[f32],
         ldb: usize,
         acc: &mut [f32; MR * NR],
     ) {
         const H: usize = MR / 2;
-        let (ap, bp, out) = (a.data.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
+        let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
         for ih in 0..2 {
             for jh in 0..2 {
                 let mut c = [[_mm256_setzero_ps(); 2]; H];
+                for (i, ci) in c.iter_mut().enumerate() {
+                    // SAFETY: `acc` holds MR * NR values.
+                    unsafe {
+                        let o = out.add((ih * H + i) * NR + jh * 16);
+                        ci[0] = _mm256_loadu_ps(o);
+                        ci[1] = _mm256_loadu_ps(o.add(8));
+                    }
+                }
                 for p in 0..k {
                     // SAFETY: in bounds by the function's contract.
                     unsafe {
                         let brow = bp.add(p * ldb + jh * 16);
                         let b0 = _mm256_loadu_ps(brow);
                         let b1 = _mm256_loadu_ps(brow.add(8));
-                        let arow = ap.add(p * a.ks + ih * H * a.rs);
+                        let arow = ap.add(p * MR + ih * H);
                         for (i, ci) in c.iter_mut().enumerate() {
-                            let ai = _mm256_set1_ps(*arow.add(i * a.rs));
+                            let ai = _mm256_set1_ps(*arow.add(i));
                             ci[0] = _mm256_fmadd_ps(ai, b0, ci[0]);
                             ci[1] = _mm256_fmadd_ps(ai, b1, ci[1]);
                         }
@@ -314,8 +348,8 @@ mod x86 {
 }
 
 #[inline(always)]
-fn tile(isa: Isa, k: usize, a: APanel<'_>, b: &[f32], ldb: usize, acc: &mut [f32; MR * NR]) {
-    assert!(k == 0 || a.data.len() > (MR - 1) * a.rs + (k - 1) * a.ks);
+fn tile(isa: Isa, k: usize, a: &[f32], b: &[f32], ldb: usize, acc: &mut [f32; MR * NR]) {
+    assert!(a.len() >= k * MR);
     assert!(k == 0 || b.len() >= (k - 1) * ldb + NR);
     #[cfg(target_arch = "x86_64")]
     match isa {
@@ -332,8 +366,9 @@ fn tile(isa: Isa, k: usize, a: APanel<'_>, b: &[f32], ldb: usize, acc: &mut [f32
 /// One work item: output rows `r0..r0 + rows` of one product.
 struct Item<'s, 'a> {
     a: MatRef<'a>,
-    /// B's packed panels.
+    /// B's packed panels, or B itself (row-major, `ldb` apart) where `ldb` is set.
     b: &'s [f32],
+    ldb: Option<usize>,
     k: usize,
     n: usize,
     r0: usize,
@@ -343,49 +378,76 @@ struct Item<'s, 'a> {
 }
 
 impl Item<'_, '_> {
-    fn run(self, isa: Isa, edge: &mut Vec<f32>) {
-        let (k, n, a) = (self.k, self.n, self.a);
-        let full = self.rows / MR;
-        if full * MR < self.rows {
-            pack_edge(&a, self.r0 + full * MR, self.rows - full * MR, edge);
+    /// Runs the item; its packing, zeroing and epilogue loops are compiled
+    /// for `isa` too (they change no bit: element-wise f32 operations).
+    fn run(self, isa: Isa, packed: &mut Vec<f32>) {
+        #[cfg(target_arch = "x86_64")]
+        match isa {
+            // SAFETY: `run` (the module's) checked `isa.available()`.
+            Isa::Avx512 => return unsafe { self.run_avx512(packed) },
+            // SAFETY: as above.
+            Isa::Avx2 => return unsafe { self.run_avx2(packed) },
+            Isa::Portable => {}
         }
+        self.run_on(Isa::Portable, packed)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn run_avx512(self, packed: &mut Vec<f32>) {
+        self.run_on(Isa::Avx512, packed)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn run_avx2(self, packed: &mut Vec<f32>) {
+        self.run_on(Isa::Avx2, packed)
+    }
+
+    #[inline(always)]
+    fn run_on(self, isa: Isa, packed: &mut Vec<f32>) {
+        let (k, n, a) = (self.k, self.n, self.a);
         let mut acc = [0.0f32; MR * NR];
-        // A panel (MR rows, L1-resident) outer, B panels (streamed from L2) inner.
-        for p in 0..self.rows.div_ceil(MR) {
-            let panel = if p < full {
-                let first = self.r0 + p * MR;
-                APanel {
-                    data: &a.data[first * a.rs..],
-                    rs: a.rs,
-                    ks: a.cs,
-                }
-            } else {
-                APanel {
-                    data: edge,
-                    rs: 1,
-                    ks: MR,
-                }
-            };
-            let rows = MR.min(self.rows - p * MR);
-            for q in 0..n.div_ceil(NR) {
-                let cols = NR.min(n - q * NR);
-                tile(
-                    isa,
-                    k,
-                    panel,
-                    &self.b[q * k * NR..(q + 1) * k * NR],
-                    NR,
-                    &mut acc,
-                );
-                for i in 0..rows {
-                    let r = p * MR + i; // row within the item
-                    let at = r * n + q * NR;
-                    self.epilogue.apply(
-                        &acc[i * NR..i * NR + cols],
-                        &mut self.c[at..at + cols],
-                        (self.r0 + r) * n + q * NR,
-                        q * NR,
-                    );
+        // Long sums (a weight gradient's k is the minibatch) run in blocks of
+        // KC terms, the partial sums parked in C: an A panel's KC columns
+        // stay in L1. Parking an f32 sum and reloading it changes no bit.
+        // Only plain stores can park in C, so other epilogues take k whole.
+        let kc = if matches!(self.epilogue, Epilogue::Store) {
+            KC
+        } else {
+            k.max(1)
+        };
+        for kb in 0..k.div_ceil(kc).max(1) {
+            let (k0, kn) = (kb * kc, kc.min(k - kb * kc));
+            // A panel (MR rows, L1-resident) outer, B panels (streamed from L2) inner.
+            for p in 0..self.rows.div_ceil(MR) {
+                let rows = MR.min(self.rows - p * MR);
+                pack_a(&a, self.r0 + p * MR, rows, k0, kn, packed);
+                for q in 0..n.div_ceil(NR) {
+                    let cols = NR.min(n - q * NR);
+                    let (bq, ldb) = match self.ldb {
+                        Some(ld) => (&self.b[k0 * ld + q * NR..], ld),
+                        None => (&self.b[q * k * NR + k0 * NR..(q + 1) * k * NR], NR),
+                    };
+                    if kb == 0 {
+                        acc.fill(0.0);
+                    } else {
+                        for i in 0..rows {
+                            let at = (p * MR + i) * n + q * NR;
+                            acc[i * NR..i * NR + cols].copy_from_slice(&self.c[at..at + cols]);
+                        }
+                    }
+                    tile(isa, kn, packed, bq, ldb, &mut acc);
+                    for i in 0..rows {
+                        let r = p * MR + i; // row within the item
+                        let at = r * n + q * NR;
+                        self.epilogue.apply(
+                            &acc[i * NR..i * NR + cols],
+                            &mut self.c[at..at + cols],
+                            (self.r0 + r) * n + q * NR,
+                            q * NR,
+                        );
+                    }
                 }
             }
         }
@@ -417,8 +479,8 @@ impl Epilogue<'_> {
 }
 
 thread_local! {
-    /// Each worker's buffer for a last, partial panel of A.
-    static EDGE: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Each worker's packed A panel.
+    static PACKED_A: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Packed-B buffers, kept between calls so that packing never faults in fresh pages.
@@ -451,6 +513,9 @@ pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
         if k * n == 0 {
             continue;
         }
+        if in_place(&g.b) {
+            continue;
+        }
         let dst = aligned(buf, n.div_ceil(NR) * k * NR);
         panels.extend(dst.chunks_mut(k * NR).enumerate().map(|(q, d)| (g.b, q, d)));
     }
@@ -464,12 +529,17 @@ pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
         if m * n == 0 {
             continue;
         }
-        let off = align_offset(buf);
-        let b = &buf[off..off + n.div_ceil(NR) * k * NR];
+        let (b, ldb) = if in_place(&g.b) {
+            (g.b.data, Some(n))
+        } else {
+            let off = align_offset(buf);
+            (&buf[off..off + n.div_ceil(NR) * k * NR], None)
+        };
         for (blk, c) in g.c[..m * n].chunks_mut(ROW_BLOCK * n).enumerate() {
             items.push(Item {
                 a: g.a,
                 b,
+                ldb,
                 k,
                 n,
                 r0: blk * ROW_BLOCK,
@@ -480,7 +550,7 @@ pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
         }
     }
     items.into_par_iter().for_each(|item| {
-        EDGE.with(|e| item.run(isa, &mut e.borrow_mut()));
+        PACKED_A.with(|a| item.run(isa, &mut a.borrow_mut()));
     });
     if let Ok(mut spare) = PACKED_B.lock() {
         spare.extend(bufs);
