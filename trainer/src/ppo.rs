@@ -116,22 +116,32 @@ impl Adam {
         }
     }
 
-    /// One step with betas (0.9, 0.999) and learning rate `lr`.
+    /// One step with betas (0.9, 0.999) and learning rate `lr`, in chunks
+    /// on the current rayon pool (element-wise: the same bits on any count).
     pub fn step(&mut self, params: &mut [f32], grad: &[f32], lr: f32) {
+        use rayon::prelude::*;
         const B1: f32 = 0.9;
         const B2: f32 = 0.999;
+        const CHUNK: usize = 1 << 14;
         self.t += 1;
         let bc1 = 1.0 - B1.powi(self.t as i32);
         let bc2 = 1.0 - B2.powi(self.t as i32);
         let step = lr / bc1;
         let bc2_sqrt = bc2.sqrt();
-        for i in 0..params.len() {
-            let g = grad[i];
-            self.m[i] = B1 * self.m[i] + (1.0 - B1) * g;
-            self.v[i] = B2 * self.v[i] + (1.0 - B2) * g * g;
-            let denom = self.v[i].sqrt() / bc2_sqrt + self.eps;
-            params[i] -= step * self.m[i] / denom;
-        }
+        let eps = self.eps;
+        params
+            .par_chunks_mut(CHUNK)
+            .zip(grad.par_chunks(CHUNK))
+            .zip(self.m.par_chunks_mut(CHUNK))
+            .zip(self.v.par_chunks_mut(CHUNK))
+            .for_each(|(((p, g), m), v)| {
+                for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m).zip(v) {
+                    *m = B1 * *m + (1.0 - B1) * g;
+                    *v = B2 * *v + (1.0 - B2) * g * g;
+                    let denom = v.sqrt() / bc2_sqrt + eps;
+                    *p -= step * *m / denom;
+                }
+            });
     }
 }
 

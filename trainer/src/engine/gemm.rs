@@ -231,14 +231,22 @@ fn pack_a(a: &MatRef<'_>, r0: usize, rows: usize, k0: usize, kn: usize, out: &mu
 }
 
 /// Sums of one `MR x NR` tile: `acc[i][j] += a[p][i] * b[p][j]` for p in
-/// order, one fused multiply-add per term. `a`: a packed panel `[k][MR]`;
+/// order, one fused multiply-add per term, for the columns `j < cols` (the
+/// kernels round `cols` up to 16 or `NR`). `a`: a packed panel `[k][MR]`;
 /// `b`: rows of `NR` values, `ldb` apart.
 #[inline(always)]
-fn tile_portable(k: usize, a: &[f32], b: &[f32], ldb: usize, acc: &mut [f32; MR * NR]) {
+fn tile_portable(
+    k: usize,
+    a: &[f32],
+    b: &[f32],
+    ldb: usize,
+    acc: &mut [f32; MR * NR],
+    cols: usize,
+) {
     for p in 0..k {
-        let bp = &b[p * ldb..p * ldb + NR];
+        let bp = &b[p * ldb..p * ldb + cols];
         for (i, &ai) in a[p * MR..p * MR + MR].iter().enumerate() {
-            for (c, &bj) in acc[i * NR..i * NR + NR].iter_mut().zip(bp) {
+            for (c, &bj) in acc[i * NR..i * NR + cols].iter_mut().zip(bp) {
                 *c = ai.mul_add(bj, *c);
             }
         }
@@ -295,6 +303,41 @@ mod x86 {
         }
     }
 
+    /// [`tile_avx512`] for the first 16 columns only (a narrow output
+    /// layer): 12 zmm accumulators, half the wasted lanes.
+    ///
+    /// # Safety
+    /// As [`tile_avx512`] (rows of 16 values suffice).
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn tile_avx512_narrow(
+        k: usize,
+        a: &[f32],
+        b: &[f32],
+        ldb: usize,
+        acc: &mut [f32; MR * NR],
+    ) {
+        let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
+        let mut c = [_mm512_setzero_ps(); MR];
+        for (i, ci) in c.iter_mut().enumerate() {
+            // SAFETY: `acc` holds MR * NR values.
+            unsafe { *ci = _mm512_loadu_ps(out.add(i * NR)) };
+        }
+        for p in 0..k {
+            // SAFETY: in bounds by the function's contract.
+            unsafe {
+                let b0 = _mm512_loadu_ps(bp.add(p * ldb));
+                let arow = ap.add(p * MR);
+                for (i, ci) in c.iter_mut().enumerate() {
+                    *ci = _mm512_fmadd_ps(_mm512_set1_ps(*arow.add(i)), b0, *ci);
+                }
+            }
+        }
+        for (i, ci) in c.iter().enumerate() {
+            // SAFETY: `acc` holds MR * NR values.
+            unsafe { _mm512_storeu_ps(out.add(i * NR), *ci) };
+        }
+    }
+
     /// [`super::tile_portable`] as four 6 x 16 sub-tiles of 12 ymm accumulators.
     ///
     /// # Safety
@@ -306,11 +349,12 @@ mod x86 {
         b: &[f32],
         ldb: usize,
         acc: &mut [f32; MR * NR],
+        cols: usize,
     ) {
         const H: usize = MR / 2;
         let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
         for ih in 0..2 {
-            for jh in 0..2 {
+            for jh in 0..cols.div_ceil(16) {
                 let mut c = [[_mm256_setzero_ps(); 2]; H];
                 for (i, ci) in c.iter_mut().enumerate() {
                     // SAFETY: `acc` holds MR * NR values.
@@ -348,19 +392,29 @@ mod x86 {
 }
 
 #[inline(always)]
-fn tile(isa: Isa, k: usize, a: &[f32], b: &[f32], ldb: usize, acc: &mut [f32; MR * NR]) {
-    assert!(a.len() >= k * MR);
+fn tile(
+    isa: Isa,
+    k: usize,
+    a: &[f32],
+    b: &[f32],
+    ldb: usize,
+    acc: &mut [f32; MR * NR],
+    cols: usize,
+) {
+    assert!(a.len() >= k * MR && cols <= NR);
     assert!(k == 0 || b.len() >= (k - 1) * ldb + NR);
     #[cfg(target_arch = "x86_64")]
     match isa {
         // SAFETY: `run` checked `isa.available()`; bounds asserted above.
+        Isa::Avx512 if cols <= 16 => return unsafe { x86::tile_avx512_narrow(k, a, b, ldb, acc) },
+        // SAFETY: as above.
         Isa::Avx512 => return unsafe { x86::tile_avx512(k, a, b, ldb, acc) },
         // SAFETY: as above.
-        Isa::Avx2 => return unsafe { x86::tile_avx2(k, a, b, ldb, acc) },
+        Isa::Avx2 => return unsafe { x86::tile_avx2(k, a, b, ldb, acc, cols) },
         Isa::Portable => {}
     }
     let _ = isa;
-    tile_portable(k, a, b, ldb, acc);
+    tile_portable(k, a, b, ldb, acc, cols);
 }
 
 /// One work item: output rows `r0..r0 + rows` of one product.
@@ -437,7 +491,7 @@ impl Item<'_, '_> {
                             acc[i * NR..i * NR + cols].copy_from_slice(&self.c[at..at + cols]);
                         }
                     }
-                    tile(isa, kn, packed, bq, ldb, &mut acc);
+                    tile(isa, kn, packed, bq, ldb, &mut acc, cols);
                     for i in 0..rows {
                         let r = p * MR + i; // row within the item
                         let at = r * n + q * NR;
