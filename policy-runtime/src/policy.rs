@@ -357,8 +357,10 @@ impl Actor<'_> {
         Ok(())
     }
 
-    /// Forward passes of a batch, inputs checked: full tiles share weight
-    /// loads, the rest run one by one.
+    /// Forward passes of a batch, inputs checked: tiles of [`BATCH_TILE`]
+    /// share weight loads; a last partial tile of 2 or more runs as a tile
+    /// padded with copies of its last input (weights loaded once, the padding's
+    /// outputs dropped); a single leftover runs alone.
     #[inline(always)]
     pub(crate) fn forward_batch<const BLOCK: usize, const TILE_BLOCK: usize>(
         &self,
@@ -366,24 +368,21 @@ impl Actor<'_> {
         out: &mut [f32],
     ) {
         let h = &self.header;
-        let d = h.obs_dim;
-        let full = obs.len() / d / BATCH_TILE * BATCH_TILE;
-        let (tiled, rest) = obs.split_at(full * d);
-        let (tiled_out, rest_out) = out.split_at_mut(full * h.action_dim);
-        for (o, y) in rest
-            .chunks_exact(d)
-            .zip(rest_out.chunks_exact_mut(h.action_dim))
-        {
-            self.forward::<BLOCK>(o, y);
-        }
+        let (d, da) = (h.obs_dim, h.action_dim);
         let mut a = [[0.0f32; MAX_WIDTH]; BATCH_TILE];
         let mut b = [[0.0f32; MAX_WIDTH]; BATCH_TILE];
-        for (obs_tile, out_tile) in tiled
-            .chunks_exact(BATCH_TILE * d)
-            .zip(tiled_out.chunks_exact_mut(BATCH_TILE * h.action_dim))
+        for (obs_tile, out_tile) in obs
+            .chunks(BATCH_TILE * d)
+            .zip(out.chunks_mut(BATCH_TILE * da))
         {
-            for (t, o) in obs_tile.chunks_exact(d).enumerate() {
-                self.input(o, &mut a[t]);
+            let live = obs_tile.len() / d;
+            if live == 1 {
+                self.forward::<BLOCK>(obs_tile, out_tile);
+                continue;
+            }
+            for (t, row) in a.iter_mut().enumerate() {
+                let at = t.min(live - 1) * d;
+                self.input(&obs_tile[at..at + d], row);
             }
             let mut width = h.input_dim();
             for l in 0..=h.num_hidden {
@@ -398,7 +397,7 @@ impl Actor<'_> {
                 core::mem::swap(&mut a, &mut b);
                 width = d_out;
             }
-            for (t, o) in out_tile.chunks_exact_mut(h.action_dim).enumerate() {
+            for (t, o) in out_tile.chunks_exact_mut(da).enumerate() {
                 o.copy_from_slice(&a[t][..width]);
             }
         }

@@ -123,12 +123,7 @@ pub fn collect(
             .chunks_mut(per_thread)
             .zip(outs.chunks_mut(per_thread))
             .map(|(envs, outs)| {
-                scope.spawn(move || {
-                    for (env, out) in envs.iter_mut().zip(outs.iter_mut()) {
-                        run_env(env, out, layout, policy, log_std, steps, run_seed)?;
-                    }
-                    Ok(())
-                })
+                scope.spawn(move || run_envs(envs, outs, layout, policy, log_std, steps, run_seed))
             })
             .collect();
         handles
@@ -145,9 +140,12 @@ pub fn collect(
     Ok(outs)
 }
 
-fn run_env(
-    env: &mut Env,
-    out: &mut EnvRollout,
+/// Steps a thread's environments in lockstep, so that each actor's forward
+/// pass runs on all of them at once (one batch per actor and step, sharing
+/// the weight loads; bit-identical to one pass per environment).
+fn run_envs(
+    envs: &mut [Env],
+    outs: &mut [EnvRollout],
     layout: &NetLayout,
     policy: &Policy<'_>,
     log_std: &[f32],
@@ -158,89 +156,144 @@ fn run_env(
     let (dg, dl) = (layout.global_dim, layout.local_dim);
     let dglide = layout.algorithm == Algorithm::Dglide;
     let std: Vec<f32> = log_std.iter().map(|l| libm::expf(*l)).collect();
-    out.global = vec![0.0; steps * dg];
-    out.local = if dglide {
-        vec![0.0; steps * n * dl]
-    } else {
-        Vec::new()
-    };
-    out.actions = vec![0.0; steps * 3 * n];
-    out.live = vec![0.0; steps * n];
-    out.reward = vec![0.0; steps];
-    out.done = vec![false; steps];
+    for out in outs.iter_mut() {
+        out.global = vec![0.0; steps * dg];
+        out.local = if dglide {
+            vec![0.0; steps * n * dl]
+        } else {
+            Vec::new()
+        };
+        out.actions = vec![0.0; steps * 3 * n];
+        out.live = vec![0.0; steps * n];
+        out.reward = vec![0.0; steps];
+        out.done = vec![false; steps];
+    }
     let actors: Vec<_> = (0..n)
         .map(|i| policy.actor_for_uav(i).map_err(|e| e.to_string()))
         .collect::<Result<_, _>>()?;
-    let mut mean = vec![0.0f32; 3 * n];
+    let e_count = envs.len();
+    // Per step: every environment's actor inputs, then its means.
+    let (d_in, d_out) = if dglide { (dl, 3) } else { (dg, 3 * n) };
+    let mut inputs = vec![0.0f32; e_count * d_in];
+    let mut outputs = vec![0.0f32; e_count * d_out];
+    let mut means = vec![0.0f32; e_count * 3 * n];
     for t in 0..steps {
-        let g = &mut out.global[t * dg..(t + 1) * dg];
-        env.world
-            .write_global_observation(g)
-            .map_err(|e| e.to_string())?;
-        if dglide {
-            for (i, actor) in actors.iter().enumerate() {
-                let o = &mut out.local[(t * n + i) * dl..(t * n + i + 1) * dl];
-                env.fleet
-                    .write_local_observation(i, o)
-                    .map_err(|e| e.to_string())?;
-                actor
-                    .mean(ObsLayout::LocalView, o, &mut mean[3 * i..3 * i + 3])
-                    .map_err(|e| e.to_string())?;
-            }
-        } else {
-            actors[0]
-                .mean(ObsLayout::Global, g, &mut mean)
+        for (env, out) in envs.iter().zip(outs.iter_mut()) {
+            let g = &mut out.global[t * dg..(t + 1) * dg];
+            env.world
+                .write_global_observation(g)
                 .map_err(|e| e.to_string())?;
-        }
-        let a = &mut out.actions[t * 3 * n..(t + 1) * 3 * n];
-        for (k, (a, m)) in a.iter_mut().zip(&mean).enumerate() {
-            let eps = rng::normal(rng::key(
-                run_seed,
-                &[20, env.index as u64, env.steps, k as u64],
-            ));
-            *a = m + std[k] * eps as f32;
-        }
-        for (i, u) in env.world.uavs().iter().enumerate() {
-            out.live[t * n + i] = if u.is_live() { 1.0 } else { 0.0 };
-        }
-        let outcome = env.world.step(a).map_err(|e| e.to_string())?;
-        env.fleet.after_step(&env.world, &outcome.events);
-        env.steps += 1;
-        out.reward[t] = outcome.reward;
-        match outcome.end {
-            None => env.episode_actions.extend_from_slice(a),
-            Some(end) => {
-                out.done[t] = true;
-                let s = env.world.scenario();
-                let st = env.world.stats();
-                out.episodes.push(EpisodeMetrics {
-                    targets_destroyed: st.targets_destroyed,
-                    mines_destroyed: st.mines_destroyed,
-                    mines_found: st.mines_found,
-                    uavs_live: st.uavs_live,
-                    steps: st.steps,
-                    task_time_s: st.task_time_s(s.dt_s),
-                    episode_return: st.episode_return,
-                    success: st.targets_destroyed == s.num_targets as u32,
-                });
-                if end == EndReason::TimeLimit {
-                    let mut last = vec![0.0f32; dg];
-                    env.world
-                        .write_global_observation(&mut last)
+            if dglide {
+                for i in 0..n {
+                    let o = &mut out.local[(t * n + i) * dl..(t * n + i + 1) * dl];
+                    env.fleet
+                        .write_local_observation(i, o)
                         .map_err(|e| e.to_string())?;
-                    out.truncated.push((t, last));
                 }
-                env.episode += 1;
-                let seed = layout_seed(run_seed, env.index, env.episode);
-                env.world.reset_seeded(seed).map_err(|e| e.to_string())?;
-                env.fleet.reset(&env.world);
-                env.episode_actions.clear();
             }
+        }
+        let layout_kind = if dglide {
+            ObsLayout::LocalView
+        } else {
+            ObsLayout::Global
+        };
+        for (i, actor) in actors.iter().enumerate().take(if dglide { n } else { 1 }) {
+            for (e, out) in outs.iter().enumerate() {
+                let src = if dglide {
+                    &out.local[(t * n + i) * dl..(t * n + i + 1) * dl]
+                } else {
+                    &out.global[t * dg..(t + 1) * dg]
+                };
+                inputs[e * d_in..(e + 1) * d_in].copy_from_slice(src);
+            }
+            actor
+                .mean_batch(layout_kind, &inputs, &mut outputs)
+                .map_err(|e| e.to_string())?;
+            for e in 0..e_count {
+                let (at, to) = if dglide {
+                    (e * 3 * n + 3 * i, e * 3)
+                } else {
+                    (e * 3 * n, e * d_out)
+                };
+                means[at..at + d_out].copy_from_slice(&outputs[to..to + d_out]);
+            }
+        }
+        for (e, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
+            step_env(
+                env,
+                out,
+                t,
+                &means[e * 3 * n..(e + 1) * 3 * n],
+                &std,
+                run_seed,
+            )?;
         }
     }
-    out.next_global = vec![0.0; dg];
-    env.world
-        .write_global_observation(&mut out.next_global)
-        .map_err(|e| e.to_string())?;
+    for (env, out) in envs.iter().zip(outs.iter_mut()) {
+        out.next_global = vec![0.0; dg];
+        env.world
+            .write_global_observation(&mut out.next_global)
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// Samples an environment's actions around `mean`, steps it and records the
+/// outcome at step `t`; an ended episode is recorded and the next one begins.
+fn step_env(
+    env: &mut Env,
+    out: &mut EnvRollout,
+    t: usize,
+    mean: &[f32],
+    std: &[f32],
+    run_seed: u64,
+) -> Result<(), String> {
+    let n3 = mean.len();
+    let n = n3 / 3;
+    let a = &mut out.actions[t * n3..(t + 1) * n3];
+    for (k, (a, m)) in a.iter_mut().zip(mean).enumerate() {
+        let eps = rng::normal(rng::key(
+            run_seed,
+            &[20, env.index as u64, env.steps, k as u64],
+        ));
+        *a = m + std[k] * eps as f32;
+    }
+    for (i, u) in env.world.uavs().iter().enumerate() {
+        out.live[t * n + i] = if u.is_live() { 1.0 } else { 0.0 };
+    }
+    let outcome = env.world.step(a).map_err(|e| e.to_string())?;
+    env.fleet.after_step(&env.world, &outcome.events);
+    env.steps += 1;
+    out.reward[t] = outcome.reward;
+    match outcome.end {
+        None => env.episode_actions.extend_from_slice(a),
+        Some(end) => {
+            out.done[t] = true;
+            let s = env.world.scenario();
+            let st = env.world.stats();
+            out.episodes.push(EpisodeMetrics {
+                targets_destroyed: st.targets_destroyed,
+                mines_destroyed: st.mines_destroyed,
+                mines_found: st.mines_found,
+                uavs_live: st.uavs_live,
+                steps: st.steps,
+                task_time_s: st.task_time_s(s.dt_s),
+                episode_return: st.episode_return,
+                success: st.targets_destroyed == s.num_targets as u32,
+            });
+            if end == EndReason::TimeLimit {
+                let mut last = vec![0.0f32; env.world.global_obs_dim()];
+                env.world
+                    .write_global_observation(&mut last)
+                    .map_err(|e| e.to_string())?;
+                out.truncated.push((t, last));
+            }
+            env.episode += 1;
+            let seed = layout_seed(run_seed, env.index, env.episode);
+            env.world.reset_seeded(seed).map_err(|e| e.to_string())?;
+            env.fleet.reset(&env.world);
+            env.episode_actions.clear();
+        }
+    }
     Ok(())
 }
