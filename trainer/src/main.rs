@@ -284,14 +284,14 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
         println!("{} is already trained; evaluating it", run.dir.display());
     } else {
         println!(
-            "glide: training D-GLIDE on the paper's 4/4/4 scenario for {} steps{} (about {} min here; Ctrl-C is safe: run `glide` again to continue)",
+            "glide: training D-GLIDE on the paper's 4/4/4 scenario for {} steps{} (about {} min on a 2-core machine; Ctrl-C is safe: run `glide` again to continue)",
             cfg.total_steps,
             if resume {
                 ", continuing the existing run"
             } else {
                 ""
             },
-            cfg.total_steps / 2_000 / 60
+            cfg.total_steps / MAIN_JOB_STEPS_PER_S / 60
         );
         run::train(
             cfg.clone(),
@@ -330,7 +330,34 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
         run.dir.display(),
         run.dir.display()
     );
+    print_published();
     Ok(())
+}
+
+/// D-GLIDE training throughput of the default configuration on the 2-core
+/// development machine (docs/training.md), for the main job's time estimate.
+const MAIN_JOB_STEPS_PER_S: u64 = 6_000;
+
+/// Where the published policies are (docs/results) and how to evaluate them.
+fn print_published() {
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results"));
+    let dir = dir.canonicalize().unwrap_or(dir);
+    let mut runs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    runs.retain(|r| r.join("policy.glpf").is_file() && r.join("config.toml").is_file());
+    runs.sort();
+    if runs.is_empty() {
+        return;
+    }
+    println!("\npublished policies (docs/results, docs/training.md); evaluate one with");
+    for r in runs {
+        let r = r
+            .strip_prefix(std::env::current_dir().unwrap_or_default())
+            .unwrap_or(&r)
+            .display();
+        println!("  cargo run --release -- eval --policy {r}/policy.glpf --run {r} --episodes 500");
+    }
 }
 
 fn cmd_export(a: ExportArgs) -> Result<(), String> {
