@@ -2,6 +2,9 @@
 //! log-probabilities, the loss statistics and every gradient. And its own
 //! promise: the same bits on every instruction set and thread count.
 
+mod common;
+
+use common::pseudo;
 use glide_trainer::config::{Algorithm, TrainConfig};
 use glide_trainer::engine::fused::Fused;
 use glide_trainer::engine::gemm::Isa;
@@ -15,15 +18,6 @@ const ARCHITECTURES: [(Algorithm, bool); 3] = [
     (Algorithm::Dglide, false),
     (Algorithm::Dglide, true),
 ];
-
-fn pseudo(n: usize, seed: u64) -> Vec<f32> {
-    (0..n)
-        .map(|i| {
-            let z = glide_trainer::rng::mix(seed ^ (i as u64).wrapping_mul(0x9e37_79b9));
-            (z >> 40) as f32 / 8_388_608.0 - 1.0
-        })
-        .collect()
-}
 
 fn layout(alg: Algorithm, shared: bool) -> NetLayout {
     let mut c = TrainConfig::default();
@@ -50,42 +44,9 @@ fn params(l: &NetLayout) -> Vec<f32> {
     p
 }
 
+/// A batch with a few dead UAVs.
 fn batch(l: &NetLayout, rows: usize) -> Batch {
-    let n = l.num_uavs;
-    let global = pseudo(rows * l.global_dim, 1);
-    let local = pseudo(rows * n * l.local_dim, 2);
-    let mut actor_obs = Vec::new();
-    match (l.algorithm, l.shared) {
-        (Algorithm::Cglide, _) => actor_obs = global.clone(),
-        (Algorithm::Dglide, false) => {
-            for i in 0..n {
-                for r in 0..rows {
-                    let at = (r * n + i) * l.local_dim;
-                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
-                }
-            }
-        }
-        (Algorithm::Dglide, true) => {
-            for r in 0..rows {
-                for i in 0..n {
-                    let at = (r * n + i) * l.local_dim;
-                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
-                    actor_obs.extend((0..n).map(|k| if k == i { 1.0 } else { 0.0 }));
-                }
-            }
-        }
-    }
-    // A few dead UAVs.
-    let mask = (0..rows * 3 * n)
-        .map(|k| if (k / 3) % 7 == 3 { 0.0 } else { 1.0 })
-        .collect();
-    Batch {
-        rows,
-        actor_obs,
-        global_obs: global,
-        actions: pseudo(rows * 3 * n, 3).iter().map(|a| 0.8 * a).collect(),
-        mask,
-    }
+    common::batch(l, rows, |r, u| (r * l.num_uavs + u) % 7 == 3)
 }
 
 /// Targets that put samples in every branch: ratios inside and outside the

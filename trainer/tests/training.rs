@@ -4,6 +4,9 @@
 
 use std::path::Path;
 
+mod common;
+
+use common::pseudo;
 use glide_policy_runtime::{ObsLayout, Policy};
 use glide_trainer::checkpoint::Checkpoint;
 use glide_trainer::config::{Algorithm, TrainConfig};
@@ -34,51 +37,9 @@ fn small(algorithm: Algorithm, shared: bool) -> TrainConfig {
     c
 }
 
-fn pseudo(n: usize, seed: u64) -> Vec<f32> {
-    (0..n)
-        .map(|i| {
-            let z = glide_trainer::rng::mix(seed ^ (i as u64).wrapping_mul(0x9e37_79b9));
-            (z >> 40) as f32 / 8_388_608.0 - 1.0
-        })
-        .collect()
-}
-
-/// A batch of `rows` pseudo-random observations laid out for `layout`.
+/// A batch for the trainer's networks; UAV 1 of sample 0 is dead.
 fn batch(t: &Trainer, rows: usize) -> Batch {
-    let l = t.layout();
-    let n = l.num_uavs;
-    let global = pseudo(rows * l.global_dim, 1);
-    let local = pseudo(rows * n * l.local_dim, 2);
-    let mut actor_obs = Vec::new();
-    match (l.algorithm, l.shared) {
-        (Algorithm::Cglide, _) => actor_obs = global.clone(),
-        (Algorithm::Dglide, false) => {
-            for i in 0..n {
-                for r in 0..rows {
-                    let at = (r * n + i) * l.local_dim;
-                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
-                }
-            }
-        }
-        (Algorithm::Dglide, true) => {
-            for r in 0..rows {
-                for i in 0..n {
-                    let at = (r * n + i) * l.local_dim;
-                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
-                    actor_obs.extend((0..n).map(|k| if k == i { 1.0 } else { 0.0 }));
-                }
-            }
-        }
-    }
-    let mut mask = vec![1.0f32; rows * 3 * n];
-    mask[3..6].fill(0.0); // UAV 1 of sample 0 is dead
-    Batch {
-        rows,
-        actor_obs,
-        global_obs: global,
-        actions: pseudo(rows * 3 * n, 3),
-        mask,
-    }
+    common::batch(t.layout(), rows, |r, u| r == 0 && u == 1)
 }
 
 #[test]
@@ -112,7 +73,7 @@ fn exported_policies_match_both_engines_within_1e_5() {
                     .mean(ObsLayout::Global, o, &mut mean)
                     .unwrap();
             } else {
-                let local = pseudo(5 * n * l.local_dim, 2);
+                let local = common::local_views(l, 5);
                 for i in 0..n {
                     let at = (r * n + i) * l.local_dim;
                     policy

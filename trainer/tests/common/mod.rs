@@ -1,0 +1,66 @@
+//! Helpers shared by the trainer's integration tests.
+#![allow(dead_code)] // each test binary uses its own subset
+
+use glide_trainer::config::Algorithm;
+use glide_trainer::engine::Batch;
+use glide_trainer::nets::NetLayout;
+
+/// `n` values in [-1, 1), a pure function of `seed`.
+pub fn pseudo(n: usize, seed: u64) -> Vec<f32> {
+    (0..n)
+        .map(|i| {
+            let z = glide_trainer::rng::mix(seed ^ (i as u64).wrapping_mul(0x9e37_79b9));
+            (z >> 40) as f32 / 8_388_608.0 - 1.0
+        })
+        .collect()
+}
+
+/// Pseudo-random local views `[rows, N, local_dim]` (seed 2), as [`batch`] uses them.
+pub fn local_views(l: &NetLayout, rows: usize) -> Vec<f32> {
+    pseudo(rows * l.num_uavs * l.local_dim, 2)
+}
+
+/// A batch of `rows` pseudo-random observations laid out for `l`'s actors;
+/// UAVs marked dead where `dead(row, uav)`.
+pub fn batch(l: &NetLayout, rows: usize, dead: impl Fn(usize, usize) -> bool) -> Batch {
+    let n = l.num_uavs;
+    let global = pseudo(rows * l.global_dim, 1);
+    let local = local_views(l, rows);
+    let mut actor_obs = Vec::new();
+    match (l.algorithm, l.shared) {
+        (Algorithm::Cglide, _) => actor_obs = global.clone(),
+        (Algorithm::Dglide, false) => {
+            for i in 0..n {
+                for r in 0..rows {
+                    let at = (r * n + i) * l.local_dim;
+                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
+                }
+            }
+        }
+        (Algorithm::Dglide, true) => {
+            for r in 0..rows {
+                for i in 0..n {
+                    let at = (r * n + i) * l.local_dim;
+                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
+                    actor_obs.extend((0..n).map(|k| if k == i { 1.0 } else { 0.0 }));
+                }
+            }
+        }
+    }
+    let mask = (0..rows * 3 * n)
+        .map(|k| {
+            if dead(k / (3 * n), (k / 3) % n) {
+                0.0
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    Batch {
+        rows,
+        actor_obs,
+        global_obs: global,
+        actions: pseudo(rows * 3 * n, 3).iter().map(|a| 0.8 * a).collect(),
+        mask,
+    }
+}
