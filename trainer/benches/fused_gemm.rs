@@ -1,7 +1,9 @@
 //! The fused engine's matrix product at the update's shapes, on one thread
 //! and on every core: `768 x 256 x 256` (a hidden layer of a minibatch),
 //! its weight-gradient product `256 x 768 x 256` (A transposed), and the
-//! input-gradient product `768 x 256 x 256` (B transposed). "elem/s" is FLOP/s.
+//! input-gradient product `768 x 256 x 256` (B transposed), and an actor's
+//! 3-wide output layer and its weight gradient. "elem/s" is FLOP/s (useful
+//! ones: padding lanes not counted).
 //!
 //! `cargo bench -p glide-trainer --bench fused_gemm`
 
@@ -24,7 +26,6 @@ fn bench(c: &mut Criterion) {
     let dy = pseudo(m * n);
     let mut out = vec![0.0f32; m * n];
     let mut dw = vec![0.0f32; k * n];
-    group.throughput(Throughput::Elements((2 * m * k * n) as u64));
     let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
     for threads in [1, cores] {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -77,6 +78,44 @@ fn bench(c: &mut Criterion) {
                     )
                 });
                 black_box(&out);
+            })
+        });
+        // A D-GLIDE actor head: 3 outputs, and its weight gradient.
+        let w3 = pseudo(k * 3);
+        let dy3 = pseudo(m * 3);
+        let mut out3 = vec![0.0f32; m * 3];
+        let mut dw3 = vec![0.0f32; k * 3];
+        group.throughput(Throughput::Elements((2 * m * k * 3) as u64));
+        group.bench_function(format!("head_768x256x3_{threads}t"), |bch| {
+            bch.iter(|| {
+                pool.install(|| {
+                    gemm::run(
+                        Isa::detect(),
+                        vec![Gemm {
+                            a: MatRef::new(&x, m, k),
+                            b: MatRef::new(&w3, k, 3),
+                            c: &mut out3,
+                            epilogue: Epilogue::Store,
+                        }],
+                    )
+                });
+                black_box(&out3);
+            })
+        });
+        group.bench_function(format!("head_weight_grad_256x768x3_{threads}t"), |bch| {
+            bch.iter(|| {
+                pool.install(|| {
+                    gemm::run(
+                        Isa::detect(),
+                        vec![Gemm {
+                            a: MatRef::new(&x, m, k).t(),
+                            b: MatRef::new(&dy3, m, 3),
+                            c: &mut dw3,
+                            epilogue: Epilogue::Store,
+                        }],
+                    )
+                });
+                black_box(&dw3);
             })
         });
     }

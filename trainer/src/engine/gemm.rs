@@ -230,14 +230,33 @@ fn pack_a(a: &MatRef<'_>, r0: usize, rows: usize, k0: usize, kn: usize, out: &mu
     }
 }
 
-/// Sums of one `MR x NR` tile: `acc[i][j] += a[p][i] * b[p][j]` for p in
+/// Where a tile's A values are: row `i`, term `p` at `data[i * rs + p * ks]`.
+/// A packed panel is `rs = 1, ks = MR`; a product with a single column
+/// panel reads A in place instead (packing would cost as much as the sums).
+#[derive(Clone, Copy)]
+struct APanel<'a> {
+    data: &'a [f32],
+    rs: usize,
+    ks: usize,
+}
+
+impl APanel<'_> {
+    fn packed(data: &[f32]) -> APanel<'_> {
+        APanel {
+            data,
+            rs: 1,
+            ks: MR,
+        }
+    }
+}
+
+/// Sums of one `MR x NR` tile: `acc[i][j] += a[i][p] * b[p][j]` for p in
 /// order, one fused multiply-add per term, for the columns `j < cols` (the
-/// kernels round `cols` up to 16 or `NR`). `a`: a packed panel `[k][MR]`;
-/// `b`: rows of `NR` values, `ldb` apart.
+/// kernels round `cols` up to 16 or `NR`); `b`: rows of `NR` values, `ldb` apart.
 #[inline(always)]
 fn tile_portable(
     k: usize,
-    a: &[f32],
+    a: APanel<'_>,
     b: &[f32],
     ldb: usize,
     acc: &mut [f32; MR * NR],
@@ -245,7 +264,8 @@ fn tile_portable(
 ) {
     for p in 0..k {
         let bp = &b[p * ldb..p * ldb + cols];
-        for (i, &ai) in a[p * MR..p * MR + MR].iter().enumerate() {
+        for i in 0..MR {
+            let ai = a.data[i * a.rs + p * a.ks];
             for (c, &bj) in acc[i * NR..i * NR + cols].iter_mut().zip(bp) {
                 *c = ai.mul_add(bj, *c);
             }
@@ -258,11 +278,58 @@ mod x86 {
     use super::{MR, NR};
     use core::arch::x86_64::*;
 
-    /// [`super::tile_portable`] with 24 zmm accumulators.
+    /// [`super::tile_portable`] with `NV` zmm vectors per row (1 or 2): up to
+    /// 24 accumulators. Inlined into wrappers that fix the strides, so a
+    /// packed panel's broadcasts are constant offsets.
     ///
     /// # Safety
-    /// The CPU has AVX-512F; `a` holds `k * MR` values; `b` holds rows
-    /// `0..k` of `NR` values each, `ldb` apart.
+    /// The CPU has AVX-512F; `a` holds rows `0..MR` and terms `0..k` at
+    /// `i * rs + p * ks`; `b` holds rows `0..k` of `16 * NV` values, `ldb` apart.
+    #[inline(always)]
+    unsafe fn body_avx512<const NV: usize>(
+        k: usize,
+        a: &[f32],
+        (rs, ks): (usize, usize),
+        b: &[f32],
+        ldb: usize,
+        acc: &mut [f32; MR * NR],
+    ) {
+        let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
+        // SAFETY (every block below): in bounds by the function's contract;
+        // `acc` holds MR * NR values.
+        let mut c = [[unsafe { _mm512_setzero_ps() }; NV]; MR];
+        for (i, ci) in c.iter_mut().enumerate() {
+            for (v, cv) in ci.iter_mut().enumerate() {
+                *cv = unsafe { _mm512_loadu_ps(out.add(i * NR + 16 * v)) };
+            }
+        }
+        for p in 0..k {
+            unsafe {
+                let brow = bp.add(p * ldb);
+                let mut bv = [_mm512_setzero_ps(); NV];
+                for (v, x) in bv.iter_mut().enumerate() {
+                    *x = _mm512_loadu_ps(brow.add(16 * v));
+                }
+                let arow = ap.add(p * ks);
+                for (i, ci) in c.iter_mut().enumerate() {
+                    let ai = _mm512_set1_ps(*arow.add(i * rs));
+                    for (cv, x) in ci.iter_mut().zip(&bv) {
+                        *cv = _mm512_fmadd_ps(ai, *x, *cv);
+                    }
+                }
+            }
+        }
+        for (i, ci) in c.iter().enumerate() {
+            for (v, cv) in ci.iter().enumerate() {
+                unsafe { _mm512_storeu_ps(out.add(i * NR + 16 * v), *cv) };
+            }
+        }
+    }
+
+    /// A packed panel, all `NR` columns.
+    ///
+    /// # Safety
+    /// As [`body_avx512`] with `rs = 1, ks = MR`.
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn tile_avx512(
         k: usize,
@@ -271,43 +338,13 @@ mod x86 {
         ldb: usize,
         acc: &mut [f32; MR * NR],
     ) {
-        let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
-        let mut c = [[_mm512_setzero_ps(); 2]; MR];
-        for (i, ci) in c.iter_mut().enumerate() {
-            // SAFETY: `acc` holds MR * NR values.
-            unsafe {
-                ci[0] = _mm512_loadu_ps(out.add(i * NR));
-                ci[1] = _mm512_loadu_ps(out.add(i * NR + 16));
-            }
-        }
-        for p in 0..k {
-            // SAFETY: in bounds by the function's contract.
-            unsafe {
-                let brow = bp.add(p * ldb);
-                let b0 = _mm512_loadu_ps(brow);
-                let b1 = _mm512_loadu_ps(brow.add(16));
-                let arow = ap.add(p * MR);
-                for (i, ci) in c.iter_mut().enumerate() {
-                    let ai = _mm512_set1_ps(*arow.add(i));
-                    ci[0] = _mm512_fmadd_ps(ai, b0, ci[0]);
-                    ci[1] = _mm512_fmadd_ps(ai, b1, ci[1]);
-                }
-            }
-        }
-        for (i, ci) in c.iter().enumerate() {
-            // SAFETY: `acc` holds MR * NR values.
-            unsafe {
-                _mm512_storeu_ps(out.add(i * NR), ci[0]);
-                _mm512_storeu_ps(out.add(i * NR + 16), ci[1]);
-            }
-        }
+        unsafe { body_avx512::<2>(k, a, (1, MR), b, ldb, acc) }
     }
 
-    /// [`tile_avx512`] for the first 16 columns only (a narrow output
-    /// layer): 12 zmm accumulators, half the wasted lanes.
+    /// A packed panel, the first 16 columns (a narrow output layer).
     ///
     /// # Safety
-    /// As [`tile_avx512`] (rows of 16 values suffice).
+    /// As [`body_avx512`] with `rs = 1, ks = MR`.
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn tile_avx512_narrow(
         k: usize,
@@ -316,36 +353,40 @@ mod x86 {
         ldb: usize,
         acc: &mut [f32; MR * NR],
     ) {
-        let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
-        let mut c = [_mm512_setzero_ps(); MR];
-        for (i, ci) in c.iter_mut().enumerate() {
-            // SAFETY: `acc` holds MR * NR values.
-            unsafe { *ci = _mm512_loadu_ps(out.add(i * NR)) };
-        }
-        for p in 0..k {
-            // SAFETY: in bounds by the function's contract.
-            unsafe {
-                let b0 = _mm512_loadu_ps(bp.add(p * ldb));
-                let arow = ap.add(p * MR);
-                for (i, ci) in c.iter_mut().enumerate() {
-                    *ci = _mm512_fmadd_ps(_mm512_set1_ps(*arow.add(i)), b0, *ci);
-                }
-            }
-        }
-        for (i, ci) in c.iter().enumerate() {
-            // SAFETY: `acc` holds MR * NR values.
-            unsafe { _mm512_storeu_ps(out.add(i * NR), *ci) };
+        unsafe { body_avx512::<1>(k, a, (1, MR), b, ldb, acc) }
+    }
+
+    /// A in place, all `NR` columns or the first 16.
+    ///
+    /// # Safety
+    /// As [`body_avx512`].
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn tile_avx512_strided(
+        k: usize,
+        a: &[f32],
+        strides: (usize, usize),
+        b: &[f32],
+        ldb: usize,
+        acc: &mut [f32; MR * NR],
+        cols: usize,
+    ) {
+        if cols <= 16 {
+            unsafe { body_avx512::<1>(k, a, strides, b, ldb, acc) }
+        } else {
+            unsafe { body_avx512::<2>(k, a, strides, b, ldb, acc) }
         }
     }
 
-    /// [`super::tile_portable`] as four 6 x 16 sub-tiles of 12 ymm accumulators.
+    /// [`super::tile_portable`] as 6 x 16 sub-tiles of 12 ymm accumulators,
+    /// as many column halves as `cols` needs.
     ///
     /// # Safety
-    /// The CPU has AVX2 and FMA; bounds as [`tile_avx512`].
+    /// The CPU has AVX2 and FMA; bounds as [`body_avx512`].
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn tile_avx2(
         k: usize,
         a: &[f32],
+        (rs, ks): (usize, usize),
         b: &[f32],
         ldb: usize,
         acc: &mut [f32; MR * NR],
@@ -355,9 +396,10 @@ mod x86 {
         let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
         for ih in 0..2 {
             for jh in 0..cols.div_ceil(16) {
+                // SAFETY (every block below): in bounds by the function's
+                // contract; `acc` holds MR * NR values.
                 let mut c = [[_mm256_setzero_ps(); 2]; H];
                 for (i, ci) in c.iter_mut().enumerate() {
-                    // SAFETY: `acc` holds MR * NR values.
                     unsafe {
                         let o = out.add((ih * H + i) * NR + jh * 16);
                         ci[0] = _mm256_loadu_ps(o);
@@ -365,21 +407,19 @@ mod x86 {
                     }
                 }
                 for p in 0..k {
-                    // SAFETY: in bounds by the function's contract.
                     unsafe {
                         let brow = bp.add(p * ldb + jh * 16);
                         let b0 = _mm256_loadu_ps(brow);
                         let b1 = _mm256_loadu_ps(brow.add(8));
-                        let arow = ap.add(p * MR + ih * H);
+                        let arow = ap.add(p * ks + ih * H * rs);
                         for (i, ci) in c.iter_mut().enumerate() {
-                            let ai = _mm256_set1_ps(*arow.add(i));
+                            let ai = _mm256_set1_ps(*arow.add(i * rs));
                             ci[0] = _mm256_fmadd_ps(ai, b0, ci[0]);
                             ci[1] = _mm256_fmadd_ps(ai, b1, ci[1]);
                         }
                     }
                 }
                 for (i, ci) in c.iter().enumerate() {
-                    // SAFETY: `acc` holds MR * NR values.
                     unsafe {
                         let o = out.add((ih * H + i) * NR + jh * 16);
                         _mm256_storeu_ps(o, ci[0]);
@@ -395,23 +435,31 @@ mod x86 {
 fn tile(
     isa: Isa,
     k: usize,
-    a: &[f32],
+    a: APanel<'_>,
     b: &[f32],
     ldb: usize,
     acc: &mut [f32; MR * NR],
     cols: usize,
 ) {
-    assert!(a.len() >= k * MR && cols <= NR);
+    assert!(cols <= NR && (k == 0 || a.data.len() > (MR - 1) * a.rs + (k - 1) * a.ks));
     assert!(k == 0 || b.len() >= (k - 1) * ldb + NR);
     #[cfg(target_arch = "x86_64")]
-    match isa {
-        // SAFETY: `run` checked `isa.available()`; bounds asserted above.
-        Isa::Avx512 if cols <= 16 => return unsafe { x86::tile_avx512_narrow(k, a, b, ldb, acc) },
-        // SAFETY: as above.
-        Isa::Avx512 => return unsafe { x86::tile_avx512(k, a, b, ldb, acc) },
-        // SAFETY: as above.
-        Isa::Avx2 => return unsafe { x86::tile_avx2(k, a, b, ldb, acc, cols) },
-        Isa::Portable => {}
+    {
+        let packed = a.rs == 1 && a.ks == MR;
+        let strides = (a.rs, a.ks);
+        match isa {
+            // SAFETY (each arm): `run` checked `isa.available()`; bounds
+            // asserted above.
+            Isa::Avx512 if packed && cols <= 16 => {
+                return unsafe { x86::tile_avx512_narrow(k, a.data, b, ldb, acc) };
+            }
+            Isa::Avx512 if packed => return unsafe { x86::tile_avx512(k, a.data, b, ldb, acc) },
+            Isa::Avx512 => {
+                return unsafe { x86::tile_avx512_strided(k, a.data, strides, b, ldb, acc, cols) };
+            }
+            Isa::Avx2 => return unsafe { x86::tile_avx2(k, a.data, strides, b, ldb, acc, cols) },
+            Isa::Portable => {}
+        }
     }
     let _ = isa;
     tile_portable(k, a, b, ldb, acc, cols);
@@ -476,7 +524,18 @@ impl Item<'_, '_> {
             // A panel (MR rows, L1-resident) outer, B panels (streamed from L2) inner.
             for p in 0..self.rows.div_ceil(MR) {
                 let rows = MR.min(self.rows - p * MR);
-                pack_a(&a, self.r0 + p * MR, rows, k0, kn, packed);
+                let first = self.r0 + p * MR;
+                // One column panel: each A value is used once, read it in place.
+                let panel = if n <= NR && rows == MR {
+                    APanel {
+                        data: &a.data[first * a.rs + k0 * a.cs..],
+                        rs: a.rs,
+                        ks: a.cs,
+                    }
+                } else {
+                    pack_a(&a, first, rows, k0, kn, packed);
+                    APanel::packed(packed)
+                };
                 for q in 0..n.div_ceil(NR) {
                     let cols = NR.min(n - q * NR);
                     let (bq, ldb) = match self.ldb {
@@ -491,7 +550,7 @@ impl Item<'_, '_> {
                             acc[i * NR..i * NR + cols].copy_from_slice(&self.c[at..at + cols]);
                         }
                     }
-                    tile(isa, kn, packed, bq, ldb, &mut acc, cols);
+                    tile(isa, kn, panel, bq, ldb, &mut acc, cols);
                     for i in 0..rows {
                         let r = p * MR + i; // row within the item
                         let at = r * n + q * NR;
