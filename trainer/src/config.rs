@@ -234,8 +234,8 @@ impl Default for TrainConfig {
             name: "dglide-paper".into(),
             algorithm: Algorithm::Dglide,
             shared_actor: false,
-            // About 15 minutes of D-GLIDE on the 2-core development machine.
-            total_steps: 2_000_000,
+            // About 20 minutes of D-GLIDE on the 2-core development machine.
+            total_steps: 7_000_000,
             seed: 1,
             threads: 0,
             engine: EngineKind::Fused,
