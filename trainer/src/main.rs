@@ -55,6 +55,10 @@ struct PlotArgs {
     /// Output PNG.
     #[arg(long, default_value = "learning.png")]
     out: PathBuf,
+    /// Draw runs named `<name>-s<seed>` as one mean curve per name, in a
+    /// band from the lowest to the highest seed.
+    #[arg(long)]
+    by_seed: bool,
 }
 
 fn cmd_plot(a: PlotArgs) -> Result<(), String> {
@@ -68,7 +72,7 @@ fn cmd_plot(a: PlotArgs) -> Result<(), String> {
             glide_trainer::plot::read(&r.join("metrics.csv"), &label)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    glide_trainer::plot::draw(&curves, &a.out)?;
+    glide_trainer::plot::draw_with(&curves, &a.out, a.by_seed)?;
     println!("wrote {}", a.out.display());
     Ok(())
 }

@@ -82,8 +82,81 @@ fn smooth(v: &[(f64, f64)], w: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The label of a seed group: a run label without a trailing `-s<digits>`
+/// (`dglide-25m-s2` belongs to `dglide-25m`).
+pub fn seed_group(label: &str) -> &str {
+    match label.rsplit_once("-s") {
+        Some((stem, seed)) if !seed.is_empty() && seed.bytes().all(|b| b.is_ascii_digit()) => stem,
+        _ => label,
+    }
+}
+
+/// Bins a curve's points into `bins` equal spans of `[0, x_max]`: each
+/// bin's mean, NaN where a bin holds no point.
+fn binned(v: &[(f64, f64)], x_max: f64, bins: usize) -> Vec<f64> {
+    let mut sum = vec![0.0f64; bins];
+    let mut n = vec![0usize; bins];
+    for &(x, y) in v.iter().filter(|p| p.1.is_finite()) {
+        let b = ((x / x_max * bins as f64) as usize).min(bins - 1);
+        sum[b] += y;
+        n[b] += 1;
+    }
+    sum.iter()
+        .zip(&n)
+        .map(|(s, &k)| if k == 0 { f64::NAN } else { s / k as f64 })
+        .collect()
+}
+
+/// Seed groups of `runs` (by [`seed_group`], in first-seen order): each
+/// group's mean curve per metric and the band between its seeds' lowest and
+/// highest binned values, as (x, mean, low, high).
+fn seed_bands(
+    runs: &[Curves],
+    pick: Metric,
+    x_max: f64,
+) -> Vec<(String, Vec<(f64, f64, f64, f64)>)> {
+    const BINS: usize = 120;
+    let mut groups: Vec<(String, Vec<Vec<f64>>)> = Vec::new();
+    for c in runs {
+        let name = seed_group(&c.label).to_string();
+        let b = binned(pick(c), x_max, BINS);
+        match groups.iter_mut().find(|g| g.0 == name) {
+            Some(g) => g.1.push(b),
+            None => groups.push((name, vec![b])),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(name, seeds)| {
+            let pts = (0..BINS)
+                .filter_map(|i| {
+                    let ys: Vec<f64> = seeds
+                        .iter()
+                        .map(|s| s[i])
+                        .filter(|y| y.is_finite())
+                        .collect();
+                    if ys.len() < seeds.len() {
+                        return None; // every seed must have a value here
+                    }
+                    let mean = ys.iter().sum::<f64>() / ys.len() as f64;
+                    let lo = ys.iter().copied().fold(f64::INFINITY, f64::min);
+                    let hi = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    Some(((i as f64 + 0.5) * x_max / BINS as f64, mean, lo, hi))
+                })
+                .collect();
+            (format!("{name} ({} seeds)", seeds.len()), pts)
+        })
+        .collect()
+}
+
 /// Draws four panels (return, targets destroyed, mines triggered, live UAVs) for every run.
 pub fn draw(runs: &[Curves], out: &Path) -> Result<(), String> {
+    draw_with(runs, out, false)
+}
+
+/// [`draw`]; with `by_seed`, runs that differ only in a `-s<seed>` suffix
+/// are drawn as one mean curve in a band spanning their seeds.
+pub fn draw_with(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), String> {
     let _ =
         plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
     let err = |e: &dyn std::fmt::Display| format!("plot: {e}");
@@ -137,7 +210,27 @@ pub fn draw(runs: &[Curves], out: &Path) -> Result<(), String> {
             .x_label_formatter(&|x| format!("{:.1}M", x / 1e6))
             .draw()
             .map_err(|e| err(&e))?;
-        for (i, c) in runs.iter().enumerate() {
+        if by_seed {
+            for (i, (label, pts)) in seed_bands(runs, pick, x_max).into_iter().enumerate() {
+                let color = colors[i % colors.len()];
+                let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.3)).collect();
+                band.extend(pts.iter().rev().map(|p| (p.0, p.2)));
+                chart
+                    .draw_series(std::iter::once(Polygon::new(band, color.mix(0.2).filled())))
+                    .map_err(|e| err(&e))?;
+                chart
+                    .draw_series(LineSeries::new(
+                        pts.iter().map(|p| (p.0, p.1)),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(|e| err(&e))?
+                    .label(label)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
+            }
+        }
+        for (i, c) in runs.iter().enumerate().filter(|_| !by_seed) {
             let color = colors[i % colors.len()];
             let raw = pick(c);
             chart
@@ -162,4 +255,30 @@ pub fn draw(runs: &[Curves], out: &Path) -> Result<(), String> {
     }
     root.present().map_err(|e| err(&e))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seed_groups_and_bands() {
+        assert_eq!(seed_group("dglide-25m-s12"), "dglide-25m");
+        assert_eq!(seed_group("dglide-25m"), "dglide-25m");
+        assert_eq!(seed_group("runs-s"), "runs-s");
+        let run = |label: &str, y: f64| Curves {
+            label: label.into(),
+            ret: vec![(10.0, y), (90.0, y + 1.0)],
+            targets: Vec::new(),
+            mines: Vec::new(),
+            live: Vec::new(),
+        };
+        let runs = [run("a-s1", 1.0), run("a-s2", 3.0), run("b-s1", 0.0)];
+        let bands = seed_bands(&runs, |c| &c.ret, 100.0);
+        assert_eq!(bands.len(), 2);
+        assert_eq!(bands[0].0, "a (2 seeds)");
+        let first = bands[0].1[0];
+        assert_eq!((first.1, first.2, first.3), (2.0, 1.0, 3.0));
+        assert_eq!(bands[0].1.len(), 2, "bins without every seed are left out");
+    }
 }
