@@ -107,14 +107,13 @@ fn binned(v: &[(f64, f64)], x_max: f64, bins: usize) -> Vec<f64> {
         .collect()
 }
 
+/// A seed group's label and its points (x, mean, lowest seed, highest seed).
+type Band = (String, Vec<(f64, f64, f64, f64)>);
+
 /// Seed groups of `runs` (by [`seed_group`], in first-seen order): each
 /// group's mean curve per metric and the band between its seeds' lowest and
-/// highest binned values, as (x, mean, low, high).
-fn seed_bands(
-    runs: &[Curves],
-    pick: Metric,
-    x_max: f64,
-) -> Vec<(String, Vec<(f64, f64, f64, f64)>)> {
+/// highest binned values.
+fn seed_bands(runs: &[Curves], pick: Metric, x_max: f64) -> Vec<Band> {
     const BINS: usize = 120;
     let mut groups: Vec<(String, Vec<Vec<f64>>)> = Vec::new();
     for c in runs {
