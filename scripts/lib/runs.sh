@@ -13,10 +13,11 @@ train_and_eval() {
     local resume=""
     if [ -f "$dir/checkpoint.bin" ]; then resume="--resume"; else rm -rf "$dir"; fi
     "$glide" train --config "$config" --name "$name" --seed "$seed" \
-      --threads 1 --runs-dir "$RUNS" --quiet $resume > "$RUNS/$name.log" 2>&1
+      --threads 1 --runs-dir "$RUNS" --quiet $resume > "$RUNS/$name.log" 2>&1 &&
     "$glide" eval --policy "$dir/policy.glpf" --run "$dir" --episodes 500 \
-      --json "$dir/eval.json.tmp" >> "$RUNS/$name.log" 2>&1
-    mv "$dir/eval.json.tmp" "$dir/eval.json"
+      --json "$dir/eval.json.tmp" >> "$RUNS/$name.log" 2>&1 &&
+    mv "$dir/eval.json.tmp" "$dir/eval.json" ||
+    { echo "FAILED $name: see $RUNS/$name.log"; return 1; }
   fi
   echo "done $name"
 }
