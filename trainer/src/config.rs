@@ -1,6 +1,8 @@
 //! The run configuration: one TOML file, every hyper-parameter documented
 //! beside its default (CleanRL style). Defaults are the paper's Table 4 and
-//! the reference code's PPO settings.
+//! the reference code's PPO settings, changed where the D-GLIDE ablations of
+//! docs/training.md found better (`configs/dglide-reference.toml` keeps the
+//! reference code's).
 
 use std::fmt;
 
@@ -129,7 +131,9 @@ pub struct PpoConfig {
     pub update_epochs: usize,
     /// Adam learning rate (Table 4: 2.5e-4).
     pub learning_rate: f64,
-    /// Anneal the learning rate linearly to 0 over the run (CleanRL's option; off: the reference's constant rate).
+    /// Anneal the learning rate linearly to 0 over the run (CleanRL's option,
+    /// the default since the ablations of docs/training.md; off: the
+    /// reference code's constant rate).
     pub anneal_lr: bool,
     /// Adam epsilon (CleanRL: 1e-5).
     pub adam_eps: f64,
@@ -173,7 +177,7 @@ impl Default for PpoConfig {
             minibatch_size: 768,
             update_epochs: 10,
             learning_rate: 2.5e-4,
-            anneal_lr: false,
+            anneal_lr: true,
             adam_eps: 1e-5,
             gamma: 0.99,
             gae_lambda: 0.95,

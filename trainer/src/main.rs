@@ -156,6 +156,9 @@ struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Print the resolved configuration as TOML (every field) and exit.
+    #[arg(long)]
+    print_config: bool,
     #[command(flatten)]
     overrides: Overrides,
 }
@@ -237,6 +240,10 @@ fn cmd_train(a: TrainArgs) -> Result<(), String> {
     a.overrides.apply(&mut cfg);
     cfg.validate()
         .map_err(|e| format!("invalid configuration: {e}"))?;
+    if a.print_config {
+        print!("{}", cfg.to_toml());
+        return Ok(());
+    }
     let run = RunDir::new(&a.runs_dir, &cfg.name);
     println!(
         "glide train: {:?}{} on {:?} {}/{}/{} (UAVs/mines/targets), {} steps -> {}",

@@ -306,9 +306,12 @@ fn fused_training_runs_have_pinned_bits() {
     ];
     let mut wrong = Vec::new();
     for ((alg, shared), want) in pinned {
+        // Every option that changes the arithmetic set explicitly, so that a
+        // change of defaults leaves these hashes alone.
         let mut cfg = small(alg, shared);
         cfg.ppo.ratio = glide_trainer::config::RatioScope::PerUav;
         cfg.ppo.normalize_value = true;
+        cfg.ppo.anneal_lr = false;
         for (isa, threads) in [(Isa::Avx512, 2), (Isa::Avx2, 1), (Isa::Portable, 3)] {
             if !isa.available() {
                 println!("{isa:?} is not available on this CPU: not compared");

@@ -1,0 +1,128 @@
+//! The configuration files in configs/ say what the docs say they are.
+
+use std::path::{Path, PathBuf};
+
+use glide_trainer::config::{Algorithm, TrainConfig};
+
+fn configs() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs")
+}
+
+fn load(path: &Path) -> TrainConfig {
+    let text = std::fs::read_to_string(path).unwrap();
+    let cfg = TrainConfig::from_toml(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    cfg.validate()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    cfg
+}
+
+#[test]
+fn every_config_file_parses_and_validates() {
+    let mut n = 0;
+    for dir in [configs(), configs().join("ablations")] {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                load(&path);
+                n += 1;
+            }
+        }
+    }
+    assert!(n >= 10, "only {n} config files");
+}
+
+#[test]
+fn the_named_configs_are_the_defaults() {
+    let d = TrainConfig::default();
+    assert_eq!(load(&configs().join("dglide-paper.toml")), d);
+    let c = load(&configs().join("cglide-paper.toml"));
+    assert_eq!(
+        c,
+        TrainConfig {
+            name: "cglide-paper".into(),
+            algorithm: Algorithm::Cglide,
+            ..d.clone()
+        }
+    );
+    for (file, alg) in [
+        ("dglide-25m.toml", Algorithm::Dglide),
+        ("cglide-25m.toml", Algorithm::Cglide),
+    ] {
+        let r = load(&configs().join(file));
+        let want = TrainConfig {
+            name: file.trim_end_matches(".toml").into(),
+            algorithm: alg,
+            total_steps: 25_000_000,
+            ..d.clone()
+        };
+        assert_eq!(r, want, "{file}");
+    }
+    // The reference code's settings: the defaults but a constant learning rate.
+    let mut reference = load(&configs().join("dglide-reference.toml"));
+    assert!(!reference.ppo.anneal_lr);
+    reference.ppo.anneal_lr = d.ppo.anneal_lr;
+    reference.name = d.name.clone();
+    assert_eq!(reference, d);
+}
+
+#[test]
+fn each_ablation_changes_one_thing_from_its_baseline() {
+    let base = load(&configs().join("ablations/baseline.toml"));
+    let reference = load(&configs().join("dglide-reference.toml"));
+    assert_eq!(
+        TrainConfig {
+            name: reference.name.clone(),
+            total_steps: reference.total_steps,
+            ..base.clone()
+        },
+        reference,
+        "the ablations start from the reference code's settings"
+    );
+    for entry in std::fs::read_dir(configs().join("ablations")).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let cfg = load(&path);
+        assert_eq!(cfg.name, format!("abl-{name}"));
+        let a = toml::Value::try_from(TrainConfig {
+            name: base.name.clone(),
+            ..cfg
+        })
+        .unwrap();
+        let b = toml::Value::try_from(&base).unwrap();
+        let diff = differences("", &a, &b);
+        let want = if name == "baseline" { 0 } else { 1 };
+        assert_eq!(diff.len(), want, "{name}: {diff:?}");
+    }
+}
+
+fn differences(at: &str, a: &toml::Value, b: &toml::Value) -> Vec<String> {
+    match (a, b) {
+        (toml::Value::Table(x), toml::Value::Table(y)) => {
+            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            keys.into_iter()
+                .flat_map(|k| match (x.get(k), y.get(k)) {
+                    (Some(p), Some(q)) => differences(&format!("{at}.{k}"), p, q),
+                    _ => vec![format!("{at}.{k}")],
+                })
+                .collect()
+        }
+        _ if a == b => Vec::new(),
+        _ => vec![at.to_string()],
+    }
+}
+
+#[test]
+fn the_documented_defaults_are_the_defaults() {
+    let doc = std::fs::read_to_string(configs().join("../docs/training.md")).unwrap();
+    let block = doc
+        .split("```toml\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("docs/training.md has a toml block");
+    assert_eq!(
+        TrainConfig::from_toml(block).unwrap(),
+        TrainConfig::default()
+    );
+}
