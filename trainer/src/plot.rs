@@ -162,11 +162,18 @@ pub fn draw_with(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), Strin
     let root = BitMapBackend::new(out, (1400, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let panels = root.split_evenly((2, 2));
+    // matplotlib's tab10: ten colors told apart at a glance.
     let colors = [
         RGBColor(31, 119, 180),
         RGBColor(214, 39, 40),
         RGBColor(44, 160, 44),
         RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
     ];
     let metrics: [(&str, Metric); 4] = [
         ("mean episode return", |c| &c.ret),
