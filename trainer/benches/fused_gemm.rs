@@ -18,6 +18,18 @@ fn pseudo(n: usize) -> Vec<f32> {
         .collect()
 }
 
+/// One product on `pool`, as the engine runs it.
+fn product(
+    pool: &rayon::ThreadPool,
+    a: MatRef<'_>,
+    b: MatRef<'_>,
+    c: &mut [f32],
+    epilogue: Epilogue<'_>,
+) {
+    pool.install(|| gemm::run(Isa::detect(), vec![Gemm { a, b, c, epilogue }]));
+    black_box(c);
+}
+
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("gemm");
     let (m, k, n) = (768, 256, 256);
@@ -34,50 +46,35 @@ fn bench(c: &mut Criterion) {
             .unwrap();
         group.bench_function(format!("forward_768x256x256_{threads}t"), |bch| {
             bch.iter(|| {
-                pool.install(|| {
-                    gemm::run(
-                        Isa::detect(),
-                        vec![Gemm {
-                            a: MatRef::new(&x, m, k),
-                            b: MatRef::new(&w, k, n),
-                            c: &mut out,
-                            epilogue: Epilogue::Store,
-                        }],
-                    )
-                });
-                black_box(&out);
+                product(
+                    &pool,
+                    MatRef::new(&x, m, k),
+                    MatRef::new(&w, k, n),
+                    &mut out,
+                    Epilogue::Store,
+                )
             })
         });
         group.bench_function(format!("weight_grad_256x768x256_{threads}t"), |bch| {
             bch.iter(|| {
-                pool.install(|| {
-                    gemm::run(
-                        Isa::detect(),
-                        vec![Gemm {
-                            a: MatRef::new(&x, m, k).t(),
-                            b: MatRef::new(&dy, m, n),
-                            c: &mut dw,
-                            epilogue: Epilogue::Store,
-                        }],
-                    )
-                });
-                black_box(&dw);
+                product(
+                    &pool,
+                    MatRef::new(&x, m, k).t(),
+                    MatRef::new(&dy, m, n),
+                    &mut dw,
+                    Epilogue::Store,
+                )
             })
         });
         group.bench_function(format!("input_grad_768x256x256_{threads}t"), |bch| {
             bch.iter(|| {
-                pool.install(|| {
-                    gemm::run(
-                        Isa::detect(),
-                        vec![Gemm {
-                            a: MatRef::new(&dy, m, n),
-                            b: MatRef::new(&w, k, n).t(),
-                            c: &mut out,
-                            epilogue: Epilogue::ReluGate { gate: &dy },
-                        }],
-                    )
-                });
-                black_box(&out);
+                product(
+                    &pool,
+                    MatRef::new(&dy, m, n),
+                    MatRef::new(&w, k, n).t(),
+                    &mut out,
+                    Epilogue::ReluGate { gate: &dy },
+                )
             })
         });
         // A D-GLIDE actor head: 3 outputs, and its weight gradient.
@@ -88,34 +85,24 @@ fn bench(c: &mut Criterion) {
         group.throughput(Throughput::Elements((2 * m * k * 3) as u64));
         group.bench_function(format!("head_768x256x3_{threads}t"), |bch| {
             bch.iter(|| {
-                pool.install(|| {
-                    gemm::run(
-                        Isa::detect(),
-                        vec![Gemm {
-                            a: MatRef::new(&x, m, k),
-                            b: MatRef::new(&w3, k, 3),
-                            c: &mut out3,
-                            epilogue: Epilogue::Store,
-                        }],
-                    )
-                });
-                black_box(&out3);
+                product(
+                    &pool,
+                    MatRef::new(&x, m, k),
+                    MatRef::new(&w3, k, 3),
+                    &mut out3,
+                    Epilogue::Store,
+                )
             })
         });
         group.bench_function(format!("head_weight_grad_256x768x3_{threads}t"), |bch| {
             bch.iter(|| {
-                pool.install(|| {
-                    gemm::run(
-                        Isa::detect(),
-                        vec![Gemm {
-                            a: MatRef::new(&x, m, k).t(),
-                            b: MatRef::new(&dy3, m, 3),
-                            c: &mut dw3,
-                            epilogue: Epilogue::Store,
-                        }],
-                    )
-                });
-                black_box(&dw3);
+                product(
+                    &pool,
+                    MatRef::new(&x, m, k).t(),
+                    MatRef::new(&dy3, m, 3),
+                    &mut dw3,
+                    Epilogue::Store,
+                )
             })
         });
     }
