@@ -168,6 +168,28 @@ fn normalization_and_shared_agent_ids() {
     );
 }
 
+/// The names and shapes `Architecture` states are what its files hold.
+#[test]
+fn architectures_name_themselves_and_state_their_shapes() {
+    let names: Vec<_> = Architecture::ALL.iter().map(|a| a.name()).collect();
+    assert_eq!(names, ["cglide", "dglide", "dglide-shared"]);
+    for a in Architecture::ALL {
+        assert_eq!(Architecture::from_name(a.name()), Some(a));
+        assert_eq!(a.is_decentralized(), a != Architecture::Joint);
+        let uavs: Vec<u8> = match a {
+            Architecture::PerUav => (0..3).collect(),
+            _ => vec![255],
+        };
+        let b = build(a, Activation::Relu, 20, 3, &[8], &uavs, false);
+        let policy = Policy::parse(&b.bytes).unwrap();
+        assert_eq!(policy.num_actors(), a.actor_count(3), "{a}");
+        let actor = policy.actor_for_uav(0).unwrap();
+        assert_eq!(actor.action_dim(), a.action_dim(3), "{a}");
+        assert_eq!(policy.header().input_dim(), a.input_dim(20, 3), "{a}");
+    }
+    assert_eq!(Architecture::from_name("dglide-separate"), None);
+}
+
 #[test]
 fn per_uav_files_carry_only_their_actors() {
     let b = build(

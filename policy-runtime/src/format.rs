@@ -50,6 +50,72 @@ pub enum Architecture {
     Shared = 3,
 }
 
+impl Architecture {
+    /// Every architecture, in file-code order.
+    pub const ALL: [Architecture; 3] = [Self::Joint, Self::PerUav, Self::Shared];
+
+    /// The name configs, the command line and reports use: `cglide`,
+    /// `dglide` or `dglide-shared`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Joint => "cglide",
+            Self::PerUav => "dglide",
+            Self::Shared => "dglide-shared",
+        }
+    }
+
+    /// The architecture called `name` (see [`Architecture::name`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|a| a.name() == name)
+    }
+
+    /// The observation its actors read: the global state for C-GLIDE, the
+    /// local view for both D-GLIDE architectures.
+    pub const fn obs_layout(self) -> ObsLayout {
+        match self {
+            Self::Joint => ObsLayout::Global,
+            Self::PerUav | Self::Shared => ObsLayout::LocalView,
+        }
+    }
+
+    /// True for D-GLIDE: each UAV computes its own action from its local view.
+    pub const fn is_decentralized(self) -> bool {
+        !matches!(self, Self::Joint)
+    }
+
+    /// Actors a fleet of `num_uavs` needs: one per UAV for `PerUav`, else one.
+    pub const fn actor_count(self, num_uavs: usize) -> usize {
+        match self {
+            Self::PerUav => num_uavs,
+            Self::Joint | Self::Shared => 1,
+        }
+    }
+
+    /// Outputs of one actor: every UAV's 3 acceleration components for
+    /// C-GLIDE, one UAV's 3 otherwise.
+    pub const fn action_dim(self, num_uavs: usize) -> usize {
+        match self {
+            Self::Joint => 3 * num_uavs,
+            Self::PerUav | Self::Shared => 3,
+        }
+    }
+
+    /// Inputs of one actor: the observation, plus the one-hot UAV id of the
+    /// shared actor.
+    pub const fn input_dim(self, obs_dim: usize, num_uavs: usize) -> usize {
+        match self {
+            Self::Shared => obs_dim + num_uavs,
+            Self::Joint | Self::PerUav => obs_dim,
+        }
+    }
+}
+
+impl fmt::Display for Architecture {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// Non-linearity of the hidden layers (the output layer is linear).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Activation {
@@ -219,12 +285,7 @@ pub struct Header {
 impl Header {
     /// Input width of every actor: the observation, plus N for the shared one-hot id.
     pub fn input_dim(&self) -> usize {
-        self.obs_dim
-            + if self.architecture == Architecture::Shared {
-                self.num_uavs
-            } else {
-                0
-            }
+        self.architecture.input_dim(self.obs_dim, self.num_uavs)
     }
 
     /// Width of layer `l`'s input (0: the actor input) for `l` in `0..=num_hidden`.
@@ -399,11 +460,7 @@ pub fn parse_header(b: &[u8]) -> Result<Header, FormatError> {
 }
 
 fn check_consistency(h: &Header) -> Result<(), FormatError> {
-    let expected_actions = match h.architecture {
-        Architecture::Joint => 3 * h.num_uavs,
-        Architecture::PerUav | Architecture::Shared => 3,
-    };
-    if h.action_dim != expected_actions {
+    if h.action_dim != h.architecture.action_dim(h.num_uavs) {
         return Err(FormatError::BadField {
             field: "action_dim",
         });
@@ -598,10 +655,7 @@ impl PolicySpec<'_> {
         if self.num_uavs > 254 {
             return Err(invalid("num_uavs"));
         }
-        let action_dim = match self.architecture {
-            Architecture::Joint => 3 * self.num_uavs,
-            _ => 3,
-        };
+        let action_dim = self.architecture.action_dim(self.num_uavs);
         let mut h = [0u8; 16 + 2 * MAX_HIDDEN_LAYERS + 6 + MAX_ACTORS + 3];
         h[..4].copy_from_slice(&MAGIC);
         h[4..6].copy_from_slice(&VERSION.to_le_bytes());

@@ -11,18 +11,18 @@ use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glide_policy_runtime::{ObsLayout, Policy};
-use glide_trainer::config::{Algorithm, Preset, TrainConfig};
+use glide_trainer::config::{Architecture, Preset, TrainConfig};
 use glide_trainer::engine::Batch;
 use glide_trainer::train::Trainer;
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("actor_forward");
-    for (name, algorithm, preset) in [
-        ("cglide_4u4m8t", Algorithm::Cglide, Preset::Reference),
-        ("dglide_4u4m4t", Algorithm::Dglide, Preset::Paper),
+    for (name, architecture, preset) in [
+        ("cglide_4u4m8t", Architecture::Joint, Preset::Reference),
+        ("dglide_4u4m4t", Architecture::PerUav, Preset::Paper),
     ] {
         let mut cfg = TrainConfig {
-            algorithm,
+            architecture,
             ..TrainConfig::default()
         };
         cfg.scenario.preset = preset;
@@ -32,9 +32,10 @@ fn bench(c: &mut Criterion) {
         let policy = Policy::parse(&bytes).unwrap();
         // One actor: the joint one, or UAV 0's.
         let actor = policy.actor_for_uav(0).unwrap();
-        let (layout, dim) = match algorithm {
-            Algorithm::Cglide => (ObsLayout::Global, l.global_dim),
-            Algorithm::Dglide => (ObsLayout::LocalView, l.local_dim),
+        let layout = architecture.obs_layout();
+        let dim = match layout {
+            ObsLayout::Global => l.global_dim,
+            ObsLayout::LocalView => l.local_dim,
         };
         let flops = 2 * actor.multiply_adds() as u64;
         // burn runs the same single actor: a one-stack layout of UAV 0's weights.

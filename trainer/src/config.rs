@@ -7,18 +7,37 @@
 use std::fmt;
 
 use glide_kernel::{Fidelity, Scenario};
+pub use glide_policy_runtime::Architecture;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::EngineKind;
 
-/// Which GLIDE variant to train.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Algorithm {
-    /// C-GLIDE: one actor over the global state producing every UAV's action.
-    Cglide,
-    /// D-GLIDE: one actor per UAV over its local view; a centralized critic.
-    Dglide,
+/// The architecture by its name (`cglide`, `dglide`, `dglide-shared`) in
+/// TOML: the runtime's [`Architecture`] is the one vocabulary, and it has no
+/// serde (it is `no_std` without dependencies).
+mod architecture_name {
+    use super::Architecture;
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub fn serialize<S: Serializer>(a: &Architecture, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(a.name())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Architecture, D::Error> {
+        let name = String::deserialize(d)?;
+        super::parse_architecture(&name).map_err(D::Error::custom)
+    }
+}
+
+/// The architecture called `name`, or an error listing the names.
+pub fn parse_architecture(name: &str) -> Result<Architecture, String> {
+    Architecture::from_name(name).ok_or_else(|| {
+        let names: Vec<_> = Architecture::ALL.iter().map(|a| a.name()).collect();
+        format!(
+            "unknown architecture `{name}`; expected one of {}",
+            names.join(", ")
+        )
+    })
 }
 
 /// Scenario preset.
@@ -210,11 +229,13 @@ impl PpoConfig {
 pub struct TrainConfig {
     /// Run name: the run lives in `<runs_dir>/<name>/`.
     pub name: String,
-    /// C-GLIDE or D-GLIDE.
-    pub algorithm: Algorithm,
-    /// D-GLIDE only: one actor shared by every UAV, with a one-hot agent id,
-    /// instead of separate weights per UAV (the paper's).
-    pub shared_actor: bool,
+    /// `cglide` (one actor over the global state, every UAV's action),
+    /// `dglide` (one actor per UAV over its local view, as the paper) or
+    /// `dglide-shared` (D-GLIDE with one actor every UAV runs, its input the
+    /// local view and a one-hot UAV id). Both D-GLIDE architectures train
+    /// with a centralized critic over the global state.
+    #[serde(with = "architecture_name")]
+    pub architecture: Architecture,
     /// Total environment steps (one step of one environment moves all its UAVs).
     pub total_steps: u64,
     /// Seed of the initial weights, the layouts, the action noise and the minibatches.
@@ -236,8 +257,7 @@ impl Default for TrainConfig {
     fn default() -> Self {
         Self {
             name: "dglide-paper".into(),
-            algorithm: Algorithm::Dglide,
-            shared_actor: false,
+            architecture: Architecture::PerUav,
             // About 20 minutes of D-GLIDE on the 2-core development machine.
             total_steps: 7_000_000,
             seed: 1,
@@ -277,7 +297,19 @@ fn bad(field: &str, problem: impl Into<String>) -> ConfigError {
 impl TrainConfig {
     /// Parses a TOML document; unknown keys are errors.
     pub fn from_toml(text: &str) -> Result<Self, String> {
-        toml::from_str(text).map_err(|e| e.to_string())
+        toml::from_str(text).map_err(|e| {
+            let message = e.to_string();
+            if message.contains("unknown field `algorithm`")
+                || message.contains("unknown field `shared_actor`")
+            {
+                format!(
+                    "{message}\n`algorithm` and `shared_actor` are now one field: \
+                     architecture = \"cglide\", \"dglide\" or \"dglide-shared\""
+                )
+            } else {
+                message
+            }
+        })
     }
 
     /// The configuration as TOML.
@@ -370,12 +402,6 @@ impl TrainConfig {
         if self.checkpoint_every == 0 {
             return Err(bad("checkpoint_every", "must be at least 1"));
         }
-        if self.shared_actor && self.algorithm == Algorithm::Cglide {
-            return Err(bad(
-                "shared_actor",
-                "only D-GLIDE has per-UAV actors to share",
-            ));
-        }
         Ok(())
     }
 
@@ -388,6 +414,23 @@ impl TrainConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn architectures_are_written_by_name_and_old_fields_explained() {
+        for a in Architecture::ALL {
+            let c = TrainConfig {
+                architecture: a,
+                ..TrainConfig::default()
+            };
+            let text = c.to_toml();
+            assert!(text.contains(&format!("architecture = \"{}\"", a.name())));
+            assert_eq!(TrainConfig::from_toml(&text).unwrap(), c);
+        }
+        let err = TrainConfig::from_toml("architecture = \"dglide-separate\"").unwrap_err();
+        assert!(err.contains("cglide, dglide, dglide-shared"), "{err}");
+        let err = TrainConfig::from_toml("algorithm = \"dglide\"").unwrap_err();
+        assert!(err.contains("architecture = "), "{err}");
+    }
 
     #[test]
     fn defaults_are_valid_and_round_trip() {

@@ -6,7 +6,6 @@ use glide_policy_runtime::{
     Activation, ActorSpec, Architecture, EncodeError, LayerSpec, ObsLayout, PolicySpec,
 };
 
-use crate::config::Algorithm;
 use crate::nets::NetLayout;
 
 /// Encodes the actors of `flat` (all of them, or only UAV `only`'s for a
@@ -18,10 +17,11 @@ pub fn policy_bytes(
     only: Option<usize>,
 ) -> Result<Vec<u8>, EncodeError> {
     let l = layout;
-    let (architecture, obs_layout, obs_dim) = match (l.algorithm, l.shared) {
-        (Algorithm::Cglide, _) => (Architecture::Joint, ObsLayout::Global, l.global_dim),
-        (Algorithm::Dglide, false) => (Architecture::PerUav, ObsLayout::LocalView, l.local_dim),
-        (Algorithm::Dglide, true) => (Architecture::Shared, ObsLayout::LocalView, l.local_dim),
+    let architecture = l.architecture;
+    let obs_layout = architecture.obs_layout();
+    let obs_dim = match obs_layout {
+        ObsLayout::Global => l.global_dim,
+        ObsLayout::LocalView => l.local_dim,
     };
     let stacks: Vec<usize> = match only {
         Some(uav) if architecture == Architecture::PerUav => vec![uav],

@@ -7,7 +7,9 @@ use std::time::Instant;
 use clap::{Args, Parser, Subcommand};
 use glide_policy_runtime::Policy;
 use glide_trainer::checkpoint::Checkpoint;
-use glide_trainer::config::{Algorithm, FidelityChoice, Preset, TrainConfig};
+use glide_trainer::config::{
+    Architecture, FidelityChoice, Preset, TrainConfig, parse_architecture,
+};
 use glide_trainer::control::{Controller, PolicyController, RandomController, ScriptedController};
 use glide_trainer::eval::{Report, evaluate, table};
 use glide_trainer::run::{self, RunDir, TrainOptions};
@@ -80,12 +82,10 @@ fn cmd_plot(a: PlotArgs) -> Result<(), String> {
 /// Overrides of the configuration file.
 #[derive(Args, Clone, Debug, Default)]
 struct Overrides {
-    /// Algorithm.
-    #[arg(long, value_enum)]
-    algorithm: Option<Algorithm>,
-    /// D-GLIDE: one shared actor with an agent id instead of one per UAV.
-    #[arg(long)]
-    shared_actor: bool,
+    /// Architecture: cglide, dglide (an actor per UAV) or dglide-shared
+    /// (one actor every UAV runs, with its UAV id).
+    #[arg(long, value_parser = parse_architecture)]
+    architecture: Option<Architecture>,
     /// Total environment steps.
     #[arg(long)]
     total_steps: Option<u64>,
@@ -114,10 +114,9 @@ struct Overrides {
 
 impl Overrides {
     fn apply(&self, c: &mut TrainConfig) {
-        if let Some(a) = self.algorithm {
-            c.algorithm = a;
+        if let Some(a) = self.architecture {
+            c.architecture = a;
         }
-        c.shared_actor |= self.shared_actor;
         if let Some(v) = self.total_steps {
             c.total_steps = v;
         }
@@ -246,13 +245,8 @@ fn cmd_train(a: TrainArgs) -> Result<(), String> {
     }
     let run = RunDir::new(&a.runs_dir, &cfg.name);
     println!(
-        "glide train: {:?}{} on {:?} {}/{}/{} (UAVs/mines/targets), {} steps -> {}",
-        cfg.algorithm,
-        if cfg.shared_actor {
-            " (shared actor)"
-        } else {
-            ""
-        },
+        "glide train: {} on {:?} {}/{}/{} (UAVs/mines/targets), {} steps -> {}",
+        cfg.architecture,
         cfg.scenario.preset,
         cfg.scenario.scenario().num_uavs,
         cfg.scenario.scenario().num_mines,
@@ -436,8 +430,8 @@ fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     let mut t = Trainer::new(cfg.clone())?;
     let warm = t.update()?;
     println!(
-        "{:?} on {}/{}/{}: warm-up update {:.2} s",
-        cfg.algorithm,
+        "{} on {}/{}/{}: warm-up update {:.2} s",
+        cfg.architecture,
         cfg.scenario.scenario().num_uavs,
         cfg.scenario.scenario().num_mines,
         cfg.scenario.scenario().num_targets,

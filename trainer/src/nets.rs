@@ -10,8 +10,8 @@
 use glide_kernel::comm::local_obs_dim;
 use glide_kernel::{Scenario, global_obs_dim};
 
-use crate::config::Algorithm;
 use crate::rng;
+use glide_policy_runtime::{Architecture, ObsLayout};
 
 /// One dense layer's place in the flat vector.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -29,10 +29,8 @@ pub struct Dense {
 /// Shapes and offsets of every parameter.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NetLayout {
-    /// C-GLIDE or D-GLIDE.
-    pub algorithm: Algorithm,
-    /// D-GLIDE with one shared actor.
-    pub shared: bool,
+    /// C-GLIDE, D-GLIDE with an actor per UAV, or D-GLIDE with one shared actor.
+    pub architecture: Architecture,
     /// UAVs.
     pub num_uavs: usize,
     /// Global observation length.
@@ -58,16 +56,18 @@ pub struct NetLayout {
 }
 
 impl NetLayout {
-    /// The layout for a scenario and algorithm.
-    pub fn new(s: &Scenario, algorithm: Algorithm, shared: bool, hidden: &[usize]) -> Self {
+    /// The layout of `architecture`'s networks for a scenario.
+    pub fn new(s: &Scenario, architecture: Architecture, hidden: &[usize]) -> Self {
         let n = s.num_uavs;
         let global_dim = global_obs_dim(n, s.num_mines, s.num_targets);
         let local_dim = local_obs_dim(n, s.num_mines, s.num_targets);
-        let (stacks, actor_in, actor_out) = match (algorithm, shared) {
-            (Algorithm::Cglide, _) => (1, global_dim, 3 * n),
-            (Algorithm::Dglide, false) => (n, local_dim, 3),
-            (Algorithm::Dglide, true) => (1, local_dim + n, 3),
+        let obs_dim = match architecture.obs_layout() {
+            ObsLayout::Global => global_dim,
+            ObsLayout::LocalView => local_dim,
         };
+        let stacks = architecture.actor_count(n);
+        let actor_in = architecture.input_dim(obs_dim, n);
+        let actor_out = architecture.action_dim(n);
         let mut at = 0;
         let mut layers = |stacks: usize, dims: &[usize]| {
             dims.windows(2)
@@ -106,8 +106,7 @@ impl NetLayout {
             })
             .collect();
         Self {
-            algorithm,
-            shared,
+            architecture,
             num_uavs: n,
             global_dim,
             local_dim,
@@ -159,18 +158,13 @@ impl NetLayout {
 
     /// The layout a training configuration asks for.
     pub fn of(cfg: &crate::config::TrainConfig) -> Self {
-        Self::new(
-            &cfg.scenario.scenario(),
-            cfg.algorithm,
-            cfg.shared_actor,
-            &cfg.ppo.hidden,
-        )
+        Self::new(&cfg.scenario.scenario(), cfg.architecture, &cfg.ppo.hidden)
     }
 
     /// Multiply-adds of one actor pass over one sample (all stacks) and one critic pass.
     pub fn multiply_adds_per_sample(&self) -> (usize, usize) {
         let actor = self.actor.iter().map(|d| d.d_in * d.d_out).sum::<usize>()
-            * if self.shared {
+            * if self.architecture == Architecture::Shared {
                 self.num_uavs
             } else {
                 self.stacks
@@ -260,12 +254,8 @@ mod tests {
     #[test]
     fn layouts_tile_the_vector() {
         let s = Scenario::paper();
-        for (alg, shared) in [
-            (Algorithm::Cglide, false),
-            (Algorithm::Dglide, false),
-            (Algorithm::Dglide, true),
-        ] {
-            let l = NetLayout::new(&s, alg, shared, &[256, 256]);
+        for architecture in Architecture::ALL {
+            let l = NetLayout::new(&s, architecture, &[256, 256]);
             let mut at = 0;
             for d in &l.actor {
                 assert_eq!(d.weight, at);

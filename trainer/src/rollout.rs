@@ -7,7 +7,6 @@ use glide_kernel::comm::Fleet;
 use glide_kernel::{EndReason, Scenario, World};
 use glide_policy_runtime::{ObsLayout, Policy};
 
-use crate::config::Algorithm;
 use crate::eval::EpisodeMetrics;
 use crate::nets::NetLayout;
 use crate::rng;
@@ -154,7 +153,7 @@ fn run_envs(
 ) -> Result<(), String> {
     let n = layout.num_uavs;
     let (dg, dl) = (layout.global_dim, layout.local_dim);
-    let dglide = layout.algorithm == Algorithm::Dglide;
+    let dglide = layout.architecture.is_decentralized();
     let std: Vec<f32> = log_std.iter().map(|l| libm::expf(*l)).collect();
     for out in outs.iter_mut() {
         out.global = vec![0.0; steps * dg];

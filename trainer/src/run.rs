@@ -7,10 +7,11 @@ use std::fs::{self, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use glide_policy_runtime::Architecture;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::checkpoint::{Checkpoint, write_atomic};
-use crate::config::{Algorithm, TrainConfig};
+use crate::config::TrainConfig;
 use crate::train::{Trainer, UpdateRow};
 
 /// Files of a run.
@@ -54,7 +55,7 @@ pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>, String> {
     let mut written = vec![run.policy()];
     write_atomic(&run.policy(), &trainer.policy_bytes(None)).map_err(|e| io(&run.policy(), e))?;
     let l = trainer.layout();
-    if l.algorithm == Algorithm::Dglide && !l.shared {
+    if l.architecture == Architecture::PerUav {
         for i in 0..l.num_uavs {
             let p = run.uav_policy(i);
             write_atomic(&p, &trainer.policy_bytes(Some(i))).map_err(|e| io(&p, e))?;

@@ -6,10 +6,10 @@
 use std::time::Instant;
 
 use glide_kernel::Scenario;
-use glide_policy_runtime::Policy;
+use glide_policy_runtime::{Architecture, Policy};
 
 use crate::checkpoint::{Checkpoint, EnvCheckpoint};
-use crate::config::{Algorithm, ClipScope, RatioScope, TrainConfig};
+use crate::config::{ClipScope, RatioScope, TrainConfig};
 use crate::engine::{self, Batch, Engine, LossConfig, LossStats, Targets, loss};
 use crate::eval::{EpisodeMetrics, Summary};
 use crate::export;
@@ -308,9 +308,9 @@ impl Trainer {
             b.mask
                 .extend_from_slice(&r.mask[s * 3 * n..(s + 1) * 3 * n]);
         }
-        match (l.algorithm, l.shared) {
-            (Algorithm::Cglide, _) => b.actor_obs.extend_from_slice(&b.global_obs),
-            (Algorithm::Dglide, false) => {
+        match l.architecture {
+            Architecture::Joint => b.actor_obs.extend_from_slice(&b.global_obs),
+            Architecture::PerUav => {
                 for i in 0..n {
                     for &s in idx {
                         let at = (s * n + i) * dl;
@@ -318,7 +318,7 @@ impl Trainer {
                     }
                 }
             }
-            (Algorithm::Dglide, true) => {
+            Architecture::Shared => {
                 for &s in idx {
                     for i in 0..n {
                         let at = (s * n + i) * dl;

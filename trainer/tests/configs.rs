@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use glide_trainer::config::{Algorithm, TrainConfig};
+use glide_trainer::config::{Architecture, TrainConfig};
 
 fn configs() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs")
@@ -31,6 +31,26 @@ fn every_config_file_parses_and_validates() {
     assert!(n >= 10, "only {n} config files");
 }
 
+/// Every published result's `config.toml` still loads, so that its command
+/// in docs/ reproduces it.
+#[test]
+fn every_published_config_parses_and_validates() {
+    fn walk(dir: &Path, n: &mut usize) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                walk(&path, n);
+            } else if path.file_name().is_some_and(|f| f == "config.toml") {
+                load(&path);
+                *n += 1;
+            }
+        }
+    }
+    let mut n = 0;
+    walk(&configs().join("../docs/results"), &mut n);
+    assert!(n >= 2, "only {n} published configs");
+}
+
 #[test]
 fn the_named_configs_are_the_defaults() {
     let d = TrainConfig::default();
@@ -40,18 +60,18 @@ fn the_named_configs_are_the_defaults() {
         c,
         TrainConfig {
             name: "cglide-paper".into(),
-            algorithm: Algorithm::Cglide,
+            architecture: Architecture::Joint,
             ..d.clone()
         }
     );
-    for (file, alg) in [
-        ("dglide-25m.toml", Algorithm::Dglide),
-        ("cglide-25m.toml", Algorithm::Cglide),
+    for (file, architecture) in [
+        ("dglide-25m.toml", d.architecture),
+        ("cglide-25m.toml", Architecture::Joint),
     ] {
         let r = load(&configs().join(file));
         let want = TrainConfig {
             name: file.trim_end_matches(".toml").into(),
-            algorithm: alg,
+            architecture,
             total_steps: 25_000_000,
             ..d.clone()
         };

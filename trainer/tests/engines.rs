@@ -5,7 +5,7 @@
 mod common;
 
 use common::pseudo;
-use glide_trainer::config::{Algorithm, TrainConfig};
+use glide_trainer::config::{Architecture, TrainConfig};
 use glide_trainer::engine::fused::Fused;
 use glide_trainer::engine::gemm::Isa;
 use glide_trainer::engine::{
@@ -13,18 +13,12 @@ use glide_trainer::engine::{
 };
 use glide_trainer::nets::NetLayout;
 
-const ARCHITECTURES: [(Algorithm, bool); 3] = [
-    (Algorithm::Cglide, false),
-    (Algorithm::Dglide, false),
-    (Algorithm::Dglide, true),
-];
-
-fn layout(alg: Algorithm, shared: bool) -> NetLayout {
+fn layout(architecture: Architecture) -> NetLayout {
     let mut c = TrainConfig::default();
     c.scenario.uavs = Some(3);
     c.scenario.mines = Some(2);
     c.scenario.targets = Some(2);
-    NetLayout::new(&c.scenario.scenario(), alg, shared, &[40, 36])
+    NetLayout::new(&c.scenario.scenario(), architecture, &[40, 36])
 }
 
 /// Parameters away from their initialization: random weights, log-stds around -0.5.
@@ -127,8 +121,8 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 
 #[test]
 fn fused_gradients_match_burns_on_every_architecture() {
-    for (alg, shared) in ARCHITECTURES {
-        let l = layout(alg, shared);
+    for architecture in Architecture::ALL {
+        let l = layout(architecture);
         let p = params(&l);
         let b = batch(&l, 90);
         let mut burn = engine::new(EngineKind::Burn, l.clone());
@@ -138,7 +132,7 @@ fn fused_gradients_match_burns_on_every_architecture() {
         for (x, y) in vb.iter().zip(&vf).chain(lb.iter().zip(&lf)) {
             assert!(
                 close(*x as f64, *y as f64, 1e-5),
-                "{alg:?} shared={shared}: {x} vs {y}"
+                "{architecture}: {x} vs {y}"
             );
         }
 
@@ -155,10 +149,7 @@ fn fused_gradients_match_burns_on_every_architecture() {
             let sf = fused.loss_and_grad(&p, &b, &t, &cfg, &mut gf);
             let pairs = |s: &LossStats| [s.policy_loss, s.value_loss, s.entropy, s.approx_kl];
             for (x, y) in pairs(&sb).iter().zip(pairs(&sf)) {
-                assert!(
-                    close(*x, y, 1e-5),
-                    "{alg:?} shared={shared}: stats {sb:?} vs {sf:?}"
-                );
+                assert!(close(*x, y, 1e-5), "{architecture}: stats {sb:?} vs {sf:?}");
             }
             assert_eq!(sb.clip_fraction, sf.clip_fraction);
             assert!(
@@ -168,12 +159,9 @@ fn fused_gradients_match_burns_on_every_architecture() {
             );
             let (rel, block) = worst_relative(&l, &gf, &gb);
             println!(
-                "{alg:?} shared={shared} clip_value={clip_value} per_uav={per_uav_ratio}: worst gradient difference {rel:.2e} of the block's scale ({block})"
+                "{architecture} clip_value={clip_value} per_uav={per_uav_ratio}: worst gradient difference {rel:.2e} of the block's scale ({block})"
             );
-            assert!(
-                rel <= 1e-4,
-                "{alg:?} shared={shared}: {block} differs by {rel:e}"
-            );
+            assert!(rel <= 1e-4, "{architecture}: {block} differs by {rel:e}");
         }
     }
 }
@@ -211,8 +199,8 @@ fn bits(v: &[f32]) -> Vec<u32> {
 #[test]
 fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
     let ci = std::env::var("CI").is_ok_and(|v| v == "true");
-    for (alg, shared) in ARCHITECTURES {
-        let l = layout(alg, shared);
+    for architecture in Architecture::ALL {
+        let l = layout(architecture);
         let (v, lp, g) = fused_run(&l, Isa::Portable, 1);
         let mut ran = vec![Isa::Portable];
         for isa in [Isa::Avx2, Isa::Avx512] {
@@ -226,10 +214,10 @@ fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
                 let (v2, lp2, g2) = fused_run(&l, isa, threads);
                 assert!(
                     bits(&v) == bits(&v2) && bits(&lp) == bits(&lp2) && bits(&g) == bits(&g2),
-                    "{alg:?} shared={shared}: {isa:?} with {threads} threads differs from the portable kernel"
+                    "{architecture}: {isa:?} with {threads} threads differs from the portable kernel"
                 );
             }
         }
-        println!("{alg:?} shared={shared}: identical bits on {ran:?}, 1-3 threads");
+        println!("{architecture}: identical bits on {ran:?}, 1-3 threads");
     }
 }

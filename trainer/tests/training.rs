@@ -9,17 +9,16 @@ mod common;
 use common::pseudo;
 use glide_policy_runtime::{ObsLayout, Policy};
 use glide_trainer::checkpoint::Checkpoint;
-use glide_trainer::config::{Algorithm, TrainConfig};
+use glide_trainer::config::{Architecture, TrainConfig};
 use glide_trainer::engine::{self, Batch, EngineKind, LossConfig, Targets};
 use glide_trainer::ppo;
 use glide_trainer::run::{self, RunDir, TrainOptions};
 use glide_trainer::train::{Trainer, UpdateRow};
 
-fn small(algorithm: Algorithm, shared: bool) -> TrainConfig {
+fn small(architecture: Architecture) -> TrainConfig {
     let mut c = TrainConfig {
-        name: format!("{algorithm:?}-{shared}").to_lowercase(),
-        algorithm,
-        shared_actor: shared,
+        name: architecture.name().into(),
+        architecture,
         total_steps: 4 * 2 * 64,
         seed: 7,
         threads: 2,
@@ -44,12 +43,8 @@ fn batch(t: &Trainer, rows: usize) -> Batch {
 
 #[test]
 fn exported_policies_match_both_engines_within_1e_5() {
-    for (alg, shared) in [
-        (Algorithm::Cglide, false),
-        (Algorithm::Dglide, false),
-        (Algorithm::Dglide, true),
-    ] {
-        let mut cfg = small(alg, shared);
+    for architecture in Architecture::ALL {
+        let mut cfg = small(architecture);
         cfg.ppo.init_log_std = -0.5;
         let mut t = Trainer::new(cfg).unwrap();
         t.update().unwrap(); // move the weights away from their initial values
@@ -65,7 +60,7 @@ fn exported_policies_match_both_engines_within_1e_5() {
         let mut worst = 0.0f32;
         for r in 0..5 {
             let mut mean = vec![0.0f32; 3 * n];
-            if alg == Algorithm::Cglide {
+            if architecture == Architecture::Joint {
                 let o = &b.global_obs[r * l.global_dim..(r + 1) * l.global_dim];
                 policy
                     .actor_for_uav(0)
@@ -94,8 +89,8 @@ fn exported_policies_match_both_engines_within_1e_5() {
                 }
             }
         }
-        println!("{alg:?} shared={shared}: max |runtime - engine| = {worst:e}");
-        assert!(worst < 1e-5, "{alg:?} shared={shared}: {worst}");
+        println!("{architecture}: max |runtime - engine| = {worst:e}");
+        assert!(worst < 1e-5, "{architecture}: {worst}");
     }
 }
 
@@ -107,7 +102,7 @@ fn both_engines_losses_match_the_plain_formulas() {
 }
 
 fn loss_matches_the_plain_formulas(kind: EngineKind) {
-    let t = Trainer::new(small(Algorithm::Dglide, false)).unwrap();
+    let t = Trainer::new(small(Architecture::PerUav)).unwrap();
     let b = batch(&t, 6);
     let l = t.layout();
     let n3 = 3 * l.num_uavs;
@@ -196,8 +191,8 @@ fn rows_without_timing(path: &Path) -> Vec<String> {
 fn resume_equals_uninterrupted_training() {
     let dir = std::env::temp_dir().join(format!("glide-resume-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    for (alg, shared) in [(Algorithm::Cglide, false), (Algorithm::Dglide, false)] {
-        let cfg = small(alg, shared);
+    for architecture in [Architecture::Joint, Architecture::PerUav] {
+        let cfg = small(architecture);
         let straight = dir.join("straight");
         let split = dir.join("split");
         let opts = |resume, max| TrainOptions {
@@ -238,7 +233,7 @@ fn resume_equals_uninterrupted_training() {
         );
     }
     // An unreadable checkpoint is a clear error.
-    let cfg = small(Algorithm::Cglide, false);
+    let cfg = small(Architecture::Joint);
     let run = RunDir::new(&dir.join("split"), &cfg.name);
     std::fs::write(run.checkpoint(), b"garbage").unwrap();
     let err = run::train(
@@ -257,10 +252,10 @@ fn resume_equals_uninterrupted_training() {
 
 #[test]
 fn a_short_run_learns() {
-    for alg in [Algorithm::Cglide, Algorithm::Dglide] {
+    for architecture in [Architecture::Joint, Architecture::PerUav] {
         let mut cfg = TrainConfig {
             name: "learn".into(),
-            algorithm: alg,
+            architecture,
             total_steps: 20 * 3072,
             seed: 3,
             ..TrainConfig::default()
@@ -278,8 +273,8 @@ fn a_short_run_learns() {
         }
         let first = returns[..3].iter().sum::<f64>() / 3.0;
         let last = returns[returns.len() - 3..].iter().sum::<f64>() / 3.0;
-        println!("{alg:?}: mean return {first:.1} -> {last:.1}");
-        assert!(last > first + 100.0, "{alg:?}: {first} -> {last}");
+        println!("{architecture}: mean return {first:.1} -> {last:.1}");
+        assert!(last > first + 100.0, "{architecture}: {first} -> {last}");
     }
 }
 
@@ -300,15 +295,15 @@ fn fused_training_runs_have_pinned_bits() {
     use glide_trainer::engine::gemm::Isa;
     use glide_trainer::nets::NetLayout;
     let pinned = [
-        ((Algorithm::Cglide, false), 0xa1b9_3376_5d40_89f4),
-        ((Algorithm::Dglide, false), 0x6186_2bb5_8dd3_9dcc),
-        ((Algorithm::Dglide, true), 0x949a_368f_f834_b262),
+        (Architecture::Joint, 0xa1b9_3376_5d40_89f4),
+        (Architecture::PerUav, 0x6186_2bb5_8dd3_9dcc),
+        (Architecture::Shared, 0x949a_368f_f834_b262),
     ];
     let mut wrong = Vec::new();
-    for ((alg, shared), want) in pinned {
+    for (architecture, want) in pinned {
         // Every option that changes the arithmetic set explicitly, so that a
         // change of defaults leaves these hashes alone.
-        let mut cfg = small(alg, shared);
+        let mut cfg = small(architecture);
         cfg.ppo.ratio = glide_trainer::config::RatioScope::PerUav;
         cfg.ppo.normalize_value = true;
         cfg.ppo.anneal_lr = false;
@@ -331,10 +326,10 @@ fn fused_training_runs_have_pinned_bits() {
                 t.update().unwrap();
             }
             let got = fnv1a(&t.policy_bytes(None));
-            println!("{alg:?} shared={shared} {isa:?} {threads} threads: policy hash {got:#018x}");
+            println!("{architecture} {isa:?} {threads} threads: policy hash {got:#018x}");
             if got != want {
                 wrong.push(format!(
-                    "{alg:?} shared={shared} {isa:?}: {got:#018x}, pinned {want:#018x}"
+                    "{architecture} {isa:?}: {got:#018x}, pinned {want:#018x}"
                 ));
             }
         }

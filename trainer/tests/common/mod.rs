@@ -1,7 +1,7 @@
 //! Helpers shared by the trainer's integration tests.
 #![allow(dead_code)] // each test binary uses its own subset
 
-use glide_trainer::config::Algorithm;
+use glide_trainer::config::Architecture;
 use glide_trainer::engine::Batch;
 use glide_trainer::nets::NetLayout;
 
@@ -27,9 +27,9 @@ pub fn batch(l: &NetLayout, rows: usize, dead: impl Fn(usize, usize) -> bool) ->
     let global = pseudo(rows * l.global_dim, 1);
     let local = local_views(l, rows);
     let mut actor_obs = Vec::new();
-    match (l.algorithm, l.shared) {
-        (Algorithm::Cglide, _) => actor_obs = global.clone(),
-        (Algorithm::Dglide, false) => {
+    match l.architecture {
+        Architecture::Joint => actor_obs = global.clone(),
+        Architecture::PerUav => {
             for i in 0..n {
                 for r in 0..rows {
                     let at = (r * n + i) * l.local_dim;
@@ -37,7 +37,7 @@ pub fn batch(l: &NetLayout, rows: usize, dead: impl Fn(usize, usize) -> bool) ->
                 }
             }
         }
-        (Algorithm::Dglide, true) => {
+        Architecture::Shared => {
             for r in 0..rows {
                 for i in 0..n {
                     let at = (r * n + i) * l.local_dim;
