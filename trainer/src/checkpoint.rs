@@ -14,9 +14,11 @@
 use std::fs;
 use std::io::Write;
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use crc::{CRC_32_ISO_HDLC, Crc};
 
+use crate::pause::{self, Point};
 use crate::ppo::{Adam, RunningMeanStd};
 
 const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
@@ -213,7 +215,7 @@ impl Checkpoint {
 
     /// Writes atomically to `path`.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        write_atomic(path, &self.to_bytes())
+        write_atomic_pausing(path, &self.to_bytes(), Some(Point::Checkpoint))
     }
 
     /// Reads `path`.
@@ -224,18 +226,86 @@ impl Checkpoint {
 }
 
 /// Writes `bytes` to `path` so that a crash leaves the old file or the new
-/// one, never a mix: a temporary file, fsync, rename, fsync of the directory.
+/// one, never a mix: a temporary file beside it (a name no other writer
+/// uses), fsync, rename, fsync of the directory. Any failure is returned and
+/// the temporary file removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    {
+    write_atomic_pausing(path, bytes, None)
+}
+
+/// [`write_atomic`], stopping at `pause` half-way through the temporary file.
+pub(crate) fn write_atomic_pausing(
+    path: &Path,
+    bytes: &[u8],
+    pause: Option<Point>,
+) -> std::io::Result<()> {
+    let tmp = temporary_path(path);
+    let result = (|| {
         let mut f = fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        let (first, second) = bytes.split_at(bytes.len() / 2);
+        f.write_all(first)?;
+        if let Some(point) = pause {
+            f.flush()?;
+            pause::reached(point);
+        }
+        f.write_all(second)?;
         f.sync_all()?;
+        drop(f);
+        fs::rename(&tmp, path)?;
+        sync_directory(path)
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
     }
-    fs::rename(&tmp, path)?;
-    if let Some(d) = path.parent().and_then(|dir| fs::File::open(dir).ok()) {
-        let _ = d.sync_all();
+    result
+}
+
+/// `.<name>.<pid>-<k>.tmp` beside `path`: unique among the writers of this
+/// process and of any other.
+fn temporary_path(path: &Path) -> std::path::PathBuf {
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let k = NEXT.fetch_add(1, Ordering::Relaxed);
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    path.with_file_name(format!(
+        ".{name}.{}-{k}{TEMPORARY_SUFFIX}",
+        std::process::id()
+    ))
+}
+
+/// How the temporary files of [`write_atomic`] end; a crash can leave them
+/// behind, and [`remove_temporaries`] removes them.
+const TEMPORARY_SUFFIX: &str = ".tmp";
+
+/// Removes the temporary files an interrupted [`write_atomic`] left in `dir`.
+pub fn remove_temporaries(dir: &Path) -> std::io::Result<()> {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for entry in entries {
+        let path = entry?.path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        if name.is_some_and(|n| n.starts_with('.') && n.ends_with(TEMPORARY_SUFFIX)) {
+            fs::remove_file(&path)?;
+        }
     }
+    Ok(())
+}
+
+/// Makes a rename in `path`'s directory durable.
+fn sync_directory(path: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        fs::File::open(dir)?.sync_all()?;
+    }
+    #[cfg(not(unix))]
+    let _ = path; // directories cannot be opened for fsync here; the rename stands
     Ok(())
 }
 

@@ -257,7 +257,9 @@ impl Default for TrainConfig {
     fn default() -> Self {
         Self {
             name: "dglide-paper".into(),
-            architecture: Architecture::PerUav,
+            // The D-GLIDE ablations (docs/training.md): a shared actor halves
+            // the return's gap to the scripted pilot.
+            architecture: Architecture::Shared,
             // About 20 minutes of D-GLIDE on the 2-core development machine.
             total_steps: 7_000_000,
             seed: 1,

@@ -11,6 +11,7 @@ pub mod engine;
 pub mod eval;
 pub mod export;
 pub mod nets;
+pub mod pause;
 pub mod plot;
 pub mod ppo;
 pub mod rng;

@@ -298,16 +298,18 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
             },
             cfg.total_steps / MAIN_JOB_STEPS_PER_S / 60
         );
-        run::train(
-            cfg.clone(),
-            &a.runs_dir,
-            TrainOptions {
-                resume,
-                progress: true,
-                max_updates: None,
-            },
-        )?;
     }
+    // Also for a finished run: its last export may have been interrupted,
+    // and a finished run's `train` only writes its files again.
+    run::train(
+        cfg.clone(),
+        &a.runs_dir,
+        TrainOptions {
+            resume,
+            progress: !done,
+            max_updates: None,
+        },
+    )?;
     let scenario = cfg.scenario.scenario();
     let bytes =
         std::fs::read(run.policy()).map_err(|e| format!("{}: {e}", run.policy().display()))?;

@@ -10,8 +10,9 @@ use std::path::{Path, PathBuf};
 use glide_policy_runtime::Architecture;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::checkpoint::{Checkpoint, write_atomic};
+use crate::checkpoint::{Checkpoint, remove_temporaries, write_atomic};
 use crate::config::TrainConfig;
+use crate::pause::{self, Point};
 use crate::train::{Trainer, UpdateRow};
 
 /// Files of a run.
@@ -54,6 +55,7 @@ pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>, String> {
     let io = |p: &Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
     let mut written = vec![run.policy()];
     write_atomic(&run.policy(), &trainer.policy_bytes(None)).map_err(|e| io(&run.policy(), e))?;
+    pause::reached(Point::Export);
     let l = trainer.layout();
     if l.architecture == Architecture::PerUav {
         for i in 0..l.num_uavs {
@@ -65,7 +67,9 @@ pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>, String> {
     Ok(written)
 }
 
-/// Makes the rows so far durable, then the checkpoint and the policy files.
+/// Makes the rows so far durable, then the checkpoint, then the policy files.
+/// A crash at any point leaves a checkpoint that the rows reach, and policy
+/// files that the next save (on resume, at the latest at the end) rewrites.
 fn save(trainer: &Trainer, run: &RunDir, metrics: &fs::File) -> Result<(), String> {
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     metrics.sync_all().map_err(|e| io(&run.metrics(), e))?;
@@ -98,42 +102,22 @@ pub fn train(
         .map_err(|e| format!("invalid configuration: {e}"))?;
     let run = RunDir::new(runs_dir, &cfg.name);
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
-    let mut trainer = if opts.resume {
-        let ckpt = Checkpoint::load(&run.checkpoint())?;
-        let updates = ckpt.updates;
-        let t = Trainer::resume(cfg, ckpt)?;
-        // Drop rows written after the checkpoint.
-        let text = fs::read_to_string(run.metrics()).map_err(|e| io(&run.metrics(), e))?;
-        let mut kept: Vec<&str> = text.lines().take(1 + updates as usize).collect();
-        if kept.first() != Some(&UpdateRow::HEADER) {
-            return Err(format!(
-                "{}: not a metrics file of this version",
-                run.metrics().display()
-            ));
-        }
-        kept.push("");
-        write_atomic(&run.metrics(), kept.join("\n").as_bytes())
-            .map_err(|e| io(&run.metrics(), e))?;
-        t
+    // A run exists once its checkpoint does: a fresh start writes the initial
+    // one before the first update, so a directory without it holds nothing
+    // to keep (a start interrupted in its first moments) and starts over.
+    let has_checkpoint = run.checkpoint().exists();
+    if has_checkpoint && !opts.resume {
+        return Err(format!(
+            "{} already holds a run: continue it with --resume, or choose another --name",
+            run.dir.display()
+        ));
+    }
+    remove_temporaries(&run.dir).map_err(|e| io(&run.dir, e))?;
+    let (mut trainer, mut metrics) = if has_checkpoint {
+        resume_run(cfg, &run)?
     } else {
-        if run.checkpoint().exists() || run.metrics().exists() {
-            return Err(format!(
-                "{} already holds a run: continue it with --resume, or choose another --name",
-                run.dir.display()
-            ));
-        }
-        let t = Trainer::new(cfg)?;
-        fs::create_dir_all(&run.dir).map_err(|e| io(&run.dir, e))?;
-        write_atomic(
-            &run.metrics(),
-            format!("{}\n", UpdateRow::HEADER).as_bytes(),
-        )
-        .map_err(|e| io(&run.metrics(), e))?;
-        t
+        start_run(cfg, &run)?
     };
-    write_atomic(&run.config(), trainer.config().to_toml().as_bytes())
-        .map_err(|e| io(&run.config(), e))?;
-
     let cfg = trainer.config().clone();
     let total = cfg.num_updates() * cfg.ppo.batch_size() as u64;
     let bar = if opts.progress {
@@ -149,10 +133,6 @@ pub fn train(
     } else {
         ProgressBar::hidden()
     };
-    let mut metrics = OpenOptions::new()
-        .append(true)
-        .open(run.metrics())
-        .map_err(|e| io(&run.metrics(), e))?;
     let mut rows = Vec::new();
     let mut last_return = None;
     while !trainer.finished() && opts.max_updates.is_none_or(|m| (rows.len() as u64) < m) {
@@ -165,15 +145,68 @@ pub fn train(
         if let Some(r) = last_return {
             bar.set_message(format!("mean return {r:.1}"));
         }
-        let at_end = trainer.finished();
-        if row.update.is_multiple_of(cfg.checkpoint_every) || at_end {
+        if row.update.is_multiple_of(cfg.checkpoint_every) && !trainer.finished() {
             save(&trainer, &run, &metrics)?;
         }
         rows.push(row);
     }
-    if opts.max_updates.is_some() && !trainer.finished() {
-        save(&trainer, &run, &metrics)?;
-    }
+    // At the end, at a `max_updates` stop, and on resuming a finished run
+    // (whose last export may have been interrupted): the same state again.
+    save(&trainer, &run, &metrics)?;
     bar.finish_and_clear();
     Ok(rows)
+}
+
+/// A fresh run: configuration, metrics header, then the initial checkpoint
+/// (the mark that the run exists) and policy.
+fn start_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File), String> {
+    let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+    let trainer = Trainer::new(cfg)?;
+    fs::create_dir_all(&run.dir).map_err(|e| io(&run.dir, e))?;
+    write_atomic(&run.config(), trainer.config().to_toml().as_bytes())
+        .map_err(|e| io(&run.config(), e))?;
+    write_atomic(
+        &run.metrics(),
+        format!("{}\n", UpdateRow::HEADER).as_bytes(),
+    )
+    .map_err(|e| io(&run.metrics(), e))?;
+    let metrics = open_metrics(run)?;
+    save(&trainer, run, &metrics)?;
+    Ok((trainer, metrics))
+}
+
+/// A run from its checkpoint; the metrics rows written after it are dropped.
+fn resume_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File), String> {
+    let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+    let ckpt = Checkpoint::load(&run.checkpoint())?;
+    let updates = ckpt.updates as usize;
+    let trainer = Trainer::resume(cfg, ckpt)?;
+    let text = fs::read_to_string(run.metrics()).map_err(|e| io(&run.metrics(), e))?;
+    let mut kept: Vec<&str> = text.lines().take(1 + updates).collect();
+    if kept.first() != Some(&UpdateRow::HEADER) {
+        return Err(format!(
+            "{}: not a metrics file of this version",
+            run.metrics().display()
+        ));
+    }
+    if kept.len() < 1 + updates {
+        return Err(format!(
+            "{}: {} rows, but the checkpoint is at update {updates}",
+            run.metrics().display(),
+            kept.len() - 1
+        ));
+    }
+    kept.push("");
+    write_atomic(&run.metrics(), kept.join("\n").as_bytes()).map_err(|e| io(&run.metrics(), e))?;
+    // The configuration file says what the run trains (threads may differ).
+    write_atomic(&run.config(), trainer.config().to_toml().as_bytes())
+        .map_err(|e| io(&run.config(), e))?;
+    Ok((trainer, open_metrics(run)?))
+}
+
+fn open_metrics(run: &RunDir) -> Result<fs::File, String> {
+    OpenOptions::new()
+        .append(true)
+        .open(run.metrics())
+        .map_err(|e| format!("{}: {e}", run.metrics().display()))
 }

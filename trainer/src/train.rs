@@ -350,6 +350,7 @@ impl Trainer {
             self.threads,
         )?;
         let rollout_s = start.elapsed().as_secs_f64();
+        crate::pause::reached(crate::pause::Point::Update);
         let learn_start = Instant::now();
         let pool = self.pool.clone();
         let learned = pool.install(|| self.learn(&outs));

@@ -77,10 +77,13 @@ fn the_named_configs_are_the_defaults() {
         };
         assert_eq!(r, want, "{file}");
     }
-    // The reference code's settings: the defaults but a constant learning rate.
+    // The reference code's settings: the defaults but an actor per UAV and
+    // a constant learning rate.
     let mut reference = load(&configs().join("dglide-reference.toml"));
     assert!(!reference.ppo.anneal_lr);
+    assert_eq!(reference.architecture, Architecture::PerUav);
     reference.ppo.anneal_lr = d.ppo.anneal_lr;
+    reference.architecture = d.architecture;
     reference.name = d.name.clone();
     assert_eq!(reference, d);
 }

@@ -2,8 +2,6 @@
 //! forward pass, resume against an uninterrupted run, and a short training run
 //! that must learn.
 
-use std::path::Path;
-
 mod common;
 
 use common::pseudo;
@@ -13,7 +11,7 @@ use glide_trainer::config::{Architecture, TrainConfig};
 use glide_trainer::engine::{self, Batch, EngineKind, LossConfig, Targets};
 use glide_trainer::ppo;
 use glide_trainer::run::{self, RunDir, TrainOptions};
-use glide_trainer::train::{Trainer, UpdateRow};
+use glide_trainer::train::Trainer;
 
 fn small(architecture: Architecture) -> TrainConfig {
     let mut c = TrainConfig {
@@ -172,21 +170,6 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
     );
 }
 
-fn rows_without_timing(path: &Path) -> Vec<String> {
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .map(|line| {
-            line.split(',')
-                .enumerate()
-                .filter(|(i, _)| !UpdateRow::TIMING_COLUMNS.contains(i))
-                .map(|(_, v)| v)
-                .collect::<Vec<_>>()
-                .join(",")
-        })
-        .collect()
-}
-
 #[test]
 fn resume_equals_uninterrupted_training() {
     let dir = std::env::temp_dir().join(format!("glide-resume-{}", std::process::id()));
@@ -212,10 +195,10 @@ fn resume_equals_uninterrupted_training() {
         let a = RunDir::new(&straight, &cfg.name);
         let b = RunDir::new(&split, &cfg.name);
         assert_eq!(
-            rows_without_timing(&a.metrics()),
-            rows_without_timing(&b.metrics())
+            common::rows_without_timing(&a.metrics()),
+            common::rows_without_timing(&b.metrics())
         );
-        assert_eq!(rows_without_timing(&a.metrics()).len(), 1 + 4);
+        assert_eq!(common::rows_without_timing(&a.metrics()).len(), 1 + 4);
         // The same state, bit for bit (the configurations differ in `threads` only).
         let ca = Checkpoint::load(&a.checkpoint()).unwrap();
         let cb = Checkpoint::load(&b.checkpoint()).unwrap();

@@ -4,6 +4,7 @@
 use glide_trainer::config::Architecture;
 use glide_trainer::engine::Batch;
 use glide_trainer::nets::NetLayout;
+use glide_trainer::train::UpdateRow;
 
 /// `n` values in [-1, 1), a pure function of `seed`.
 pub fn pseudo(n: usize, seed: u64) -> Vec<f32> {
@@ -63,4 +64,21 @@ pub fn batch(l: &NetLayout, rows: usize, dead: impl Fn(usize, usize) -> bool) ->
         actions: pseudo(rows * 3 * n, 3).iter().map(|a| 0.8 * a).collect(),
         mask,
     }
+}
+
+/// The rows of a metrics file without its timing columns, which differ
+/// between any two runs.
+pub fn rows_without_timing(path: &std::path::Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .map(|line| {
+            line.split(',')
+                .enumerate()
+                .filter(|(i, _)| !UpdateRow::TIMING_COLUMNS.contains(i))
+                .map(|(_, v)| v)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
 }
