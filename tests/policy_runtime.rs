@@ -27,6 +27,31 @@ fn build(
     actor_uavs: &[u8],
     normalized: bool,
 ) -> Built {
+    let gain = 1.0;
+    build_with_gain(
+        architecture,
+        activation,
+        obs_dim,
+        uavs,
+        hidden,
+        actor_uavs,
+        normalized,
+        gain,
+    )
+}
+
+/// [`build`] with weights uniform in `+-gain / sqrt(fan_in)` and biases in `+-gain / 10`.
+#[allow(clippy::too_many_arguments)]
+fn build_with_gain(
+    architecture: Architecture,
+    activation: Activation,
+    obs_dim: usize,
+    uavs: usize,
+    hidden: &[usize],
+    actor_uavs: &[u8],
+    normalized: bool,
+    gain: f32,
+) -> Built {
     let input = obs_dim
         + if architecture == Architecture::Shared {
             uavs
@@ -42,7 +67,7 @@ fn build(
     dims.extend_from_slice(hidden);
     dims.push(out);
     let actors: Vec<Weights> = (0..actor_uavs.len())
-        .map(|i| random_weights(&dims, 1.0, 0.1, &mut (100 + i as u64)))
+        .map(|i| random_weights(&dims, gain, 0.1 * gain, &mut (100 + i as u64)))
         .collect();
     let mut s = 7;
     let mean: Vec<f32> = (0..obs_dim).map(|_| splitmix(&mut s) * 0.1).collect();
@@ -436,7 +461,87 @@ fn one_error_per_defect() {
     );
 }
 
+/// Observations of about 3e38 overflow a hidden layer to infinity and the
+/// output to NaN, which a clip to [-1, 1] would let through.
+#[test]
+fn extreme_observations_are_an_error_not_a_nan_action() {
+    let b = build(
+        Architecture::Joint,
+        Activation::Relu,
+        12,
+        2,
+        &[16, 16],
+        &[255],
+        false,
+    );
+    let policy = Policy::parse(&b.bytes).unwrap();
+    let actor = policy.actor(0).unwrap();
+    for v in [3e38f32, f32::MAX] {
+        let x = vec![v; 12];
+        let mut out = vec![0.5f32; 6];
+        let err = actor.act(ObsLayout::Global, &x, &mut out).unwrap_err();
+        assert!(
+            matches!(err, InferenceError::NonFiniteOutput { .. }),
+            "{err:?}"
+        );
+        assert_eq!(out, vec![0.0; 6], "no half-valid action survives");
+        let mut batch = vec![0.5f32; 12];
+        let xs = [obs(12, 1), x].concat();
+        let err = actor
+            .act_batch(ObsLayout::Global, &xs, &mut batch)
+            .unwrap_err();
+        assert!(
+            matches!(err, InferenceError::NonFiniteOutput { .. }),
+            "{err:?}"
+        );
+        assert_eq!(batch, vec![0.0; 12]);
+    }
+}
+
+/// Any finite f32: every sign, exponent and subnormal.
+fn finite_f32() -> impl Strategy<Value = f32> {
+    prop::num::f32::NORMAL | prop::num::f32::SUBNORMAL | prop::num::f32::ZERO
+}
+
 proptest! {
+    /// The runtime's promise to flight software: whatever finite observation
+    /// and whatever weights a file may hold, an action is finite and in
+    /// [-1, 1], or the call is an error (and writes no action).
+    #[test]
+    fn every_action_is_finite_and_in_range_or_an_error(
+        x in prop::collection::vec(finite_f32(), 4 * 10),
+        gain_exp in -20i32..=38,
+        architecture in prop::sample::select(Architecture::ALL.to_vec()),
+        normalized in any::<bool>(),
+    ) {
+        let gain = 10f32.powi(gain_exp);
+        prop_assume!(gain.is_finite());
+        let uavs: Vec<u8> = match architecture {
+            Architecture::PerUav => vec![0, 1],
+            _ => vec![255],
+        };
+        let b = build_with_gain(architecture, Activation::Relu, 10, 2, &[8, 8], &uavs, normalized, gain);
+        let Ok(policy) = Policy::parse(&b.bytes) else {
+            // Weights that do not fit the file (non-finite) are refused at parse.
+            return Ok(());
+        };
+        let actor = policy.actor_for_uav(0).unwrap();
+        let da = actor.action_dim();
+        let mut out = vec![0.0f32; da];
+        match actor.act(ObsLayout::Global, &x[..10], &mut out) {
+            Ok(()) => prop_assert!(out.iter().all(|v| v.is_finite() && (-1.0..=1.0).contains(v)), "{out:?}"),
+            Err(e) => {
+                prop_assert!(matches!(e, InferenceError::NonFiniteOutput { .. }), "{e:?}");
+                prop_assert!(out.iter().all(|&v| v == 0.0));
+            }
+        }
+        let mut batch = vec![0.0f32; 4 * da];
+        match actor.act_batch(ObsLayout::Global, &x, &mut batch) {
+            Ok(()) => prop_assert!(batch.iter().all(|v| v.is_finite() && (-1.0..=1.0).contains(v))),
+            Err(e) => prop_assert!(matches!(e, InferenceError::NonFiniteOutput { .. }), "{e:?}"),
+        }
+    }
+
     #[test]
     fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..512)) {
         let _ = Policy::parse(&bytes);

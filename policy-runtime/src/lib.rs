@@ -10,8 +10,9 @@
 //! - [`Policy`] / [`Actor`]: zero-copy views over the file's bytes; inference
 //!   with scratch on the stack, layers at most [`MAX_WIDTH`] wide.
 //!
-//! What this crate never does: allocate, panic on any input bytes, or let the
-//! compiler choose a summation order. Every dot product is accumulated in index
+//! What this crate never does: allocate, panic on any input bytes, return a
+//! non-finite action (every action is finite and in [-1, 1], or the call
+//! returns an error), or let the compiler choose a summation order. Every dot product is accumulated in index
 //! order, one rounded multiply and one rounded add at a time, so the host and
 //! the microcontroller produce the same bits.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]

@@ -41,6 +41,13 @@ pub enum InferenceError {
         /// UAV index asked for.
         uav: usize,
     },
+    /// The network produced a NaN or infinite output (finite but extreme
+    /// observations or weights overflowed a layer); the output slice is
+    /// zeroed, no action is given.
+    NonFiniteOutput {
+        /// Its index in the output slice.
+        index: usize,
+    },
 }
 
 impl fmt::Display for InferenceError {
@@ -61,6 +68,12 @@ impl fmt::Display for InferenceError {
             }
             Self::NoActorForUav { uav } => {
                 write!(f, "the policy file holds no actor for UAV {uav}")
+            }
+            Self::NonFiniteOutput { index } => {
+                write!(
+                    f,
+                    "the actor's output {index} is not finite (a layer overflowed)"
+                )
             }
         }
     }
@@ -273,7 +286,9 @@ impl Actor<'_> {
     }
 
     /// The Gaussian means for one observation of kind `layout`, on the best
-    /// instruction set of this machine ([`Isa::detect`]).
+    /// instruction set of this machine ([`Isa::detect`]). Every mean is
+    /// finite, or the call returns [`InferenceError::NonFiniteOutput`] with
+    /// `out` zeroed.
     pub fn mean(
         &self,
         layout: ObsLayout,
@@ -294,7 +309,7 @@ impl Actor<'_> {
     ) -> Result<(), InferenceError> {
         self.check(layout, obs, out, None)?;
         isa::forward(isa, self, obs, out);
-        Ok(())
+        all_finite(out)
     }
 
     /// One forward pass, inputs checked, `BLOCK` outputs accumulated at once.
@@ -318,7 +333,9 @@ impl Actor<'_> {
         out.copy_from_slice(&a[..width]);
     }
 
-    /// The deterministic action for one observation: the mean clipped to [-1, 1].
+    /// The deterministic action for one observation: the mean clipped to
+    /// [-1, 1]. Every value written is finite and in [-1, 1], or the call
+    /// returns an error (a NaN is never clipped into an action).
     pub fn act(
         &self,
         layout: ObsLayout,
@@ -332,7 +349,8 @@ impl Actor<'_> {
 
     /// Means for a batch of observations laid end to end (`obs.len()` a
     /// multiple of the dimension), in tiles of [`BATCH_TILE`] sharing each
-    /// weight load. Bit-identical to [`Actor::mean`] on each observation.
+    /// weight load. Bit-identical to [`Actor::mean`] on each observation;
+    /// one non-finite output fails the batch (`out` zeroed).
     pub fn mean_batch(
         &self,
         layout: ObsLayout,
@@ -354,7 +372,7 @@ impl Actor<'_> {
         let batch = obs.len() / h.obs_dim;
         self.check(layout, obs, out, Some(batch))?;
         isa::forward_batch(isa, self, obs, out);
-        Ok(())
+        all_finite(out)
     }
 
     /// Forward passes of a batch, inputs checked: tiles of [`BATCH_TILE`]
@@ -403,7 +421,8 @@ impl Actor<'_> {
         }
     }
 
-    /// Deterministic actions for a batch: [`Actor::mean_batch`] clipped to [-1, 1].
+    /// Deterministic actions for a batch: [`Actor::mean_batch`] clipped to
+    /// [-1, 1]; every value finite and in [-1, 1], or an error for the batch.
     pub fn act_batch(
         &self,
         layout: ObsLayout,
@@ -413,6 +432,18 @@ impl Actor<'_> {
         self.mean_batch(layout, obs, out)?;
         clip_unit(out);
         Ok(())
+    }
+}
+
+/// Ok if every output is finite; else zeroes them all (no half-valid
+/// action survives) and names the first bad one.
+fn all_finite(out: &mut [f32]) -> Result<(), InferenceError> {
+    match out.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(index) => {
+            out.fill(0.0);
+            Err(InferenceError::NonFiniteOutput { index })
+        }
     }
 }
 

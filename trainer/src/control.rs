@@ -4,6 +4,7 @@
 use glide_kernel::World;
 use glide_kernel::comm::Fleet;
 use glide_kernel::scripted::ScriptedPilot;
+use glide_policy_runtime::InferenceError;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -11,8 +12,32 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 pub trait Controller {
     /// Prepares for an episode whose layout was drawn from `episode_seed`.
     fn reset(&mut self, world: &World, episode_seed: u64);
-    /// Writes 3 values per UAV into `actions` (length `3N`).
-    fn act(&mut self, world: &World, fleet: &Fleet, actions: &mut [f32]);
+    /// Writes 3 values per UAV into `actions` (length `3N`) and returns how
+    /// many UAVs flew the [`FALLBACK_ACTION`] because their controller had
+    /// no finite action this step. An error means it cannot act at all (a
+    /// policy that does not fit the scenario).
+    fn act(&mut self, world: &World, fleet: &Fleet, actions: &mut [f32]) -> Result<u32, String>;
+}
+
+/// What a UAV flies when its actor returns no action (an observation or an
+/// output that is not finite): zero commanded acceleration, so it keeps its
+/// velocity for the step. Every use is counted ([`Controller::act`]) and
+/// reported by `glide eval`.
+pub const FALLBACK_ACTION: [f32; 3] = [0.0; 3];
+
+/// Runs an actor; a data error (a non-finite observation or output) gives the
+/// fallback and counts 1, any other error is returned.
+fn act_or_fallback(result: Result<(), InferenceError>, action: &mut [f32]) -> Result<u32, String> {
+    match result {
+        Ok(()) => Ok(0),
+        Err(
+            InferenceError::NonFiniteObservation { .. } | InferenceError::NonFiniteOutput { .. },
+        ) => {
+            action.copy_from_slice(&FALLBACK_ACTION.repeat(action.len() / 3));
+            Ok(1)
+        }
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// Uniform random accelerations in [-1, 1)^3, seeded per episode.
@@ -34,10 +59,11 @@ impl Controller for RandomController {
         self.rng = Xoshiro256PlusPlus::seed_from_u64(episode_seed ^ 0x9e37_79b9_7f4a_7c15);
     }
 
-    fn act(&mut self, _world: &World, _fleet: &Fleet, actions: &mut [f32]) {
+    fn act(&mut self, _world: &World, _fleet: &Fleet, actions: &mut [f32]) -> Result<u32, String> {
         for a in actions {
             *a = (self.rng.next_u64() >> 40) as f32 / 8_388_608.0 - 1.0;
         }
+        Ok(0)
     }
 }
 
@@ -52,13 +78,14 @@ impl Controller for ScriptedController {
         self.pilot = Some(ScriptedPilot::for_scenario(world.scenario()));
     }
 
-    fn act(&mut self, world: &World, fleet: &Fleet, actions: &mut [f32]) {
+    fn act(&mut self, world: &World, fleet: &Fleet, actions: &mut [f32]) -> Result<u32, String> {
         let pilot = *self
             .pilot
             .get_or_insert_with(|| ScriptedPilot::for_scenario(world.scenario()));
         for (view, a) in fleet.views().iter().zip(actions.chunks_exact_mut(3)) {
             a.copy_from_slice(&pilot.act(view));
         }
+        Ok(0)
     }
 }
 
@@ -105,35 +132,30 @@ impl<'a> PolicyController<'a> {
 impl Controller for PolicyController<'_> {
     fn reset(&mut self, _world: &World, _episode_seed: u64) {}
 
-    fn act(&mut self, world: &World, fleet: &Fleet, actions: &mut [f32]) {
+    fn act(&mut self, world: &World, fleet: &Fleet, actions: &mut [f32]) -> Result<u32, String> {
         use glide_policy_runtime::{Architecture, ObsLayout};
         let n = world.uavs().len();
         if self.policy.architecture() == Architecture::Joint {
             self.obs.resize(world.global_obs_dim(), 0.0);
-            let ok = world.write_global_observation(&mut self.obs).is_ok()
-                && self
-                    .policy
-                    .actor_for_uav(0)
-                    .and_then(|a| a.act(ObsLayout::Global, &self.obs, actions))
-                    .is_ok();
-            if !ok {
-                actions.fill(0.0);
-            }
-            return;
+            world
+                .write_global_observation(&mut self.obs)
+                .map_err(|e| e.to_string())?;
+            let actor = self.policy.actor_for_uav(0).map_err(|e| e.to_string())?;
+            // One joint actor: its failure is every UAV's.
+            let failed =
+                act_or_fallback(actor.act(ObsLayout::Global, &self.obs, actions), actions)?;
+            return Ok(failed * n as u32);
         }
+        let mut fallbacks = 0;
         for i in 0..n {
             let view = fleet.view(i);
             self.obs.resize(view.obs_dim(), 0.0);
+            view.write_observation(&mut self.obs)
+                .map_err(|e| e.to_string())?;
+            let actor = self.policy.actor_for_uav(i).map_err(|e| e.to_string())?;
             let a = &mut actions[3 * i..3 * i + 3];
-            let ok = view.write_observation(&mut self.obs).is_ok()
-                && self
-                    .policy
-                    .actor_for_uav(i)
-                    .and_then(|actor| actor.act(ObsLayout::LocalView, &self.obs, a))
-                    .is_ok();
-            if !ok {
-                a.fill(0.0);
-            }
+            fallbacks += act_or_fallback(actor.act(ObsLayout::LocalView, &self.obs, a), a)?;
         }
+        Ok(fallbacks)
     }
 }

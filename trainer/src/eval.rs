@@ -27,6 +27,27 @@ pub struct EpisodeMetrics {
     pub episode_return: f32,
     /// Every target destroyed.
     pub success: bool,
+    /// UAV-steps flown on the fallback action because the actor gave no
+    /// finite action (`control::FALLBACK_ACTION`); 0 in a sound evaluation.
+    pub fallbacks: u32,
+}
+
+impl EpisodeMetrics {
+    /// The metrics of `world`'s episode so far; `fallbacks` as counted by its controller.
+    pub fn of(world: &World, fallbacks: u32) -> Self {
+        let (st, s) = (world.stats(), world.scenario());
+        Self {
+            targets_destroyed: st.targets_destroyed,
+            mines_destroyed: st.mines_destroyed,
+            mines_found: st.mines_found,
+            uavs_live: st.uavs_live,
+            steps: st.steps,
+            task_time_s: st.task_time_s(s.dt_s),
+            episode_return: st.episode_return,
+            success: st.targets_destroyed == s.num_targets as u32,
+            fallbacks,
+        }
+    }
 }
 
 /// Means over several episodes.
@@ -160,6 +181,9 @@ pub struct Report {
     /// Return.
     #[serde(rename = "return")]
     pub episode_return: Estimate,
+    /// UAV-steps flown on the fallback action, all episodes together: the
+    /// metrics above are the policy's alone only where this is 0.
+    pub fallback_uav_steps: u64,
 }
 
 impl Report {
@@ -187,6 +211,7 @@ impl Report {
             success_time_s: Estimate::mean_of(&success_times),
             episode_length: est(|e| e.steps as f64),
             episode_return: est(|e| e.episode_return as f64),
+            fallback_uav_steps: episodes.iter().map(|e| e.fallbacks as u64).sum(),
         }
     }
 }
@@ -223,8 +248,36 @@ pub fn table(rows: &[(&str, &Report)]) -> String {
             r.episode_return.short(1),
         );
     }
+    for (name, r) in rows {
+        if r.fallback_uav_steps > 0 {
+            out += &format!(
+                "warning: {name}: {} UAV-steps had no finite action and flew the fallback (zero acceleration)\n",
+                r.fallback_uav_steps
+            );
+        }
+    }
     out
 }
+
+/// Why an evaluation stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EvalError {
+    /// The scenario cannot be built.
+    World(WorldError),
+    /// The controller cannot act (a policy that does not fit the scenario).
+    Control(String),
+}
+
+impl std::fmt::Display for EvalError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::World(e) => write!(f, "{e}"),
+            Self::Control(e) => write!(f, "the controller cannot act: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for EvalError {}
 
 /// Runs one episode on the layout drawn from `seed`, the controller acting
 /// through a perfect-link D-GLIDE fleet.
@@ -232,40 +285,34 @@ pub fn run_episode(
     scenario: Scenario,
     seed: u64,
     controller: &mut dyn Controller,
-) -> Result<EpisodeMetrics, WorldError> {
-    let mut world = World::seeded(scenario, seed)?;
+) -> Result<EpisodeMetrics, EvalError> {
+    let mut world = World::seeded(scenario, seed).map_err(EvalError::World)?;
     let mut fleet = Fleet::perfect(&world);
     controller.reset(&world, seed);
     let mut actions = vec![0.0f32; world.action_dim()];
+    let mut fallbacks = 0;
     while !world.is_done() {
-        controller.act(&world, &fleet, &mut actions);
+        fallbacks += controller
+            .act(&world, &fleet, &mut actions)
+            .map_err(EvalError::Control)?;
         let out = world
             .step(&actions)
             .expect("a running episode accepts a full action vector");
         fleet.after_step(&world, &out.events);
     }
-    let st = world.stats();
-    Ok(EpisodeMetrics {
-        targets_destroyed: st.targets_destroyed,
-        mines_destroyed: st.mines_destroyed,
-        mines_found: st.mines_found,
-        uavs_live: st.uavs_live,
-        steps: st.steps,
-        task_time_s: st.task_time_s(scenario.dt_s),
-        episode_return: st.episode_return,
-        success: st.targets_destroyed == scenario.num_targets as u32,
-    })
+    Ok(EpisodeMetrics::of(&world, fallbacks))
 }
 
-/// Runs `episodes` episodes with layouts seeded `seed`, `seed + 1`, ...
+/// Runs `episodes` episodes with layouts seeded `seed`, `seed + 1`, ... (wrapping
+/// after `u64::MAX`; `glide eval` refuses seeds that would wrap).
 pub fn evaluate(
     scenario: Scenario,
     episodes: u32,
     seed: u64,
     controller: &mut dyn Controller,
-) -> Result<Vec<EpisodeMetrics>, WorldError> {
+) -> Result<Vec<EpisodeMetrics>, EvalError> {
     (0..episodes as u64)
-        .map(|e| run_episode(scenario, seed + e, controller))
+        .map(|e| run_episode(scenario, seed.wrapping_add(e), controller))
         .collect()
 }
 

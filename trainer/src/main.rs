@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
 use glide_policy_runtime::Policy;
-use glide_trainer::checkpoint::Checkpoint;
+use glide_trainer::checkpoint::{Checkpoint, write_atomic};
 use glide_trainer::config::{
     Architecture, FidelityChoice, Preset, TrainConfig, parse_architecture,
 };
@@ -95,6 +95,31 @@ struct Overrides {
     /// Rollout threads (0: one per core).
     #[arg(long)]
     threads: Option<usize>,
+    #[command(flatten)]
+    scenario: ScenarioOverrides,
+}
+
+impl Overrides {
+    fn apply(&self, c: &mut TrainConfig) {
+        if let Some(a) = self.architecture {
+            c.architecture = a;
+        }
+        if let Some(v) = self.total_steps {
+            c.total_steps = v;
+        }
+        if let Some(v) = self.seed {
+            c.seed = v;
+        }
+        if let Some(v) = self.threads {
+            c.threads = v;
+        }
+        self.scenario.apply(c);
+    }
+}
+
+/// Overrides of the scenario alone (evaluation has no training to configure).
+#[derive(Args, Clone, Debug, Default)]
+struct ScenarioOverrides {
     /// Scenario preset.
     #[arg(long, value_enum)]
     preset: Option<Preset>,
@@ -112,20 +137,8 @@ struct Overrides {
     fidelity: Option<FidelityChoice>,
 }
 
-impl Overrides {
+impl ScenarioOverrides {
     fn apply(&self, c: &mut TrainConfig) {
-        if let Some(a) = self.architecture {
-            c.architecture = a;
-        }
-        if let Some(v) = self.total_steps {
-            c.total_steps = v;
-        }
-        if let Some(v) = self.seed {
-            c.seed = v;
-        }
-        if let Some(v) = self.threads {
-            c.threads = v;
-        }
         if let Some(v) = self.preset {
             c.scenario.preset = v;
         }
@@ -198,8 +211,12 @@ struct EvalArgs {
     /// Write the metrics here as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Report the metrics even where a UAV had no finite action and flew the
+    /// fallback (zero acceleration); without it, that is an error.
+    #[arg(long)]
+    allow_fallbacks: bool,
     #[command(flatten)]
-    overrides: Overrides,
+    scenario: ScenarioOverrides,
 }
 
 #[derive(Args)]
@@ -383,11 +400,15 @@ fn cmd_eval(a: EvalArgs) -> Result<(), String> {
         Some(dir) => load_config(Some(&dir.join("config.toml")))?,
         None => TrainConfig::default(),
     };
-    a.overrides.apply(&mut cfg);
+    a.scenario.apply(&mut cfg);
     let scenario = cfg.scenario.scenario();
     scenario
         .validate()
         .map_err(|e| format!("invalid scenario: {e}"))?;
+    let last_seed = a
+        .seed
+        .checked_add(u64::from(a.episodes))
+        .ok_or("--seed: the layout seeds seed..seed+episodes overflow a u64")?;
     let bytes;
     let mut controller: Box<dyn Controller + '_> = match a.policy.as_str() {
         "random" => Box::new(RandomController::default()),
@@ -405,22 +426,24 @@ fn cmd_eval(a: EvalArgs) -> Result<(), String> {
         evaluate(scenario, a.episodes, a.seed, controller.as_mut()).map_err(|e| e.to_string())?;
     let report = Report::of(&episodes);
     println!(
-        "{} episodes, layouts seeded {}..{}; each metric: mean ±half-width of its 95% confidence interval",
-        a.episodes,
-        a.seed,
-        a.seed + a.episodes as u64
+        "{} episodes, layouts seeded {}..{last_seed}; each metric: mean ±half-width of its 95% confidence interval",
+        a.episodes, a.seed,
     );
     print!("{}", table(&[(a.policy.as_str(), &report)]));
     if let Some(path) = a.json {
         let mut json = serde_json::to_value(report).expect("json");
         json["policy"] = a.policy.clone().into();
         json["seed"] = a.seed.into();
-        std::fs::write(
-            &path,
-            serde_json::to_string_pretty(&json).expect("json") + "\n",
-        )
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        let text = serde_json::to_string_pretty(&json).expect("json") + "\n";
+        write_atomic(&path, text.as_bytes())
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         println!("wrote {}", path.display());
+    }
+    if report.fallback_uav_steps > 0 && !a.allow_fallbacks {
+        return Err(format!(
+            "{} UAV-steps had no finite action and flew the fallback: these are not the policy's metrics (--allow-fallbacks reports them anyway)",
+            report.fallback_uav_steps
+        ));
     }
     Ok(())
 }

@@ -268,18 +268,7 @@ fn step_env(
         None => env.episode_actions.extend_from_slice(a),
         Some(end) => {
             out.done[t] = true;
-            let s = env.world.scenario();
-            let st = env.world.stats();
-            out.episodes.push(EpisodeMetrics {
-                targets_destroyed: st.targets_destroyed,
-                mines_destroyed: st.mines_destroyed,
-                mines_found: st.mines_found,
-                uavs_live: st.uavs_live,
-                steps: st.steps,
-                task_time_s: st.task_time_s(s.dt_s),
-                episode_return: st.episode_return,
-                success: st.targets_destroyed == s.num_targets as u32,
-            });
+            out.episodes.push(EpisodeMetrics::of(&env.world, 0));
             if end == EndReason::TimeLimit {
                 let mut last = vec![0.0f32; env.world.global_obs_dim()];
                 env.world

@@ -122,7 +122,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         s.length_m, s.breadth_m, s.height_m, s.dt_s, s.max_steps, s.broadcast_period_steps
     );
     let end = loop {
-        controller.act(&world, &fleet, &mut actions);
+        controller.act(&world, &fleet, &mut actions)?;
         let out = world.step(&actions).map_err(|e| e.to_string())?;
         let comms = fleet.after_step(&world, &out.events);
         describe(world.steps(), &out.events, &mut log);

@@ -7,7 +7,7 @@ use core::fmt::{self, Write};
 
 use glide_kernel::comm::{Fleet, local_obs_dim};
 use glide_kernel::{Fnv1a, MAX_UAVS, Scenario, World};
-use glide_policy_runtime::{Actor, ObsLayout, Policy};
+use glide_policy_runtime::{Actor, InferenceError, ObsLayout, Policy};
 
 /// Layout seed of the episode.
 pub const LAYOUT_SEED: u64 = 20_261_213;
@@ -45,6 +45,9 @@ pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> 
     let mut actions = [0.0f32; 3 * MAX_UAVS];
     let mut trajectory = Fnv1a::new();
     world.hash_state(&mut trajectory);
+    // UAV-steps flown on the fallback (zero acceleration) because the actor
+    // had no finite action: counted and printed, never hidden.
+    let mut fallbacks = 0u32;
     while !world.is_done() {
         for (i, actor) in actors.iter().enumerate().take(n) {
             let Some(actor) = actor else { continue };
@@ -52,8 +55,17 @@ pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> 
             if let Err(e) = fleet.write_local_observation(i, o) {
                 return writeln!(out, "error {e}");
             }
-            if let Err(e) = actor.act(ObsLayout::LocalView, o, &mut actions[3 * i..3 * i + 3]) {
-                return writeln!(out, "error {e}");
+            let action = &mut actions[3 * i..3 * i + 3];
+            match actor.act(ObsLayout::LocalView, o, action) {
+                Ok(()) => {}
+                Err(
+                    InferenceError::NonFiniteObservation { .. }
+                    | InferenceError::NonFiniteOutput { .. },
+                ) => {
+                    action.fill(0.0);
+                    fallbacks += 1;
+                }
+                Err(e) => return writeln!(out, "error {e}"),
             }
         }
         let outcome = match world.step(&actions[..3 * n]) {
@@ -74,7 +86,7 @@ pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> 
     let st = world.stats();
     writeln!(
         out,
-        "episode steps {} targets {} mines_found {} mines_triggered {} live {} return {:08x}",
+        "episode steps {} targets {} mines_found {} mines_triggered {} live {} return {:08x} fallbacks {fallbacks}",
         st.steps,
         st.targets_destroyed,
         st.mines_found,

@@ -110,12 +110,16 @@ fn report(out: &mut Semihosting) -> fmt::Result {
     let obs = [0.25f32; 64];
     let mut action = [0.0f32; 3];
     let dim = actor.obs_dim();
+    let mut result = Ok(());
     let infer_ticks = ticks(&mut cp.SYST, || {
-        let _ = actor.act(ObsLayout::LocalView, &obs[..dim], &mut action);
+        result = actor.act(ObsLayout::LocalView, &obs[..dim], &mut action);
     });
+    if let Err(e) = result {
+        return writeln!(out, "error timed inference: {e}");
+    }
     // Stack of one inference alone: paint, infer, measure.
     let (bottom, top) = paint_stack();
-    let _ = actor.act(ObsLayout::LocalView, &obs[..dim], &mut action);
+    let _ = actor.act(ObsLayout::LocalView, &obs[..dim], &mut action); // the same call as timed
     let inference_stack = peak_stack(bottom, top) - (addr(&raw const _stack_start) - top);
     let instructions = infer_ticks as u64 * 2 * SPIN as u64 / spin_ticks as u64;
 

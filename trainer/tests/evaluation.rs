@@ -1,0 +1,124 @@
+//! Evaluation never hides a failed inference: a UAV whose actor gives no
+//! finite action flies the documented fallback, every such step is counted in
+//! the report and the JSON, and `glide eval` fails unless told to report it.
+
+use std::process::Command;
+
+use glide_policy_runtime::Policy;
+use glide_trainer::config::{Architecture, TrainConfig};
+use glide_trainer::control::PolicyController;
+use glide_trainer::eval::{Report, evaluate};
+use glide_trainer::export::policy_bytes;
+use glide_trainer::nets::NetLayout;
+
+const GLIDE: &str = env!("CARGO_BIN_EXE_glide");
+
+fn small() -> TrainConfig {
+    let mut c = TrainConfig {
+        architecture: Architecture::PerUav,
+        ..TrainConfig::default()
+    };
+    c.scenario.uavs = Some(2);
+    c.scenario.mines = Some(2);
+    c.scenario.targets = Some(2);
+    c.ppo.hidden = vec![16, 16];
+    c
+}
+
+/// A valid policy file whose weights and biases (all 1e30, finite) overflow
+/// every forward pass to infinity: the last hidden layer is at least its
+/// bias, 1e30, so each output is at least 16 x 1e30 x 1e30.
+fn overflowing_policy(cfg: &TrainConfig) -> Vec<u8> {
+    let l = NetLayout::of(cfg);
+    let mut params = l.init(1, 0.0);
+    // Every actor weight and bias: the stacks' blocks lie end to end.
+    for d in &l.actor {
+        let end = d.bias + l.stacks * d.d_out;
+        for w in &mut params[d.weight..end] {
+            *w = 1e30;
+        }
+    }
+    policy_bytes(&l, &params, 50.0, None).unwrap()
+}
+
+#[test]
+fn actions_that_are_not_finite_are_counted_never_hidden() {
+    let cfg = small();
+    let bytes = overflowing_policy(&cfg);
+    let policy = Policy::parse(&bytes).expect("finite weights parse");
+    let episodes = evaluate(
+        cfg.scenario.scenario(),
+        2,
+        1_000_000,
+        &mut PolicyController::new(policy),
+    )
+    .unwrap();
+    let report = Report::of(&episodes);
+    let steps: u64 = episodes.iter().map(|e| e.steps as u64).sum();
+    // Every UAV fails at every step while it lives.
+    assert!(report.fallback_uav_steps >= steps, "{report:?}");
+    assert!(glide_trainer::eval::table(&[("p", &report)]).contains("fallback"));
+}
+
+#[test]
+fn glide_eval_fails_on_fallbacks_unless_allowed_and_reports_them() {
+    let dir = std::env::temp_dir().join(format!("glide-eval-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let policy = dir.join("overflow.glpf");
+    std::fs::write(&policy, overflowing_policy(&small())).unwrap();
+    let json = dir.join("eval.json");
+    let eval = |extra: &[&str]| {
+        let mut args = vec![
+            "eval",
+            "--policy",
+            policy.to_str().unwrap(),
+            "--episodes",
+            "2",
+            "--uavs",
+            "2",
+            "--mines",
+            "2",
+            "--targets",
+            "2",
+            "--json",
+            json.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        Command::new(GLIDE).args(&args).output().unwrap()
+    };
+    let out = eval(&[]);
+    assert_eq!(out.status.code(), Some(1), "an error exit, not a panic");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("fallback"), "{stderr}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(report["fallback_uav_steps"].as_u64().unwrap() > 0);
+    let out = eval(&["--allow-fallbacks"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A sound policy reports 0.
+    let out = Command::new(GLIDE)
+        .args(["eval", "--policy", "scripted", "--episodes", "1", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["fallback_uav_steps"].as_u64(), Some(0));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn layout_seeds_that_would_overflow_are_refused() {
+    let out = Command::new(GLIDE)
+        .args(["eval", "--policy", "scripted", "--episodes", "2"])
+        .args(["--seed", &u64::MAX.to_string()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--seed"));
+}
