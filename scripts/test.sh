@@ -45,6 +45,9 @@ cargo clippy --workspace --all-targets --release -- -D warnings
 step "cargo test --workspace --release"
 cargo test --workspace --release
 
+step "the pinned trajectory hashes in the debug profile too"
+cargo test -p glide-kernel --test determinism
+
 step "building glide-kernel and glide-policy-runtime for $TARGET"
 cargo build --release -p glide-kernel -p glide-policy-runtime --target "$TARGET"
 if grep -rn "extern crate alloc" kernel/src policy-runtime/src; then

@@ -607,7 +607,17 @@ fn every_instruction_set_gives_the_same_bits() {
             .mean_batch_on(Isa::Portable, ObsLayout::Global, &xs, &mut want)
             .unwrap();
         for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
-            println!("{isa:?} available: {}", isa.available());
+            if !isa.available() {
+                // An unavailable set falls back to the portable kernel: the
+                // comparison below would then prove nothing about it.
+                println!("{isa:?} is not available on this CPU: NOT compared");
+                assert!(
+                    std::env::var("CI").as_deref() != Ok("true"),
+                    "CI must run on a CPU with {isa:?}"
+                );
+                continue;
+            }
+            println!("{isa:?}: compared");
             let mut got = vec![0.0f32; 12 * 11];
             actor
                 .mean_batch_on(isa, ObsLayout::Global, &xs, &mut got)

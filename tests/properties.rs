@@ -5,12 +5,12 @@
 
 use glide::kernel::{
     ContactResponse, Fidelity, Layout, LayoutError, MineProximity, MineStatus, RewardWeights,
-    Scenario, StepError, TargetStatus, TargetTest, UavStatus, World,
+    Scenario, StartSlots, StepError, TargetStatus, TargetTest, UavStatus, World,
 };
 use proptest::prelude::*;
 
 fn fidelity() -> impl Strategy<Value = Fidelity> {
-    (any::<bool>(), any::<bool>(), any::<bool>()).prop_map(|(a, b, c)| Fidelity {
+    (any::<bool>(), any::<bool>(), any::<bool>(), any::<bool>()).prop_map(|(a, b, c, d)| Fidelity {
         target_test: if a {
             TargetTest::Anisotropic
         } else {
@@ -25,6 +25,11 @@ fn fidelity() -> impl Strategy<Value = Fidelity> {
             MineProximity::AllMines
         } else {
             MineProximity::LiveMinesOnly
+        },
+        start_slots: if d {
+            StartSlots::KeepOutside
+        } else {
+            StartSlots::Refuse
         },
     })
 }

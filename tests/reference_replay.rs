@@ -2,9 +2,12 @@
 //!
 //! Reads every `*.jsonl` in `../shared/reference/traces/`, or in the directory
 //! named by `GLIDE_TRACES_DIR`, rebuilds the scenario and layout from each
-//! header, feeds the stored float64 actions, and requires for every step:
-//! statuses, events and done exactly equal; positions, velocities and
-//! observations within 1e-4; rewards within 1e-5. Schema:
+//! header, feeds the stored float64 actions, and requires what
+//! docs/simulator.md claims: statuses, events and done exactly equal;
+//! positions, velocities and observations bit for bit (f32 bits equal, so a
+//! NaN or a signed zero counts) with the reference's observation length;
+//! rewards within 1.5e-7; the end reasons and all six final statistics equal.
+//! Every trace is replayed and reported, a failing one included. Schema:
 //! `../shared/reference/traces/README.md`. Traces use the reference's y-up axes;
 //! glide's (x, y, z) is their (x, z, y).
 
@@ -12,12 +15,13 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use glide::kernel::{
-    EntitySet, Layout, MineStatus, Scenario, TargetStatus, UavStatus, Vec3, World,
+    EndReason, EntitySet, Layout, MineStatus, Scenario, TargetStatus, UavStatus, Vec3, World,
 };
 use serde_json::Value;
 
-const STATE_TOL: f64 = 1e-4;
-const REWARD_TOL: f64 = 1e-5;
+/// Largest |reward - reference| allowed per step: the reference sums its
+/// terms in f64, the kernel in f32 (docs/simulator.md).
+const REWARD_TOL: f64 = 1.5e-7;
 
 fn traces_dir() -> PathBuf {
     match std::env::var_os("GLIDE_TRACES_DIR") {
@@ -104,13 +108,42 @@ struct Deviation {
     velocity: f64,
     observation: f64,
     reward: f64,
+    /// Comparisons (vectors, observations) whose f32 bits differ.
+    bit_differences: usize,
     mismatches: Vec<String>,
 }
 
+/// The larger deviation, NaN winning (`f64::max` would drop it).
+fn worse(max: f64, d: f64) -> f64 {
+    if d.is_nan() || d > max { d } else { max }
+}
+
 impl Deviation {
-    fn vec(max: &mut f64, a: Vec3, b: Vec3) {
-        for k in 0..3 {
-            *max = max.max((a[k] as f64 - b[k] as f64).abs());
+    /// Records `|a - b|` per component into `max`, and a mismatch where the
+    /// f32 bits differ (bit for bit: `-0` against `0` or a NaN counts).
+    fn vec(&mut self, t: u64, what: &str, a: Vec3, b: Vec3) {
+        let ours = a.to_array();
+        let theirs = b.to_array();
+        self.floats(t, what, &ours, &theirs);
+    }
+
+    fn floats(&mut self, t: u64, what: &str, ours: &[f32], theirs: &[f32]) {
+        if ours.len() != theirs.len() {
+            self.mismatch(t, &format!("{what} length"), ours.len(), theirs.len());
+        }
+        let max = match what {
+            "velocity" => &mut self.velocity,
+            "observation" => &mut self.observation,
+            _ => &mut self.position,
+        };
+        let mut differs = false;
+        for (x, y) in ours.iter().zip(theirs) {
+            *max = worse(*max, (*x as f64 - *y as f64).abs());
+            differs |= x.to_bits() != y.to_bits();
+        }
+        if differs {
+            self.bit_differences += 1;
+            self.mismatch(t, what, ours, theirs);
         }
     }
 
@@ -128,12 +161,9 @@ impl Deviation {
         }
     }
 
-    fn within_tolerance(&self) -> bool {
-        self.mismatches.is_empty()
-            && self.position <= STATE_TOL
-            && self.velocity <= STATE_TOL
-            && self.observation <= STATE_TOL
-            && self.reward <= REWARD_TOL
+    fn passes(&self) -> bool {
+        // `<=` is false for NaN: a NaN reward deviation fails.
+        self.mismatches.is_empty() && self.bit_differences == 0 && self.reward <= REWARD_TOL
     }
 }
 
@@ -189,31 +219,55 @@ fn replay(path: &Path) -> Deviation {
     let mut obs = vec![0.0f32; world.global_obs_dim()];
 
     for (u, start) in world.uavs().iter().zip(list(field(layout_v, "uav_start"))) {
-        Deviation::vec(&mut dev.position, u.position, glide_vec(start));
+        dev.vec(0, "position", u.position, glide_vec(start));
     }
     for (t, centre) in world
         .targets()
         .iter()
         .zip(list(field(layout_v, "target_centers")))
     {
-        Deviation::vec(&mut dev.position, t.centre, glide_vec(centre));
+        dev.vec(0, "position", t.centre, glide_vec(centre));
     }
     world.write_global_observation(&mut obs).unwrap();
-    for (a, b) in obs.iter().zip(glide_obs(field(&header, "obs0"), n)) {
-        dev.observation = dev.observation.max((*a as f64 - b as f64).abs());
-    }
+    dev.floats(
+        0,
+        "observation",
+        &obs,
+        &glide_obs(field(&header, "obs0"), n),
+    );
 
     let mut done = false;
+    let mut end = None;
+    let mut summarized = false;
     for line in lines {
         match field(&line, "type").as_str() {
             Some("step") => {}
             Some("summary") => {
                 let stat = field(&line, "stat");
                 let st = world.stats();
+                let count = |f: &dyn Fn(usize) -> bool, len: usize| {
+                    (0..len).filter(|&i| f(i)).count() as u32
+                };
+                let (targets, mines) = (world.targets(), world.mines());
                 let pairs = [
                     ("num_live_uav", st.uavs_live),
+                    (
+                        "num_live_targets",
+                        count(
+                            &|i| targets[i].status == TargetStatus::Operational,
+                            targets.len(),
+                        ),
+                    ),
                     ("num_destroyed_targets", st.targets_destroyed),
+                    (
+                        "num_live_mines",
+                        count(&|i| mines[i].status == MineStatus::Found, mines.len()),
+                    ),
                     ("num_destroyed_mines", st.mines_destroyed),
+                    (
+                        "num_hidden_mines",
+                        count(&|i| mines[i].status == MineStatus::Hidden, mines.len()),
+                    ),
                 ];
                 for (key, ours) in pairs {
                     let theirs = num(field(stat, key)) as u32;
@@ -223,10 +277,22 @@ fn replay(path: &Path) -> Deviation {
                 }
                 let ret = num(field(&line, "episode_return"));
                 let steps = num(field(&line, "steps")).max(1.0);
-                // The return sums f32 step rewards: allow the per-step tolerance per step.
-                if (st.episode_return as f64 - ret).abs() > REWARD_TOL * steps {
+                // The kernel's return is an f32 running sum: per step the
+                // reward's tolerance plus half an f32 ulp of the sum's size.
+                let bound = steps * (REWARD_TOL + ret.abs() * f32::EPSILON as f64 / 2.0);
+                let within = (st.episode_return as f64 - ret).abs() <= bound; // false for NaN
+                if !within {
                     dev.mismatch(st.steps as u64, "episode_return", st.episode_return, ret);
                 }
+                let theirs: Vec<&str> = list(field(&line, "reason"))
+                    .iter()
+                    .map(|r| r.as_str().expect("reason string"))
+                    .collect();
+                let ours = end_reasons(&world, end);
+                if ours != theirs {
+                    dev.mismatch(st.steps as u64, "reason", ours, theirs);
+                }
+                summarized = true;
                 continue;
             }
             other => panic!("unknown line type {other:?}"),
@@ -243,21 +309,23 @@ fn replay(path: &Path) -> Deviation {
         }
         let out = world.step(&actions).expect("step accepted");
         done = out.end.is_some();
+        end = out.end;
         let want_done = field(&line, "done").as_bool().expect("done flag");
         if done != want_done {
             dev.mismatch(t, "done", done, want_done);
         }
-        dev.reward = dev
-            .reward
-            .max((out.reward as f64 - num(field(&line, "reward"))).abs());
+        dev.reward = worse(
+            dev.reward,
+            (out.reward as f64 - num(field(&line, "reward"))).abs(),
+        );
 
         for (u, (p, v)) in world.uavs().iter().zip(
             list(field(&line, "uav_pos"))
                 .iter()
                 .zip(list(field(&line, "uav_vel"))),
         ) {
-            Deviation::vec(&mut dev.position, u.position, glide_vec(p));
-            Deviation::vec(&mut dev.velocity, u.velocity, glide_vec(v));
+            dev.vec(t, "position", u.position, glide_vec(p));
+            dev.vec(t, "velocity", u.velocity, glide_vec(v));
         }
         let ours: Vec<_> = world.uavs().iter().map(|u| u.status).collect();
         let theirs = statuses(field(&line, "uav_status"), uav_status);
@@ -311,14 +379,43 @@ fn replay(path: &Path) -> Deviation {
         }
 
         world.write_global_observation(&mut obs).unwrap();
-        for (a, b) in obs.iter().zip(glide_obs(field(&line, "obs"), n)) {
-            dev.observation = dev.observation.max((*a as f64 - b as f64).abs());
-        }
+        dev.floats(t, "observation", &obs, &glide_obs(field(&line, "obs"), n));
     }
     if !done {
         dev.mismatch(world.steps() as u64, "episode end", "still running", "done");
     }
+    if !summarized {
+        dev.mismatch(world.steps() as u64, "summary line", "expected", "missing");
+    }
     dev
+}
+
+/// The reference's `info["reason"]` for the kernel's final state (its
+/// section 9), checked against the kernel's own end reason.
+fn end_reasons(world: &World, end: Option<EndReason>) -> Vec<&'static str> {
+    let mut reasons = Vec::new();
+    let all_down = world
+        .targets()
+        .iter()
+        .all(|t| t.status != TargetStatus::Operational);
+    if all_down {
+        reasons.push("all targets are down");
+    }
+    if world.steps() >= world.scenario().max_steps {
+        reasons.push("maximum time limit excided");
+        if world.stats().uavs_live == 0 {
+            reasons.push("all uavs are down");
+        }
+    }
+    let kernel = match end {
+        Some(EndReason::AllTargetsDestroyed) if all_down => "all targets are down",
+        Some(EndReason::TimeLimit) if !all_down => "maximum time limit excided",
+        _ => "the kernel's end reason disagrees",
+    };
+    if reasons.first() != Some(&kernel) {
+        reasons.insert(0, "the kernel's end reason disagrees");
+    }
+    reasons
 }
 
 #[test]
@@ -335,19 +432,33 @@ fn replays_every_reference_trace() {
     let mut failed = String::new();
     for path in &paths {
         let name = path.file_name().unwrap().to_string_lossy();
-        let d = replay(path);
+        // A trace that cannot even be replayed is reported, and the others still run.
+        let d = match std::panic::catch_unwind(|| replay(path)) {
+            Ok(d) => d,
+            Err(e) => {
+                let why = e
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default();
+                println!("{name}: cannot replay: {why}");
+                let _ = write!(failed, " {name}");
+                continue;
+            }
+        };
         println!(
-            "{name}: max |dp| {:.3e} m, |dv| {:.3e} m/s, |dobs| {:.3e}, |dr| {:.3e}, mismatches {}",
+            "{name}: max |dp| {:.3e} m, |dv| {:.3e} m/s, |dobs| {:.3e}, |dr| {:.3e}, bit differences {}, mismatches {}",
             d.position,
             d.velocity,
             d.observation,
             d.reward,
+            d.bit_differences,
             d.mismatches.len()
         );
         for m in &d.mismatches {
             println!("    {m}");
         }
-        if !d.within_tolerance() {
+        if !d.passes() {
             let _ = write!(failed, " {name}");
         }
     }

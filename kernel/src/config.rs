@@ -235,8 +235,10 @@ impl Scenario {
             });
         }
         let geometry = crate::geometry::Geometry::new(self);
+        let refuse_outside = self.fidelity.start_slots == crate::fidelity::StartSlots::Refuse;
         for (slot, p) in geometry.start_slots.iter().enumerate() {
-            if !(p.cmpge(geometry.lo).all() && p.cmple(geometry.hi).all()) {
+            let inside = p.cmpge(geometry.lo).all() && p.cmple(geometry.hi).all();
+            if refuse_outside && !inside {
                 return Err(ConfigError::StartSlotOutsideArena {
                     slot,
                     position: p.to_array(),
@@ -398,6 +400,45 @@ impl core::error::Error for ConfigError {}
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fidelity::{Fidelity, StartSlots};
+
+    /// Odd sizes: slot 0's x, `L/2 - L/20 + floor(L/20)`, is 10.45 m for
+    /// L = 21 m, past the arena's +x wall at `floor(L/2)` = 10 m.
+    fn odd_arena(fidelity: Fidelity) -> Scenario {
+        Scenario {
+            length_m: 21.0,
+            fidelity,
+            ..Scenario::reference()
+        }
+    }
+
+    #[test]
+    fn start_slots_outside_the_arena_follow_the_fidelity() {
+        let corrected = odd_arena(Fidelity::CORRECTED);
+        assert!(
+            matches!(
+                corrected.validate(),
+                Err(ConfigError::StartSlotOutsideArena { slot: 0, .. })
+            ),
+            "{:?}",
+            corrected.validate()
+        );
+        let reference = odd_arena(Fidelity::REFERENCE);
+        assert_eq!(reference.fidelity.start_slots, StartSlots::KeepOutside);
+        reference.validate().unwrap();
+        let mut world = crate::World::seeded(reference, 3).unwrap();
+        let g = crate::geometry::Geometry::new(&reference);
+        let outside = |p: glam::Vec3| !(p.cmpge(g.lo).all() && p.cmple(g.hi).all());
+        assert!(
+            outside(world.uavs()[0].position),
+            "the slot is kept outside"
+        );
+        world.step(&[0.0f32; 12]).unwrap();
+        assert!(
+            world.uavs().iter().all(|u| !outside(u.position)),
+            "the first step's wall rule clamps it in"
+        );
+    }
 
     #[test]
     fn presets_are_valid() {

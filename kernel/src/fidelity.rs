@@ -37,6 +37,17 @@ pub enum MineProximity {
     LiveMinesOnly,
 }
 
+/// What a scenario whose start grid puts a UAV outside the arena means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StartSlots {
+    /// Keep the slot where the grid puts it; the first step's wall rule clamps
+    /// the UAV into the arena (the reference, with odd arena sizes: its floor
+    /// halving can put a slot just past a wall).
+    KeepOutside,
+    /// Refuse the scenario (`ConfigError::StartSlotOutsideArena`).
+    Refuse,
+}
+
 /// The set of switches that select reference quirks or the paper's model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Fidelity {
@@ -46,6 +57,8 @@ pub struct Fidelity {
     pub contact: ContactResponse,
     /// Mines counted by the proximity penalty.
     pub mine_proximity: MineProximity,
+    /// Start slots outside the arena.
+    pub start_slots: StartSlots,
 }
 
 impl Fidelity {
@@ -54,12 +67,14 @@ impl Fidelity {
         target_test: TargetTest::Anisotropic,
         contact: ContactResponse::PushTowardsOrigin,
         mine_proximity: MineProximity::AllMines,
+        start_slots: StartSlots::KeepOutside,
     };
     /// The model the paper describes.
     pub const CORRECTED: Self = Self {
         target_test: TargetTest::Euclidean,
         contact: ContactResponse::Separate,
         mine_proximity: MineProximity::LiveMinesOnly,
+        start_slots: StartSlots::Refuse,
     };
 }
 

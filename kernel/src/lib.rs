@@ -43,7 +43,7 @@ pub mod world;
 pub use config::{ConfigError, Scenario};
 pub use episode::{EndReason, EpisodeStats};
 pub use events::{EntitySet, Events};
-pub use fidelity::{ContactResponse, Fidelity, MineProximity, TargetTest};
+pub use fidelity::{ContactResponse, Fidelity, MineProximity, StartSlots, TargetTest};
 pub use hash::Fnv1a;
 pub use layout::{Entity, Layout, LayoutError};
 pub use observe::{ObservationError, global_obs_dim};

@@ -406,7 +406,9 @@ impl World {
         ACTION_DIM_PER_UAV * self.uavs.len()
     }
 
-    /// Feeds every state bit (step, positions, velocities, statuses) to `h`.
+    /// Feeds the dynamic state to `h`: the step count, every UAV's position,
+    /// velocity and status, every target's and mine's status. Not the layout
+    /// (an episode never moves a target or a mine) nor the statistics.
     pub fn hash_state(&self, h: &mut Fnv1a) {
         h.write_u32(self.stats.steps);
         for u in &self.uavs {

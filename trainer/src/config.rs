@@ -272,6 +272,19 @@ impl Default for TrainConfig {
     }
 }
 
+/// Most environment steps a run may ask for (`total_steps`).
+pub const MAX_TOTAL_STEPS: u64 = 1_000_000_000_000_000;
+/// Most parallel environments (`ppo.num_envs`).
+pub const MAX_ENVS: usize = 4096;
+/// Most steps per environment per rollout (`ppo.num_steps`).
+pub const MAX_ROLLOUT_STEPS: usize = 1_000_000;
+/// Most passes over one rollout (`ppo.update_epochs`).
+pub const MAX_EPOCHS: usize = 10_000;
+/// Most threads (`threads`).
+pub const MAX_THREADS: usize = 1024;
+/// Most memory one rollout's samples may take, bytes (8 GiB).
+pub const MAX_ROLLOUT_BYTES: u64 = 8 << 30;
+
 /// A configuration that cannot run, naming the field.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConfigError {
@@ -319,8 +332,17 @@ impl TrainConfig {
         toml::to_string_pretty(self).expect("the configuration serializes")
     }
 
-    /// Checks every field; the error names the first offending one.
+    /// Checks every field; the error names the first offending one as the
+    /// TOML file writes it. Every limit below keeps the run's arithmetic
+    /// free of overflow and its memory within reach.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.validate_run()?;
+        self.validate_scenario()?;
+        self.validate_ppo_sizes()?;
+        self.validate_ppo_numbers()
+    }
+
+    fn validate_run(&self) -> Result<(), ConfigError> {
         let name_ok = !self.name.is_empty()
             && self
                 .name
@@ -333,58 +355,79 @@ impl TrainConfig {
                 "use letters, digits, '-', '_' or '.' (not first)",
             ));
         }
+        if !(1..=MAX_TOTAL_STEPS).contains(&self.total_steps) {
+            return Err(bad("total_steps", format!("from 1 to {MAX_TOTAL_STEPS}")));
+        }
+        if self.checkpoint_every == 0 {
+            return Err(bad("checkpoint_every", "must be at least 1"));
+        }
+        if self.threads > MAX_THREADS {
+            return Err(bad(
+                "threads",
+                format!("at most {MAX_THREADS} (0: one per core)"),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_scenario(&self) -> Result<(), ConfigError> {
         self.scenario.scenario().validate().map_err(|e| {
-            bad(
-                &format!("scenario.{}", e.field().unwrap_or("layout")),
-                e.to_string(),
-            )
-        })?;
+            // The kernel's names of the fields this file can set; the others
+            // come from the preset.
+            let field = match e.field() {
+                Some("num_uavs") => "uavs",
+                Some("num_mines") => "mines",
+                Some("num_targets") => "targets",
+                Some(f @ ("broadcast_period_steps" | "max_steps")) => f,
+                _ => "preset",
+            };
+            bad(&format!("scenario.{field}"), e.to_string())
+        })
+    }
+
+    /// Counts and sizes: bounded before any product of them is formed.
+    fn validate_ppo_sizes(&self) -> Result<(), ConfigError> {
         let p = &self.ppo;
-        let positive = [
-            ("ppo.num_envs", p.num_envs),
-            ("ppo.num_steps", p.num_steps),
-            ("ppo.minibatch_size", p.minibatch_size),
-            ("ppo.update_epochs", p.update_epochs),
+        let counts = [
+            ("ppo.num_envs", p.num_envs, MAX_ENVS),
+            ("ppo.num_steps", p.num_steps, MAX_ROLLOUT_STEPS),
+            (
+                "ppo.minibatch_size",
+                p.minibatch_size,
+                MAX_ENVS * MAX_ROLLOUT_STEPS,
+            ),
+            ("ppo.update_epochs", p.update_epochs, MAX_EPOCHS),
         ];
-        for (field, v) in positive {
-            if v == 0 {
-                return Err(bad(field, "must be at least 1"));
+        for (field, v, max) in counts {
+            if !(1..=max).contains(&v) {
+                return Err(bad(field, format!("from 1 to {max}")));
             }
+        }
+        let s = self.scenario.scenario();
+        let n = s.num_uavs as u64;
+        let global = glide_kernel::global_obs_dim(s.num_uavs, s.num_mines, s.num_targets) as u64;
+        let local =
+            glide_kernel::comm::local_obs_dim(s.num_uavs, s.num_mines, s.num_targets) as u64;
+        // f32s a rollout keeps per sample: observations, actions and their
+        // mask, liveness, reward and value.
+        let per_sample = global + n * local + 7 * n + 2;
+        let bytes = p.batch_size() as u64 * per_sample * 4;
+        if bytes > MAX_ROLLOUT_BYTES {
+            return Err(bad(
+                "ppo.num_steps",
+                format!(
+                    "num_envs x num_steps = {} samples need {:.1} GiB of rollout memory; at most {} GiB",
+                    p.batch_size(),
+                    bytes as f64 / (1u64 << 30) as f64,
+                    MAX_ROLLOUT_BYTES >> 30
+                ),
+            ));
         }
         if !p.batch_size().is_multiple_of(p.minibatch_size) {
             return Err(bad(
                 "ppo.minibatch_size",
                 format!("must divide num_envs * num_steps = {}", p.batch_size()),
             ));
-        }
-        if p.num_envs > 4096 {
-            return Err(bad("ppo.num_envs", "at most 4096"));
-        }
-        let unit = [("ppo.gamma", p.gamma), ("ppo.gae_lambda", p.gae_lambda)];
-        for (field, v) in unit {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(bad(field, "must be in [0, 1]"));
-            }
-        }
-        let positive_f = [
-            ("ppo.learning_rate", p.learning_rate),
-            ("ppo.adam_eps", p.adam_eps),
-            ("ppo.clip_coef", p.clip_coef),
-            ("ppo.max_grad_norm", p.max_grad_norm),
-        ];
-        for (field, v) in positive_f {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(bad(field, "must be a positive number"));
-            }
-        }
-        let non_negative = [("ppo.ent_coef", p.ent_coef), ("ppo.vf_coef", p.vf_coef)];
-        for (field, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(bad(field, "must be a number >= 0"));
-            }
-        }
-        if !p.init_log_std.is_finite() {
-            return Err(bad("ppo.init_log_std", "must be finite"));
         }
         if p.hidden.is_empty() || p.hidden.len() > glide_policy_runtime::MAX_HIDDEN_LAYERS {
             return Err(bad("ppo.hidden", "1 to 4 hidden layers"));
@@ -398,11 +441,39 @@ impl TrainConfig {
                 format!("widths from 1 to {}", glide_policy_runtime::MAX_WIDTH),
             ));
         }
-        if self.total_steps == 0 {
-            return Err(bad("total_steps", "must be at least 1"));
+        Ok(())
+    }
+
+    fn validate_ppo_numbers(&self) -> Result<(), ConfigError> {
+        let p = &self.ppo;
+        let unit = [("ppo.gamma", p.gamma), ("ppo.gae_lambda", p.gae_lambda)];
+        for (field, v) in unit {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(bad(field, "must be in [0, 1]"));
+            }
         }
-        if self.checkpoint_every == 0 {
-            return Err(bad("checkpoint_every", "must be at least 1"));
+        let positive = [
+            ("ppo.learning_rate", p.learning_rate),
+            ("ppo.adam_eps", p.adam_eps),
+            ("ppo.clip_coef", p.clip_coef),
+            ("ppo.max_grad_norm", p.max_grad_norm),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(field, "must be a positive number"));
+            }
+        }
+        let non_negative = [("ppo.ent_coef", p.ent_coef), ("ppo.vf_coef", p.vf_coef)];
+        for (field, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(field, "must be a number >= 0"));
+            }
+        }
+        if !(-20.0..=5.0).contains(&p.init_log_std) {
+            return Err(bad(
+                "ppo.init_log_std",
+                "must be in [-20, 5] (a noise std from 2e-9 to 148)",
+            ));
         }
         Ok(())
     }
@@ -451,7 +522,19 @@ mod tests {
         assert_eq!(c.validate().unwrap_err().field, "ppo.minibatch_size");
         let mut c = TrainConfig::default();
         c.scenario.uavs = Some(0);
-        assert_eq!(c.validate().unwrap_err().field, "scenario.num_uavs");
+        // The TOML file's name of the field, not the kernel's.
+        assert_eq!(c.validate().unwrap_err().field, "scenario.uavs");
+        // A batch that once overflowed num_envs * num_steps and panicked later.
+        let mut c = TrainConfig::default();
+        (c.ppo.num_envs, c.ppo.num_steps, c.ppo.minibatch_size) = (4096, 1 << 52, 1);
+        assert_eq!(c.validate().unwrap_err().field, "ppo.num_steps");
+        let mut c = TrainConfig::default();
+        (c.ppo.num_envs, c.ppo.num_steps) = (4096, 1_000_000);
+        let e = c.validate().unwrap_err();
+        assert!(
+            e.field == "ppo.num_steps" && e.problem.contains("GiB"),
+            "{e}"
+        );
         let mut c = TrainConfig::default();
         c.ppo.gamma = 1.5;
         assert_eq!(c.validate().unwrap_err().field, "ppo.gamma");

@@ -171,6 +171,9 @@ struct TrainArgs {
     /// Print the resolved configuration as TOML (every field) and exit.
     #[arg(long)]
     print_config: bool,
+    /// Stop after this many updates (checkpointed; `--resume` continues).
+    #[arg(long)]
+    max_updates: Option<u64>,
     #[command(flatten)]
     overrides: Overrides,
 }
@@ -278,7 +281,7 @@ fn cmd_train(a: TrainArgs) -> Result<(), String> {
         TrainOptions {
             resume: a.resume,
             progress: !a.quiet,
-            max_updates: None,
+            max_updates: a.max_updates,
         },
     )?;
     if let Some(last) = rows.last() {
@@ -451,7 +454,7 @@ fn cmd_eval(a: EvalArgs) -> Result<(), String> {
 fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     let mut cfg = TrainConfig::default();
     a.overrides.apply(&mut cfg);
-    cfg.total_steps = u64::MAX / 2;
+    cfg.total_steps = glide_trainer::config::MAX_TOTAL_STEPS;
     let mut t = Trainer::new(cfg.clone())?;
     let warm = t.update()?;
     println!(

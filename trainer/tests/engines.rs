@@ -161,7 +161,8 @@ fn fused_gradients_match_burns_on_every_architecture() {
             println!(
                 "{architecture} clip_value={clip_value} per_uav={per_uav_ratio}: worst gradient difference {rel:.2e} of the block's scale ({block})"
             );
-            assert!(rel <= 1e-4, "{architecture}: {block} differs by {rel:e}");
+            // docs/training.md states this bound (measured: below 1e-6).
+            assert!(rel <= 5e-6, "{architecture}: {block} differs by {rel:e}");
         }
     }
 }

@@ -1,8 +1,8 @@
-//! Determinism: a trajectory hash over every state bit of every step, pinned
+//! Determinism: a trajectory hash over the dynamic state and the reward of every step, pinned
 //! for fixed seeds and action sequences. A change to any of these constants is a
 //! change of the simulator's semantics and must be deliberate.
 
-use glide::kernel::{Fidelity, Fnv1a, Scenario, World};
+use glide_kernel::{Fidelity, Fnv1a, Scenario, World};
 
 /// A fixed, platform-independent action sequence: integer arithmetic only,
 /// covering the whole [-1, 1] range plus a few out-of-range and NaN values.
