@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The whole glide test suite: formatting, lints, every test in release mode
 # (the reference replay, determinism, properties, communication, the policy
-# runtime, the onboard test in QEMU, unit tests), and the no_std crates built
-# for the Cortex-M4F target. Installs what it needs (the rustup target,
-# Debian's qemu-system-arm).
+# runtime, the onboard test in QEMU, unit tests), the fuzz targets for a short
+# bounded time, and the no_std crates built for the Cortex-M4F target. Installs
+# what it needs (the rustup target, Debian's qemu-system-arm, cargo-fuzz).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -47,6 +47,16 @@ cargo test --workspace --release
 
 step "the pinned trajectory hashes in the debug profile too"
 cargo test -p glide-kernel --test determinism
+
+step "fuzzing the policy parser and the wire decoders, 15 s each (libFuzzer, stable Rust)"
+if ! command -v cargo-fuzz >/dev/null; then
+    echo "installing cargo-fuzz from crates.io (cargo install cargo-fuzz --locked)"
+    cargo install cargo-fuzz --locked
+fi
+for target in policy_parse wire_decode; do
+    # pipefail: a crash (the fuzzer's non-zero exit) fails the suite despite `tail`.
+    (cd fuzz && cargo fuzz run "$target" -s none -- -max_total_time=15 2>&1 | tail -n 2)
+done
 
 step "building glide-kernel and glide-policy-runtime for $TARGET"
 cargo build --release -p glide-kernel -p glide-policy-runtime --target "$TARGET"

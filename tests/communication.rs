@@ -1,6 +1,9 @@
 //! D-GLIDE communication: the broadcast schedule, local views against the
 //! global state, lossy links, and the wire encoding.
 
+mod common;
+use common::refix_crc;
+
 use glide::kernel::comm::{
     Broadcast, DecodeError, Fleet, KnownMine, LossyLink, MineSighting, PerfectLink, Report,
     UavRecord, local_obs_dim,
@@ -220,6 +223,161 @@ fn broadcast_round_trip_and_errors() {
     let mut bad = buf[..n].to_vec();
     bad[0] = b'X';
     assert_eq!(Broadcast::decode(&bad), Err(DecodeError::BadMagic));
+}
+
+/// A report with one sighting: header 4, uav 4, step 5..9, live 9, position
+/// 10..22, velocity 22..34, mask 34..38, sightings 38, then index 39, state
+/// 40, x 41..45, y 45..49, CRC 49..53.
+fn sample_report_bytes() -> Vec<u8> {
+    let mut mines = heapless::Vec::new();
+    mines
+        .push(MineSighting {
+            index: 3,
+            position: [12.5, -40.0],
+            destroyed: false,
+        })
+        .unwrap();
+    let r = Report {
+        uav: 2,
+        step: 9,
+        live: true,
+        position: Vec3::new(1.0, 2.0, 3.0),
+        velocity: Vec3::new(-1.0, 0.0, 1.0),
+        mines,
+        targets_destroyed: EntitySet::from_bits(0b11),
+    };
+    let mut buf = [0u8; MAX_REPORT_LEN];
+    let n = r.encode(&mut buf).unwrap();
+    assert_eq!(n, 53);
+    buf[..n].to_vec()
+}
+
+/// A change to encoded bytes and the error it must give.
+type Case = (Box<dyn Fn(&mut Vec<u8>)>, DecodeError);
+
+/// Every value and count check of the decoders, each reached with a valid
+/// CRC (a corrupted CRC would stop the decoder before them).
+#[test]
+fn bad_values_and_counts_are_named_behind_a_valid_crc() {
+    let nan = f32::NAN.to_le_bytes();
+    let report = sample_report_bytes();
+    let bad = |field| DecodeError::BadValue { field };
+    let report_cases: Vec<Case> = vec![
+        (Box::new(|v| v[4] = 32), bad("uav")),
+        (Box::new(|v| v[9] = 2), bad("live")),
+        (
+            Box::new(move |v| v[14..18].copy_from_slice(&nan)),
+            bad("position"),
+        ),
+        (
+            Box::new(move |v| v[30..34].copy_from_slice(&nan)),
+            bad("velocity"),
+        ),
+        (Box::new(|v| v[39] = 32), bad("sighting.index")),
+        (Box::new(|v| v[40] = 3), bad("sighting.state")),
+        (
+            Box::new(move |v| v[45..49].copy_from_slice(&nan)),
+            bad("sighting.position"),
+        ),
+        (
+            // 33 sightings, their 330 bytes present: the count is refused.
+            Box::new(|v| {
+                v[38] = 33;
+                let record = v[39..49].to_vec();
+                v.truncate(39);
+                for _ in 0..33 {
+                    v.extend_from_slice(&record);
+                }
+                v.extend_from_slice(&[0; 4]);
+            }),
+            DecodeError::CountOverCapacity {
+                field: "sightings",
+                value: 33,
+                capacity: 32,
+            },
+        ),
+    ];
+    for (change, want) in report_cases {
+        let mut v = report.clone();
+        change(&mut v);
+        refix_crc(&mut v);
+        assert_eq!(Report::decode(&v), Err(want));
+    }
+
+    // The sample broadcast: step 4..8, uavs 8, 4 records of 29 bytes from 9
+    // (heard 4, live 1, position 12, velocity 12), targets 125, mask 126..130,
+    // mines 130, 3 records of 9 bytes from 131 (state, x, y), CRC.
+    let mut buf = [0u8; MAX_BROADCAST_LEN];
+    let n = sample_broadcast().encode(&mut buf).unwrap();
+    let broadcast = buf[..n].to_vec();
+    let broadcast_cases: Vec<Case> = vec![
+        (Box::new(|v| v[9 + 4] = 2), bad("uav.live")),
+        (
+            Box::new(move |v| v[9 + 5..9 + 9].copy_from_slice(&nan)),
+            bad("uav.position"),
+        ),
+        (
+            Box::new(move |v| v[9 + 17..9 + 21].copy_from_slice(&nan)),
+            bad("uav.velocity"),
+        ),
+        (Box::new(|v| v[125] = 2), bad("targets_destroyed")), // bit 3 set, only 2 targets
+        (Box::new(|v| v[131] = 3), bad("mine.state")),
+        (Box::new(|v| v[132] = 1), bad("mine.position")), // an unknown mine with a position
+        (
+            Box::new(move |v| v[140 + 1..140 + 5].copy_from_slice(&nan)),
+            bad("mine.position"),
+        ),
+        (
+            Box::new(|v| v[125] = 33),
+            DecodeError::CountOverCapacity {
+                field: "targets",
+                value: 33,
+                capacity: 32,
+            },
+        ),
+        (
+            // 33 UAV records present.
+            Box::new(|v| {
+                let record = v[9..38].to_vec();
+                let rest = v[125..v.len() - 4].to_vec();
+                v[8] = 33;
+                v.truncate(9);
+                for _ in 0..33 {
+                    v.extend_from_slice(&record);
+                }
+                v.extend_from_slice(&rest);
+                v.extend_from_slice(&[0; 4]);
+            }),
+            DecodeError::CountOverCapacity {
+                field: "uavs",
+                value: 33,
+                capacity: 32,
+            },
+        ),
+        (
+            // 33 mine records present.
+            Box::new(|v| {
+                let record = v[131..140].to_vec();
+                v[130] = 33;
+                v.truncate(131);
+                for _ in 0..33 {
+                    v.extend_from_slice(&record);
+                }
+                v.extend_from_slice(&[0; 4]);
+            }),
+            DecodeError::CountOverCapacity {
+                field: "mines",
+                value: 33,
+                capacity: 32,
+            },
+        ),
+    ];
+    for (k, (change, want)) in broadcast_cases.into_iter().enumerate() {
+        let mut v = broadcast.clone();
+        change(&mut v);
+        refix_crc(&mut v);
+        assert_eq!(Broadcast::decode(&v), Err(want), "case {k}");
+    }
 }
 
 fn vec3() -> impl Strategy<Value = Vec3> {

@@ -2,7 +2,7 @@
 //! bytes, and inference that matches a plain reference implementation bit for bit.
 
 mod common;
-use common::{Weights, encode, random_weights, splitmix};
+use common::{Weights, crc32, encode, random_weights, refix_crc, splitmix};
 
 use glide::runtime::format::{Header, parse_header};
 use glide::runtime::{
@@ -166,14 +166,14 @@ fn normalization_and_shared_agent_ids() {
     let b = build(
         Architecture::Shared,
         Activation::Relu,
-        20,
+        24,
         3,
         &[32],
         &[255],
         true,
     );
     let policy = Policy::parse(&b.bytes).unwrap();
-    let x = obs(20, 9);
+    let x = obs(24, 9);
     for uav in 0..3 {
         let actor = policy.actor_for_uav(uav).unwrap();
         let mut input: Vec<f32> = x
@@ -205,12 +205,12 @@ fn architectures_name_themselves_and_state_their_shapes() {
             Architecture::PerUav => (0..3).collect(),
             _ => vec![255],
         };
-        let b = build(a, Activation::Relu, 20, 3, &[8], &uavs, false);
+        let b = build(a, Activation::Relu, 24, 3, &[8], &uavs, false);
         let policy = Policy::parse(&b.bytes).unwrap();
         assert_eq!(policy.num_actors(), a.actor_count(3), "{a}");
         let actor = policy.actor_for_uav(0).unwrap();
         assert_eq!(actor.action_dim(), a.action_dim(3), "{a}");
-        assert_eq!(policy.header().input_dim(), a.input_dim(20, 3), "{a}");
+        assert_eq!(policy.header().input_dim(), a.input_dim(24, 3), "{a}");
     }
     assert_eq!(Architecture::from_name("dglide-separate"), None);
 }
@@ -220,7 +220,7 @@ fn per_uav_files_carry_only_their_actors() {
     let b = build(
         Architecture::PerUav,
         Activation::Relu,
-        30,
+        31,
         4,
         &[16, 16],
         &[2, 0],
@@ -228,7 +228,7 @@ fn per_uav_files_carry_only_their_actors() {
     );
     let policy = Policy::parse(&b.bytes).unwrap();
     assert_eq!(policy.num_actors(), 2);
-    let x = obs(30, 1);
+    let x = obs(31, 1);
     for (file_index, uav) in [(0, 2usize), (1, 0)] {
         let mut got = [0.0f32; 3];
         policy
@@ -252,7 +252,7 @@ fn batches_equal_single_passes_bit_for_bit() {
     let b = build(
         Architecture::Joint,
         Activation::Tanh,
-        40,
+        41,
         2,
         &[64, 48],
         &[255],
@@ -261,10 +261,10 @@ fn batches_equal_single_passes_bit_for_bit() {
     let policy = Policy::parse(&b.bytes).unwrap();
     let actor = policy.actor(0).unwrap();
     for batch in [0usize, 1, 3, 4, 6, 9, 64] {
-        let xs = obs(40 * batch, batch as u64);
+        let xs = obs(41 * batch, batch as u64);
         let mut out = vec![0.0f32; 6 * batch];
         actor.act_batch(ObsLayout::Global, &xs, &mut out).unwrap();
-        for (x, o) in xs.chunks_exact(40).zip(out.chunks_exact(6)) {
+        for (x, o) in xs.chunks_exact(41).zip(out.chunks_exact(6)) {
             let mut single = [0.0f32; 6];
             actor.act(ObsLayout::Global, x, &mut single).unwrap();
             assert_eq!(
@@ -325,30 +325,16 @@ fn inference_refuses_the_wrong_observation() {
     );
 }
 
-fn refix_crc(bytes: &mut [u8]) {
-    let n = bytes.len();
-    let crc = crc32(&bytes[..n - 4]);
-    bytes[n - 4..].copy_from_slice(&crc.to_le_bytes());
-}
+/// A validation row: its name, the error, the change to a good file, and
+/// whether the CRC is recomputed after it.
+type Row<'a> = (&'a str, FormatError, Box<dyn Fn(&mut Vec<u8>)>, bool);
 
-/// zlib's CRC-32, bit by bit: independent of the runtime's table.
-fn crc32(data: &[u8]) -> u32 {
-    let mut crc = !0u32;
-    for &b in data {
-        crc ^= b as u32;
-        for _ in 0..8 {
-            crc = if crc & 1 != 0 {
-                (crc >> 1) ^ 0xedb8_8320
-            } else {
-                crc >> 1
-            };
-        }
-    }
-    !crc
-}
-
+/// Every row of docs/policy-format.md's validation table, in its order, and
+/// files with several defects: the earliest row wins.
 #[test]
 fn one_error_per_defect() {
+    // Joint, 1 UAV, D = 10, H = 1 (width 8), normalized: header 25 bytes,
+    // padding 25..28, normalization 28..28 + 4 * 21, then the weights.
     let b = build(
         Architecture::Joint,
         Activation::Relu,
@@ -356,75 +342,311 @@ fn one_error_per_defect() {
         1,
         &[8],
         &[255],
-        false,
+        true,
     );
     let good = b.bytes.clone();
     let header: Header = parse_header(&good).unwrap();
-    let with = |f: &dyn Fn(&mut Vec<u8>)| {
+    assert_eq!(header.body_offset, 28);
+    let (norm, weights) = (28, 28 + 4 * 21);
+    // `fix` recomputes the CRC after the change, so that only the intended
+    // defects are in the file.
+    let with = |f: &dyn Fn(&mut Vec<u8>), fix: bool| {
         let mut v = good.clone();
         f(&mut v);
+        if fix && v.len() >= 4 {
+            refix_crc(&mut v);
+        }
         Policy::parse(&v).map(|_| ()).unwrap_err()
     };
-    assert_eq!(with(&|v| v[0] = b'X'), FormatError::BadMagic);
-    assert_eq!(
-        with(&|v| v[4] = 2),
-        FormatError::UnsupportedVersion { found: 2 }
-    );
-    assert_eq!(
-        with(&|v| v[6] = 9),
-        FormatError::BadArchitecture { found: 9 }
-    );
-    assert_eq!(with(&|v| v[7] = 0), FormatError::BadActivation { found: 0 });
-    assert_eq!(with(&|v| v[8] = 7), FormatError::BadObsLayout { found: 7 });
-    assert_eq!(
-        with(&|v| v.truncate(10)),
-        FormatError::Truncated {
-            needed: 16,
-            got: 10
+    let f32_at =
+        |v: &mut Vec<u8>, at: usize, x: f32| v[at..at + 4].copy_from_slice(&x.to_le_bytes());
+    let bad = |field| FormatError::BadField { field };
+    let n = good.len();
+    let rows: Vec<Row> = vec![
+        (
+            "3 bytes",
+            FormatError::Truncated { needed: 4, got: 3 },
+            Box::new(|v| v.truncate(3)),
+            false,
+        ),
+        (
+            "magic",
+            FormatError::BadMagic,
+            Box::new(|v| v[0] = b'X'),
+            true,
+        ),
+        (
+            "10 bytes",
+            FormatError::Truncated {
+                needed: 16,
+                got: 10,
+            },
+            Box::new(|v| v.truncate(10)),
+            false,
+        ),
+        (
+            "version",
+            FormatError::UnsupportedVersion { found: 2 },
+            Box::new(|v| v[4] = 2),
+            true,
+        ),
+        (
+            "architecture",
+            FormatError::BadArchitecture { found: 9 },
+            Box::new(|v| v[6] = 9),
+            true,
+        ),
+        (
+            "activation",
+            FormatError::BadActivation { found: 0 },
+            Box::new(|v| v[7] = 0),
+            true,
+        ),
+        (
+            "layout",
+            FormatError::BadObsLayout { found: 7 },
+            Box::new(|v| v[8] = 7),
+            true,
+        ),
+        (
+            "obs_dim 0",
+            bad("obs_dim"),
+            Box::new(|v| v[10..12].copy_from_slice(&[0, 0])),
+            true,
+        ),
+        ("0 UAVs", bad("num_uavs"), Box::new(|v| v[12] = 0), true),
+        ("255 UAVs", bad("num_uavs"), Box::new(|v| v[12] = 255), true),
+        ("0 actors", bad("num_actors"), Box::new(|v| v[13] = 0), true),
+        (
+            "33 actors",
+            FormatError::TooMany {
+                field: "actors",
+                count: 33,
+                max: 32,
+            },
+            Box::new(|v| v[13] = 33),
+            true,
+        ),
+        (
+            "0 hidden",
+            bad("hidden_layers"),
+            Box::new(|v| v[14] = 0),
+            true,
+        ),
+        (
+            "5 hidden",
+            FormatError::TooMany {
+                field: "hidden layers",
+                count: 5,
+                max: 4,
+            },
+            Box::new(|v| v[14] = 5),
+            true,
+        ),
+        ("flags", bad("flags"), Box::new(|v| v[15] |= 2), true),
+        (
+            "20 bytes",
+            FormatError::Truncated {
+                needed: 25,
+                got: 20,
+            },
+            Box::new(|v| v.truncate(20)),
+            false,
+        ),
+        (
+            "26 bytes",
+            FormatError::Truncated {
+                needed: 28,
+                got: 26,
+            },
+            Box::new(|v| v.truncate(26)),
+            false,
+        ),
+        (
+            "width 0",
+            bad("hidden width"),
+            Box::new(|v| v[16..18].copy_from_slice(&[0, 0])),
+            true,
+        ),
+        (
+            "scale",
+            bad("action_scale"),
+            Box::new(move |v| f32_at(v, 20, -1.0)),
+            true,
+        ),
+        (
+            "scale NaN",
+            bad("action_scale"),
+            Box::new(move |v| f32_at(v, 20, f32::NAN)),
+            true,
+        ),
+        ("padding", bad("padding"), Box::new(|v| v[26] = 1), true),
+        (
+            "action_dim",
+            bad("action_dim"),
+            Box::new(|v| v[18] = 4),
+            true,
+        ),
+        (
+            "obs_dim formula",
+            bad("obs_dim"),
+            Box::new(|v| v[10] = 11),
+            true,
+        ),
+        (
+            "joint actor index",
+            bad("actors"),
+            Box::new(|v| v[24] = 0),
+            true,
+        ),
+        (
+            "too wide",
+            FormatError::LayerTooWide {
+                layer: 1,
+                width: 600,
+                max: 512,
+            },
+            Box::new(|v| v[16..18].copy_from_slice(&600u16.to_le_bytes())),
+            true,
+        ),
+        (
+            "short body",
+            FormatError::Truncated {
+                needed: n,
+                got: n - 8,
+            },
+            Box::new(move |v| v.truncate(n - 8)),
+            false,
+        ),
+        (
+            "long body",
+            FormatError::SizeMismatch {
+                declared: n,
+                got: n + 1,
+            },
+            Box::new(|v| v.push(0)),
+            false,
+        ),
+        (
+            "checksum",
+            FormatError::Checksum {
+                stored: 0,
+                computed: 0,
+            },
+            Box::new(move |v| v[weights] ^= 1),
+            false,
+        ),
+        (
+            "infinite weight",
+            FormatError::NonFiniteWeight {
+                offset: weights + 8,
+            },
+            Box::new(move |v| f32_at(v, weights + 8, f32::INFINITY)),
+            true,
+        ),
+        (
+            "NaN mean",
+            FormatError::NonFiniteWeight { offset: norm },
+            Box::new(move |v| f32_at(v, norm, f32::NAN)),
+            true,
+        ),
+        (
+            "inverse std 0",
+            bad("normalization inverse std"),
+            Box::new(move |v| f32_at(v, norm + 40, 0.0)),
+            true,
+        ),
+        (
+            "inverse std < 0",
+            bad("normalization inverse std"),
+            Box::new(move |v| f32_at(v, norm + 76, -2.0)),
+            true,
+        ),
+        (
+            "clip < 0",
+            bad("normalization clip"),
+            Box::new(move |v| f32_at(v, norm + 80, -1.0)),
+            true,
+        ),
+    ];
+    for (what, want, change, fix) in &rows {
+        let got = with(change.as_ref(), *fix);
+        match want {
+            // The CRCs of a corrupted file are whatever they are.
+            FormatError::Checksum { .. } => {
+                assert!(
+                    matches!(got, FormatError::Checksum { .. }),
+                    "{what}: {got:?}"
+                )
+            }
+            _ => assert_eq!(&got, want, "{what}"),
         }
+    }
+    // Several defects: the earliest row of the table wins.
+    let both = |a: usize, b: usize| {
+        let (fa, fb) = (&rows[a].2, &rows[b].2);
+        let fix = rows[a].3 && rows[b].3;
+        (
+            with(
+                &|v| {
+                    fb(v);
+                    fa(v)
+                },
+                fix,
+            ),
+            rows[a].1,
+        )
+    };
+    for (a, b) in [
+        (1, 3),   // magic before version
+        (3, 4),   // version before architecture
+        (11, 12), // actors before hidden layers
+        (13, 14), // hidden layers before flags
+        (15, 17), // truncation of the variable header before its values
+        (20, 21), // padding before the action dimension
+        (21, 24), // action dimension before the widths
+        (22, 23), // observation formula before the actor indices
+        (28, 30), // non-finite values before the normalization rules
+        (30, 32), // inverse std before the clip
+    ] {
+        let (got, want) = both(a, b);
+        assert_eq!(got, want, "{} with {}", rows[a].0, rows[b].0);
+    }
+    assert!(
+        matches!(
+            with(
+                &|v| {
+                    f32_at(v, weights + 8, f32::INFINITY);
+                },
+                false
+            ),
+            FormatError::Checksum { .. }
+        ),
+        "the CRC before the values"
     );
-    assert_eq!(
-        with(&|v| v.truncate(good.len() - 8)),
-        FormatError::Truncated {
-            needed: good.len(),
-            got: good.len() - 8
-        }
+    // Per-UAV actor indices: out of range, repeated, more actors than UAVs.
+    let per_uav = build(
+        Architecture::PerUav,
+        Activation::Relu,
+        24,
+        3,
+        &[8],
+        &[1, 2],
+        false,
     );
-    assert_eq!(
-        with(&|v| v.push(0)),
-        FormatError::SizeMismatch {
-            declared: good.len(),
-            got: good.len() + 1
-        }
-    );
-    // Hidden width 600 (> MAX_WIDTH) declared: the input of layer 1 is too wide.
-    assert!(matches!(
-        with(&|v| v[16..18].copy_from_slice(&600u16.to_le_bytes())),
-        FormatError::LayerTooWide {
-            layer: 1,
-            width: 600,
-            ..
-        }
-    ));
-    assert!(matches!(
-        with(&|v| v[14] = 5),
-        FormatError::TooMany {
-            field: "hidden layers",
-            ..
-        }
-    ));
-    let at = header.body_offset + 8;
-    assert_eq!(
-        with(&|v| {
-            v[at..at + 4].copy_from_slice(&f32::INFINITY.to_le_bytes());
-            refix_crc(v);
-        }),
-        FormatError::NonFiniteWeight { offset: at }
-    );
-    assert!(matches!(
-        with(&|v| v[at] ^= 1),
-        FormatError::Checksum { .. }
-    ));
+    let at = 16 + 2 + 2 + 4; // the two index bytes
+    for (change, field) in [([3u8, 2u8], "actor uav index"), ([1, 1], "actor uav index")] {
+        let mut v = per_uav.bytes.clone();
+        v[at..at + 2].copy_from_slice(&change);
+        refix_crc(&mut v);
+        assert_eq!(Policy::parse(&v).map(|_| ()).unwrap_err(), bad(field));
+    }
+    let mut v = per_uav.bytes.clone();
+    // One UAV and two actors; obs_dim 22 = 15 + 7 fits one UAV.
+    v[12] = 1;
+    v[10] = 22;
+    refix_crc(&mut v);
+    assert_eq!(Policy::parse(&v).map(|_| ()).unwrap_err(), bad("actors"));
     // The encoder refuses inconsistent specs.
     let w = vec![0.0f32; 10 * 8];
     let layers = [
@@ -468,7 +690,7 @@ fn extreme_observations_are_an_error_not_a_nan_action() {
     let b = build(
         Architecture::Joint,
         Activation::Relu,
-        12,
+        17,
         2,
         &[16, 16],
         &[255],
@@ -477,7 +699,7 @@ fn extreme_observations_are_an_error_not_a_nan_action() {
     let policy = Policy::parse(&b.bytes).unwrap();
     let actor = policy.actor(0).unwrap();
     for v in [3e38f32, f32::MAX] {
-        let x = vec![v; 12];
+        let x = vec![v; 17];
         let mut out = vec![0.5f32; 6];
         let err = actor.act(ObsLayout::Global, &x, &mut out).unwrap_err();
         assert!(
@@ -486,7 +708,7 @@ fn extreme_observations_are_an_error_not_a_nan_action() {
         );
         assert_eq!(out, vec![0.0; 6], "no half-valid action survives");
         let mut batch = vec![0.5f32; 12];
-        let xs = [obs(12, 1), x].concat();
+        let xs = [obs(17, 1), x].concat();
         let err = actor
             .act_batch(ObsLayout::Global, &xs, &mut batch)
             .unwrap_err();
@@ -509,7 +731,7 @@ proptest! {
     /// [-1, 1], or the call is an error (and writes no action).
     #[test]
     fn every_action_is_finite_and_in_range_or_an_error(
-        x in prop::collection::vec(finite_f32(), 4 * 10),
+        x in prop::collection::vec(finite_f32(), 4 * 17),
         gain_exp in -20i32..=38,
         architecture in prop::sample::select(Architecture::ALL.to_vec()),
         normalized in any::<bool>(),
@@ -520,7 +742,7 @@ proptest! {
             Architecture::PerUav => vec![0, 1],
             _ => vec![255],
         };
-        let b = build_with_gain(architecture, Activation::Relu, 10, 2, &[8, 8], &uavs, normalized, gain);
+        let b = build_with_gain(architecture, Activation::Relu, 17, 2, &[8, 8], &uavs, normalized, gain);
         let Ok(policy) = Policy::parse(&b.bytes) else {
             // Weights that do not fit the file (non-finite) are refused at parse.
             return Ok(());
@@ -528,7 +750,7 @@ proptest! {
         let actor = policy.actor_for_uav(0).unwrap();
         let da = actor.action_dim();
         let mut out = vec![0.0f32; da];
-        match actor.act(ObsLayout::Global, &x[..10], &mut out) {
+        match actor.act(ObsLayout::Global, &x[..17], &mut out) {
             Ok(()) => prop_assert!(out.iter().all(|v| v.is_finite() && (-1.0..=1.0).contains(v)), "{out:?}"),
             Err(e) => {
                 prop_assert!(matches!(e, InferenceError::NonFiniteOutput { .. }), "{e:?}");
@@ -560,7 +782,7 @@ proptest! {
         fix_crc in any::<bool>(),
         cut in prop::option::of(any::<prop::sample::Index>()),
     ) {
-        let b = build(Architecture::PerUav, Activation::Relu, 12, 3, &[8, 6], &[1, 2], true);
+        let b = build(Architecture::PerUav, Activation::Relu, 24, 3, &[8, 6], &[1, 2], true);
         let mut v = b.bytes.clone();
         for (at, x) in flips {
             let i = at.index(v.len());

@@ -378,7 +378,8 @@ pub fn parse_header(b: &[u8]) -> Result<Header, FormatError> {
     if obs_dim == 0 {
         return Err(FormatError::BadField { field: "obs_dim" });
     }
-    if num_uavs == 0 {
+    // 255 is the "no UAV" actor index.
+    if num_uavs == 0 || num_uavs == NO_UAV as usize {
         return Err(FormatError::BadField { field: "num_uavs" });
     }
     if num_actors == 0 {
@@ -440,6 +441,10 @@ pub fn parse_header(b: &[u8]) -> Result<Header, FormatError> {
     actor_uav[..num_actors].copy_from_slice(&b[at..at + num_actors]);
     at += num_actors;
     let body_offset = at.next_multiple_of(4);
+    need(body_offset)?;
+    if b[at..body_offset].iter().any(|&p| p != 0) {
+        return Err(FormatError::BadField { field: "padding" });
+    }
     let header = Header {
         architecture,
         activation,
@@ -464,6 +469,15 @@ fn check_consistency(h: &Header) -> Result<(), FormatError> {
         return Err(FormatError::BadField {
             field: "action_dim",
         });
+    }
+    // Global: 3T + 3M + 7N; local view: one more. At least one target (T >= 1, M >= 0).
+    let extra = match h.obs_layout {
+        ObsLayout::Global => 0,
+        ObsLayout::LocalView => 1,
+    };
+    let entities = h.obs_dim.checked_sub(7 * h.num_uavs + extra);
+    if !entities.is_some_and(|d| d >= 3 && d.is_multiple_of(3)) {
+        return Err(FormatError::BadField { field: "obs_dim" });
     }
     match h.architecture {
         Architecture::Joint | Architecture::Shared => {
@@ -528,10 +542,26 @@ pub(crate) fn parse(b: &[u8]) -> Result<Header, FormatError> {
     if stored != computed {
         return Err(FormatError::Checksum { stored, computed });
     }
-    for (i, v) in body[header.body_offset..].chunks_exact(4).enumerate() {
-        if !f32::from_le_bytes([v[0], v[1], v[2], v[3]]).is_finite() {
-            return Err(FormatError::NonFiniteWeight {
-                offset: header.body_offset + 4 * i,
+    let value = |i: usize| {
+        let at = header.body_offset + 4 * i;
+        f32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
+    };
+    let values = (declared - 4 - header.body_offset) / 4;
+    if let Some(i) = (0..values).find(|&i| !value(i).is_finite()) {
+        return Err(FormatError::NonFiniteWeight {
+            offset: header.body_offset + 4 * i,
+        });
+    }
+    if header.normalized {
+        let d = header.obs_dim;
+        if (d..2 * d).any(|i| value(i) <= 0.0) {
+            return Err(FormatError::BadField {
+                field: "normalization inverse std",
+            });
+        }
+        if value(2 * d) < 0.0 {
+            return Err(FormatError::BadField {
+                field: "normalization clip",
             });
         }
     }

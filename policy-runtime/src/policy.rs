@@ -92,22 +92,7 @@ impl<'a> Policy<'a> {
     /// Validates `bytes`: header, exact length, CRC-32, every value finite.
     pub fn parse(bytes: &'a [u8]) -> Result<Self, FormatError> {
         let header = format::parse(bytes)?;
-        let policy = Self { bytes, header };
-        if policy.header.normalized {
-            let clip = policy.normalization_value(2 * policy.header.obs_dim);
-            if clip < 0.0 {
-                return Err(FormatError::BadField {
-                    field: "normalization clip",
-                });
-            }
-        }
-        Ok(policy)
-    }
-
-    fn normalization_value(&self, i: usize) -> f32 {
-        let at = self.header.body_offset + 4 * i;
-        let b = &self.bytes[at..at + 4];
-        f32::from_le_bytes([b[0], b[1], b[2], b[3]])
+        Ok(Self { bytes, header })
     }
 
     /// The parsed header.

@@ -1,4 +1,5 @@
 //! Shared by the integration tests.
+#![allow(dead_code)] // each test binary uses its own subset
 
 /// The next value of a splitmix64 stream, as a uniform f32 in [-1, 1).
 pub fn splitmix(state: &mut u64) -> f32 {
@@ -52,4 +53,27 @@ pub fn encode(base: PolicySpec<'_>, actors: &[Weights], uavs: &[u8]) -> Vec<u8> 
     let n = spec.encode(&mut bytes).unwrap();
     assert_eq!(n, bytes.len());
     bytes
+}
+
+/// Rewrites the trailing CRC-32 of a policy file or a wire message after a change.
+pub fn refix_crc(bytes: &mut [u8]) {
+    let n = bytes.len();
+    let crc = crc32(&bytes[..n - 4]);
+    bytes[n - 4..].copy_from_slice(&crc.to_le_bytes());
+}
+
+/// zlib's CRC-32, bit by bit: independent of the runtime's table.
+pub fn crc32(data: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &b in data {
+        crc ^= b as u32;
+        for _ in 0..8 {
+            crc = if crc & 1 != 0 {
+                (crc >> 1) ^ 0xedb8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
 }

@@ -239,18 +239,38 @@ pub(crate) fn write_atomic_pausing(
     bytes: &[u8],
     pause: Option<Point>,
 ) -> std::io::Result<()> {
-    let tmp = temporary_path(path);
-    let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
+    replace_atomically(path, TEMPORARY_SUFFIX, |tmp| {
+        let mut f = fs::File::create(tmp)?;
         let (first, second) = bytes.split_at(bytes.len() / 2);
         f.write_all(first)?;
         if let Some(point) = pause {
             f.flush()?;
             pause::reached(point);
         }
-        f.write_all(second)?;
-        f.sync_all()?;
-        drop(f);
+        f.write_all(second)
+    })
+}
+
+/// Replaces `path` with what `write` puts into a temporary file beside it
+/// (named `.<name>.<pid>-<k><suffix>`, unique among this process's writers and
+/// any other's): `write`, fsync, rename, fsync of the directory. A crash
+/// leaves the old file or the new one; any failure is returned and the
+/// temporary file removed.
+pub fn replace_atomically(
+    path: &Path,
+    suffix: &str,
+    write: impl FnOnce(&Path) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let k = NEXT.fetch_add(1, Ordering::Relaxed);
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.{}-{k}{suffix}", std::process::id()));
+    let result = (|| {
+        write(&tmp)?;
+        fs::File::open(&tmp)?.sync_all()?;
         fs::rename(&tmp, path)?;
         sync_directory(path)
     })();
@@ -258,21 +278,6 @@ pub(crate) fn write_atomic_pausing(
         let _ = fs::remove_file(&tmp);
     }
     result
-}
-
-/// `.<name>.<pid>-<k>.tmp` beside `path`: unique among the writers of this
-/// process and of any other.
-fn temporary_path(path: &Path) -> std::path::PathBuf {
-    static NEXT: AtomicU64 = AtomicU64::new(0);
-    let k = NEXT.fetch_add(1, Ordering::Relaxed);
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy())
-        .unwrap_or_default();
-    path.with_file_name(format!(
-        ".{name}.{}-{k}{TEMPORARY_SUFFIX}",
-        std::process::id()
-    ))
 }
 
 /// How the temporary files of [`write_atomic`] end; a crash can leave them
@@ -312,6 +317,38 @@ fn sync_directory(path: &Path) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Concurrent writers of one file never mix (each has its own temporary
+    /// file): the result is one writer's bytes, and nothing is left behind.
+    #[test]
+    fn concurrent_atomic_writes_never_mix() {
+        let dir = std::env::temp_dir().join(format!("glide-atomic-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("file.bin");
+        let contents: Vec<Vec<u8>> = (0..6u8).map(|k| vec![k; 200_000 + k as usize]).collect();
+        std::thread::scope(|s| {
+            for c in &contents {
+                let path = &path;
+                s.spawn(move || {
+                    for _ in 0..20 {
+                        write_atomic(path, c).unwrap();
+                    }
+                });
+            }
+        });
+        let got = fs::read(&path).unwrap();
+        assert!(contents.contains(&got), "a mix of writers");
+        let names: Vec<_> = fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["file.bin"]);
+        // A failure is returned, not a panic, and leaves no temporary file.
+        let missing = dir.join("no-such-dir").join("x.bin");
+        assert!(write_atomic(&missing, b"x").is_err());
+        let _ = fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn round_trip_and_corruption() {

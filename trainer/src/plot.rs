@@ -154,8 +154,24 @@ pub fn draw(runs: &[Curves], out: &Path) -> Result<(), String> {
 }
 
 /// [`draw`]; with `by_seed`, runs that differ only in a `-s<seed>` suffix
-/// are drawn as one mean curve in a band spanning their seeds.
+/// are drawn as one mean curve in a band spanning their seeds. The PNG
+/// replaces `out` atomically: a crash leaves the old image or the new one.
 pub fn draw_with(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), String> {
+    let mut failure = None;
+    let written = crate::checkpoint::replace_atomically(out, ".tmp.png", |tmp| {
+        draw_png(runs, tmp, by_seed).map_err(|e| {
+            failure = Some(e.clone());
+            std::io::Error::other(e)
+        })
+    });
+    match (written, failure) {
+        (Ok(()), _) => Ok(()),
+        (Err(_), Some(e)) => Err(e),
+        (Err(e), None) => Err(format!("cannot write {}: {e}", out.display())),
+    }
+}
+
+fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), String> {
     let _ =
         plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
     let err = |e: &dyn std::fmt::Display| format!("plot: {e}");
