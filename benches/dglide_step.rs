@@ -6,8 +6,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use glide::kernel::comm::Fleet;
-use glide::kernel::{Layout, Scenario, World};
+use glide::kernel::{Layout, Mission, Scenario, World};
 
 mod common;
 use common::action_table;
@@ -40,25 +39,22 @@ fn bench(c: &mut Criterion) {
             })
         });
 
-        let mut world = World::new(scenario, &layout).unwrap();
-        let mut fleet = Fleet::perfect(&world);
-        let dim = fleet.view(0).obs_dim();
+        let mut mission = Mission::new(scenario, &layout).unwrap();
+        let dim = mission.view(0).obs_dim();
         let mut local = vec![0.0f32; dim * n];
         let mut t = 0;
         group.bench_function(format!("dglide_local_obs/{name}"), |b| {
             b.iter(|| {
-                if world.is_done() {
-                    world.reset(&layout).unwrap();
-                    fleet.reset(&world);
+                if mission.is_done() {
+                    mission.reset(&layout).unwrap();
                 }
                 let a = &actions[3 * n * t..3 * n * (t + 1)];
                 t = (t + 1) % STEPS;
-                let out = world.step(black_box(a)).unwrap();
-                fleet.after_step(&world, &out.events);
+                let step = mission.step(black_box(a)).unwrap();
                 for (i, o) in local.chunks_exact_mut(dim).enumerate() {
-                    fleet.write_local_observation(i, o).unwrap();
+                    mission.write_local_observation(i, o).unwrap();
                 }
-                black_box((&local, out.reward));
+                black_box((&local, step.outcome.reward));
             })
         });
     }

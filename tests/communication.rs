@@ -5,11 +5,12 @@ mod common;
 use common::refix_crc;
 
 use glide::kernel::comm::{
-    Broadcast, DecodeError, Fleet, KnownMine, LossyLink, MineSighting, PerfectLink, Report,
-    UavRecord, local_obs_dim,
-    wire::{MAX_BROADCAST_LEN, MAX_REPORT_LEN},
+    Broadcast, DecodeError, KnownMine, LossyLink, MAX_BROADCAST_LEN, MAX_REPORT_LEN, MineSighting,
+    PerfectLink, Report, UavRecord, local_obs_dim,
 };
-use glide::kernel::{EntitySet, Layout, MineStatus, Scenario, Vec3, World, global_obs_dim};
+use glide::kernel::{
+    EntitySet, Layout, MineStatus, Mission, Scenario, Vec3, World, global_obs_dim,
+};
 use proptest::prelude::*;
 
 /// Deterministic pseudo-random actions in [-1, 1).
@@ -31,33 +32,38 @@ fn a_mine_found_by_uav_0_at_step_t_reaches_uav_1_at_t_plus_1() {
     s.broadcast_period_steps = 100;
     let layout = Layout::from_points(&[[-45.0, 45.0]], &[[0.0, 0.0]]).unwrap();
     let mut world = World::new(s, &layout).unwrap();
-    let mut fleet = Fleet::perfect(&world);
     // UAV 0 20 m from the mine, the others far away.
     world
         .place_uav(0, Vec3::new(20.0, 0.0, -20.0), Vec3::ZERO)
         .unwrap();
+    let mut mission = Mission::with_links(world, PerfectLink, PerfectLink);
     let hold = [0.0f32; 12];
-    let out = world.step(&hold).unwrap();
-    assert_eq!(out.events.mines_found.bits(), 1);
-    let c = fleet.after_step(&world, &out.events);
-    assert!(!c.broadcast);
-    let t = world.steps();
-    assert!(matches!(fleet.view(0).mines()[0], KnownMine::Found(_)));
-    assert_eq!(fleet.view(1).mines()[0], KnownMine::Unknown);
-    assert_eq!(fleet.base().mines()[0], KnownMine::Found([0.0, 0.0]));
+    let step = mission.step(&hold).unwrap();
+    assert_eq!(step.outcome.events.mines_found.bits(), 1);
+    assert_eq!(
+        mission.world().sensed_by(0).mines.bits(),
+        1,
+        "UAV 0 found it"
+    );
+    assert!(!step.comms.broadcast);
+    let t = mission.world().steps();
+    assert!(matches!(mission.view(0).mines()[0], KnownMine::Found(_)));
+    assert_eq!(mission.view(1).mines()[0], KnownMine::Unknown);
+    assert_eq!(
+        mission.network().base().mines()[0],
+        KnownMine::Found([0.0, 0.0])
+    );
 
-    let out = world.step(&hold).unwrap();
-    let c = fleet.after_step(&world, &out.events);
-    assert_eq!(world.steps(), t + 1);
-    assert!(c.broadcast, "the step after mine news broadcasts");
+    let step = mission.step(&hold).unwrap();
+    assert_eq!(mission.world().steps(), t + 1);
+    assert!(step.comms.broadcast, "the step after mine news broadcasts");
     for i in 1..4 {
-        assert_eq!(fleet.view(i).mines()[0], KnownMine::Found([0.0, 0.0]));
-        assert_eq!(fleet.view(i).broadcast_age(), 0);
+        assert_eq!(mission.view(i).mines()[0], KnownMine::Found([0.0, 0.0]));
+        assert_eq!(mission.view(i).broadcast_age(), 0);
     }
     // No news, no broadcast.
-    let out = world.step(&hold).unwrap();
-    assert!(!fleet.after_step(&world, &out.events).broadcast);
-    assert_eq!(fleet.view(1).broadcast_age(), 1);
+    assert!(!mission.step(&hold).unwrap().comms.broadcast);
+    assert_eq!(mission.view(1).broadcast_age(), 1);
 }
 
 #[test]
@@ -65,18 +71,20 @@ fn teammates_are_exactly_as_of_the_last_periodic_broadcast() {
     const K: u32 = 5;
     let mut s = Scenario::paper().with_counts(4, 0, 4);
     s.broadcast_period_steps = K;
-    let mut world = World::seeded(s, 3).unwrap();
-    let mut fleet = Fleet::perfect(&world);
-    let mut history = vec![world.uavs().to_vec()];
+    let mut mission = Mission::seeded(s, 3).unwrap();
+    let mut history = vec![mission.world().uavs().to_vec()];
     for _ in 0..40 {
-        let out = world.step(&actions(world.steps(), 11, 4)).unwrap();
-        let comms = fleet.after_step(&world, &out.events);
+        let comms = mission
+            .step(&actions(mission.world().steps(), 11, 4))
+            .unwrap()
+            .comms;
+        let world = mission.world();
         let t = world.steps();
         history.push(world.uavs().to_vec());
         assert_eq!(comms.broadcast, t.is_multiple_of(K), "step {t}");
         let b = t - t % K;
         for i in 0..4 {
-            let view = fleet.view(i);
+            let view = mission.view(i);
             assert_eq!(view.broadcast_age(), t - b);
             assert_eq!(*view.own(), world.uavs()[i], "own state is exact");
             for j in (0..4).filter(|&j| j != i) {
@@ -103,35 +111,48 @@ fn with_k_1_and_perfect_links_local_views_equal_the_global_state() {
     for seed in 0..12 {
         let mut s = Scenario::paper();
         s.broadcast_period_steps = 1;
-        let mut world = World::seeded(s, seed).unwrap();
-        let mut fleet = Fleet::perfect(&world);
+        let mut mission = Mission::seeded(s, seed).unwrap();
         let (n, m, t) = (4, 4, 4);
         let mut global = vec![0.0f32; global_obs_dim(n, m, t)];
         let mut local = vec![0.0f32; local_obs_dim(n, m, t)];
-        while !world.is_done() {
-            let out = world.step(&actions(world.steps(), seed, n)).unwrap();
-            fleet.after_step(&world, &out.events);
-            world.write_global_observation(&mut global).unwrap();
+        // Bit for bit, as docs/communication.md says: f32 bits compared.
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        while !mission.is_done() {
+            let out = mission
+                .step(&actions(mission.world().steps(), seed, n))
+                .unwrap()
+                .outcome;
+            mission.write_global_observation(&mut global).unwrap();
             let (g_targets, rest) = global.split_at(3 * t);
             let (g_mines, g_uavs) = rest.split_at(3 * m);
             for i in 0..n {
-                fleet.write_local_observation(i, &mut local).unwrap();
-                assert_eq!(&local[..7], &g_uavs[7 * i..7 * i + 7], "own state");
-                assert_eq!(&local[7..7 + 3 * t], g_targets, "targets");
-                assert_eq!(&local[7 + 3 * t..7 + 3 * t + 3 * m], g_mines, "mines");
+                mission.write_local_observation(i, &mut local).unwrap();
+                assert_eq!(
+                    bits(&local[..7]),
+                    bits(&g_uavs[7 * i..7 * i + 7]),
+                    "own state"
+                );
+                assert_eq!(bits(&local[7..7 + 3 * t]), bits(g_targets), "targets");
+                assert_eq!(
+                    bits(&local[7 + 3 * t..7 + 3 * t + 3 * m]),
+                    bits(g_mines),
+                    "mines"
+                );
                 let mates = &local[7 + 3 * t + 3 * m..local.len() - 1];
                 let others: Vec<f32> = (0..n)
                     .filter(|&j| j != i)
                     .flat_map(|j| g_uavs[7 * j..7 * j + 7].to_vec())
                     .collect();
-                assert_eq!(mates, &others[..], "teammates");
-                assert_eq!(local[local.len() - 1], 0.0, "age");
+                assert_eq!(bits(mates), bits(&others), "teammates");
+                assert_eq!(local[local.len() - 1].to_bits(), 0, "age");
             }
             checked_deaths += out.events.uavs_destroyed.len();
             checked_mines += out.events.mines_found.len();
         }
+        let world = mission.world();
         assert!(world.mines().iter().all(|mine| {
-            let known = fleet.base().mines()[world.mines().iter().position(|x| x == mine).unwrap()];
+            let known = mission.network().base().mines()
+                [world.mines().iter().position(|x| x == mine).unwrap()];
             (mine.status == MineStatus::Hidden) == (known == KnownMine::Unknown)
         }));
     }
@@ -146,21 +167,21 @@ fn lossy_links_reproduce_with_the_same_seed() {
     let run = |seed: u64| {
         let mut s = Scenario::paper();
         s.broadcast_period_steps = 2;
-        let mut world = World::seeded(s, 5).unwrap();
         let up = LossyLink::new(PerfectLink, 0.3, 1, seed).unwrap();
         let down = LossyLink::new(PerfectLink, 0.3, 2, seed + 1).unwrap();
-        let mut fleet = Fleet::new(&world, up, down);
+        let mut mission = Mission::with_links(World::seeded(s, 5).unwrap(), up, down);
         let mut obs = vec![0.0f32; local_obs_dim(4, 4, 4)];
         let mut trace = Vec::new();
-        while !world.is_done() {
-            let out = world.step(&actions(world.steps(), 9, 4)).unwrap();
-            fleet.after_step(&world, &out.events);
+        while !mission.is_done() {
+            mission
+                .step(&actions(mission.world().steps(), 9, 4))
+                .unwrap();
             for i in 0..4 {
-                fleet.write_local_observation(i, &mut obs).unwrap();
+                mission.write_local_observation(i, &mut obs).unwrap();
                 trace.extend(obs.iter().map(|v| v.to_bits()));
             }
         }
-        (trace, *fleet.stats())
+        (trace, *mission.comm_stats())
     };
     let (a, sa) = run(1);
     let (b, sb) = run(1);

@@ -10,46 +10,50 @@
 //!
 //! Frame: the arena is centred on the origin, x along the length, y along the
 //! breadth, z up; the ground is the arena floor `z = floor(-H/2)`. Lengths are
-//! metres, time is seconds, one [`World::step`] advances `dt_s` seconds.
+//! in the scenario's length unit (metres for [`Scenario::paper`], the reference
+//! code's units for [`Scenario::reference`]), time is seconds, one
+//! [`World::step`] advances `dt_s` seconds.
 //!
-//! One step is a pipeline whose order is visible in [`world`]:
-//! 1. per UAV in index order: [`physics`] (clip, integrate, walls), then
-//!    [`sensing`] contacts (mine radar, UAV-UAV) and the per-UAV [`reward`] terms;
-//! 2. [`sensing`]: targets destroyed, then mines discovered;
-//! 3. [`reward`]: the seven terms, weighted and summed;
-//! 4. [`episode`]: termination and statistics.
+//! The modules, in the order a step uses them:
+//! - [`scenario`](Scenario): the configuration, its derived geometry, entity
+//!   layouts ([`Layout`]) and the [`Fidelity`] switches;
+//! - [`World`]: the state (UAVs, targets, mines) and the step pipeline, whose
+//!   numbered phases (physics, sensing, reward, episode rules) are listed in
+//!   one place, the `step` module's documentation;
+//! - observation: the one encoder of the global state and of the local views
+//!   ([`World::write_global_observation`], [`comm::LocalView`]);
+//! - [`comm`]: D-GLIDE's reports, base, broadcasts and local views;
+//! - [`Mission`]: a world and its communication advanced together, the type
+//!   every caller steps;
+//! - [`scripted`]: the scripted baseline pilot.
 //!
 //! [`Fidelity::REFERENCE`] (the default) replays the paper's reference simulator
 //! quirk for quirk; [`Fidelity::CORRECTED`] is the model the paper describes.
-//! See `docs/simulator.md`.
+//! See `docs/simulator.md` and `docs/architecture.md`.
 #![cfg_attr(not(test), no_std)]
 
 pub mod comm;
-pub mod config;
-pub mod episode;
-pub mod events;
-pub mod fidelity;
-pub mod geometry;
-pub mod hash;
-pub mod layout;
-pub mod observe;
-pub mod physics;
-pub mod reward;
+mod hash;
+mod mission;
+mod observe;
+mod scenario;
 pub mod scripted;
-pub mod sensing;
-pub mod state;
-pub mod world;
+mod state;
+mod step;
+mod world;
 
-pub use config::{ConfigError, Scenario};
-pub use episode::{EndReason, EpisodeStats};
-pub use events::{EntitySet, Events};
-pub use fidelity::{ContactResponse, Fidelity, MineProximity, StartSlots, TargetTest};
 pub use hash::Fnv1a;
-pub use layout::{Entity, Layout, LayoutError};
+pub use mission::{Mission, MissionStep};
 pub use observe::{ObservationError, global_obs_dim};
-pub use physics::ActionComponent;
-pub use reward::{RewardTerms, RewardWeights};
+pub use scenario::fidelity::{ContactResponse, Fidelity, MineProximity, StartSlots, TargetTest};
+pub use scenario::geometry::Geometry;
+pub use scenario::layout::{Entity, Layout, LayoutError};
+pub use scenario::{ConfigError, Scenario};
 pub use state::{Mine, MineStatus, Target, TargetStatus, Uav, UavStatus};
+pub use step::episode::{EndReason, EpisodeStats};
+pub use step::events::{EntitySet, Events, Sensed};
+pub use step::physics::ActionComponent;
+pub use step::reward::{RewardTerms, RewardWeights};
 pub use world::{PlacementError, StepError, StepOutcome, World, WorldError};
 
 pub use glam::Vec3;

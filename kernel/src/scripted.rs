@@ -20,8 +20,8 @@ use glam::Vec3;
 use crate::MAX_UAVS;
 use crate::comm::message::KnownMine;
 use crate::comm::view::LocalView;
-use crate::config::Scenario;
-use crate::geometry::Geometry;
+use crate::scenario::Scenario;
+use crate::scenario::geometry::Geometry;
 
 /// The baseline pilot's parameters, derived from a scenario.
 #[derive(Clone, Copy, Debug, PartialEq)]

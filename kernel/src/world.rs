@@ -4,18 +4,18 @@ use core::fmt;
 
 use heapless::Vec;
 
-use crate::config::{ConfigError, Scenario};
-use crate::episode::{EndReason, EpisodeStats};
-use crate::events::Events;
-use crate::fidelity::ContactResponse;
-use crate::geometry::Geometry;
 use crate::hash::Fnv1a;
-use crate::layout::{Layout, LayoutError};
 use crate::observe::{self, ObservationError};
-use crate::physics::{self, ActionComponent, Limits};
-use crate::reward::{PerUavSums, RewardTerms};
-use crate::sensing;
+use crate::scenario::fidelity::ContactResponse;
+use crate::scenario::geometry::Geometry;
+use crate::scenario::layout::{Layout, LayoutError};
+use crate::scenario::{ConfigError, Scenario};
 use crate::state::{Mine, MineStatus, Target, TargetStatus, Uav, UavStatus};
+use crate::step::episode::{EndReason, EpisodeStats};
+use crate::step::events::{Events, Sensed};
+use crate::step::physics::{self, ActionComponent, Limits};
+use crate::step::reward::{PerUavSums, RewardTerms};
+use crate::step::sensing;
 use crate::{ACTION_DIM_PER_UAV, MAX_MINES, MAX_TARGETS, MAX_UAVS, Vec3};
 
 /// A scenario or a layout that a world refuses.
@@ -137,6 +137,8 @@ pub struct World {
     targets: Vec<Target, MAX_TARGETS>,
     mines: Vec<Mine, MAX_MINES>,
     stats: EpisodeStats,
+    /// What each UAV sensed in the last step (empty after a reset).
+    sensed: Vec<Sensed, MAX_UAVS>,
 }
 
 impl World {
@@ -158,6 +160,7 @@ impl World {
             targets: Vec::new(),
             mines: Vec::new(),
             stats: EpisodeStats::default(),
+            sensed: Vec::new(),
         };
         world.reset(layout)?;
         Ok(world)
@@ -200,6 +203,8 @@ impl World {
             uavs_live: self.uavs.len() as u32,
             ..EpisodeStats::default()
         };
+        self.sensed.clear();
+        let _ = self.sensed.resize(self.uavs.len(), Sensed::NOTHING);
         Ok(())
     }
 
@@ -224,15 +229,27 @@ impl World {
             });
         }
         let mut events = Events::default();
+        self.sensed.fill(Sensed::NOTHING);
         let sums = self.move_and_collide(actions, &mut events);
         let f = self.scenario.fidelity;
-        events.targets_destroyed =
-            sensing::destroy_targets(&mut self.targets, &self.uavs, &self.geometry, f.target_test);
-        events.mines_found =
-            sensing::discover_mines(&mut self.mines, &self.uavs, self.geometry.detect_d2);
+        events.targets_destroyed = sensing::destroy_targets(
+            &mut self.targets,
+            &self.uavs,
+            &self.geometry,
+            f.target_test,
+            &mut self.sensed,
+        );
+        events.mines_found = sensing::discover_mines(
+            &mut self.mines,
+            &self.uavs,
+            self.geometry.detect_d2,
+            &mut self.sensed,
+        );
         let terms = self.reward(&sums);
         let reward = terms.total(&self.scenario.reward_weights);
-        let end = self.record(&events, reward);
+        let end = self
+            .stats
+            .record(&events, reward, self.targets.len(), self.scenario.max_steps);
         Ok(StepOutcome {
             reward,
             terms,
@@ -338,30 +355,6 @@ impl World {
         )
     }
 
-    /// Time, statistics and termination.
-    fn record(&mut self, events: &Events, reward: f32) -> Option<EndReason> {
-        let st = &mut self.stats;
-        st.steps += 1;
-        st.episode_return += reward;
-        st.targets_destroyed += events.targets_destroyed.len() as u32;
-        st.mines_found += events.mines_found.len() as u32;
-        st.mines_destroyed += events.mines_destroyed.len() as u32;
-        st.uavs_live -= events.uavs_destroyed.len() as u32;
-        st.contacts += events.contacts;
-        let all_down = st.targets_destroyed as usize == self.targets.len();
-        if all_down && st.all_targets_destroyed_at.is_none() {
-            st.all_targets_destroyed_at = Some(st.steps);
-        }
-        st.end = if all_down {
-            Some(EndReason::AllTargetsDestroyed)
-        } else if st.steps >= self.scenario.max_steps {
-            Some(EndReason::TimeLimit)
-        } else {
-            None
-        };
-        st.end
-    }
-
     /// Moves live UAV `index` to `position` (m) with `velocity` (m/s), for
     /// scripted set-ups and tests. Contacts are not evaluated until the next step.
     pub fn place_uav(
@@ -393,7 +386,22 @@ impl World {
 
     /// Writes the global observation into `out`; see [`crate::observe`].
     pub fn write_global_observation(&self, out: &mut [f32]) -> Result<(), ObservationError> {
-        observe::write_global(self, out)
+        observe::write_global(&self.targets, &self.mines, &self.uavs, &self.scale(), out)
+    }
+
+    /// What UAV `i` sensed in the last step: the targets it destroyed, the
+    /// mines inside its detection sphere (nothing after a reset, or for a
+    /// destroyed UAV).
+    pub fn sensed_by(&self, i: usize) -> Sensed {
+        self.sensed.get(i).copied().unwrap_or(Sensed::NOTHING)
+    }
+
+    /// What observations divide positions and velocities by.
+    pub(crate) fn scale(&self) -> observe::Scale {
+        observe::Scale {
+            half_extent: self.geometry.half_extent,
+            max_speed: self.scenario.max_speed_mps,
+        }
     }
 
     /// Length of the global observation: `3T + 3M + 7N`.
@@ -478,7 +486,7 @@ impl World {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fidelity::Fidelity;
+    use crate::scenario::fidelity::Fidelity;
 
     /// Reference units, one target far away in the -x half, mines as given.
     fn world(fidelity: Fidelity, mines: &[[f32; 2]]) -> World {

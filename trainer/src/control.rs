@@ -1,9 +1,8 @@
-//! Controllers that act on a D-GLIDE fleet: uniform random play and the
-//! scripted baseline of `glide_kernel::scripted`.
+//! Controllers that fly a mission's UAVs: uniform random play, the scripted
+//! baseline of `glide_kernel::scripted`, and an exported policy.
 
-use glide_kernel::World;
-use glide_kernel::comm::Fleet;
 use glide_kernel::scripted::ScriptedPilot;
+use glide_kernel::{Mission, World};
 use glide_policy_runtime::InferenceError;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -16,7 +15,7 @@ pub trait Controller {
     /// many UAVs flew the [`FALLBACK_ACTION`] because their controller had
     /// no finite action this step. An error means it cannot act at all (a
     /// policy that does not fit the scenario).
-    fn act(&mut self, world: &World, fleet: &Fleet, actions: &mut [f32]) -> Result<u32, String>;
+    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, String>;
 }
 
 /// What a UAV flies when its actor returns no action (an observation or an
@@ -59,7 +58,7 @@ impl Controller for RandomController {
         self.rng = Xoshiro256PlusPlus::seed_from_u64(episode_seed ^ 0x9e37_79b9_7f4a_7c15);
     }
 
-    fn act(&mut self, _world: &World, _fleet: &Fleet, actions: &mut [f32]) -> Result<u32, String> {
+    fn act(&mut self, _mission: &Mission, actions: &mut [f32]) -> Result<u32, String> {
         for a in actions {
             *a = (self.rng.next_u64() >> 40) as f32 / 8_388_608.0 - 1.0;
         }
@@ -78,11 +77,11 @@ impl Controller for ScriptedController {
         self.pilot = Some(ScriptedPilot::for_scenario(world.scenario()));
     }
 
-    fn act(&mut self, world: &World, fleet: &Fleet, actions: &mut [f32]) -> Result<u32, String> {
+    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, String> {
         let pilot = *self
             .pilot
-            .get_or_insert_with(|| ScriptedPilot::for_scenario(world.scenario()));
-        for (view, a) in fleet.views().iter().zip(actions.chunks_exact_mut(3)) {
+            .get_or_insert_with(|| ScriptedPilot::for_scenario(mission.world().scenario()));
+        for (view, a) in mission.views().iter().zip(actions.chunks_exact_mut(3)) {
             a.copy_from_slice(&pilot.act(view));
         }
         Ok(0)
@@ -132,8 +131,9 @@ impl<'a> PolicyController<'a> {
 impl Controller for PolicyController<'_> {
     fn reset(&mut self, _world: &World, _episode_seed: u64) {}
 
-    fn act(&mut self, world: &World, fleet: &Fleet, actions: &mut [f32]) -> Result<u32, String> {
+    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, String> {
         use glide_policy_runtime::{Architecture, ObsLayout};
+        let world = mission.world();
         let n = world.uavs().len();
         if self.policy.architecture() == Architecture::Joint {
             self.obs.resize(world.global_obs_dim(), 0.0);
@@ -148,7 +148,7 @@ impl Controller for PolicyController<'_> {
         }
         let mut fallbacks = 0;
         for i in 0..n {
-            let view = fleet.view(i);
+            let view = mission.view(i);
             self.obs.resize(view.obs_dim(), 0.0);
             view.write_observation(&mut self.obs)
                 .map_err(|e| e.to_string())?;

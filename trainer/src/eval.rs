@@ -2,8 +2,7 @@
 //! confidence interval: Student's t for means, Wilson's score interval for
 //! the success rate.
 
-use glide_kernel::comm::Fleet;
-use glide_kernel::{Scenario, World, WorldError};
+use glide_kernel::{Mission, Scenario, World, WorldError};
 use serde::Serialize;
 
 use crate::control::Controller;
@@ -280,27 +279,25 @@ impl std::fmt::Display for EvalError {
 impl std::error::Error for EvalError {}
 
 /// Runs one episode on the layout drawn from `seed`, the controller acting
-/// through a perfect-link D-GLIDE fleet.
+/// on a perfect-link D-GLIDE mission.
 pub fn run_episode(
     scenario: Scenario,
     seed: u64,
     controller: &mut dyn Controller,
 ) -> Result<EpisodeMetrics, EvalError> {
-    let mut world = World::seeded(scenario, seed).map_err(EvalError::World)?;
-    let mut fleet = Fleet::perfect(&world);
-    controller.reset(&world, seed);
-    let mut actions = vec![0.0f32; world.action_dim()];
+    let mut mission = Mission::seeded(scenario, seed).map_err(EvalError::World)?;
+    controller.reset(mission.world(), seed);
+    let mut actions = vec![0.0f32; mission.world().action_dim()];
     let mut fallbacks = 0;
-    while !world.is_done() {
+    while !mission.is_done() {
         fallbacks += controller
-            .act(&world, &fleet, &mut actions)
+            .act(&mission, &mut actions)
             .map_err(EvalError::Control)?;
-        let out = world
+        mission
             .step(&actions)
             .expect("a running episode accepts a full action vector");
-        fleet.after_step(&world, &out.events);
     }
-    Ok(EpisodeMetrics::of(&world, fallbacks))
+    Ok(EpisodeMetrics::of(mission.world(), fallbacks))
 }
 
 /// Runs `episodes` episodes with layouts seeded `seed`, `seed + 1`, ... (wrapping

@@ -3,8 +3,7 @@
 //! counter-based randomness (so results do not depend on the thread count),
 //! episodes auto-reset with fresh seeded layouts.
 
-use glide_kernel::comm::Fleet;
-use glide_kernel::{EndReason, Scenario, World};
+use glide_kernel::{EndReason, Mission, Scenario};
 use glide_policy_runtime::{ObsLayout, Policy};
 
 use crate::eval::EpisodeMetrics;
@@ -25,10 +24,8 @@ pub struct Env {
     pub episode: u64,
     /// Steps taken by this environment since the run began.
     pub steps: u64,
-    /// The world.
-    pub world: World,
-    /// D-GLIDE communication.
-    pub fleet: Fleet,
+    /// The world and its D-GLIDE communication.
+    pub mission: Mission,
     /// Actions of the current episode (replayed to rebuild it from a checkpoint).
     pub episode_actions: Vec<f32>,
 }
@@ -36,15 +33,13 @@ pub struct Env {
 impl Env {
     /// Environment `index` at the start of the run.
     pub fn new(scenario: Scenario, run_seed: u64, index: usize) -> Result<Self, String> {
-        let world =
-            World::seeded(scenario, layout_seed(run_seed, index, 0)).map_err(|e| e.to_string())?;
-        let fleet = Fleet::perfect(&world);
+        let mission = Mission::seeded(scenario, layout_seed(run_seed, index, 0))
+            .map_err(|e| e.to_string())?;
         Ok(Self {
             index,
             episode: 0,
             steps: 0,
-            world,
-            fleet,
+            mission,
             episode_actions: Vec::new(),
         })
     }
@@ -58,24 +53,20 @@ impl Env {
         steps: u64,
         actions: &[f32],
     ) -> Result<Self, String> {
-        let world = World::seeded(scenario, layout_seed(run_seed, index, episode))
+        let mission = Mission::seeded(scenario, layout_seed(run_seed, index, episode))
             .map_err(|e| e.to_string())?;
-        let fleet = Fleet::perfect(&world);
         let mut env = Self {
             index,
             episode,
             steps,
-            world,
-            fleet,
+            mission,
             episode_actions: Vec::new(),
         };
-        let dim = env.world.action_dim();
+        let dim = env.mission.world().action_dim();
         for a in actions.chunks(dim) {
-            let out = env
-                .world
+            env.mission
                 .step(a)
                 .map_err(|e| format!("checkpoint replay: {e}"))?;
-            env.fleet.after_step(&env.world, &out.events);
         }
         env.episode_actions = actions.to_vec();
         Ok(env)
@@ -179,13 +170,13 @@ fn run_envs(
     for t in 0..steps {
         for (env, out) in envs.iter().zip(outs.iter_mut()) {
             let g = &mut out.global[t * dg..(t + 1) * dg];
-            env.world
+            env.mission
                 .write_global_observation(g)
                 .map_err(|e| e.to_string())?;
             if dglide {
                 for i in 0..n {
                     let o = &mut out.local[(t * n + i) * dl..(t * n + i + 1) * dl];
-                    env.fleet
+                    env.mission
                         .write_local_observation(i, o)
                         .map_err(|e| e.to_string())?;
                 }
@@ -230,7 +221,7 @@ fn run_envs(
     }
     for (env, out) in envs.iter().zip(outs.iter_mut()) {
         out.next_global = vec![0.0; dg];
-        env.world
+        env.mission
             .write_global_observation(&mut out.next_global)
             .map_err(|e| e.to_string())?;
     }
@@ -257,29 +248,28 @@ fn step_env(
         ));
         *a = m + std[k] * eps as f32;
     }
-    for (i, u) in env.world.uavs().iter().enumerate() {
+    for (i, u) in env.mission.world().uavs().iter().enumerate() {
         out.live[t * n + i] = if u.is_live() { 1.0 } else { 0.0 };
     }
-    let outcome = env.world.step(a).map_err(|e| e.to_string())?;
-    env.fleet.after_step(&env.world, &outcome.events);
+    let outcome = env.mission.step(a).map_err(|e| e.to_string())?.outcome;
     env.steps += 1;
     out.reward[t] = outcome.reward;
     match outcome.end {
         None => env.episode_actions.extend_from_slice(a),
         Some(end) => {
             out.done[t] = true;
-            out.episodes.push(EpisodeMetrics::of(&env.world, 0));
+            out.episodes
+                .push(EpisodeMetrics::of(env.mission.world(), 0));
             if end == EndReason::TimeLimit {
-                let mut last = vec![0.0f32; env.world.global_obs_dim()];
-                env.world
+                let mut last = vec![0.0f32; env.mission.world().global_obs_dim()];
+                env.mission
                     .write_global_observation(&mut last)
                     .map_err(|e| e.to_string())?;
                 out.truncated.push((t, last));
             }
             env.episode += 1;
             let seed = layout_seed(run_seed, env.index, env.episode);
-            env.world.reset_seeded(seed).map_err(|e| e.to_string())?;
-            env.fleet.reset(&env.world);
+            env.mission.reset_seeded(seed).map_err(|e| e.to_string())?;
             env.episode_actions.clear();
         }
     }

@@ -3,8 +3,7 @@
 use std::fmt::Write as _;
 
 use clap::{Args as ClapArgs, ValueEnum};
-use glide_kernel::comm::Fleet;
-use glide_kernel::{EndReason, Events, Scenario, World};
+use glide_kernel::{EndReason, Events, Mission, MissionStep, Scenario};
 use glide_trainer::config::{FidelityChoice, Preset, ScenarioConfig};
 
 use glide_trainer::control::{Controller, RandomController, ScriptedController};
@@ -98,14 +97,13 @@ fn describe(step: u32, e: &Events, out: &mut String) {
 /// Runs one episode and prints its events and statistics.
 pub fn run(args: &Args) -> Result<(), String> {
     let s = scenario(args);
-    let mut world = World::seeded(s, args.seed).map_err(|e| e.to_string())?;
-    let mut fleet = Fleet::perfect(&world);
+    let mut mission = Mission::seeded(s, args.seed).map_err(|e| e.to_string())?;
     let mut controller: Box<dyn Controller> = match args.policy {
         PolicyArg::Scripted => Box::new(ScriptedController::default()),
         PolicyArg::Random => Box::new(RandomController::default()),
     };
-    controller.reset(&world, args.seed);
-    let mut actions = vec![0.0f32; world.action_dim()];
+    controller.reset(mission.world(), args.seed);
+    let mut actions = vec![0.0f32; mission.world().action_dim()];
     let mut log = String::new();
     println!(
         "glide simulate: {:?} scenario, {} UAVs, {} mines, {} targets, {:?} fidelity, {:?} policy, seed {}",
@@ -122,22 +120,19 @@ pub fn run(args: &Args) -> Result<(), String> {
         s.length_m, s.breadth_m, s.height_m, s.dt_s, s.max_steps, s.broadcast_period_steps
     );
     let end = loop {
-        controller.act(&world, &fleet, &mut actions)?;
-        let out = world.step(&actions).map_err(|e| e.to_string())?;
-        let comms = fleet.after_step(&world, &out.events);
-        describe(world.steps(), &out.events, &mut log);
-        if comms.broadcast && !world.steps().is_multiple_of(s.broadcast_period_steps) {
-            let _ = writeln!(
-                log,
-                "  t={:>3}  base broadcasts the mine news",
-                world.steps()
-            );
+        controller.act(&mission, &mut actions)?;
+        let MissionStep { outcome, comms } = mission.step(&actions).map_err(|e| e.to_string())?;
+        let now = mission.world().steps();
+        describe(now, &outcome.events, &mut log);
+        if comms.broadcast && !now.is_multiple_of(s.broadcast_period_steps) {
+            let _ = writeln!(log, "  t={now:>3}  base broadcasts the mine news");
         }
-        if let Some(end) = out.end {
+        if let Some(end) = outcome.end {
             break end;
         }
     };
     print!("{log}");
+    let world = mission.world();
     let st = world.stats();
     println!(
         "episode over after {} steps: {}",
@@ -162,7 +157,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     );
     println!("  UAVs alive          {:>5} / {}", st.uavs_live, s.num_uavs);
     println!("  task time           {:>8.0} s", st.task_time_s(s.dt_s));
-    let c = fleet.stats();
+    let c = mission.comm_stats();
     println!(
         "  messages            {} reports ({} lost), {} broadcasts",
         c.reports_sent, c.reports_dropped, c.broadcasts_sent

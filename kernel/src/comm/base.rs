@@ -4,7 +4,7 @@
 use heapless::Vec;
 
 use super::message::{Broadcast, KnownMine, Report, UavRecord};
-use crate::events::EntitySet;
+use crate::step::events::EntitySet;
 use crate::world::World;
 use crate::{MAX_MINES, MAX_UAVS};
 

@@ -3,7 +3,7 @@
 use glam::Vec3;
 use heapless::Vec;
 
-use crate::events::EntitySet;
+use crate::step::events::EntitySet;
 use crate::{MAX_MINES, MAX_UAVS};
 
 /// What a UAV says about one mine.

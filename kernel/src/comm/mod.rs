@@ -16,21 +16,21 @@
 //! Messages are fixed-size types with a versioned little-endian encoding and a
 //! CRC-32 ([`wire`]), so they can cross a real radio link. Links are perfect by
 //! default; [`LossyLink`] wraps one with seeded drops and a fixed delay.
-//! [`Fleet`] runs the whole schedule. See `docs/communication.md`.
+//! [`Network`] runs the whole schedule. See `docs/communication.md`.
 
-pub mod base;
-pub mod fleet;
-pub mod link;
-pub mod message;
-pub mod view;
-pub mod wire;
+pub(crate) mod base;
+pub(crate) mod link;
+pub(crate) mod message;
+pub(crate) mod network;
+pub(crate) mod view;
+pub(crate) mod wire;
 
 pub use base::Base;
-pub use fleet::{CommStats, Fleet};
-pub use link::{Delivery, Link, LossyLink, PerfectLink};
+pub use link::{Delivery, Link, LinkError, LossyLink, PerfectLink};
 pub use message::{Broadcast, KnownMine, MineSighting, Report, UavRecord};
+pub use network::{CommStats, Network, StepComms};
 pub use view::{LocalView, NormalizedRecords, local_obs_dim};
-pub use wire::{DecodeError, EncodeError};
+pub use wire::{DecodeError, EncodeError, MAX_BROADCAST_LEN, MAX_REPORT_LEN};
 
 /// Longest link delay, in steps, that the in-flight queues hold.
 pub const MAX_LINK_DELAY_STEPS: u32 = 4;

@@ -22,25 +22,22 @@ use glam::Vec3;
 use heapless::Vec;
 
 use super::message::{Broadcast, KnownMine, UavRecord};
-use crate::events::{EntitySet, Events};
-use crate::observe::ObservationError;
-use crate::sensing;
+use crate::observe::{self, ObservationError, PER_MINE, PER_TARGET, PER_UAV, Scale};
 use crate::state::{Uav, UavStatus};
+use crate::step::events::{EntitySet, Events};
 use crate::world::World;
 use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
 
 /// Most values of the cached part of an observation: targets, mines, teammates.
-const BODY_CAPACITY: usize = 3 * MAX_TARGETS + 3 * MAX_MINES + 7 * (MAX_UAVS - 1);
+const BODY_CAPACITY: usize =
+    PER_TARGET * MAX_TARGETS + PER_MINE * MAX_MINES + PER_UAV * (MAX_UAVS - 1);
 
-/// Length of a local observation for `uavs`, `mines`, `targets`.
-pub const fn local_obs_dim(uavs: usize, mines: usize, targets: usize) -> usize {
-    7 + 3 * targets + 3 * mines + 7 * (uavs - 1) + 1
-}
+pub use crate::observe::local_obs_dim;
 
 /// A broadcast's UAV records as observation entries; see [`LocalView::normalize_records`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct NormalizedRecords {
-    values: [[f32; 7]; MAX_UAVS],
+    values: [[f32; PER_UAV]; MAX_UAVS],
 }
 
 /// What one UAV knows.
@@ -55,8 +52,7 @@ pub struct LocalView {
     targets_destroyed: EntitySet,
     mines: Vec<KnownMine, MAX_MINES>,
     teammates: Vec<UavRecord, MAX_UAVS>,
-    half_extent: Vec3,
-    max_speed: f32,
+    scale: Scale,
     /// Targets, mines and teammates, normalized as in the observation.
     body: Vec<f32, BODY_CAPACITY>,
 }
@@ -76,11 +72,10 @@ impl LocalView {
             targets_destroyed: EntitySet::EMPTY,
             mines: world.mines().iter().map(|_| KnownMine::Unknown).collect(),
             teammates,
-            half_extent: world.geometry().half_extent,
-            max_speed: world.scenario().max_speed_mps,
+            scale: world.scale(),
             body: Vec::new(),
         };
-        let len = view.obs_dim() - 8;
+        let len = view.obs_dim() - PER_UAV - 1;
         let _ = view.body.resize(len, 0.0);
         for k in 0..view.target_centres.len() {
             view.write_target(k);
@@ -95,63 +90,44 @@ impl LocalView {
     }
 
     fn write_target(&mut self, k: usize) {
-        let (c, h) = (self.target_centres[k], self.half_extent);
-        let alive = if self.targets_destroyed.contains(k) {
-            0.0
-        } else {
-            1.0
-        };
-        self.body[3 * k..3 * k + 3].copy_from_slice(&[c.x / h.x, c.y / h.y, alive]);
+        let operational = !self.targets_destroyed.contains(k);
+        let values = observe::target(self.target_centres[k], operational, &self.scale);
+        self.body[PER_TARGET * k..PER_TARGET * (k + 1)].copy_from_slice(&values);
     }
 
     fn write_mine(&mut self, k: usize) {
-        let h = self.half_extent;
-        let o = 3 * self.target_centres.len() + 3 * k;
+        let o = PER_TARGET * self.target_centres.len() + PER_MINE * k;
         let values = match self.mines[k] {
-            KnownMine::Unknown => [-1.0, -1.0, 1.0],
-            KnownMine::Found([x, y]) => [x / h.x, y / h.y, 1.0],
-            KnownMine::Destroyed([x, y]) => [x / h.x, y / h.y, 0.0],
+            KnownMine::Unknown => observe::mine(None, false, &self.scale),
+            KnownMine::Found(p) => observe::mine(Some(p), false, &self.scale),
+            KnownMine::Destroyed(p) => observe::mine(Some(p), true, &self.scale),
         };
-        self.body[o..o + 3].copy_from_slice(&values);
+        self.body[o..o + PER_MINE].copy_from_slice(&values);
     }
 
     fn write_teammate(&mut self, j: usize) {
         let r = self.teammates[j];
-        let mut values = [0.0; 7];
-        write_uav(
-            &mut values,
-            r.live,
-            r.position,
-            r.velocity,
-            self.half_extent,
-            self.max_speed,
-        );
+        let values = observe::uav(r.live, r.position, r.velocity, &self.scale);
         self.put_teammate(j, &values);
     }
 
-    fn put_teammate(&mut self, j: usize, values: &[f32; 7]) {
+    fn put_teammate(&mut self, j: usize, values: &[f32; PER_UAV]) {
         if j == self.uav {
             return;
         }
         let slot = if j < self.uav { j } else { j - 1 };
-        let o = 3 * self.target_centres.len() + 3 * self.mines.len() + 7 * slot;
-        self.body[o..o + 7].copy_from_slice(values);
+        let o =
+            PER_TARGET * self.target_centres.len() + PER_MINE * self.mines.len() + PER_UAV * slot;
+        self.body[o..o + PER_UAV].copy_from_slice(values);
     }
 
     /// The observation entries of a broadcast's UAV records, normalized as this
     /// view normalizes them. Views of one fleet normalize alike, so a simulator
     /// computes this once per broadcast and hands it to every receiver.
     pub fn normalize_records(&self, b: &Broadcast) -> NormalizedRecords {
-        let mut values = [[0.0; 7]; MAX_UAVS];
+        let mut values = [[0.0; PER_UAV]; MAX_UAVS];
         for (v, r) in values.iter_mut().zip(&b.uavs) {
-            write_uav(
-                v,
-                r.live,
-                r.position,
-                r.velocity,
-                self.half_extent,
-                self.max_speed,
-            );
+            *v = observe::uav(r.live, r.position, r.velocity, &self.scale);
         }
         NormalizedRecords { values }
     }
@@ -187,12 +163,14 @@ impl LocalView {
         if !self.own.is_live() {
             return (EntitySet::EMPTY, EntitySet::EMPTY);
         }
-        let seen = sensed_mines(world, self.uav);
+        // The step's sensing phase recorded what each UAV sensed: no second pass.
+        let sensed = world.sensed_by(self.uav);
+        let seen = sensed.mines;
         for k in seen.iter() {
             let p = world.mines()[k].position;
             self.learn_mine(k, KnownMine::Found([p.x, p.y]));
         }
-        let destroyed = destroyed_by(world, self.uav, events);
+        let destroyed = sensed.targets_destroyed;
         self.learn_targets(destroyed);
         (seen, destroyed)
     }
@@ -273,60 +251,18 @@ impl LocalView {
                 got: out.len(),
             });
         }
-        let (own, rest) = out.split_at_mut(7);
-        write_uav(
-            own,
-            self.own.status == UavStatus::Operational,
+        let (own, rest) = out.split_at_mut(PER_UAV);
+        let live = self.own.status == UavStatus::Operational;
+        own.copy_from_slice(&observe::uav(
+            live,
             self.own.position,
             self.own.velocity,
-            self.half_extent,
-            self.max_speed,
-        );
+            &self.scale,
+        ));
         let (body, age) = rest.split_at_mut(rest.len() - 1);
         body.copy_from_slice(&self.body);
         let periods = self.broadcast_age() as f32 / self.period_steps as f32;
         age[0] = periods.min(1.0);
         Ok(())
     }
-}
-
-fn write_uav(o: &mut [f32], live: bool, p: Vec3, v: Vec3, h: Vec3, max_speed: f32) {
-    o[0] = if live { 1.0 } else { 0.0 };
-    o[1] = p.x / h.x;
-    o[2] = p.y / h.y;
-    o[3] = p.z / h.z;
-    o[4] = v.x / max_speed;
-    o[5] = v.y / max_speed;
-    o[6] = v.z / max_speed;
-}
-
-/// Mines not destroyed whose body is inside live UAV `uav`'s detection sphere.
-///
-/// After a world step every such mine is `Found` (the step's detection phase
-/// marks each hidden mine inside a live UAV's sphere), so only found mines
-/// need the distance test.
-pub fn sensed_mines(world: &World, uav: usize) -> EntitySet {
-    let p = world.uavs()[uav].position;
-    let d2 = world.geometry().detect_d2;
-    let mut seen = EntitySet::EMPTY;
-    for (k, m) in world.mines().iter().enumerate() {
-        if m.status == crate::MineStatus::Found && sensing::distance2(p, m.position) <= d2 {
-            seen.insert(k);
-        }
-    }
-    seen
-}
-
-/// Targets destroyed this step that live UAV `uav` reached.
-pub fn destroyed_by(world: &World, uav: usize, events: &Events) -> EntitySet {
-    let p = world.uavs()[uav].position;
-    let g = world.geometry();
-    let test = world.scenario().fidelity.target_test;
-    let mut mine = EntitySet::EMPTY;
-    for k in events.targets_destroyed.iter() {
-        if sensing::reaches_target(p, world.targets()[k].centre, g, test) {
-            mine.insert(k);
-        }
-    }
-    mine
 }

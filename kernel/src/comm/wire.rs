@@ -23,7 +23,7 @@ use glam::Vec3;
 use heapless::Vec;
 
 use super::message::{Broadcast, KnownMine, MineSighting, Report, UavRecord};
-use crate::events::EntitySet;
+use crate::step::events::EntitySet;
 use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
 
 const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);

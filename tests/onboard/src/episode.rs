@@ -5,8 +5,8 @@
 
 use core::fmt::{self, Write};
 
-use glide_kernel::comm::{Fleet, local_obs_dim};
-use glide_kernel::{Fnv1a, MAX_UAVS, Scenario, World};
+use glide_kernel::comm::local_obs_dim;
+use glide_kernel::{Fnv1a, MAX_UAVS, Mission, Scenario};
 use glide_policy_runtime::{Actor, InferenceError, ObsLayout, Policy};
 
 /// Layout seed of the episode.
@@ -27,13 +27,12 @@ const MAX_OBS: usize = 512;
 /// Runs the episode, writing one line per reported step and a summary to `out`.
 pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> {
     let s = scenario();
-    let mut world = match World::seeded(s, LAYOUT_SEED) {
-        Ok(w) => w,
+    let mut mission = match Mission::seeded(s, LAYOUT_SEED) {
+        Ok(m) => m,
         Err(e) => return writeln!(out, "error {e}"),
     };
-    let mut fleet = Fleet::perfect(&world);
-    let n = world.uavs().len();
-    let dim = local_obs_dim(n, world.mines().len(), world.targets().len());
+    let n = s.num_uavs;
+    let dim = local_obs_dim(n, s.num_mines, s.num_targets);
     let mut actors: [Option<Actor<'_>>; MAX_UAVS] = [None; MAX_UAVS];
     for (i, a) in actors.iter_mut().enumerate().take(n) {
         match policy.actor_for_uav(i) {
@@ -44,15 +43,15 @@ pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> 
     let mut obs = [0.0f32; MAX_OBS];
     let mut actions = [0.0f32; 3 * MAX_UAVS];
     let mut trajectory = Fnv1a::new();
-    world.hash_state(&mut trajectory);
+    mission.world().hash_state(&mut trajectory);
     // UAV-steps flown on the fallback (zero acceleration) because the actor
     // had no finite action: counted and printed, never hidden.
     let mut fallbacks = 0u32;
-    while !world.is_done() {
+    while !mission.is_done() {
         for (i, actor) in actors.iter().enumerate().take(n) {
             let Some(actor) = actor else { continue };
             let o = &mut obs[..dim];
-            if let Err(e) = fleet.write_local_observation(i, o) {
+            if let Err(e) = mission.write_local_observation(i, o) {
                 return writeln!(out, "error {e}");
             }
             let action = &mut actions[3 * i..3 * i + 3];
@@ -68,22 +67,22 @@ pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> 
                 Err(e) => return writeln!(out, "error {e}"),
             }
         }
-        let outcome = match world.step(&actions[..3 * n]) {
-            Ok(o) => o,
+        let outcome = match mission.step(&actions[..3 * n]) {
+            Ok(step) => step.outcome,
             Err(e) => return writeln!(out, "error {e}"),
         };
-        fleet.after_step(&world, &outcome.events);
-        world.hash_state(&mut trajectory);
+        mission.world().hash_state(&mut trajectory);
         trajectory.write_f32(outcome.reward);
-        if REPORTED_STEPS.contains(&world.steps()) {
-            write!(out, "step {:3} actions", world.steps())?;
+        let now = mission.world().steps();
+        if REPORTED_STEPS.contains(&now) {
+            write!(out, "step {now:3} actions")?;
             for a in &actions[..3 * n] {
                 write!(out, " {:08x}", a.to_bits())?;
             }
             writeln!(out)?;
         }
     }
-    let st = world.stats();
+    let st = mission.world().stats();
     writeln!(
         out,
         "episode steps {} targets {} mines_found {} mines_triggered {} live {} return {:08x} fallbacks {fallbacks}",

@@ -136,9 +136,9 @@ fn report(out: &mut Semihosting) -> fmt::Result {
     )?;
     writeln!(
         out,
-        "footprint sizes world {} fleet {} local_view {} (bytes)",
+        "footprint sizes world {} mission {} local_view {} (bytes)",
         core::mem::size_of::<glide_kernel::World>(),
-        core::mem::size_of::<glide_kernel::comm::Fleet>(),
+        core::mem::size_of::<glide_kernel::Mission>(),
         core::mem::size_of::<glide_kernel::comm::LocalView>(),
     )?;
     writeln!(

@@ -9,8 +9,8 @@ use super::link::{Delivery, Link, PerfectLink};
 use super::message::{Broadcast, MineSighting, Report};
 use super::view::LocalView;
 use crate::MAX_UAVS;
-use crate::events::{EntitySet, Events};
 use crate::observe::ObservationError;
+use crate::step::events::{EntitySet, Events};
 use crate::world::World;
 
 const QUEUE: usize = MAX_UAVS * (MAX_LINK_DELAY_STEPS as usize + 1);
@@ -44,10 +44,10 @@ pub struct StepComms {
 
 /// Base, links, in-flight messages and local views of one episode.
 ///
-/// Call [`Fleet::after_step`] after every [`World::step`], and
-/// [`Fleet::reset`] after every world reset.
+/// [`crate::Mission`] runs it after every world step and reset; nothing else
+/// steps a network.
 #[derive(Clone, Debug)]
-pub struct Fleet<U: Link = PerfectLink, D: Link = PerfectLink> {
+pub struct Network<U: Link = PerfectLink, D: Link = PerfectLink> {
     base: Base,
     views: Vec<LocalView, MAX_UAVS>,
     uplink: U,
@@ -57,17 +57,11 @@ pub struct Fleet<U: Link = PerfectLink, D: Link = PerfectLink> {
     stats: CommStats,
 }
 
-impl Fleet {
-    /// Perfect links both ways.
-    pub fn perfect(world: &World) -> Self {
-        Self::new(world, PerfectLink, PerfectLink)
-    }
-}
-
-impl<U: Link, D: Link> Fleet<U, D> {
+impl<U: Link, D: Link> Network<U, D> {
     /// The fleet of a freshly reset world, with these links. The broadcast
     /// period is the scenario's `broadcast_period_steps`.
-    pub fn new(world: &World, uplink: U, downlink: D) -> Self {
+    #[inline(always)] // built in place inside a mission, not copied (about 200 KB)
+    pub(crate) fn new(world: &World, uplink: U, downlink: D) -> Self {
         let mut fleet = Self {
             base: Base::new(world, 1),
             views: Vec::new(),
@@ -82,7 +76,7 @@ impl<U: Link, D: Link> Fleet<U, D> {
     }
 
     /// Starts a new episode: everyone knows the start state and the targets.
-    pub fn reset(&mut self, world: &World) {
+    pub(crate) fn reset(&mut self, world: &World) {
         let k = world.scenario().broadcast_period_steps;
         self.base = Base::new(world, k);
         self.views.clear();
@@ -97,7 +91,7 @@ impl<U: Link, D: Link> Fleet<U, D> {
     }
 
     /// The communication phase after a world step that produced `events`.
-    pub fn after_step(&mut self, world: &World, events: &Events) -> StepComms {
+    pub(crate) fn after_step(&mut self, world: &World, events: &Events) -> StepComms {
         let now = world.steps();
         // 1. Own sensing, and the reports of every UAV live when the step began.
         let mut news = false;

@@ -3,9 +3,9 @@
 
 use glam::Vec3;
 
-use crate::fidelity::MineProximity;
-use crate::sensing::distance2;
+use crate::scenario::fidelity::MineProximity;
 use crate::state::{Mine, MineStatus, Target};
+use crate::step::sensing::distance2;
 
 /// Closeness `C(d, r)`: 1 within `r`, `r/d` beyond (`d`, `r` in metres).
 pub fn closeness(d: f32, r: f32) -> f32 {

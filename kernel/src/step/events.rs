@@ -82,6 +82,28 @@ mod tests {
     }
 }
 
+/// What each UAV sensed in the last step, recorded by the step's sensing
+/// phase so that nothing senses twice (the D-GLIDE views and reports read
+/// it): kept in the world ([`crate::World::sensed_by`]) rather than in
+/// [`Events`], so that a step's outcome stays small to return.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Sensed {
+    /// The targets destroyed this step that the UAV reached (a target two
+    /// UAVs reach is in both sets).
+    pub targets_destroyed: EntitySet,
+    /// The mines not destroyed inside its detection sphere: the ones it
+    /// found this step and the ones it sees again.
+    pub mines: EntitySet,
+}
+
+impl Sensed {
+    /// Nothing sensed.
+    pub const NOTHING: Self = Self {
+        targets_destroyed: EntitySet::EMPTY,
+        mines: EntitySet::EMPTY,
+    };
+}
+
 /// Everything that changed in one step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Events {
@@ -95,6 +117,7 @@ pub struct Events {
     pub uavs_destroyed: EntitySet,
     /// For each UAV, the mines it triggered this step (by UAV index).
     pub mines_triggered_by: [EntitySet; MAX_UAVS],
+
     /// UAVs displaced by a UAV-UAV contact this step.
     pub uavs_pushed: EntitySet,
     /// UAV-UAV contacts this step, one per (displaced UAV, UAV it touched).

@@ -3,10 +3,10 @@
 
 use glam::Vec3;
 
-use crate::events::EntitySet;
-use crate::fidelity::TargetTest;
-use crate::geometry::Geometry;
+use crate::scenario::fidelity::TargetTest;
+use crate::scenario::geometry::Geometry;
 use crate::state::{Mine, MineStatus, Target, Uav};
+use crate::step::events::{EntitySet, Sensed};
 
 /// Squared distance `dx^2 + dy^2 + dz^2`, m^2, in that order.
 pub fn distance2(a: Vec3, b: Vec3) -> f32 {
@@ -57,43 +57,57 @@ pub fn reaches_target(uav: Vec3, centre: Vec3, g: &Geometry, test: TargetTest) -
     }
 }
 
-/// Destroys every operational target reached by an operational UAV; returns them.
+/// Destroys every operational target reached by an operational UAV; returns
+/// them, and records in `sensed[i]` the ones UAV `i` reached.
 pub fn destroy_targets(
     targets: &mut [Target],
     uavs: &[Uav],
     g: &Geometry,
     test: TargetTest,
+    sensed: &mut [Sensed],
 ) -> EntitySet {
     let mut destroyed = EntitySet::EMPTY;
     for (k, target) in targets.iter_mut().enumerate() {
         if !target.is_operational() {
             continue;
         }
-        let reached = uavs
-            .iter()
-            .any(|u| u.is_live() && reaches_target(u.position, target.centre, g, test));
-        if reached {
+        for (i, u) in uavs.iter().enumerate() {
+            if u.is_live() && reaches_target(u.position, target.centre, g, test) {
+                sensed[i].targets_destroyed.insert(k);
+                destroyed.insert(k);
+            }
+        }
+        if destroyed.contains(k) {
             target.status = crate::state::TargetStatus::Destroyed;
-            destroyed.insert(k);
         }
     }
     destroyed
 }
 
 /// Marks found every hidden mine whose body is inside an operational UAV's
-/// detection sphere; returns them.
-pub fn discover_mines(mines: &mut [Mine], uavs: &[Uav], detect_d2: f32) -> EntitySet {
+/// detection sphere; returns them, and records in `sensed[i]` every mine not
+/// destroyed inside UAV `i`'s sphere (found now or before).
+pub fn discover_mines(
+    mines: &mut [Mine],
+    uavs: &[Uav],
+    detect_d2: f32,
+    sensed: &mut [Sensed],
+) -> EntitySet {
     let mut found = EntitySet::EMPTY;
     for (k, mine) in mines.iter_mut().enumerate() {
-        if mine.status != MineStatus::Hidden {
+        if mine.status == MineStatus::Destroyed {
             continue;
         }
-        let seen = uavs
-            .iter()
-            .any(|u| u.is_live() && distance2(u.position, mine.position) <= detect_d2);
-        if seen {
+        for (i, u) in uavs.iter().enumerate() {
+            if u.is_live() && distance2(u.position, mine.position) <= detect_d2 {
+                sensed[i].mines.insert(k);
+                if mine.status == MineStatus::Hidden {
+                    found.insert(k);
+                }
+            }
+        }
+        if found.contains(k) {
             mine.status = MineStatus::Found;
-            found.insert(k);
         }
     }
     found
@@ -102,7 +116,7 @@ pub fn discover_mines(mines: &mut [Mine], uavs: &[Uav], detect_d2: f32) -> Entit
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Scenario;
+    use crate::scenario::Scenario;
 
     fn reference_geometry() -> Geometry {
         Geometry::new(&Scenario::reference())

@@ -6,8 +6,8 @@ use heapless::Vec;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::config::Scenario;
-use crate::geometry::Geometry;
+use crate::scenario::Scenario;
+use crate::scenario::geometry::Geometry;
 use crate::{MAX_MINES, MAX_TARGETS};
 
 /// Ground positions (x, y), metres, of every target and mine of an episode.

@@ -1,10 +1,16 @@
-//! Scenario configuration: arena, counts, ranges, dynamics, presets and validation.
+//! Scenario configuration: arena, counts, ranges, dynamics, presets and
+//! validation ([`validate`](Scenario::validate)); the geometry derived from it,
+//! the entity layouts, and the fidelity switches.
+
+pub(crate) mod fidelity;
+pub(crate) mod geometry;
+pub(crate) mod layout;
+mod validate;
 
 use core::fmt;
 
-use crate::fidelity::Fidelity;
-use crate::reward::RewardWeights;
-use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
+use crate::scenario::fidelity::Fidelity;
+use crate::step::reward::RewardWeights;
 
 /// Everything that defines a scenario. Build one from a preset
 /// ([`Scenario::reference`], [`Scenario::paper`]) and adjust fields; a
@@ -17,11 +23,11 @@ pub struct Scenario {
     pub breadth_m: f32,
     /// Arena height along z, metres; the ground is at `floor(-height/2)`.
     pub height_m: f32,
-    /// Number of UAVs, 1..=[`MAX_UAVS`].
+    /// Number of UAVs, 1..=[`MAX_UAVS`](crate::MAX_UAVS).
     pub num_uavs: usize,
-    /// Number of ground targets, 1..=[`MAX_TARGETS`].
+    /// Number of ground targets, 1..=[`MAX_TARGETS`](crate::MAX_TARGETS).
     pub num_targets: usize,
-    /// Number of hidden mines, 0..=[`MAX_MINES`].
+    /// Number of hidden mines, 0..=[`MAX_MINES`](crate::MAX_MINES).
     pub num_mines: usize,
     /// UAVs per horizontal plane of the start grid (the reference's `uavs_at_plane`).
     pub uavs_per_plane: usize,
@@ -148,120 +154,6 @@ impl Scenario {
         let k = self.uavs_per_plane / 2;
         let planes = self.num_uavs.div_ceil(self.uavs_per_plane.max(1));
         k * k * planes
-    }
-
-    /// Checks every field; the error names the first offending one.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let arena = [
-            ("length_m", self.length_m),
-            ("breadth_m", self.breadth_m),
-            ("height_m", self.height_m),
-        ];
-        for (field, value) in arena {
-            finite(field, value)?;
-            // floor(size/2) normalizes observations: it must be at least 1.
-            if value < 2.0 {
-                return Err(ConfigError::ArenaTooSmall { field, value });
-            }
-        }
-        let positive = [
-            ("detection_range_m", self.detection_range_m),
-            ("destruction_range_m", self.destruction_range_m),
-            ("mine_radar_range_m", self.mine_radar_range_m),
-            ("target_height_m", self.target_height_m),
-            ("target_footprint_m", self.target_footprint_m),
-            ("body_radius_m", self.body_radius_m),
-            ("max_speed_mps", self.max_speed_mps),
-            ("max_accel_mps2", self.max_accel_mps2),
-            ("dt_s", self.dt_s),
-        ];
-        for (field, value) in positive {
-            finite(field, value)?;
-            if value <= 0.0 {
-                return Err(ConfigError::NotPositive { field, value });
-            }
-        }
-        let non_negative = [
-            ("target_clearance_m", self.target_clearance_m),
-            ("contact_push_m", self.contact_push_m),
-        ];
-        for (field, value) in non_negative {
-            finite(field, value)?;
-            if value < 0.0 {
-                return Err(ConfigError::Negative { field, value });
-            }
-        }
-        let counts = [
-            ("num_uavs", self.num_uavs, 1, MAX_UAVS),
-            ("num_targets", self.num_targets, 1, MAX_TARGETS),
-            ("num_mines", self.num_mines, 0, MAX_MINES),
-        ];
-        for (field, value, min, max) in counts {
-            if value < min {
-                return Err(ConfigError::Zero { field });
-            }
-            if value > max {
-                return Err(ConfigError::OverCapacity {
-                    field,
-                    value,
-                    capacity: max,
-                });
-            }
-        }
-        if self.max_steps == 0 {
-            return Err(ConfigError::Zero { field: "max_steps" });
-        }
-        if self.layout_attempts_per_mine == 0 {
-            return Err(ConfigError::Zero {
-                field: "layout_attempts_per_mine",
-            });
-        }
-        if self.broadcast_period_steps == 0 {
-            return Err(ConfigError::Zero {
-                field: "broadcast_period_steps",
-            });
-        }
-        if self.uavs_per_plane < 2 {
-            return Err(ConfigError::UavsPerPlaneTooSmall {
-                value: self.uavs_per_plane,
-            });
-        }
-        let slots = self.start_slot_count();
-        if slots < self.num_uavs {
-            return Err(ConfigError::TooFewStartSlots {
-                slots,
-                uavs: self.num_uavs,
-                uavs_per_plane: self.uavs_per_plane,
-            });
-        }
-        let geometry = crate::geometry::Geometry::new(self);
-        let refuse_outside = self.fidelity.start_slots == crate::fidelity::StartSlots::Refuse;
-        for (slot, p) in geometry.start_slots.iter().enumerate() {
-            let inside = p.cmpge(geometry.lo).all() && p.cmple(geometry.hi).all();
-            if refuse_outside && !inside {
-                return Err(ConfigError::StartSlotOutsideArena {
-                    slot,
-                    position: p.to_array(),
-                });
-            }
-        }
-        for (term, weight) in self.reward_weights.named() {
-            if !weight.is_finite() {
-                return Err(ConfigError::NotFinite {
-                    field: term,
-                    value: weight,
-                });
-            }
-        }
-        Ok(())
-    }
-}
-
-fn finite(field: &'static str, value: f32) -> Result<(), ConfigError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(ConfigError::NotFinite { field, value })
     }
 }
 
@@ -400,7 +292,8 @@ impl core::error::Error for ConfigError {}
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fidelity::{Fidelity, StartSlots};
+    use crate::MAX_MINES;
+    use crate::scenario::fidelity::{Fidelity, StartSlots};
 
     /// Odd sizes: slot 0's x, `L/2 - L/20 + floor(L/20)`, is 10.45 m for
     /// L = 21 m, past the arena's +x wall at `floor(L/2)` = 10 m.
@@ -427,7 +320,7 @@ mod tests {
         assert_eq!(reference.fidelity.start_slots, StartSlots::KeepOutside);
         reference.validate().unwrap();
         let mut world = crate::World::seeded(reference, 3).unwrap();
-        let g = crate::geometry::Geometry::new(&reference);
+        let g = crate::scenario::geometry::Geometry::new(&reference);
         let outside = |p: glam::Vec3| !(p.cmpge(g.lo).all() && p.cmple(g.hi).all());
         assert!(
             outside(world.uavs()[0].position),

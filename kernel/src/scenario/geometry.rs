@@ -5,7 +5,7 @@ use glam::Vec3;
 use heapless::Vec;
 
 use crate::MAX_UAVS;
-use crate::config::Scenario;
+use crate::scenario::Scenario;
 
 /// Python's `x // 2` for floats; exact, since halving is exact in binary.
 fn floor_half(x: f64) -> f64 {

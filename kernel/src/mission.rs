@@ -1,0 +1,207 @@
+//! A mission: one world and its D-GLIDE communication, advanced together.
+//!
+//! The rule "after every world step, run the communication phase on its
+//! events" lives here and nowhere else: the trainer, evaluation, the
+//! simulator command, the firmware and the benches all step a [`Mission`].
+//! C-GLIDE reads the world's global observation, D-GLIDE each UAV's local
+//! view; both are always up to date, so one type serves both.
+
+use crate::comm::{CommStats, LocalView, Network, StepComms};
+use crate::comm::{Link, PerfectLink};
+use crate::observe::ObservationError;
+use crate::scenario::Scenario;
+use crate::scenario::layout::{Layout, LayoutError};
+use crate::step::physics::ActionComponent;
+use crate::world::{StepError, StepOutcome, World, WorldError};
+
+/// What one mission step produced: the world's outcome and the communication's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MissionStep {
+    /// Reward, terms, events and end of the world step.
+    pub outcome: StepOutcome,
+    /// The broadcast and receptions of the communication phase.
+    pub comms: StepComms,
+}
+
+/// A world and its communication network (base, links, messages in flight,
+/// every UAV's local view).
+#[derive(Clone, Debug)]
+pub struct Mission<U: Link = PerfectLink, D: Link = PerfectLink> {
+    world: World,
+    network: Network<U, D>,
+}
+
+impl Mission {
+    /// A mission of `scenario` on `layout`, with perfect links.
+    #[inline(always)] // lets the ~200 KB network be built in place, not copied
+    pub fn new(scenario: Scenario, layout: &Layout) -> Result<Self, WorldError> {
+        Ok(Self::with_links(
+            World::new(scenario, layout)?,
+            PerfectLink,
+            PerfectLink,
+        ))
+    }
+
+    /// A mission of `scenario` on the layout drawn from `seed`, with perfect links.
+    #[inline(always)] // lets the ~200 KB network be built in place, not copied
+    pub fn seeded(scenario: Scenario, seed: u64) -> Result<Self, WorldError> {
+        Ok(Self::with_links(
+            World::seeded(scenario, seed)?,
+            PerfectLink,
+            PerfectLink,
+        ))
+    }
+}
+
+impl<U: Link, D: Link> Mission<U, D> {
+    /// A mission around `world` (as it is now: the communication starts from
+    /// its state), reports going over `uplink`, broadcasts over `downlink`.
+    #[inline(always)] // lets the ~200 KB network be built in place, not copied
+    pub fn with_links(world: World, uplink: U, downlink: D) -> Self {
+        let network = Network::new(&world, uplink, downlink);
+        Self { world, network }
+    }
+
+    /// Advances the world one step with `actions` (3 normalized accelerations
+    /// per UAV), then the communication on what the step did.
+    pub fn step<A: ActionComponent>(&mut self, actions: &[A]) -> Result<MissionStep, StepError> {
+        let outcome = self.world.step(actions)?;
+        let comms = self.network.after_step(&self.world, &outcome.events);
+        Ok(MissionStep { outcome, comms })
+    }
+
+    /// Starts a new episode on `layout` (links keep their seeds' streams
+    /// reset). On error nothing changes.
+    pub fn reset(&mut self, layout: &Layout) -> Result<(), LayoutError> {
+        self.world.reset(layout)?;
+        self.network.reset(&self.world);
+        Ok(())
+    }
+
+    /// Starts a new episode on the layout drawn from `seed`. On error nothing changes.
+    pub fn reset_seeded(&mut self, seed: u64) -> Result<(), LayoutError> {
+        self.world.reset_seeded(seed)?;
+        self.network.reset(&self.world);
+        Ok(())
+    }
+
+    /// The world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The communication network.
+    pub fn network(&self) -> &Network<U, D> {
+        &self.network
+    }
+
+    /// UAV `i`'s local view.
+    pub fn view(&self, i: usize) -> &LocalView {
+        self.network.view(i)
+    }
+
+    /// Every local view, in UAV order.
+    pub fn views(&self) -> &[LocalView] {
+        self.network.views()
+    }
+
+    /// Message counters of this episode.
+    pub fn comm_stats(&self) -> &CommStats {
+        self.network.stats()
+    }
+
+    /// Whether the episode has ended.
+    pub fn is_done(&self) -> bool {
+        self.world.is_done()
+    }
+
+    /// Writes the global observation (C-GLIDE's, and the critic's) into `out`.
+    pub fn write_global_observation(&self, out: &mut [f32]) -> Result<(), ObservationError> {
+        self.world.write_global_observation(out)
+    }
+
+    /// Writes UAV `i`'s local view (D-GLIDE's observation) into `out`.
+    pub fn write_local_observation(
+        &self,
+        i: usize,
+        out: &mut [f32],
+    ) -> Result<(), ObservationError> {
+        self.network.write_local_observation(i, out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Fnv1a;
+    use crate::comm::LossyLink;
+    use crate::observe::local_obs_dim;
+
+    type Lossy = LossyLink<PerfectLink>;
+
+    /// Deterministic actions in [-1, 1).
+    fn action(step: u32, k: usize) -> f32 {
+        ((step as usize * 37 + k * 11) % 41) as f32 / 20.5 - 1.0
+    }
+
+    /// Hashes every step's world state, reward, comms and local views.
+    fn record(h: &mut Fnv1a, world: &World, net: &Network<Lossy, Lossy>, reward: f32) {
+        world.hash_state(h);
+        h.write_f32(reward);
+        let n = world.uavs().len();
+        let mut obs = [0.0f32; 128];
+        let dim = local_obs_dim(n, world.mines().len(), world.targets().len());
+        for i in 0..n {
+            net.write_local_observation(i, &mut obs[..dim]).unwrap();
+            obs[..dim].iter().for_each(|v| h.write_f32(*v));
+        }
+    }
+
+    /// The acceptance test of the redesign: a D-GLIDE episode (lossy, delayed
+    /// links, two episodes) through `Mission` equals the world and the network
+    /// stepped by hand, bit for bit.
+    #[test]
+    fn a_mission_equals_the_world_and_network_stepped_by_hand() {
+        let s = Scenario::paper();
+        let link = || LossyLink::new(PerfectLink, 0.3, 2, 9).unwrap();
+        let by_hand = {
+            let mut world = World::seeded(s, 5).unwrap();
+            let mut net = Network::new(&world, link(), link());
+            let mut h = Fnv1a::new();
+            for episode in 0..2 {
+                if episode > 0 {
+                    world.reset_seeded(6).unwrap();
+                    net.reset(&world);
+                }
+                while !world.is_done() {
+                    let a: [f32; 12] = core::array::from_fn(|k| action(world.steps(), k));
+                    let out = world.step(&a).unwrap();
+                    let comms = net.after_step(&world, &out.events);
+                    h.write(&[comms.broadcast as u8]);
+                    h.write_u32(comms.received.bits());
+                    record(&mut h, &world, &net, out.reward);
+                }
+            }
+            (h.finish(), *net.stats())
+        };
+        let through_mission = {
+            let mut m = Mission::with_links(World::seeded(s, 5).unwrap(), link(), link());
+            let mut h = Fnv1a::new();
+            for episode in 0..2 {
+                if episode > 0 {
+                    m.reset_seeded(6).unwrap();
+                }
+                while !m.is_done() {
+                    let a: [f32; 12] = core::array::from_fn(|k| action(m.world().steps(), k));
+                    let step = m.step(&a).unwrap();
+                    h.write(&[step.comms.broadcast as u8]);
+                    h.write_u32(step.comms.received.bits());
+                    record(&mut h, m.world(), m.network(), step.outcome.reward);
+                }
+            }
+            (h.finish(), *m.comm_stats())
+        };
+        assert_eq!(by_hand, through_mission);
+        assert!(by_hand.1.reports_dropped > 0, "the links dropped something");
+    }
+}

@@ -1,0 +1,135 @@
+//! [`Scenario::validate`]: every field checked, the first offending one named.
+//! Apart from the scenario's own module so that checking the start grid (the
+//! geometry derived from a scenario) makes no import cycle.
+
+use super::fidelity::StartSlots;
+use super::geometry::Geometry;
+use super::{ConfigError, Scenario};
+use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
+
+impl Scenario {
+    /// Checks every field; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.validate_lengths()?;
+        self.validate_counts()?;
+        self.validate_start_grid()?;
+        for (term, weight) in self.reward_weights.named() {
+            finite(term, weight)?;
+        }
+        Ok(())
+    }
+
+    /// Arena sizes, ranges, dynamics: finite, and positive or not negative.
+    fn validate_lengths(&self) -> Result<(), ConfigError> {
+        let arena = [
+            ("length_m", self.length_m),
+            ("breadth_m", self.breadth_m),
+            ("height_m", self.height_m),
+        ];
+        for (field, value) in arena {
+            finite(field, value)?;
+            // floor(size/2) normalizes observations: it must be at least 1.
+            if value < 2.0 {
+                return Err(ConfigError::ArenaTooSmall { field, value });
+            }
+        }
+        let positive = [
+            ("detection_range_m", self.detection_range_m),
+            ("destruction_range_m", self.destruction_range_m),
+            ("mine_radar_range_m", self.mine_radar_range_m),
+            ("target_height_m", self.target_height_m),
+            ("target_footprint_m", self.target_footprint_m),
+            ("body_radius_m", self.body_radius_m),
+            ("max_speed_mps", self.max_speed_mps),
+            ("max_accel_mps2", self.max_accel_mps2),
+            ("dt_s", self.dt_s),
+        ];
+        for (field, value) in positive {
+            finite(field, value)?;
+            if value <= 0.0 {
+                return Err(ConfigError::NotPositive { field, value });
+            }
+        }
+        let non_negative = [
+            ("target_clearance_m", self.target_clearance_m),
+            ("contact_push_m", self.contact_push_m),
+        ];
+        for (field, value) in non_negative {
+            finite(field, value)?;
+            if value < 0.0 {
+                return Err(ConfigError::Negative { field, value });
+            }
+        }
+        Ok(())
+    }
+
+    /// Entity counts within capacity, step counts at least 1.
+    fn validate_counts(&self) -> Result<(), ConfigError> {
+        let counts = [
+            ("num_uavs", self.num_uavs, 1, MAX_UAVS),
+            ("num_targets", self.num_targets, 1, MAX_TARGETS),
+            ("num_mines", self.num_mines, 0, MAX_MINES),
+        ];
+        for (field, value, min, max) in counts {
+            if value < min {
+                return Err(ConfigError::Zero { field });
+            }
+            if value > max {
+                return Err(ConfigError::OverCapacity {
+                    field,
+                    value,
+                    capacity: max,
+                });
+            }
+        }
+        let at_least_one = [
+            ("max_steps", self.max_steps),
+            ("layout_attempts_per_mine", self.layout_attempts_per_mine),
+            ("broadcast_period_steps", self.broadcast_period_steps),
+        ];
+        for (field, value) in at_least_one {
+            if value == 0 {
+                return Err(ConfigError::Zero { field });
+            }
+        }
+        Ok(())
+    }
+
+    /// The reference's start grid: enough slots, and (where the fidelity
+    /// refuses them) none outside the arena.
+    fn validate_start_grid(&self) -> Result<(), ConfigError> {
+        if self.uavs_per_plane < 2 {
+            return Err(ConfigError::UavsPerPlaneTooSmall {
+                value: self.uavs_per_plane,
+            });
+        }
+        let slots = self.start_slot_count();
+        if slots < self.num_uavs {
+            return Err(ConfigError::TooFewStartSlots {
+                slots,
+                uavs: self.num_uavs,
+                uavs_per_plane: self.uavs_per_plane,
+            });
+        }
+        if self.fidelity.start_slots == StartSlots::Refuse {
+            let g = Geometry::new(self);
+            for (slot, p) in g.start_slots.iter().enumerate() {
+                if !(p.cmpge(g.lo).all() && p.cmple(g.hi).all()) {
+                    return Err(ConfigError::StartSlotOutsideArena {
+                        slot,
+                        position: p.to_array(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn finite(field: &'static str, value: f32) -> Result<(), ConfigError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::NotFinite { field, value })
+    }
+}
