@@ -227,6 +227,11 @@ fn sample_broadcast() -> Broadcast {
 #[test]
 fn broadcast_round_trip_and_errors() {
     let b = sample_broadcast();
+    // The longest messages docs/communication.md states.
+    assert_eq!(MAX_REPORT_LEN, 4 + 35 + 10 * 32 + 4);
+    assert_eq!(MAX_REPORT_LEN, 363);
+    assert_eq!(MAX_BROADCAST_LEN, 4 + 11 + 29 * 32 + 9 * 32 + 4);
+    assert_eq!(MAX_BROADCAST_LEN, 1235);
     let mut buf = [0u8; MAX_BROADCAST_LEN];
     let n = b.encode(&mut buf).unwrap();
     assert_eq!(n, 4 + 11 + 4 * 29 + 3 * 9 + 4);
@@ -399,6 +404,44 @@ fn bad_values_and_counts_are_named_behind_a_valid_crc() {
         refix_crc(&mut v);
         assert_eq!(Broadcast::decode(&v), Err(want), "case {k}");
     }
+    // Several defects: the check docs/communication.md lists first wins.
+    let several = |change: &dyn Fn(&mut Vec<u8>)| {
+        let mut v = report.clone();
+        change(&mut v);
+        Report::decode(&v)
+    };
+    assert_eq!(
+        several(&|v| {
+            v[0] = b'X';
+            v[2] = 2
+        }),
+        Err(DecodeError::BadMagic)
+    );
+    assert_eq!(
+        several(&|v| {
+            v[2] = 2;
+            v[3] = 9
+        }),
+        Err(DecodeError::WrongKind { found: 2 })
+    );
+    assert_eq!(
+        several(&|v| {
+            v[3] = 9;
+            v.truncate(20)
+        }),
+        Err(DecodeError::UnsupportedVersion { found: 9 })
+    );
+    assert_eq!(
+        several(&|v| {
+            v[4] = 32;
+            v.push(0)
+        }),
+        Err(DecodeError::TrailingBytes { extra: 1 })
+    );
+    assert!(matches!(
+        several(&|v| v[4] = 32),
+        Err(DecodeError::Checksum { .. })
+    ));
 }
 
 fn vec3() -> impl Strategy<Value = Vec3> {

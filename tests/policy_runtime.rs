@@ -642,6 +642,37 @@ fn one_error_per_defect() {
         assert_eq!(Policy::parse(&v).map(|_| ()).unwrap_err(), bad(field));
     }
     let mut v = per_uav.bytes.clone();
+    // Row 17 for a shared file: two actors, or an index other than 255.
+    let shared = build(
+        Architecture::Shared,
+        Activation::Relu,
+        24,
+        3,
+        &[8],
+        &[255],
+        false,
+    );
+    for (at, value) in [(13, 2u8), (24, 0u8)] {
+        let mut one = shared.bytes.clone();
+        one[at] = value;
+        refix_crc(&mut one);
+        assert_eq!(
+            Policy::parse(&one).map(|_| ()).unwrap_err(),
+            bad("actors"),
+            "byte {at}"
+        );
+    }
+    // Row 19 for layer 0: an observation of 514 values (3 * 169 + 7) is too wide.
+    let mut wide = good.clone();
+    wide[10..12].copy_from_slice(&514u16.to_le_bytes());
+    assert!(matches!(
+        Policy::parse(&wide).map(|_| ()).unwrap_err(),
+        FormatError::LayerTooWide {
+            layer: 0,
+            width: 514,
+            ..
+        }
+    ));
     // One UAV and two actors; obs_dim 22 = 15 + 7 fits one UAV.
     v[12] = 1;
     v[10] = 22;

@@ -1,4 +1,6 @@
-//! The scripted baseline beats uniform random play on the paper's 4/4/4 scenario.
+//! The scripted baseline beats uniform random play on the paper's 4/4/4
+//! scenario, and does what docs/communication.md says of it: every target,
+//! no UAV lost.
 
 use glide_kernel::Scenario;
 use glide_trainer::control::{RandomController, ScriptedController};
@@ -25,4 +27,8 @@ fn scripted_baseline_beats_random_play_over_100_episodes() {
     assert!(scripted.targets_destroyed > random.targets_destroyed);
     assert!(scripted.uavs_live > random.uavs_live);
     assert!(scripted.mines_destroyed < random.mines_destroyed);
+    // Cruising above the mines' reach, it loses nothing and misses no target.
+    assert_eq!(scripted.targets_destroyed, 4.0);
+    assert_eq!(scripted.mines_destroyed, 0.0);
+    assert_eq!(scripted.uavs_live, 4.0);
 }

@@ -251,6 +251,11 @@ fn the_main_job_continues_after_sigkill() {
         common::rows_without_timing(&a.join("metrics.csv")),
         common::rows_without_timing(&b.join("metrics.csv"))
     );
+    let (ca, cb) = (
+        Checkpoint::load(&a.join("checkpoint.bin")).unwrap(),
+        Checkpoint::load(&b.join("checkpoint.bin")).unwrap(),
+    );
+    assert!(ca == cb, "checkpoints differ");
     assert!(policy_files(&a) == policy_files(&b), "policy files differ");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -203,8 +203,8 @@ fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
     for architecture in Architecture::ALL {
         let l = layout(architecture);
         let (v, lp, g) = fused_run(&l, Isa::Portable, 1);
-        let mut ran = vec![Isa::Portable];
-        for isa in [Isa::Avx2, Isa::Avx512] {
+        let mut ran = Vec::new();
+        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
             if !isa.available() {
                 println!("{isa:?} is not available on this CPU: not compared");
                 assert!(!ci, "CI claims {isa:?} parity but this CPU cannot run it");

@@ -174,7 +174,7 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
 fn resume_equals_uninterrupted_training() {
     let dir = std::env::temp_dir().join(format!("glide-resume-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    for architecture in [Architecture::Joint, Architecture::PerUav] {
+    for architecture in Architecture::ALL {
         let cfg = small(architecture);
         let straight = dir.join("straight");
         let split = dir.join("split");
@@ -235,7 +235,7 @@ fn resume_equals_uninterrupted_training() {
 
 #[test]
 fn a_short_run_learns() {
-    for architecture in [Architecture::Joint, Architecture::PerUav] {
+    for architecture in Architecture::ALL {
         let mut cfg = TrainConfig {
             name: "learn".into(),
             architecture,
