@@ -58,12 +58,12 @@ for target in policy_parse wire_decode; do
     (cd fuzz && cargo fuzz run "$target" -s none -- -max_total_time=15 2>&1 | tail -n 2)
 done
 
-step "building glide-kernel and glide-policy-runtime for $TARGET"
-cargo build --release -p glide-kernel -p glide-policy-runtime --target "$TARGET"
-if grep -rn "extern crate alloc" kernel/src policy-runtime/src; then
+step "building glide-kernel, glide-policy-runtime and glide-pilot for $TARGET"
+cargo build --release -p glide-kernel -p glide-policy-runtime -p glide-pilot --target "$TARGET"
+if grep -rn "extern crate alloc" kernel/src policy-runtime/src pilot/src; then
     echo "error: the no_std crates must not use alloc" >&2
     exit 1
 fi
-echo "kernel and runtime build for $TARGET without alloc"
+echo "kernel, runtime and pilot build for $TARGET without alloc"
 
 step "all checks passed"

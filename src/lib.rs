@@ -1,8 +1,9 @@
 //! # glide
 //!
-//! Facade over the GLIDE crates: [`kernel`] (the deterministic UAV simulator)
-//! and [`runtime`] (allocation-free inference of exported actors). The trainer
-//! and the `glide` command line live in `glide-trainer`.
+//! Facade over the GLIDE crates: [`kernel`] (the deterministic UAV simulator),
+//! [`runtime`] (allocation-free inference of exported actors) and [`pilot`]
+//! (a mission's UAVs flown by a policy). The trainer and the `glide` command
+//! line live in `glide-trainer`.
 //!
 //! ```
 //! use glide::kernel::{Scenario, World};
@@ -19,4 +20,5 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 pub use glide_kernel as kernel;
+pub use glide_pilot as pilot;
 pub use glide_policy_runtime as runtime;

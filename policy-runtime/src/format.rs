@@ -334,9 +334,17 @@ fn u16_at(b: &[u8], at: usize) -> u16 {
     u16::from_le_bytes([b[at], b[at + 1]])
 }
 
-/// Parses and checks the header (not the body, the CRC or the values).
+/// Parses and checks the header (not the body, the CRC or the values), in
+/// the order of docs/policy-format.md's validation table: the fixed 16 bytes
+/// (rows 1-10), the variable part (11-14), then consistency (15-19).
 pub fn parse_header(b: &[u8]) -> Result<Header, FormatError> {
-    const FIXED: usize = 16;
+    let header = parse_variable(b, parse_fixed(b)?)?;
+    check_consistency(&header)?;
+    Ok(header)
+}
+
+/// Bytes 0..16, checked: a [`Header`] with the variable fields still empty.
+fn parse_fixed(b: &[u8]) -> Result<Header, FormatError> {
     let truncated = |needed| FormatError::Truncated {
         needed,
         got: b.len(),
@@ -347,13 +355,57 @@ pub fn parse_header(b: &[u8]) -> Result<Header, FormatError> {
     if b[..4] != MAGIC {
         return Err(FormatError::BadMagic);
     }
-    if b.len() < FIXED {
-        return Err(truncated(FIXED));
+    if b.len() < FIXED_HEADER {
+        return Err(truncated(FIXED_HEADER));
     }
     let version = u16_at(b, 4);
     if version != VERSION {
         return Err(FormatError::UnsupportedVersion { found: version });
     }
+    let (architecture, activation, obs_layout) = parse_codes(b)?;
+    let (obs_dim, num_uavs) = (u16_at(b, 10) as usize, b[12] as usize);
+    let (num_actors, num_hidden, flags) = (b[13] as usize, b[14] as usize, b[15]);
+    let bad = |field| Err(FormatError::BadField { field });
+    let too_many = |field, count, max| Err(FormatError::TooMany { field, count, max });
+    if obs_dim == 0 {
+        return bad("obs_dim");
+    }
+    // 255 is the "no UAV" actor index.
+    if num_uavs == 0 || num_uavs == NO_UAV as usize {
+        return bad("num_uavs");
+    }
+    match num_actors {
+        0 => return bad("num_actors"),
+        n if n > MAX_ACTORS => return too_many("actors", n, MAX_ACTORS),
+        _ => {}
+    }
+    match num_hidden {
+        0 => return bad("hidden_layers"),
+        n if n > MAX_HIDDEN_LAYERS => return too_many("hidden layers", n, MAX_HIDDEN_LAYERS),
+        _ => {}
+    }
+    if flags & !1 != 0 {
+        return bad("flags");
+    }
+    Ok(Header {
+        architecture,
+        activation,
+        obs_layout,
+        obs_dim,
+        num_uavs,
+        num_actors,
+        num_hidden,
+        hidden: [0; MAX_HIDDEN_LAYERS],
+        action_dim: 0,
+        action_scale: 0.0,
+        actor_uav: [NO_UAV; MAX_ACTORS],
+        normalized: flags & 1 != 0,
+        body_offset: 0,
+    })
+}
+
+/// The architecture, activation and observation layout codes (bytes 6..10).
+fn parse_codes(b: &[u8]) -> Result<(Architecture, Activation, ObsLayout), FormatError> {
     let architecture = match b[6] {
         1 => Architecture::Joint,
         2 => Architecture::PerUav,
@@ -370,99 +422,54 @@ pub fn parse_header(b: &[u8]) -> Result<Header, FormatError> {
         2 => ObsLayout::LocalView,
         found => return Err(FormatError::BadObsLayout { found }),
     };
-    let obs_dim = u16_at(b, 10) as usize;
-    let num_uavs = b[12] as usize;
-    let num_actors = b[13] as usize;
-    let num_hidden = b[14] as usize;
-    let flags = b[15];
-    if obs_dim == 0 {
-        return Err(FormatError::BadField { field: "obs_dim" });
-    }
-    // 255 is the "no UAV" actor index.
-    if num_uavs == 0 || num_uavs == NO_UAV as usize {
-        return Err(FormatError::BadField { field: "num_uavs" });
-    }
-    if num_actors == 0 {
-        return Err(FormatError::BadField {
-            field: "num_actors",
-        });
-    }
-    if num_actors > MAX_ACTORS {
-        return Err(FormatError::TooMany {
-            field: "actors",
-            count: num_actors,
-            max: MAX_ACTORS,
-        });
-    }
-    if num_hidden == 0 {
-        return Err(FormatError::BadField {
-            field: "hidden_layers",
-        });
-    }
-    if num_hidden > MAX_HIDDEN_LAYERS {
-        return Err(FormatError::TooMany {
-            field: "hidden layers",
-            count: num_hidden,
-            max: MAX_HIDDEN_LAYERS,
-        });
-    }
-    if flags & !1 != 0 {
-        return Err(FormatError::BadField { field: "flags" });
-    }
-    let mut at = FIXED;
+    Ok((architecture, activation, obs_layout))
+}
+
+/// The bytes after the fixed header: widths, action dimension and scale,
+/// actor indices, padding.
+fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
     let need = |at: usize| {
         if b.len() < at {
-            Err(truncated(at))
+            Err(FormatError::Truncated {
+                needed: at,
+                got: b.len(),
+            })
         } else {
             Ok(())
         }
     };
-    need(at + 2 * num_hidden + 2 + 4 + num_actors)?;
-    let mut hidden = [0; MAX_HIDDEN_LAYERS];
-    for h in hidden.iter_mut().take(num_hidden) {
-        *h = u16_at(b, at) as usize;
+    let mut at = FIXED_HEADER;
+    need(at + 2 * h.num_hidden + 2 + 4 + h.num_actors)?;
+    for w in h.hidden.iter_mut().take(h.num_hidden) {
+        *w = u16_at(b, at) as usize;
         at += 2;
-        if *h == 0 {
+        if *w == 0 {
             return Err(FormatError::BadField {
                 field: "hidden width",
             });
         }
     }
-    let action_dim = u16_at(b, at) as usize;
+    h.action_dim = u16_at(b, at) as usize;
     at += 2;
-    let action_scale = f32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]);
+    h.action_scale = f32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]);
     at += 4;
-    if !(action_scale.is_finite() && action_scale > 0.0) {
+    if !(h.action_scale.is_finite() && h.action_scale > 0.0) {
         return Err(FormatError::BadField {
             field: "action_scale",
         });
     }
-    let mut actor_uav = [NO_UAV; MAX_ACTORS];
-    actor_uav[..num_actors].copy_from_slice(&b[at..at + num_actors]);
-    at += num_actors;
-    let body_offset = at.next_multiple_of(4);
-    need(body_offset)?;
-    if b[at..body_offset].iter().any(|&p| p != 0) {
+    h.actor_uav[..h.num_actors].copy_from_slice(&b[at..at + h.num_actors]);
+    at += h.num_actors;
+    h.body_offset = at.next_multiple_of(4);
+    need(h.body_offset)?;
+    if b[at..h.body_offset].iter().any(|&p| p != 0) {
         return Err(FormatError::BadField { field: "padding" });
     }
-    let header = Header {
-        architecture,
-        activation,
-        obs_layout,
-        obs_dim,
-        num_uavs,
-        num_actors,
-        num_hidden,
-        hidden,
-        action_dim,
-        action_scale,
-        actor_uav,
-        normalized: flags & 1 != 0,
-        body_offset,
-    };
-    check_consistency(&header)?;
-    Ok(header)
+    Ok(h)
 }
+
+/// Bytes of the fixed part of the header.
+const FIXED_HEADER: usize = 16;
 
 fn check_consistency(h: &Header) -> Result<(), FormatError> {
     if h.action_dim != h.architecture.action_dim(h.num_uavs) {

@@ -3,7 +3,6 @@
 
 use glide_kernel::scripted::ScriptedPilot;
 use glide_kernel::{Mission, World};
-use glide_policy_runtime::InferenceError;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -18,26 +17,7 @@ pub trait Controller {
     fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, String>;
 }
 
-/// What a UAV flies when its actor returns no action (an observation or an
-/// output that is not finite): zero commanded acceleration, so it keeps its
-/// velocity for the step. Every use is counted ([`Controller::act`]) and
-/// reported by `glide eval`.
-pub const FALLBACK_ACTION: [f32; 3] = [0.0; 3];
-
-/// Runs an actor; a data error (a non-finite observation or output) gives the
-/// fallback and counts 1, any other error is returned.
-fn act_or_fallback(result: Result<(), InferenceError>, action: &mut [f32]) -> Result<u32, String> {
-    match result {
-        Ok(()) => Ok(0),
-        Err(
-            InferenceError::NonFiniteObservation { .. } | InferenceError::NonFiniteOutput { .. },
-        ) => {
-            action.copy_from_slice(&FALLBACK_ACTION.repeat(action.len() / 3));
-            Ok(1)
-        }
-        Err(e) => Err(e.to_string()),
-    }
-}
+pub use glide_pilot::FALLBACK_ACTION;
 
 /// Uniform random accelerations in [-1, 1)^3, seeded per episode.
 #[derive(Clone, Debug)]
@@ -88,11 +68,12 @@ impl Controller for ScriptedController {
     }
 }
 
-/// An exported policy flying every UAV through the runtime: the joint actor on
-/// the global state, or each UAV's actor on its own local view.
+/// An exported policy flying every UAV through [`glide_pilot::Pilot`] (the
+/// same code the firmware flies): the joint actor on the global state, or
+/// each UAV's actor on its own local view.
 pub struct PolicyController<'a> {
     policy: glide_policy_runtime::Policy<'a>,
-    obs: Vec<f32>,
+    pilot: Option<glide_pilot::Pilot<'a>>,
 }
 
 impl<'a> PolicyController<'a> {
@@ -100,7 +81,7 @@ impl<'a> PolicyController<'a> {
     pub fn new(policy: glide_policy_runtime::Policy<'a>) -> Self {
         Self {
             policy,
-            obs: Vec::new(),
+            pilot: None,
         }
     }
 
@@ -121,41 +102,24 @@ impl<'a> PolicyController<'a> {
                 h.num_uavs, h.obs_layout, h.obs_dim, s.num_uavs, expected
             ));
         }
-        for i in 0..s.num_uavs {
-            self.policy.actor_for_uav(i).map_err(|e| e.to_string())?;
-        }
+        glide_pilot::Pilot::new(&self.policy, s.num_uavs).map_err(|e| e.to_string())?;
         Ok(())
     }
 }
 
 impl Controller for PolicyController<'_> {
-    fn reset(&mut self, _world: &World, _episode_seed: u64) {}
+    fn reset(&mut self, _world: &World, _episode_seed: u64) {
+        self.pilot = None; // looked up again for this episode's UAVs
+    }
 
     fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, String> {
-        use glide_policy_runtime::{Architecture, ObsLayout};
-        let world = mission.world();
-        let n = world.uavs().len();
-        if self.policy.architecture() == Architecture::Joint {
-            self.obs.resize(world.global_obs_dim(), 0.0);
-            world
-                .write_global_observation(&mut self.obs)
-                .map_err(|e| e.to_string())?;
-            let actor = self.policy.actor_for_uav(0).map_err(|e| e.to_string())?;
-            // One joint actor: its failure is every UAV's.
-            let failed =
-                act_or_fallback(actor.act(ObsLayout::Global, &self.obs, actions), actions)?;
-            return Ok(failed * n as u32);
-        }
-        let mut fallbacks = 0;
-        for i in 0..n {
-            let view = mission.view(i);
-            self.obs.resize(view.obs_dim(), 0.0);
-            view.write_observation(&mut self.obs)
-                .map_err(|e| e.to_string())?;
-            let actor = self.policy.actor_for_uav(i).map_err(|e| e.to_string())?;
-            let a = &mut actions[3 * i..3 * i + 3];
-            fallbacks += act_or_fallback(actor.act(ObsLayout::LocalView, &self.obs, a), a)?;
-        }
-        Ok(fallbacks)
+        let n = mission.world().uavs().len();
+        let pilot = match self.pilot {
+            Some(p) => p,
+            None => *self
+                .pilot
+                .insert(glide_pilot::Pilot::new(&self.policy, n).map_err(|e| e.to_string())?),
+        };
+        pilot.act(mission, actions).map_err(|e| e.to_string())
     }
 }

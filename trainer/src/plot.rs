@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -171,26 +172,30 @@ pub fn draw_with(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), Strin
     }
 }
 
+/// matplotlib's tab10: ten colors told apart at a glance.
+const TAB10: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+fn plot_error(e: &dyn std::fmt::Display) -> String {
+    format!("plot: {e}")
+}
+
 fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), String> {
     let _ =
         plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
-    let err = |e: &dyn std::fmt::Display| format!("plot: {e}");
     let root = BitMapBackend::new(out, (1400, 900)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
+    root.fill(&WHITE).map_err(|e| plot_error(&e))?;
     let panels = root.split_evenly((2, 2));
-    // matplotlib's tab10: ten colors told apart at a glance.
-    let colors = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-        RGBColor(255, 127, 14),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-        RGBColor(127, 127, 127),
-        RGBColor(188, 189, 34),
-        RGBColor(23, 190, 207),
-    ];
     let metrics: [(&str, Metric); 4] = [
         ("mean episode return", |c| &c.ret),
         ("targets destroyed per episode", |c| &c.targets),
@@ -202,58 +207,77 @@ fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), String> {
         .flat_map(|c| c.ret.iter().map(|p| p.0))
         .fold(1.0f64, f64::max);
     for (panel, (title, pick)) in panels.iter().zip(metrics) {
-        let ys: Vec<f64> = runs
-            .iter()
-            .flat_map(|c| pick(c).iter().map(|p| p.1))
-            .filter(|y| y.is_finite())
-            .collect();
-        let (lo, hi) = ys
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| {
-                (a.min(y), b.max(y))
-            });
-        let (lo, hi) = if lo.is_finite() {
-            (lo, hi.max(lo + 1e-9))
-        } else {
-            (0.0, 1.0)
-        };
-        let pad = 0.05 * (hi - lo);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..x_max, (lo - pad)..(hi + pad))
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("environment steps")
-            .label_style(("sans-serif", 14))
-            .x_label_formatter(&|x| format!("{:.1}M", x / 1e6))
-            .draw()
-            .map_err(|e| err(&e))?;
-        if by_seed {
-            for (i, (label, pts)) in seed_bands(runs, pick, x_max).into_iter().enumerate() {
-                let color = colors[i % colors.len()];
-                let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.3)).collect();
-                band.extend(pts.iter().rev().map(|p| (p.0, p.2)));
-                chart
-                    .draw_series(std::iter::once(Polygon::new(band, color.mix(0.2).filled())))
-                    .map_err(|e| err(&e))?;
-                chart
-                    .draw_series(LineSeries::new(
-                        pts.iter().map(|p| (p.0, p.1)),
-                        color.stroke_width(2),
-                    ))
-                    .map_err(|e| err(&e))?
-                    .label(label)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                    });
-            }
+        draw_panel(panel, title, pick, runs, by_seed, x_max)?;
+    }
+    root.present().map_err(|e| plot_error(&e))?;
+    Ok(())
+}
+
+/// The range of one metric over every run, padded by 5%.
+fn y_range(runs: &[Curves], pick: Metric) -> (f64, f64) {
+    let (lo, hi) = runs
+        .iter()
+        .flat_map(|c| pick(c).iter().map(|p| p.1))
+        .filter(|y| y.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+            (a.min(y), b.max(y))
+        });
+    let (lo, hi) = if lo.is_finite() {
+        (lo, hi.max(lo + 1e-9))
+    } else {
+        (0.0, 1.0)
+    };
+    let pad = 0.05 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+/// One metric's panel: a smoothed curve per run (over its raw values), or
+/// with `by_seed` a mean curve per setting in the band of its seeds.
+fn draw_panel(
+    panel: &DrawingArea<BitMapBackend<'_>, Shift>,
+    title: &str,
+    pick: Metric,
+    runs: &[Curves],
+    by_seed: bool,
+    x_max: f64,
+) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| plot_error(e);
+    let (lo, hi) = y_range(runs, pick);
+    let mut chart = ChartBuilder::on(panel)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..x_max, lo..hi)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("environment steps")
+        .label_style(("sans-serif", 14))
+        .x_label_formatter(&|x| format!("{:.1}M", x / 1e6))
+        .draw()
+        .map_err(|e| err(&e))?;
+    let legend = |color: RGBColor| {
+        move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+    };
+    if by_seed {
+        for (i, (label, pts)) in seed_bands(runs, pick, x_max).into_iter().enumerate() {
+            let color = TAB10[i % TAB10.len()];
+            let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.3)).collect();
+            band.extend(pts.iter().rev().map(|p| (p.0, p.2)));
+            chart
+                .draw_series(std::iter::once(Polygon::new(band, color.mix(0.2).filled())))
+                .map_err(|e| err(&e))?;
+            let mean = LineSeries::new(pts.iter().map(|p| (p.0, p.1)), color.stroke_width(2));
+            chart
+                .draw_series(mean)
+                .map_err(|e| err(&e))?
+                .label(label)
+                .legend(legend(color));
         }
-        for (i, c) in runs.iter().enumerate().filter(|_| !by_seed) {
-            let color = colors[i % colors.len()];
+    } else {
+        for (i, c) in runs.iter().enumerate() {
+            let color = TAB10[i % TAB10.len()];
             let raw = pick(c);
             chart
                 .draw_series(LineSeries::new(raw.iter().copied(), color.mix(0.25)))
@@ -262,21 +286,17 @@ fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), String> {
                 .draw_series(LineSeries::new(smooth(raw, 25), color.stroke_width(2)))
                 .map_err(|e| err(&e))?
                 .label(c.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+                .legend(legend(color));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 16))
-            .position(SeriesLabelPosition::LowerRight)
-            .draw()
-            .map_err(|e| err(&e))?;
     }
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 16))
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()
+        .map_err(|e| err(&e))
 }
 
 #[cfg(test)]

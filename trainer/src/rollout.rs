@@ -4,7 +4,7 @@
 //! episodes auto-reset with fresh seeded layouts.
 
 use glide_kernel::{EndReason, Mission, Scenario};
-use glide_policy_runtime::{ObsLayout, Policy};
+use glide_policy_runtime::{Actor, ObsLayout, Policy};
 
 use crate::eval::EpisodeMetrics;
 use crate::nets::NetLayout;
@@ -143,89 +143,141 @@ fn run_envs(
     run_seed: u64,
 ) -> Result<(), String> {
     let n = layout.num_uavs;
-    let (dg, dl) = (layout.global_dim, layout.local_dim);
-    let dglide = layout.architecture.is_decentralized();
     let std: Vec<f32> = log_std.iter().map(|l| libm::expf(*l)).collect();
     for out in outs.iter_mut() {
-        out.global = vec![0.0; steps * dg];
-        out.local = if dglide {
-            vec![0.0; steps * n * dl]
-        } else {
-            Vec::new()
-        };
-        out.actions = vec![0.0; steps * 3 * n];
-        out.live = vec![0.0; steps * n];
-        out.reward = vec![0.0; steps];
-        out.done = vec![false; steps];
+        out.allocate(layout, steps);
     }
     let actors: Vec<_> = (0..n)
         .map(|i| policy.actor_for_uav(i).map_err(|e| e.to_string()))
         .collect::<Result<_, _>>()?;
-    let e_count = envs.len();
-    // Per step: every environment's actor inputs, then its means.
-    let (d_in, d_out) = if dglide { (dl, 3) } else { (dg, 3 * n) };
-    let mut inputs = vec![0.0f32; e_count * d_in];
-    let mut outputs = vec![0.0f32; e_count * d_out];
-    let mut means = vec![0.0f32; e_count * 3 * n];
+    let mut means = vec![0.0f32; envs.len() * 3 * n];
+    let mut batch = ActorBatch::new(layout, envs.len());
     for t in 0..steps {
         for (env, out) in envs.iter().zip(outs.iter_mut()) {
-            let g = &mut out.global[t * dg..(t + 1) * dg];
-            env.mission
-                .write_global_observation(g)
-                .map_err(|e| e.to_string())?;
-            if dglide {
-                for i in 0..n {
-                    let o = &mut out.local[(t * n + i) * dl..(t * n + i + 1) * dl];
-                    env.mission
-                        .write_local_observation(i, o)
-                        .map_err(|e| e.to_string())?;
-                }
-            }
+            out.observe(env, layout, t)?;
         }
-        let layout_kind = if dglide {
-            ObsLayout::LocalView
-        } else {
-            ObsLayout::Global
-        };
-        for (i, actor) in actors.iter().enumerate().take(if dglide { n } else { 1 }) {
-            for (e, out) in outs.iter().enumerate() {
-                let src = if dglide {
-                    &out.local[(t * n + i) * dl..(t * n + i + 1) * dl]
-                } else {
-                    &out.global[t * dg..(t + 1) * dg]
-                };
-                inputs[e * d_in..(e + 1) * d_in].copy_from_slice(src);
-            }
-            actor
-                .mean_batch(layout_kind, &inputs, &mut outputs)
-                .map_err(|e| e.to_string())?;
-            for e in 0..e_count {
-                let (at, to) = if dglide {
-                    (e * 3 * n + 3 * i, e * 3)
-                } else {
-                    (e * 3 * n, e * d_out)
-                };
-                means[at..at + d_out].copy_from_slice(&outputs[to..to + d_out]);
-            }
-        }
+        batch.means(&actors, outs, t, &mut means)?;
         for (e, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
-            step_env(
-                env,
-                out,
-                t,
-                &means[e * 3 * n..(e + 1) * 3 * n],
-                &std,
-                run_seed,
-            )?;
+            let mean = &means[e * 3 * n..(e + 1) * 3 * n];
+            step_env(env, out, t, mean, &std, run_seed)?;
         }
     }
     for (env, out) in envs.iter().zip(outs.iter_mut()) {
-        out.next_global = vec![0.0; dg];
+        out.next_global = vec![0.0; layout.global_dim];
         env.mission
             .write_global_observation(&mut out.next_global)
             .map_err(|e| e.to_string())?;
     }
     Ok(())
+}
+
+impl EnvRollout {
+    /// Room for `steps` steps of `layout`'s observations and actions.
+    fn allocate(&mut self, layout: &NetLayout, steps: usize) {
+        let (n, dg, dl) = (layout.num_uavs, layout.global_dim, layout.local_dim);
+        self.global = vec![0.0; steps * dg];
+        self.local = if layout.architecture.is_decentralized() {
+            vec![0.0; steps * n * dl]
+        } else {
+            Vec::new()
+        };
+        self.actions = vec![0.0; steps * 3 * n];
+        self.live = vec![0.0; steps * n];
+        self.reward = vec![0.0; steps];
+        self.done = vec![false; steps];
+    }
+
+    /// Records `env`'s observations at step `t`: the global one (the
+    /// critic's), and for D-GLIDE every UAV's local view.
+    fn observe(&mut self, env: &Env, layout: &NetLayout, t: usize) -> Result<(), String> {
+        let (n, dg, dl) = (layout.num_uavs, layout.global_dim, layout.local_dim);
+        let g = &mut self.global[t * dg..(t + 1) * dg];
+        env.mission
+            .write_global_observation(g)
+            .map_err(|e| e.to_string())?;
+        if layout.architecture.is_decentralized() {
+            for i in 0..n {
+                let o = &mut self.local[(t * n + i) * dl..(t * n + i + 1) * dl];
+                env.mission
+                    .write_local_observation(i, o)
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One actor's inputs and outputs for every environment of a thread.
+struct ActorBatch {
+    dglide: bool,
+    n: usize,
+    dg: usize,
+    dl: usize,
+    d_in: usize,
+    d_out: usize,
+    inputs: Vec<f32>,
+    outputs: Vec<f32>,
+}
+
+impl ActorBatch {
+    fn new(layout: &NetLayout, envs: usize) -> Self {
+        let (n, dg, dl) = (layout.num_uavs, layout.global_dim, layout.local_dim);
+        let dglide = layout.architecture.is_decentralized();
+        let (d_in, d_out) = if dglide { (dl, 3) } else { (dg, 3 * n) };
+        Self {
+            dglide,
+            n,
+            dg,
+            dl,
+            d_in,
+            d_out,
+            inputs: vec![0.0; envs * d_in],
+            outputs: vec![0.0; envs * d_out],
+        }
+    }
+
+    /// Every environment's means at step `t` into `means` (`[E, 3N]`): each
+    /// actor (C-GLIDE's one, or each UAV's) run once on all environments.
+    fn means(
+        &mut self,
+        actors: &[Actor<'_>],
+        outs: &[EnvRollout],
+        t: usize,
+        means: &mut [f32],
+    ) -> Result<(), String> {
+        let (n, dg, dl, d_in, d_out) = (self.n, self.dg, self.dl, self.d_in, self.d_out);
+        let kind = if self.dglide {
+            ObsLayout::LocalView
+        } else {
+            ObsLayout::Global
+        };
+        for (i, actor) in actors
+            .iter()
+            .enumerate()
+            .take(if self.dglide { n } else { 1 })
+        {
+            for (e, out) in outs.iter().enumerate() {
+                let src = if self.dglide {
+                    &out.local[(t * n + i) * dl..(t * n + i + 1) * dl]
+                } else {
+                    &out.global[t * dg..(t + 1) * dg]
+                };
+                self.inputs[e * d_in..(e + 1) * d_in].copy_from_slice(src);
+            }
+            actor
+                .mean_batch(kind, &self.inputs, &mut self.outputs)
+                .map_err(|e| e.to_string())?;
+            for e in 0..outs.len() {
+                let (at, from) = if self.dglide {
+                    (e * 3 * n + 3 * i, e * 3)
+                } else {
+                    (e * 3 * n, e * d_out)
+                };
+                means[at..at + d_out].copy_from_slice(&self.outputs[from..from + d_out]);
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Samples an environment's actions around `mean`, steps it and records the

@@ -132,8 +132,14 @@ pub fn run(args: &Args) -> Result<(), String> {
         }
     };
     print!("{log}");
+    print_summary(&mission, end);
+    Ok(())
+}
+
+/// The episode's statistics and messages, as `glide simulate` ends with them.
+fn print_summary(mission: &Mission, end: EndReason) {
     let world = mission.world();
-    let st = world.stats();
+    let (s, st) = (world.scenario(), world.stats());
     println!(
         "episode over after {} steps: {}",
         st.steps,
@@ -163,5 +169,4 @@ pub fn run(args: &Args) -> Result<(), String> {
         c.reports_sent, c.reports_dropped, c.broadcasts_sent
     );
     println!("  trajectory end hash {:#018x}", world.state_hash());
-    Ok(())
 }

@@ -370,64 +370,85 @@ impl Trainer {
     }
 
     /// GAE and the epochs of minibatch updates on one rollout; the row's
-    /// learning columns.
+    /// learning columns. CleanRL's order: scale the rewards, evaluate the
+    /// rollout, GAE, then minibatch epochs.
     fn learn(&mut self, outs: &[EnvRollout]) -> UpdateRow {
-        let p = self.cfg.ppo.clone();
+        let mut rewards = self.scale_rewards(outs);
+        let r = self.flatten(outs);
+        let t = self.rollout_targets(outs, &r, &mut rewards);
+        let (sum, grad_norm, minibatches) = self.optimize(&r, &t);
+        let m = minibatches.max(1) as f64;
+        self.updates += 1;
+        UpdateRow {
+            update: self.updates,
+            policy_loss: sum.policy_loss / m,
+            value_loss: sum.value_loss / m,
+            entropy: sum.entropy / m,
+            approx_kl: sum.approx_kl / m,
+            clip_fraction: sum.clip_fraction / m,
+            explained_variance: ppo::explained_variance(&t.values, &t.returns),
+            grad_norm: grad_norm / m,
+            ..UpdateRow::default()
+        }
+    }
 
-        let (envs, steps) = (p.num_envs, p.num_steps);
-        let gamma = p.gamma as f32;
-        // Reward scaling, in (step, environment) order.
+    /// Rewards scaled by the running standard deviation of the discounted
+    /// return (gym's NormalizeReward), in (step, environment) order.
+    fn scale_rewards(&mut self, outs: &[EnvRollout]) -> Vec<Vec<f32>> {
+        let p = &self.cfg.ppo;
         let mut rewards: Vec<Vec<f32>> = outs.iter().map(|o| o.reward.clone()).collect();
-        if p.normalize_reward {
-            for t in 0..steps {
-                let rets: Vec<f64> = (0..envs)
-                    .map(|e| {
-                        self.reward_returns[e] =
-                            self.reward_returns[e] * p.gamma + outs[e].reward[t] as f64;
-                        self.reward_returns[e]
-                    })
-                    .collect();
-                self.reward_rms.update(&rets);
-                let scale = 1.0 / (self.reward_rms.var + 1e-8).sqrt();
-                for (e, (out, scaled)) in outs.iter().zip(rewards.iter_mut()).enumerate() {
-                    scaled[t] = (out.reward[t] as f64 * scale) as f32;
-                    if out.done[t] {
-                        self.reward_returns[e] = 0.0;
-                    }
+        if !p.normalize_reward {
+            return rewards;
+        }
+        for t in 0..p.num_steps {
+            let rets: Vec<f64> = (0..p.num_envs)
+                .map(|e| {
+                    self.reward_returns[e] =
+                        self.reward_returns[e] * p.gamma + outs[e].reward[t] as f64;
+                    self.reward_returns[e]
+                })
+                .collect();
+            self.reward_rms.update(&rets);
+            let scale = 1.0 / (self.reward_rms.var + 1e-8).sqrt();
+            for (e, (out, scaled)) in outs.iter().zip(rewards.iter_mut()).enumerate() {
+                scaled[t] = (out.reward[t] as f64 * scale) as f32;
+                if out.done[t] {
+                    self.reward_returns[e] = 0.0;
                 }
             }
         }
+        rewards
+    }
 
-        let r = self.flatten(outs);
+    /// The rollout's old log-probabilities and values, and its advantages and
+    /// returns (GAE, bootstrapping truncated episodes from their final state);
+    /// `rewards` gain the bootstrap terms.
+    fn rollout_targets(
+        &mut self,
+        outs: &[EnvRollout],
+        r: &Rollout,
+        rewards: &mut [Vec<f32>],
+    ) -> RolloutTargets {
+        let p = self.cfg.ppo.clone();
+        let (steps, gamma) = (p.num_steps, p.gamma as f32);
         let all: Vec<usize> = (0..r.samples).collect();
         let mut full = Batch::default();
-        self.gather(&r, &all, &mut full);
+        self.gather(r, &all, &mut full);
         let (raw_values, per_uav_log_prob) = self.engine.evaluate(&self.params, &full);
-        let n = self.layout().num_uavs;
         let old_log_prob = match p.ratio {
             RatioScope::PerUav => per_uav_log_prob,
-            RatioScope::Joint => loss::joint(&per_uav_log_prob, n),
+            RatioScope::Joint => loss::joint(&per_uav_log_prob, self.layout().num_uavs),
         };
-        let per_sample = old_log_prob.len() / r.samples.max(1);
-        // The critic's outputs in return units (value normalization undone).
-        let (v_mean, v_std) = if p.normalize_value {
-            (self.value_rms.mean, (self.value_rms.var + 1e-8).sqrt())
-        } else {
-            (0.0, 1.0)
-        };
-        let real = |v: Vec<f32>| -> Vec<f32> {
-            v.into_iter()
-                .map(|x| (x as f64 * v_std + v_mean) as f32)
-                .collect()
-        };
-        let values = real(raw_values.clone());
+        let values = self.critic_to_returns(raw_values.clone());
         let next: Vec<f32> = outs.iter().flat_map(|o| o.next_global.clone()).collect();
-        let next_values = real(self.engine.values_of(&self.params, &next));
+        let next_values = self.engine.values_of(&self.params, &next);
+        let next_values = self.critic_to_returns(next_values);
         let finals: Vec<f32> = outs
             .iter()
             .flat_map(|o| o.truncated.iter().flat_map(|(_, g)| g.clone()))
             .collect();
-        let final_values = real(self.engine.values_of(&self.params, &finals));
+        let final_values = self.engine.values_of(&self.params, &finals);
+        let final_values = self.critic_to_returns(final_values);
         let mut k = 0;
         for (e, o) in outs.iter().enumerate() {
             for (t, _) in &o.truncated {
@@ -439,32 +460,72 @@ impl Trainer {
         let mut returns = Vec::with_capacity(r.samples);
         for (e, o) in outs.iter().enumerate() {
             let v = &values[e * steps..(e + 1) * steps];
-            let (a, ret) = ppo::gae(
-                &rewards[e],
-                v,
-                &o.done,
-                next_values[e],
-                gamma,
-                p.gae_lambda as f32,
-            );
+            let lambda = p.gae_lambda as f32;
+            let (a, ret) = ppo::gae(&rewards[e], v, &o.done, next_values[e], gamma, lambda);
             advantages.extend(a);
             returns.extend(ret);
         }
-        // The critic's targets, in its own units.
-        let (value_targets, old_values) = if p.normalize_value {
-            self.value_rms
-                .update(&returns.iter().map(|&x| x as f64).collect::<Vec<_>>());
-            let (m, sd) = (self.value_rms.mean, (self.value_rms.var + 1e-8).sqrt());
-            let t: Vec<f32> = returns
-                .iter()
-                .map(|&x| ((x as f64 - m) / sd) as f32)
-                .collect();
-            (t, raw_values)
-        } else {
-            (returns.clone(), values.clone())
-        };
-        let networks = self.layout().networks();
+        let (value_targets, old_values) = self.critic_targets(&returns, raw_values, &values);
+        RolloutTargets {
+            per_sample: old_log_prob.len() / r.samples.max(1),
+            old_log_prob,
+            old_values,
+            value_targets,
+            advantages,
+            values,
+            returns,
+        }
+    }
 
+    /// The critic's outputs in return units (value normalization undone).
+    fn critic_to_returns(&self, v: Vec<f32>) -> Vec<f32> {
+        let (v_mean, v_std) = if self.cfg.ppo.normalize_value {
+            (self.value_rms.mean, (self.value_rms.var + 1e-8).sqrt())
+        } else {
+            (0.0, 1.0)
+        };
+        v.into_iter()
+            .map(|x| (x as f64 * v_std + v_mean) as f32)
+            .collect()
+    }
+
+    /// The critic's targets and old values in its own units: normalized by
+    /// the running statistics of the returns (updated here) or as they are.
+    fn critic_targets(
+        &mut self,
+        returns: &[f32],
+        raw_values: Vec<f32>,
+        values: &[f32],
+    ) -> (Vec<f32>, Vec<f32>) {
+        if !self.cfg.ppo.normalize_value {
+            return (returns.to_vec(), values.to_vec());
+        }
+        self.value_rms
+            .update(&returns.iter().map(|&x| x as f64).collect::<Vec<_>>());
+        let (m, sd) = (self.value_rms.mean, (self.value_rms.var + 1e-8).sqrt());
+        let t = returns
+            .iter()
+            .map(|&x| ((x as f64 - m) / sd) as f32)
+            .collect();
+        (t, raw_values)
+    }
+
+    /// This update's learning rate (annealed linearly to 0 over the run, or constant).
+    fn learning_rate(&self) -> f32 {
+        let p = &self.cfg.ppo;
+        if p.anneal_lr {
+            let frac = 1.0 - self.updates as f64 / self.cfg.num_updates() as f64;
+            (p.learning_rate * frac) as f32
+        } else {
+            p.learning_rate as f32
+        }
+    }
+
+    /// The epochs of minibatch steps: loss and gradient, clip, Adam. Returns
+    /// the summed statistics, the summed gradient norms and the minibatches.
+    fn optimize(&mut self, r: &Rollout, t: &RolloutTargets) -> (LossStats, f64, usize) {
+        let p = self.cfg.ppo.clone();
+        let networks = self.layout().networks();
         let loss_cfg = LossConfig {
             clip: p.clip_coef as f32,
             clip_value: p.clip_vloss,
@@ -472,43 +533,17 @@ impl Trainer {
             vf_coef: p.vf_coef as f32,
             per_uav_ratio: p.ratio == RatioScope::PerUav,
         };
-        let lr = if p.anneal_lr {
-            let frac = 1.0 - self.updates as f64 / self.cfg.num_updates() as f64;
-            (p.learning_rate * frac) as f32
-        } else {
-            p.learning_rate as f32
-        };
+        let lr = self.learning_rate();
         let mut sum = LossStats::default();
         let mut batch = Batch::default();
         let mut grad = vec![0.0f32; self.layout().len];
-        let mut grad_norm = 0.0f64;
-        let mut minibatches = 0;
+        let (mut grad_norm, mut minibatches) = (0.0f64, 0);
         for epoch in 0..p.update_epochs {
-            let order = rng::permutation(
-                r.samples,
-                rng::key(self.cfg.seed, &[30, self.updates, epoch as u64]),
-            );
+            let key = rng::key(self.cfg.seed, &[30, self.updates, epoch as u64]);
+            let order = rng::permutation(r.samples, key);
             for idx in order.chunks(p.minibatch_size) {
-                self.gather(&r, idx, &mut batch);
-                let mut adv: Vec<f32> = idx.iter().map(|&s| advantages[s]).collect();
-                if p.norm_adv && adv.len() > 1 {
-                    let m = adv.iter().map(|&a| a as f64).sum::<f64>() / adv.len() as f64;
-                    let var = adv.iter().map(|&a| (a as f64 - m).powi(2)).sum::<f64>()
-                        / (adv.len() - 1) as f64;
-                    let sd = var.sqrt() + 1e-8;
-                    adv.iter_mut()
-                        .for_each(|a| *a = ((*a as f64 - m) / sd) as f32);
-                }
-                let targets = Targets {
-                    old_log_prob: idx
-                        .iter()
-                        .flat_map(|&s| &old_log_prob[s * per_sample..(s + 1) * per_sample])
-                        .copied()
-                        .collect(),
-                    old_value: idx.iter().map(|&s| old_values[s]).collect(),
-                    advantage: adv,
-                    ret: idx.iter().map(|&s| value_targets[s]).collect(),
-                };
+                self.gather(r, idx, &mut batch);
+                let targets = t.minibatch(idx, p.norm_adv);
                 let stats =
                     self.engine
                         .loss_and_grad(&self.params, &batch, &targets, &loss_cfg, &mut grad);
@@ -528,18 +563,51 @@ impl Trainer {
                 minibatches += 1;
             }
         }
-        let m = minibatches.max(1) as f64;
-        self.updates += 1;
-        UpdateRow {
-            update: self.updates,
-            policy_loss: sum.policy_loss / m,
-            value_loss: sum.value_loss / m,
-            entropy: sum.entropy / m,
-            approx_kl: sum.approx_kl / m,
-            clip_fraction: sum.clip_fraction / m,
-            explained_variance: ppo::explained_variance(&values, &returns),
-            grad_norm: grad_norm / m,
-            ..UpdateRow::default()
+        (sum, grad_norm, minibatches)
+    }
+}
+
+/// What PPO trains towards on one rollout, per sample.
+struct RolloutTargets {
+    /// Old log-probabilities: one per sample (joint ratio) or per UAV and sample.
+    old_log_prob: Vec<f32>,
+    /// Log-probabilities per sample.
+    per_sample: usize,
+    /// Old critic outputs, in the critic's units.
+    old_values: Vec<f32>,
+    /// The critic's targets, in its units.
+    value_targets: Vec<f32>,
+    /// GAE advantages.
+    advantages: Vec<f32>,
+    /// Critic outputs in return units.
+    values: Vec<f32>,
+    /// Returns (advantages + values).
+    returns: Vec<f32>,
+}
+
+impl RolloutTargets {
+    /// The targets of the samples `idx`, advantages normalized per minibatch
+    /// when `norm_adv`.
+    fn minibatch(&self, idx: &[usize], norm_adv: bool) -> Targets {
+        let mut adv: Vec<f32> = idx.iter().map(|&s| self.advantages[s]).collect();
+        if norm_adv && adv.len() > 1 {
+            let m = adv.iter().map(|&a| a as f64).sum::<f64>() / adv.len() as f64;
+            let var =
+                adv.iter().map(|&a| (a as f64 - m).powi(2)).sum::<f64>() / (adv.len() - 1) as f64;
+            let sd = var.sqrt() + 1e-8;
+            adv.iter_mut()
+                .for_each(|a| *a = ((*a as f64 - m) / sd) as f32);
+        }
+        let k = self.per_sample;
+        Targets {
+            old_log_prob: idx
+                .iter()
+                .flat_map(|&s| &self.old_log_prob[s * k..(s + 1) * k])
+                .copied()
+                .collect(),
+            old_value: idx.iter().map(|&s| self.old_values[s]).collect(),
+            advantage: adv,
+            ret: idx.iter().map(|&s| self.value_targets[s]).collect(),
         }
     }
 }

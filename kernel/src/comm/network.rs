@@ -90,10 +90,24 @@ impl<U: Link, D: Link> Network<U, D> {
         self.stats = CommStats::default();
     }
 
-    /// The communication phase after a world step that produced `events`.
+    /// The communication phase after a world step that produced `events`,
+    /// in the order of docs/communication.md.
     pub(crate) fn after_step(&mut self, world: &World, events: &Events) -> StepComms {
         let now = world.steps();
-        // 1. Own sensing, and the reports of every UAV live when the step began.
+        let mut news = self.send_reports(world, events);
+        news |= self.deliver_due_reports(now);
+        let mut comms = StepComms::default();
+        if self.base.should_broadcast(now, news) {
+            self.broadcast(now, &mut comms);
+        }
+        self.deliver_due_broadcasts(now, &mut comms);
+        comms
+    }
+
+    /// Phase 1: own sensing, and the reports of every UAV live when the step
+    /// began; true if a report delivered at once told the base something new.
+    fn send_reports(&mut self, world: &World, events: &Events) -> bool {
+        let now = world.steps();
         let mut news = false;
         for i in 0..self.views.len() {
             let was_live = self.views[i].own().is_live();
@@ -116,7 +130,12 @@ impl<U: Link, D: Link> Network<U, D> {
                 }
             }
         }
-        // 2. Delayed reports due now.
+        news
+    }
+
+    /// Phase 2: delayed reports due now; true if one told the base something new.
+    fn deliver_due_reports(&mut self, now: u32) -> bool {
+        let mut news = false;
         let mut i = 0;
         while i < self.reports_in_flight.len() {
             if self.reports_in_flight[i].0 <= now {
@@ -127,38 +146,42 @@ impl<U: Link, D: Link> Network<U, D> {
                 i += 1;
             }
         }
-        // 3. The broadcast, if due.
-        let mut comms = StepComms::default();
-        if self.base.should_broadcast(now, news) {
-            comms.broadcast = true;
-            self.stats.broadcasts_sent += 1;
-            let b = self.base.broadcast(now);
-            let normalized = self.views.first().map(|v| v.normalize_records(&b));
-            let mut delayed = [EntitySet::EMPTY; MAX_LINK_DELAY_STEPS as usize];
-            for (j, view) in self.views.iter_mut().enumerate() {
-                match self.downlink.offer() {
-                    Delivery::Dropped => self.stats.broadcasts_dropped += 1,
-                    Delivery::After(0) => {
-                        if let Some(n) = &normalized {
-                            view.receive_normalized(&b, n);
-                        }
-                        comms.received.insert(j);
-                        self.stats.broadcasts_delivered += 1;
+        news
+    }
+
+    /// Phase 3: the base's broadcast, received at once, queued, or lost, per UAV.
+    fn broadcast(&mut self, now: u32, comms: &mut StepComms) {
+        comms.broadcast = true;
+        self.stats.broadcasts_sent += 1;
+        let b = self.base.broadcast(now);
+        let normalized = self.views.first().map(|v| v.normalize_records(&b));
+        let mut delayed = [EntitySet::EMPTY; MAX_LINK_DELAY_STEPS as usize];
+        for (j, view) in self.views.iter_mut().enumerate() {
+            match self.downlink.offer() {
+                Delivery::Dropped => self.stats.broadcasts_dropped += 1,
+                Delivery::After(0) => {
+                    if let Some(n) = &normalized {
+                        view.receive_normalized(&b, n);
                     }
-                    Delivery::After(d) => {
-                        delayed[d.min(MAX_LINK_DELAY_STEPS) as usize - 1].insert(j);
-                    }
+                    comms.received.insert(j);
+                    self.stats.broadcasts_delivered += 1;
                 }
-            }
-            for (d, receivers) in delayed.iter().enumerate() {
-                if !receivers.is_empty() {
-                    let _ =
-                        self.broadcasts_in_flight
-                            .push((now + d as u32 + 1, *receivers, b.clone()));
+                Delivery::After(d) => {
+                    delayed[d.min(MAX_LINK_DELAY_STEPS) as usize - 1].insert(j);
                 }
             }
         }
-        // 4. Delayed broadcasts due now.
+        for (d, receivers) in delayed.iter().enumerate() {
+            if !receivers.is_empty() {
+                let _ = self
+                    .broadcasts_in_flight
+                    .push((now + d as u32 + 1, *receivers, b.clone()));
+            }
+        }
+    }
+
+    /// Phase 4: delayed broadcasts due now.
+    fn deliver_due_broadcasts(&mut self, now: u32, comms: &mut StepComms) {
         let mut i = 0;
         while i < self.broadcasts_in_flight.len() {
             if self.broadcasts_in_flight[i].0 <= now {
@@ -177,7 +200,6 @@ impl<U: Link, D: Link> Network<U, D> {
                 i += 1;
             }
         }
-        comms
     }
 
     /// UAV `i`'s local view.

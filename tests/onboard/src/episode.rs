@@ -5,9 +5,9 @@
 
 use core::fmt::{self, Write};
 
-use glide_kernel::comm::local_obs_dim;
 use glide_kernel::{Fnv1a, MAX_UAVS, Mission, Scenario};
-use glide_policy_runtime::{Actor, InferenceError, ObsLayout, Policy};
+use glide_pilot::Pilot;
+use glide_policy_runtime::Policy;
 
 /// Layout seed of the episode.
 pub const LAYOUT_SEED: u64 = 20_261_213;
@@ -21,9 +21,6 @@ pub fn scenario() -> Scenario {
     Scenario::paper()
 }
 
-/// Largest local observation the firmware's buffer holds.
-const MAX_OBS: usize = 512;
-
 /// Runs the episode, writing one line per reported step and a summary to `out`.
 pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> {
     let s = scenario();
@@ -31,16 +28,11 @@ pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> 
         Ok(m) => m,
         Err(e) => return writeln!(out, "error {e}"),
     };
+    let pilot = match Pilot::new(policy, s.num_uavs) {
+        Ok(p) => p,
+        Err(e) => return writeln!(out, "error {e}"),
+    };
     let n = s.num_uavs;
-    let dim = local_obs_dim(n, s.num_mines, s.num_targets);
-    let mut actors: [Option<Actor<'_>>; MAX_UAVS] = [None; MAX_UAVS];
-    for (i, a) in actors.iter_mut().enumerate().take(n) {
-        match policy.actor_for_uav(i) {
-            Ok(actor) => *a = Some(actor),
-            Err(e) => return writeln!(out, "error {e}"),
-        }
-    }
-    let mut obs = [0.0f32; MAX_OBS];
     let mut actions = [0.0f32; 3 * MAX_UAVS];
     let mut trajectory = Fnv1a::new();
     mission.world().hash_state(&mut trajectory);
@@ -48,24 +40,9 @@ pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> 
     // had no finite action: counted and printed, never hidden.
     let mut fallbacks = 0u32;
     while !mission.is_done() {
-        for (i, actor) in actors.iter().enumerate().take(n) {
-            let Some(actor) = actor else { continue };
-            let o = &mut obs[..dim];
-            if let Err(e) = mission.write_local_observation(i, o) {
-                return writeln!(out, "error {e}");
-            }
-            let action = &mut actions[3 * i..3 * i + 3];
-            match actor.act(ObsLayout::LocalView, o, action) {
-                Ok(()) => {}
-                Err(
-                    InferenceError::NonFiniteObservation { .. }
-                    | InferenceError::NonFiniteOutput { .. },
-                ) => {
-                    action.fill(0.0);
-                    fallbacks += 1;
-                }
-                Err(e) => return writeln!(out, "error {e}"),
-            }
+        match pilot.act(&mission, &mut actions[..3 * n]) {
+            Ok(f) => fallbacks += f,
+            Err(e) => return writeln!(out, "error {e}"),
         }
         let outcome = match mission.step(&actions[..3 * n]) {
             Ok(step) => step.outcome,

@@ -3,7 +3,7 @@
 //! batched matmul per layer.
 
 use burn::tensor::activation::relu;
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Gradients, Tensor, TensorData};
 
 use super::{Batch, Engine, LossConfig, LossStats, Targets};
 use crate::nets::NetLayout;
@@ -207,22 +207,44 @@ impl Model {
         targets: &Targets,
         cfg: &LossConfig,
     ) -> (Vec<f32>, LossStats) {
-        let rows = batch.rows;
-        let col = |v: &[f32]| tensor(v, [rows, 1], &self.device);
         let p = self.params(flat, true);
         let means = self.means(&p, batch);
         let (per_uav, entropy) = self.log_prob_entropy(&p, means, batch);
-        let n = self.layout.num_uavs;
-        // The ratio's samples: one per row (joint), or one per live UAV and row.
+        let ratio = self.ratio(per_uav, batch, targets, cfg);
+        let value_loss = self.value_loss(&p, batch, targets, cfg);
+        let entropy = entropy.mean();
+        let loss = ratio.policy_loss.clone() - entropy.clone().mul_scalar(cfg.ent_coef)
+            + value_loss.clone().mul_scalar(cfg.vf_coef);
+        let grad = self.gradient(&p, loss.backward());
+        let scalar = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().expect("f32")[0] as f64;
+        let (approx_kl, clip_fraction) = ratio.statistics(cfg.clip);
+        let stats = LossStats {
+            policy_loss: scalar(ratio.policy_loss.detach()),
+            value_loss: scalar(value_loss.detach()),
+            entropy: scalar(entropy.detach()),
+            approx_kl,
+            clip_fraction,
+        };
+        (grad, stats)
+    }
+
+    /// The clipped surrogate over the ratio's samples: one per row (joint),
+    /// or one per live UAV and row.
+    fn ratio(
+        &self,
+        per_uav: Tensor<2>,
+        batch: &Batch,
+        targets: &Targets,
+        cfg: &LossConfig,
+    ) -> Ratio {
+        let (rows, n) = (batch.rows, self.layout.num_uavs);
+        let col = |v: &[f32]| tensor(v, [rows, 1], &self.device);
         let (log_ratio, weight, count) = if cfg.per_uav_ratio {
             let live: Vec<f32> = batch.mask.iter().step_by(3).copied().collect();
             let count = live.iter().filter(|&&m| m > 0.0).count();
             let old = tensor(&targets.old_log_prob, [rows, n], &self.device);
-            (
-                per_uav - old,
-                Some(tensor(&live, [rows, n], &self.device)),
-                count,
-            )
+            let weight = tensor(&live, [rows, n], &self.device);
+            (per_uav - old, Some(weight), count)
         } else {
             (per_uav.sum_dim(1) - col(&targets.old_log_prob), None, rows)
         };
@@ -235,11 +257,28 @@ impl Model {
             Some(w) => (pg * w.clone()).sum().div_scalar(count.max(1) as f32),
             None => pg.mean(),
         };
+        Ratio {
+            log_ratio,
+            ratio,
+            weight,
+            count,
+            policy_loss,
+        }
+    }
 
-        let value = self.values(&p, batch);
+    /// `0.5 mean(max((v - R)^2, (v_old + clip(v - v_old) - R)^2))`, or the first alone.
+    fn value_loss(
+        &self,
+        p: &Params,
+        batch: &Batch,
+        targets: &Targets,
+        cfg: &LossConfig,
+    ) -> Tensor<1> {
+        let col = |v: &[f32]| tensor(v, [batch.rows, 1], &self.device);
+        let value = self.values(p, batch);
         let ret = col(&targets.ret);
         let unclipped = (value.clone() - ret.clone()).square();
-        let value_loss = if cfg.clip_value {
+        if cfg.clip_value {
             let old = col(&targets.old_value);
             let clipped = old.clone() + (value - old).clamp(-cfg.clip, cfg.clip);
             unclipped
@@ -248,12 +287,11 @@ impl Model {
                 .mul_scalar(0.5)
         } else {
             unclipped.mean().mul_scalar(0.5)
-        };
-        let entropy = entropy.mean();
-        let loss = policy_loss.clone() - entropy.clone().mul_scalar(cfg.ent_coef)
-            + value_loss.clone().mul_scalar(cfg.vf_coef);
-        let grads = loss.backward();
+        }
+    }
 
+    /// The gradients of `p`, laid out like the flat parameter vector.
+    fn gradient(&self, p: &Params, grads: Gradients) -> Vec<f32> {
         let mut grad = vec![0.0f32; self.layout.len];
         let l = &self.layout;
         let mut put = |at: usize, g: Option<Vec<f32>>| {
@@ -278,32 +316,40 @@ impl Model {
             put(d.weight, v2(w));
             put(d.bias, v2(b));
         }
+        grad
+    }
+}
 
-        let scalar = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().expect("f32")[0] as f64;
-        let ratio = host(ratio.detach());
-        let log_ratio = host(log_ratio.detach());
-        let live: Vec<bool> = match &weight {
+/// The surrogate's ratios and loss, kept for the statistics.
+struct Ratio {
+    log_ratio: Tensor<2>,
+    ratio: Tensor<2>,
+    /// The live (row, UAV) pairs of a per-UAV ratio.
+    weight: Option<Tensor<2>>,
+    count: usize,
+    policy_loss: Tensor<1>,
+}
+
+impl Ratio {
+    /// The approximate KL and the clip fraction over the ratio's samples.
+    fn statistics(&self, clip: f32) -> (f64, f64) {
+        let ratio = host(self.ratio.clone().detach());
+        let log_ratio = host(self.log_ratio.clone().detach());
+        let live: Vec<bool> = match &self.weight {
             Some(w) => host(w.clone()).iter().map(|&m| m > 0.0).collect(),
             None => vec![true; ratio.len()],
         };
-        let n = count.max(1) as f64;
+        let n = self.count.max(1) as f64;
         let samples = || ratio.iter().zip(&log_ratio).zip(&live).filter(|(_, l)| **l);
         let approx_kl = samples()
             .map(|((r, lr), _)| ((r - 1.0) - lr) as f64)
             .sum::<f64>()
             / n;
         let clip_fraction = samples()
-            .filter(|((r, _), _)| (*r - 1.0).abs() > cfg.clip)
+            .filter(|((r, _), _)| (*r - 1.0).abs() > clip)
             .count() as f64
             / n;
-        let stats = LossStats {
-            policy_loss: scalar(policy_loss.detach()),
-            value_loss: scalar(value_loss.detach()),
-            entropy: scalar(entropy.detach()),
-            approx_kl,
-            clip_fraction,
-        };
-        (grad, stats)
+        (approx_kl, clip_fraction)
     }
 }
 

@@ -602,6 +602,10 @@ static PACKED_B: std::sync::Mutex<Vec<Vec<f32>>> = std::sync::Mutex::new(Vec::ne
 /// Runs independent products in one parallel region (the current rayon
 /// pool), as blocks of output rows. Falls back to [`Isa::Portable`] where the
 /// CPU lacks `isa`. Same bits for every `isa` and thread count.
+///
+/// Longer than most functions on purpose: packing, splitting into items and
+/// the one parallel region are the scheduling of every product, and reading
+/// them in one place is what shows that threads split by output rows only.
 pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
     let isa = if isa.available() { isa } else { Isa::Portable };
     let spare = || {

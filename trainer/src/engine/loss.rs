@@ -56,6 +56,10 @@ pub fn joint(per_uav: &[f32], num_uavs: usize) -> Vec<f32> {
 
 /// The loss's statistics and gradient. `targets.old_log_prob` is `[rows]`
 /// (joint) or `[rows, N]` with `cfg.per_uav_ratio`.
+///
+/// Longer than most functions on purpose: it is the whole PPO objective and
+/// its derivative, to be read against the formulas in one place (CleanRL's
+/// style); the per-sample pieces are [`Surrogate`], `RowInputs` and `value_loss`.
 pub fn ppo_loss(
     means: &[f32],
     values: &[f32],
@@ -77,72 +81,52 @@ pub fn ppo_loss(
     } else {
         (joint(&per_uav, n), rows)
     };
-    let inv_samples = 1.0 / samples.max(1) as f32;
+    let surrogate = Surrogate {
+        lo: 1.0 - cfg.clip,
+        hi: 1.0 + cfg.clip,
+        clip: cfg.clip,
+        inv_samples: 1.0 / samples.max(1) as f32,
+    };
     let mut g = LossGrad {
         means: vec![0.0; rows * n3],
         values: vec![0.0; rows],
         log_std: vec![0.0; n3],
     };
     let mut st = LossStats::default();
-    let (lo, hi) = (1.0 - cfg.clip, 1.0 + cfg.clip);
-    // d loss / d log p of one ratio sample. d max(-A r, -A clip(r)) / d r is
-    // -A where the unclipped branch is the larger (both are equal inside the
-    // clip range), else 0.
-    let surrogate = |log_p: f32, old: f32, adv: f32, st: &mut LossStats| {
-        let log_ratio = log_p - old;
-        let ratio = libm::expf(log_ratio);
-        let (pg1, pg2) = (-adv * ratio, -adv * ratio.clamp(lo, hi));
-        st.policy_loss += pg1.max(pg2) as f64;
-        st.approx_kl += ((ratio - 1.0) - log_ratio) as f64;
-        st.clip_fraction += f64::from(u8::from((ratio - 1.0).abs() > cfg.clip));
-        if pg1 >= pg2 {
-            -adv * inv_samples * ratio
-        } else {
-            0.0
-        }
-    };
     for i in 0..rows {
         let adv = targets.advantage[i];
         let d_logp: Vec<f32> = if cfg.per_uav_ratio {
             (0..n)
                 .map(|k| {
                     let s = i * n + k;
-                    if live(i, k) {
-                        surrogate(log_prob[s], targets.old_log_prob[s], adv, &mut st)
+                    let live = live(i, k);
+                    let old = targets.old_log_prob[s];
+                    if live {
+                        surrogate.grad(log_prob[s], old, adv, &mut st)
                     } else {
                         0.0
                     }
                 })
                 .collect()
         } else {
-            vec![surrogate(log_prob[i], targets.old_log_prob[i], adv, &mut st); n]
+            let old = targets.old_log_prob[i];
+            vec![surrogate.grad(log_prob[i], old, adv, &mut st); n]
         };
-        for j in 0..n3 {
-            let at = i * n3 + j;
-            let (m, d) = (batch.mask[at], d_logp[j / 3]);
-            let z = (batch.actions[at] - means[at]) * inv_std[j];
-            g.means[at] = d * m * z * inv_std[j];
-            g.log_std[j] += d * m * (z * z - 1.0);
-            // Entropy: H_i = sum_j m (log_std_j + 1/2 + log sqrt(2 pi)).
-            g.log_std[j] -= cfg.ent_coef * inv_rows * m;
-            st.entropy += (m * (log_std[j] + (0.5 + LOG_SQRT_2PI))) as f64;
-        }
-
-        // Value: 0.5 max((v - R)^2, (v_old + clip(v - v_old) - R)^2).
-        let (v, ret) = (values[i], targets.ret[i]);
-        let unclipped = (v - ret) * (v - ret);
-        let (loss, d_value) = if cfg.clip_value {
-            let old = targets.old_value[i];
-            let vc = old + (v - old).clamp(-cfg.clip, cfg.clip);
-            let clipped = (vc - ret) * (vc - ret);
-            if unclipped >= clipped {
-                (unclipped, v - ret)
-            } else {
-                (clipped, 0.0)
-            }
+        let row = RowInputs {
+            means: &means[i * n3..(i + 1) * n3],
+            actions: &batch.actions[i * n3..(i + 1) * n3],
+            mask: &batch.mask[i * n3..(i + 1) * n3],
+            log_std,
+            inv_std: &inv_std,
+        };
+        let entropy_weight = cfg.ent_coef * inv_rows;
+        row.gradients(&d_logp, entropy_weight, &mut g, i, &mut st);
+        let old_value = if cfg.clip_value {
+            targets.old_value[i]
         } else {
-            (unclipped, v - ret)
+            0.0
         };
+        let (loss, d_value) = value_loss(values[i], targets.ret[i], old_value, cfg);
         st.value_loss += 0.5 * loss as f64;
         g.values[i] = cfg.vf_coef * inv_rows * d_value;
     }
@@ -153,4 +137,80 @@ pub fn ppo_loss(
     st.approx_kl /= samples_f;
     st.clip_fraction /= samples_f;
     (g, st)
+}
+
+/// One row's Gaussian: means, actions, the live mask, and the log-stds.
+struct RowInputs<'a> {
+    means: &'a [f32],
+    actions: &'a [f32],
+    mask: &'a [f32],
+    log_std: &'a [f32],
+    inv_std: &'a [f32],
+}
+
+impl RowInputs<'_> {
+    /// Row `i`'s gradients of the means and log-stds, given d loss / d log p
+    /// per UAV, and its entropy (added to `st`).
+    fn gradients(
+        &self,
+        d_logp: &[f32],
+        entropy_weight: f32,
+        g: &mut LossGrad,
+        i: usize,
+        st: &mut LossStats,
+    ) {
+        let n3 = self.log_std.len();
+        for j in 0..n3 {
+            let (m, d) = (self.mask[j], d_logp[j / 3]);
+            let z = (self.actions[j] - self.means[j]) * self.inv_std[j];
+            g.means[i * n3 + j] = d * m * z * self.inv_std[j];
+            g.log_std[j] += d * m * (z * z - 1.0);
+            // Entropy: H_i = sum_j m (log_std_j + 1/2 + log sqrt(2 pi)).
+            g.log_std[j] -= entropy_weight * m;
+            st.entropy += (m * (self.log_std[j] + (0.5 + LOG_SQRT_2PI))) as f64;
+        }
+    }
+}
+
+/// The clipped surrogate of one ratio sample.
+struct Surrogate {
+    lo: f32,
+    hi: f32,
+    clip: f32,
+    inv_samples: f32,
+}
+
+impl Surrogate {
+    /// d loss / d log p of one ratio sample, its statistics added to `st`.
+    /// d max(-A r, -A clip(r)) / d r is -A where the unclipped branch is the
+    /// larger (both are equal inside the clip range), else 0.
+    fn grad(&self, log_p: f32, old: f32, adv: f32, st: &mut LossStats) -> f32 {
+        let log_ratio = log_p - old;
+        let ratio = libm::expf(log_ratio);
+        let (pg1, pg2) = (-adv * ratio, -adv * ratio.clamp(self.lo, self.hi));
+        st.policy_loss += pg1.max(pg2) as f64;
+        st.approx_kl += ((ratio - 1.0) - log_ratio) as f64;
+        st.clip_fraction += f64::from(u8::from((ratio - 1.0).abs() > self.clip));
+        if pg1 >= pg2 {
+            -adv * self.inv_samples * ratio
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The value loss of one sample before its 1/2, and its derivative in `v`:
+/// `max((v - R)^2, (v_old + clip(v - v_old) - R)^2)`, or the first alone.
+fn value_loss(v: f32, ret: f32, old: f32, cfg: &LossConfig) -> (f32, f32) {
+    let unclipped = (v - ret) * (v - ret);
+    if !cfg.clip_value {
+        return (unclipped, v - ret);
+    }
+    let vc = old + (v - old).clamp(-cfg.clip, cfg.clip);
+    let clipped = (vc - ret) * (vc - ret);
+    if unclipped >= clipped {
+        (unclipped, v - ret)
+    } else {
+        (clipped, 0.0)
+    }
 }
