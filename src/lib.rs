@@ -19,6 +19,22 @@
 //! assert_eq!(world.stats().steps, 300);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+//!
+//! D-GLIDE steps a [`kernel::Mission`], a world and its communication together:
+//!
+//! ```
+//! use glide::kernel::{Mission, Scenario};
+//!
+//! let mut mission = Mission::seeded(Scenario::paper(), 42)?; // world + base, links, local views
+//! let mut view = vec![0.0f32; mission.view(0).obs_dim()];
+//! let actions = vec![0.0f32; mission.world().action_dim()];
+//! while !mission.is_done() {
+//!     let step = mission.step(&actions)?; // world step, then reports and broadcasts
+//!     mission.write_local_observation(0, &mut view)?; // UAV 0's local view
+//!     assert!(step.outcome.reward.is_finite());
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 pub use glide_kernel as kernel;
 pub use glide_pilot as pilot;
 pub use glide_policy_runtime as runtime;
