@@ -18,6 +18,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use crc::{CRC_32_ISO_HDLC, Crc};
 
+use crate::error::TrainError;
 use crate::pause::{self, Point};
 use crate::ppo::{Adam, RunningMeanStd};
 
@@ -57,9 +58,9 @@ pub struct Checkpoint {
     pub envs: Vec<EnvCheckpoint>,
 }
 
-struct W(Vec<u8>);
+struct ByteWriter(Vec<u8>);
 
-impl W {
+impl ByteWriter {
     fn u32(&mut self, v: u32) {
         self.0.extend_from_slice(&v.to_le_bytes());
     }
@@ -77,9 +78,9 @@ impl W {
     }
 }
 
-struct R<'a>(&'a [u8], usize);
+struct ByteReader<'a>(&'a [u8], usize);
 
-impl R<'_> {
+impl ByteReader<'_> {
     fn take(&mut self, n: usize) -> Result<&[u8], String> {
         let s = self
             .0
@@ -115,7 +116,7 @@ impl R<'_> {
 impl Checkpoint {
     /// The encoded bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut w = W(MAGIC.to_vec());
+        let mut w = ByteWriter(MAGIC.to_vec());
         w.u32(VERSION);
         w.u32(self.config_toml.len() as u32);
         w.0.extend_from_slice(self.config_toml.as_bytes());
@@ -146,8 +147,15 @@ impl Checkpoint {
         w.0
     }
 
-    /// Decodes a checkpoint; every defect is an error message.
-    pub fn from_bytes(b: &[u8]) -> Result<Self, String> {
+    /// Decodes a checkpoint; every defect is an error naming it.
+    pub fn from_bytes(b: &[u8]) -> Result<Self, TrainError> {
+        Self::decode(b).map_err(|problem| TrainError::Checkpoint {
+            path: None,
+            problem,
+        })
+    }
+
+    fn decode(b: &[u8]) -> Result<Self, String> {
         if b.len() < 12 || &b[..4] != MAGIC {
             return Err("not a glide checkpoint".into());
         }
@@ -156,7 +164,7 @@ impl Checkpoint {
         if CRC32.checksum(body) != stored {
             return Err("the checkpoint is corrupted (checksum mismatch)".into());
         }
-        let mut r = R(body, 4);
+        let mut r = ByteReader(body, 4);
         let version = r.u32()?;
         if version != VERSION && version != 1 {
             return Err(format!("checkpoint version {version} is not supported"));
@@ -219,9 +227,12 @@ impl Checkpoint {
     }
 
     /// Reads `path`.
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let bytes = fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        Self::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<Self, TrainError> {
+        let bytes = fs::read(path).map_err(|e| TrainError::io(path, e))?;
+        Self::decode(&bytes).map_err(|problem| TrainError::Checkpoint {
+            path: Some(path.to_path_buf()),
+            problem,
+        })
     }
 }
 
@@ -382,12 +393,14 @@ mod tests {
         assert!(
             Checkpoint::from_bytes(&bad)
                 .unwrap_err()
+                .to_string()
                 .contains("corrupted")
         );
         assert!(Checkpoint::from_bytes(&b[..10]).is_err());
         assert!(
             Checkpoint::from_bytes(b"hello world!")
                 .unwrap_err()
+                .to_string()
                 .contains("not a glide")
         );
     }

@@ -3,6 +3,9 @@
 
 use glide_kernel::scripted::ScriptedPilot;
 use glide_kernel::{Mission, World};
+use glide_policy_runtime::InferenceError;
+
+use crate::error::TrainError;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -14,7 +17,7 @@ pub trait Controller {
     /// many UAVs flew the [`FALLBACK_ACTION`] because their controller had
     /// no finite action this step. An error means it cannot act at all (a
     /// policy that does not fit the scenario).
-    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, String>;
+    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, InferenceError>;
 }
 
 pub use glide_pilot::FALLBACK_ACTION;
@@ -38,7 +41,7 @@ impl Controller for RandomController {
         self.rng = Xoshiro256PlusPlus::seed_from_u64(episode_seed ^ 0x9e37_79b9_7f4a_7c15);
     }
 
-    fn act(&mut self, _mission: &Mission, actions: &mut [f32]) -> Result<u32, String> {
+    fn act(&mut self, _mission: &Mission, actions: &mut [f32]) -> Result<u32, InferenceError> {
         for a in actions {
             *a = (self.rng.next_u64() >> 40) as f32 / 8_388_608.0 - 1.0;
         }
@@ -57,7 +60,7 @@ impl Controller for ScriptedController {
         self.pilot = Some(ScriptedPilot::for_scenario(world.scenario()));
     }
 
-    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, String> {
+    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, InferenceError> {
         let pilot = *self
             .pilot
             .get_or_insert_with(|| ScriptedPilot::for_scenario(mission.world().scenario()));
@@ -86,7 +89,7 @@ impl<'a> PolicyController<'a> {
     }
 
     /// Checks that the policy fits `world`'s observation and UAVs.
-    pub fn check(&self, world: &World) -> Result<(), String> {
+    pub fn check(&self, world: &World) -> Result<(), TrainError> {
         use glide_policy_runtime::ObsLayout;
         let h = self.policy.header();
         let s = world.scenario();
@@ -97,12 +100,12 @@ impl<'a> PolicyController<'a> {
             }
         };
         if h.num_uavs != s.num_uavs || h.obs_dim != expected {
-            return Err(format!(
+            return Err(TrainError::Control(format!(
                 "the policy was made for {} UAVs and {:?} observations of {} values; this scenario has {} UAVs and needs {}",
                 h.num_uavs, h.obs_layout, h.obs_dim, s.num_uavs, expected
-            ));
+            )));
         }
-        glide_pilot::Pilot::new(&self.policy, s.num_uavs).map_err(|e| e.to_string())?;
+        glide_pilot::Pilot::new(&self.policy, s.num_uavs)?;
         Ok(())
     }
 }
@@ -112,14 +115,12 @@ impl Controller for PolicyController<'_> {
         self.pilot = None; // looked up again for this episode's UAVs
     }
 
-    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, String> {
+    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, InferenceError> {
         let n = mission.world().uavs().len();
         let pilot = match self.pilot {
             Some(p) => p,
-            None => *self
-                .pilot
-                .insert(glide_pilot::Pilot::new(&self.policy, n).map_err(|e| e.to_string())?),
+            None => *self.pilot.insert(glide_pilot::Pilot::new(&self.policy, n)?),
         };
-        pilot.act(mission, actions).map_err(|e| e.to_string())
+        pilot.act(mission, actions)
     }
 }

@@ -3,6 +3,7 @@
 //! the success rate.
 
 use glide_kernel::{Mission, Scenario, World, WorldError};
+use glide_policy_runtime::InferenceError;
 use serde::Serialize;
 
 use crate::control::Controller;
@@ -264,7 +265,7 @@ pub enum EvalError {
     /// The scenario cannot be built.
     World(WorldError),
     /// The controller cannot act (a policy that does not fit the scenario).
-    Control(String),
+    Control(InferenceError),
 }
 
 impl std::fmt::Display for EvalError {

@@ -8,6 +8,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod control;
 pub mod engine;
+pub mod error;
 pub mod eval;
 pub mod export;
 pub mod nets;

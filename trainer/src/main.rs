@@ -11,6 +11,7 @@ use glide_trainer::config::{
     Architecture, FidelityChoice, Preset, TrainConfig, parse_architecture,
 };
 use glide_trainer::control::{Controller, PolicyController, RandomController, ScriptedController};
+use glide_trainer::error::TrainError;
 use glide_trainer::eval::{Report, evaluate, table};
 use glide_trainer::run::{self, RunDir, TrainOptions};
 use glide_trainer::train::Trainer;
@@ -63,7 +64,7 @@ struct PlotArgs {
     by_seed: bool,
 }
 
-fn cmd_plot(a: PlotArgs) -> Result<(), String> {
+fn cmd_plot(a: PlotArgs) -> Result<(), TrainError> {
     let curves = a
         .runs
         .iter()
@@ -231,18 +232,20 @@ struct BenchArgs {
     overrides: Overrides,
 }
 
-fn load_config(path: Option<&PathBuf>) -> Result<TrainConfig, String> {
+fn load_config(path: Option<&PathBuf>) -> Result<TrainConfig, TrainError> {
     match path {
         None => Ok(TrainConfig::default()),
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| format!("cannot read {}: {e}", p.display()))?;
-            TrainConfig::from_toml(&text).map_err(|e| format!("{}: {e}", p.display()))
+            let text = std::fs::read_to_string(p).map_err(|e| TrainError::io(p, e))?;
+            TrainConfig::from_toml(&text).map_err(|message| TrainError::ConfigFile {
+                path: Some(p.clone()),
+                message,
+            })
         }
     }
 }
 
-fn cmd_train(a: TrainArgs) -> Result<(), String> {
+fn cmd_train(a: TrainArgs) -> Result<(), TrainError> {
     let mut cfg = if a.resume && a.config.is_none() {
         let name = a
             .name
@@ -257,8 +260,7 @@ fn cmd_train(a: TrainArgs) -> Result<(), String> {
         cfg.name = n;
     }
     a.overrides.apply(&mut cfg);
-    cfg.validate()
-        .map_err(|e| format!("invalid configuration: {e}"))?;
+    cfg.validate()?;
     if a.print_config {
         print!("{}", cfg.to_toml());
         return Ok(());
@@ -297,7 +299,7 @@ fn cmd_train(a: TrainArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn cmd_run(a: RunArgs) -> Result<(), String> {
+fn cmd_run(a: RunArgs) -> Result<(), TrainError> {
     let cfg = TrainConfig {
         total_steps: a.total_steps,
         ..TrainConfig::default()
@@ -331,9 +333,8 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
         },
     )?;
     let scenario = cfg.scenario.scenario();
-    let bytes =
-        std::fs::read(run.policy()).map_err(|e| format!("{}: {e}", run.policy().display()))?;
-    let policy = Policy::parse(&bytes).map_err(|e| e.to_string())?;
+    let bytes = std::fs::read(run.policy()).map_err(|e| TrainError::io(run.policy(), e))?;
+    let policy = Policy::parse(&bytes)?;
     let seed = 1_000_000;
     println!(
         "\nevaluation over {} episodes (layouts seeded from {seed}):",
@@ -347,7 +348,7 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
     ];
     let mut reports = Vec::new();
     for (name, c) in controllers {
-        let episodes = evaluate(scenario, a.episodes, seed, c).map_err(|e| e.to_string())?;
+        let episodes = evaluate(scenario, a.episodes, seed, c)?;
         reports.push((name, Report::of(&episodes)));
     }
     let rows: Vec<(&str, &Report)> = reports.iter().map(|(n, r)| (*n, r)).collect();
@@ -387,9 +388,13 @@ fn print_published() {
     }
 }
 
-fn cmd_export(a: ExportArgs) -> Result<(), String> {
+fn cmd_export(a: ExportArgs) -> Result<(), TrainError> {
     let ckpt = Checkpoint::load(&a.run.join("checkpoint.bin"))?;
-    let cfg = TrainConfig::from_toml(&ckpt.config_toml)?;
+    let cfg =
+        TrainConfig::from_toml(&ckpt.config_toml).map_err(|problem| TrainError::Checkpoint {
+            path: Some(a.run.join("checkpoint.bin")),
+            problem: format!("its configuration does not parse: {problem}"),
+        })?;
     let trainer = Trainer::resume(cfg, ckpt)?;
     let run = RunDir { dir: a.run.clone() };
     for p in run::export(&trainer, &run)? {
@@ -398,7 +403,7 @@ fn cmd_export(a: ExportArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn cmd_eval(a: EvalArgs) -> Result<(), String> {
+fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
     let mut cfg = match &a.run {
         Some(dir) => load_config(Some(&dir.join("config.toml")))?,
         None => TrainConfig::default(),
@@ -407,26 +412,24 @@ fn cmd_eval(a: EvalArgs) -> Result<(), String> {
     let scenario = cfg.scenario.scenario();
     scenario
         .validate()
-        .map_err(|e| format!("invalid scenario: {e}"))?;
-    let last_seed = a
-        .seed
-        .checked_add(u64::from(a.episodes))
-        .ok_or("--seed: the layout seeds seed..seed+episodes overflow a u64")?;
+        .map_err(|e| TrainError::World(e.into()))?;
+    let last_seed = a.seed.checked_add(u64::from(a.episodes)).ok_or_else(|| {
+        TrainError::Other("--seed: the layout seeds seed..seed+episodes overflow a u64".into())
+    })?;
     let bytes;
     let mut controller: Box<dyn Controller + '_> = match a.policy.as_str() {
         "random" => Box::new(RandomController::default()),
         "scripted" => Box::new(ScriptedController::default()),
         path => {
-            bytes = std::fs::read(path).map_err(|e| format!("cannot read {path}: {e}"))?;
-            let policy = Policy::parse(&bytes).map_err(|e| format!("{path}: {e}"))?;
+            bytes = std::fs::read(path).map_err(|e| TrainError::io(path, e))?;
+            let policy = Policy::parse(&bytes)?;
             let c = PolicyController::new(policy);
-            let world = glide_kernel::World::seeded(scenario, a.seed).map_err(|e| e.to_string())?;
+            let world = glide_kernel::World::seeded(scenario, a.seed)?;
             c.check(&world)?;
             Box::new(c)
         }
     };
-    let episodes =
-        evaluate(scenario, a.episodes, a.seed, controller.as_mut()).map_err(|e| e.to_string())?;
+    let episodes = evaluate(scenario, a.episodes, a.seed, controller.as_mut())?;
     let report = Report::of(&episodes);
     println!(
         "{} episodes, layouts seeded {}..{last_seed}; each metric: mean ±half-width of its 95% confidence interval",
@@ -438,20 +441,19 @@ fn cmd_eval(a: EvalArgs) -> Result<(), String> {
         json["policy"] = a.policy.clone().into();
         json["seed"] = a.seed.into();
         let text = serde_json::to_string_pretty(&json).expect("json") + "\n";
-        write_atomic(&path, text.as_bytes())
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        write_atomic(&path, text.as_bytes()).map_err(|e| TrainError::io(&path, e))?;
         println!("wrote {}", path.display());
     }
     if report.fallback_uav_steps > 0 && !a.allow_fallbacks {
-        return Err(format!(
+        return Err(TrainError::Control(format!(
             "{} UAV-steps had no finite action and flew the fallback: these are not the policy's metrics (--allow-fallbacks reports them anyway)",
             report.fallback_uav_steps
-        ));
+        )));
     }
     Ok(())
 }
 
-fn cmd_bench(a: BenchArgs) -> Result<(), String> {
+fn cmd_bench(a: BenchArgs) -> Result<(), TrainError> {
     let mut cfg = TrainConfig::default();
     a.overrides.apply(&mut cfg);
     cfg.total_steps = glide_trainer::config::MAX_TOTAL_STEPS;

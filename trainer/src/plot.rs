@@ -4,6 +4,8 @@ use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+
+use crate::error::TrainError;
 use plotters::style::FontStyle;
 
 /// One run's curves: (env steps, value) per metric, where episodes ended.
@@ -21,20 +23,20 @@ pub struct Curves {
 }
 
 /// Reads a run's `metrics.csv`.
-pub fn read(metrics: &Path, label: &str) -> Result<Curves, String> {
-    let text =
-        std::fs::read_to_string(metrics).map_err(|e| format!("{}: {e}", metrics.display()))?;
+pub fn read(metrics: &Path, label: &str) -> Result<Curves, TrainError> {
+    let text = std::fs::read_to_string(metrics).map_err(|e| TrainError::io(metrics, e))?;
     let mut lines = text.lines();
+    let bad = |problem: String| TrainError::Plot(format!("{}: {problem}", metrics.display()));
     let header: Vec<&str> = lines
         .next()
-        .ok_or("empty metrics file")?
+        .ok_or_else(|| bad("empty metrics file".into()))?
         .split(',')
         .collect();
     let col = |name: &str| {
         header
             .iter()
             .position(|h| *h == name)
-            .ok_or_else(|| format!("{}: no column {name}", metrics.display()))
+            .ok_or_else(|| bad(format!("no column {name}")))
     };
     let (steps, ret, tg, mi, lv) = (
         col("env_steps")?,
@@ -150,25 +152,26 @@ fn seed_bands(runs: &[Curves], pick: Metric, x_max: f64) -> Vec<Band> {
 }
 
 /// Draws four panels (return, targets destroyed, mines triggered, live UAVs) for every run.
-pub fn draw(runs: &[Curves], out: &Path) -> Result<(), String> {
+pub fn draw(runs: &[Curves], out: &Path) -> Result<(), TrainError> {
     draw_with(runs, out, false)
 }
 
 /// [`draw`]; with `by_seed`, runs that differ only in a `-s<seed>` suffix
 /// are drawn as one mean curve in a band spanning their seeds. The PNG
 /// replaces `out` atomically: a crash leaves the old image or the new one.
-pub fn draw_with(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), String> {
+pub fn draw_with(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError> {
     let mut failure = None;
     let written = crate::checkpoint::replace_atomically(out, ".tmp.png", |tmp| {
         draw_png(runs, tmp, by_seed).map_err(|e| {
-            failure = Some(e.clone());
-            std::io::Error::other(e)
+            let message = e.to_string();
+            failure = Some(e);
+            std::io::Error::other(message)
         })
     });
     match (written, failure) {
         (Ok(()), _) => Ok(()),
         (Err(_), Some(e)) => Err(e),
-        (Err(e), None) => Err(format!("cannot write {}: {e}", out.display())),
+        (Err(e), None) => Err(TrainError::io(out, e)),
     }
 }
 
@@ -186,11 +189,11 @@ const TAB10: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
-fn plot_error(e: &dyn std::fmt::Display) -> String {
-    format!("plot: {e}")
+fn plot_error(e: &dyn std::fmt::Display) -> TrainError {
+    TrainError::Plot(e.to_string())
 }
 
-fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), String> {
+fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError> {
     let _ =
         plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
     let root = BitMapBackend::new(out, (1400, 900)).into_drawing_area();
@@ -240,7 +243,7 @@ fn draw_panel(
     runs: &[Curves],
     by_seed: bool,
     x_max: f64,
-) -> Result<(), String> {
+) -> Result<(), TrainError> {
     let err = |e: &dyn std::fmt::Display| plot_error(e);
     let (lo, hi) = y_range(runs, pick);
     let mut chart = ChartBuilder::on(panel)

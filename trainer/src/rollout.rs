@@ -6,6 +6,7 @@
 use glide_kernel::{EndReason, Mission, Scenario};
 use glide_policy_runtime::{Actor, ObsLayout, Policy};
 
+use crate::error::{Result, TrainError};
 use crate::eval::EpisodeMetrics;
 use crate::nets::NetLayout;
 use crate::rng;
@@ -32,9 +33,8 @@ pub struct Env {
 
 impl Env {
     /// Environment `index` at the start of the run.
-    pub fn new(scenario: Scenario, run_seed: u64, index: usize) -> Result<Self, String> {
-        let mission = Mission::seeded(scenario, layout_seed(run_seed, index, 0))
-            .map_err(|e| e.to_string())?;
+    pub fn new(scenario: Scenario, run_seed: u64, index: usize) -> Result<Self> {
+        let mission = Mission::seeded(scenario, layout_seed(run_seed, index, 0))?;
         Ok(Self {
             index,
             episode: 0,
@@ -52,9 +52,8 @@ impl Env {
         episode: u64,
         steps: u64,
         actions: &[f32],
-    ) -> Result<Self, String> {
-        let mission = Mission::seeded(scenario, layout_seed(run_seed, index, episode))
-            .map_err(|e| e.to_string())?;
+    ) -> Result<Self> {
+        let mission = Mission::seeded(scenario, layout_seed(run_seed, index, episode))?;
         let mut env = Self {
             index,
             episode,
@@ -64,9 +63,10 @@ impl Env {
         };
         let dim = env.mission.world().action_dim();
         for a in actions.chunks(dim) {
-            env.mission
-                .step(a)
-                .map_err(|e| format!("checkpoint replay: {e}"))?;
+            env.mission.step(a).map_err(|e| TrainError::Checkpoint {
+                path: None,
+                problem: format!("replaying an environment's episode: {e}"),
+            })?;
         }
         env.episode_actions = actions.to_vec();
         Ok(env)
@@ -105,10 +105,10 @@ pub fn collect(
     steps: usize,
     run_seed: u64,
     threads: usize,
-) -> Result<Vec<EnvRollout>, String> {
+) -> Result<Vec<EnvRollout>> {
     let mut outs: Vec<EnvRollout> = (0..envs.len()).map(|_| EnvRollout::default()).collect();
     let per_thread = envs.len().div_ceil(threads.max(1));
-    let results: Vec<Result<(), String>> = std::thread::scope(|scope| {
+    let results: Vec<Result<()>> = std::thread::scope(|scope| {
         let handles: Vec<_> = envs
             .chunks_mut(per_thread)
             .zip(outs.chunks_mut(per_thread))
@@ -120,7 +120,7 @@ pub fn collect(
             .into_iter()
             .map(|h| {
                 h.join()
-                    .unwrap_or_else(|_| Err("a rollout thread panicked".into()))
+                    .unwrap_or_else(|_| Err(TrainError::Other("a rollout thread panicked".into())))
             })
             .collect()
     });
@@ -141,14 +141,14 @@ fn run_envs(
     log_std: &[f32],
     steps: usize,
     run_seed: u64,
-) -> Result<(), String> {
+) -> Result<()> {
     let n = layout.num_uavs;
     let std: Vec<f32> = log_std.iter().map(|l| libm::expf(*l)).collect();
     for out in outs.iter_mut() {
         out.allocate(layout, steps);
     }
     let actors: Vec<_> = (0..n)
-        .map(|i| policy.actor_for_uav(i).map_err(|e| e.to_string()))
+        .map(|i| policy.actor_for_uav(i).map_err(TrainError::from))
         .collect::<Result<_, _>>()?;
     let mut means = vec![0.0f32; envs.len() * 3 * n];
     let mut batch = ActorBatch::new(layout, envs.len());
@@ -164,9 +164,7 @@ fn run_envs(
     }
     for (env, out) in envs.iter().zip(outs.iter_mut()) {
         out.next_global = vec![0.0; layout.global_dim];
-        env.mission
-            .write_global_observation(&mut out.next_global)
-            .map_err(|e| e.to_string())?;
+        env.mission.write_global_observation(&mut out.next_global)?;
     }
     Ok(())
 }
@@ -189,18 +187,14 @@ impl EnvRollout {
 
     /// Records `env`'s observations at step `t`: the global one (the
     /// critic's), and for D-GLIDE every UAV's local view.
-    fn observe(&mut self, env: &Env, layout: &NetLayout, t: usize) -> Result<(), String> {
+    fn observe(&mut self, env: &Env, layout: &NetLayout, t: usize) -> Result<()> {
         let (n, dg, dl) = (layout.num_uavs, layout.global_dim, layout.local_dim);
         let g = &mut self.global[t * dg..(t + 1) * dg];
-        env.mission
-            .write_global_observation(g)
-            .map_err(|e| e.to_string())?;
+        env.mission.write_global_observation(g)?;
         if layout.architecture.is_decentralized() {
             for i in 0..n {
                 let o = &mut self.local[(t * n + i) * dl..(t * n + i + 1) * dl];
-                env.mission
-                    .write_local_observation(i, o)
-                    .map_err(|e| e.to_string())?;
+                env.mission.write_local_observation(i, o)?;
             }
         }
         Ok(())
@@ -244,7 +238,7 @@ impl ActorBatch {
         outs: &[EnvRollout],
         t: usize,
         means: &mut [f32],
-    ) -> Result<(), String> {
+    ) -> Result<()> {
         let (n, dg, dl, d_in, d_out) = (self.n, self.dg, self.dl, self.d_in, self.d_out);
         let kind = if self.dglide {
             ObsLayout::LocalView
@@ -264,9 +258,7 @@ impl ActorBatch {
                 };
                 self.inputs[e * d_in..(e + 1) * d_in].copy_from_slice(src);
             }
-            actor
-                .mean_batch(kind, &self.inputs, &mut self.outputs)
-                .map_err(|e| e.to_string())?;
+            actor.mean_batch(kind, &self.inputs, &mut self.outputs)?;
             for e in 0..outs.len() {
                 let (at, from) = if self.dglide {
                     (e * 3 * n + 3 * i, e * 3)
@@ -289,7 +281,7 @@ fn step_env(
     mean: &[f32],
     std: &[f32],
     run_seed: u64,
-) -> Result<(), String> {
+) -> Result<()> {
     let n3 = mean.len();
     let n = n3 / 3;
     let a = &mut out.actions[t * n3..(t + 1) * n3];
@@ -303,7 +295,7 @@ fn step_env(
     for (i, u) in env.mission.world().uavs().iter().enumerate() {
         out.live[t * n + i] = if u.is_live() { 1.0 } else { 0.0 };
     }
-    let outcome = env.mission.step(a).map_err(|e| e.to_string())?.outcome;
+    let outcome = env.mission.step(a)?.outcome;
     env.steps += 1;
     out.reward[t] = outcome.reward;
     match outcome.end {
@@ -314,14 +306,12 @@ fn step_env(
                 .push(EpisodeMetrics::of(env.mission.world(), 0));
             if end == EndReason::TimeLimit {
                 let mut last = vec![0.0f32; env.mission.world().global_obs_dim()];
-                env.mission
-                    .write_global_observation(&mut last)
-                    .map_err(|e| e.to_string())?;
+                env.mission.write_global_observation(&mut last)?;
                 out.truncated.push((t, last));
             }
             env.episode += 1;
             let seed = layout_seed(run_seed, env.index, env.episode);
-            env.mission.reset_seeded(seed).map_err(|e| e.to_string())?;
+            env.mission.reset_seeded(seed)?;
             env.episode_actions.clear();
         }
     }

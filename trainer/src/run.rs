@@ -12,6 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::checkpoint::{Checkpoint, remove_temporaries, write_atomic};
 use crate::config::TrainConfig;
+use crate::error::{Result, TrainError};
 use crate::pause::{self, Point};
 use crate::train::{Trainer, UpdateRow};
 
@@ -51,16 +52,16 @@ impl RunDir {
 }
 
 /// Writes the policy file(s) of the trainer's current weights.
-pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>, String> {
-    let io = |p: &Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
+pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>> {
     let mut written = vec![run.policy()];
-    write_atomic(&run.policy(), &trainer.policy_bytes(None)).map_err(|e| io(&run.policy(), e))?;
+    write_atomic(&run.policy(), &trainer.policy_bytes(None))
+        .map_err(|e| TrainError::io(run.policy(), e))?;
     pause::reached(Point::Export);
     let l = trainer.layout();
     if l.architecture == Architecture::PerUav {
         for i in 0..l.num_uavs {
             let p = run.uav_policy(i);
-            write_atomic(&p, &trainer.policy_bytes(Some(i))).map_err(|e| io(&p, e))?;
+            write_atomic(&p, &trainer.policy_bytes(Some(i))).map_err(|e| TrainError::io(&p, e))?;
             written.push(p);
         }
     }
@@ -70,13 +71,14 @@ pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>, String> {
 /// Makes the rows so far durable, then the checkpoint, then the policy files.
 /// A crash at any point leaves a checkpoint that the rows reach, and policy
 /// files that the next save (on resume, at the latest at the end) rewrites.
-fn save(trainer: &Trainer, run: &RunDir, metrics: &fs::File) -> Result<(), String> {
-    let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
-    metrics.sync_all().map_err(|e| io(&run.metrics(), e))?;
+fn save(trainer: &Trainer, run: &RunDir, metrics: &fs::File) -> Result<()> {
+    metrics
+        .sync_all()
+        .map_err(|e| TrainError::io(run.metrics(), e))?;
     trainer
         .checkpoint()
         .save(&run.checkpoint())
-        .map_err(|e| io(&run.checkpoint(), e))?;
+        .map_err(|e| TrainError::io(run.checkpoint(), e))?;
     export(trainer, run)?;
     Ok(())
 }
@@ -93,26 +95,21 @@ pub struct TrainOptions {
 }
 
 /// Trains (or resumes) the run `cfg.name` under `runs_dir`; returns the rows of this call.
-pub fn train(
-    cfg: TrainConfig,
-    runs_dir: &Path,
-    opts: TrainOptions,
-) -> Result<Vec<UpdateRow>, String> {
-    cfg.validate()
-        .map_err(|e| format!("invalid configuration: {e}"))?;
+pub fn train(cfg: TrainConfig, runs_dir: &Path, opts: TrainOptions) -> Result<Vec<UpdateRow>> {
+    cfg.validate()?;
     let run = RunDir::new(runs_dir, &cfg.name);
-    let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     // A run exists once its checkpoint does: a fresh start writes the initial
     // one before the first update, so a directory without it holds nothing
     // to keep (a start interrupted in its first moments) and starts over.
     let has_checkpoint = run.checkpoint().exists();
     if has_checkpoint && !opts.resume {
-        return Err(format!(
-            "{} already holds a run: continue it with --resume, or choose another --name",
-            run.dir.display()
-        ));
+        return Err(TrainError::Run {
+            dir: run.dir.clone(),
+            problem: "already holds a run: continue it with --resume, or choose another --name"
+                .into(),
+        });
     }
-    remove_temporaries(&run.dir).map_err(|e| io(&run.dir, e))?;
+    remove_temporaries(&run.dir).map_err(|e| TrainError::io(&run.dir, e))?;
     let (mut trainer, mut metrics) = if has_checkpoint {
         resume_run(cfg, &run)?
     } else {
@@ -137,7 +134,7 @@ pub fn train(
     let mut last_return = None;
     while !trainer.finished() && opts.max_updates.is_none_or(|m| (rows.len() as u64) < m) {
         let row = trainer.update()?;
-        writeln!(metrics, "{}", row.csv()).map_err(|e| io(&run.metrics(), e))?;
+        writeln!(metrics, "{}", row.csv()).map_err(|e| TrainError::io(run.metrics(), e))?;
         if row.episodes.episodes > 0 {
             last_return = Some(row.episodes.episode_return);
         }
@@ -159,54 +156,55 @@ pub fn train(
 
 /// A fresh run: configuration, metrics header, then the initial checkpoint
 /// (the mark that the run exists) and policy.
-fn start_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File), String> {
-    let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+fn start_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File)> {
     let trainer = Trainer::new(cfg)?;
-    fs::create_dir_all(&run.dir).map_err(|e| io(&run.dir, e))?;
+    fs::create_dir_all(&run.dir).map_err(|e| TrainError::io(&run.dir, e))?;
     write_atomic(&run.config(), trainer.config().to_toml().as_bytes())
-        .map_err(|e| io(&run.config(), e))?;
+        .map_err(|e| TrainError::io(run.config(), e))?;
     write_atomic(
         &run.metrics(),
         format!("{}\n", UpdateRow::HEADER).as_bytes(),
     )
-    .map_err(|e| io(&run.metrics(), e))?;
+    .map_err(|e| TrainError::io(run.metrics(), e))?;
     let metrics = open_metrics(run)?;
     save(&trainer, run, &metrics)?;
     Ok((trainer, metrics))
 }
 
 /// A run from its checkpoint; the metrics rows written after it are dropped.
-fn resume_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File), String> {
-    let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+fn resume_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File)> {
     let ckpt = Checkpoint::load(&run.checkpoint())?;
     let updates = ckpt.updates as usize;
     let trainer = Trainer::resume(cfg, ckpt)?;
-    let text = fs::read_to_string(run.metrics()).map_err(|e| io(&run.metrics(), e))?;
+    let text = fs::read_to_string(run.metrics()).map_err(|e| TrainError::io(run.metrics(), e))?;
     let mut kept: Vec<&str> = text.lines().take(1 + updates).collect();
     if kept.first() != Some(&UpdateRow::HEADER) {
-        return Err(format!(
-            "{}: not a metrics file of this version",
-            run.metrics().display()
-        ));
+        return Err(TrainError::Run {
+            dir: run.dir.clone(),
+            problem: "metrics.csv is not a metrics file of this version".into(),
+        });
     }
     if kept.len() < 1 + updates {
-        return Err(format!(
-            "{}: {} rows, but the checkpoint is at update {updates}",
-            run.metrics().display(),
-            kept.len() - 1
-        ));
+        return Err(TrainError::Run {
+            dir: run.dir.clone(),
+            problem: format!(
+                "metrics.csv has {} rows, but the checkpoint is at update {updates}",
+                kept.len() - 1
+            ),
+        });
     }
     kept.push("");
-    write_atomic(&run.metrics(), kept.join("\n").as_bytes()).map_err(|e| io(&run.metrics(), e))?;
+    write_atomic(&run.metrics(), kept.join("\n").as_bytes())
+        .map_err(|e| TrainError::io(run.metrics(), e))?;
     // The configuration file says what the run trains (threads may differ).
     write_atomic(&run.config(), trainer.config().to_toml().as_bytes())
-        .map_err(|e| io(&run.config(), e))?;
+        .map_err(|e| TrainError::io(run.config(), e))?;
     Ok((trainer, open_metrics(run)?))
 }
 
-fn open_metrics(run: &RunDir) -> Result<fs::File, String> {
+fn open_metrics(run: &RunDir) -> Result<fs::File> {
     OpenOptions::new()
         .append(true)
         .open(run.metrics())
-        .map_err(|e| format!("{}: {e}", run.metrics().display()))
+        .map_err(|e| TrainError::io(run.metrics(), e))
 }

@@ -7,6 +7,7 @@ use glide_kernel::{EndReason, Events, Mission, MissionStep, Scenario};
 use glide_trainer::config::{FidelityChoice, Preset, ScenarioConfig};
 
 use glide_trainer::control::{Controller, RandomController, ScriptedController};
+use glide_trainer::error::TrainError;
 
 /// How the UAVs act.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
@@ -95,9 +96,9 @@ fn describe(step: u32, e: &Events, out: &mut String) {
 }
 
 /// Runs one episode and prints its events and statistics.
-pub fn run(args: &Args) -> Result<(), String> {
+pub fn run(args: &Args) -> Result<(), TrainError> {
     let s = scenario(args);
-    let mut mission = Mission::seeded(s, args.seed).map_err(|e| e.to_string())?;
+    let mut mission = Mission::seeded(s, args.seed)?;
     let mut controller: Box<dyn Controller> = match args.policy {
         PolicyArg::Scripted => Box::new(ScriptedController::default()),
         PolicyArg::Random => Box::new(RandomController::default()),
@@ -121,7 +122,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     );
     let end = loop {
         controller.act(&mission, &mut actions)?;
-        let MissionStep { outcome, comms } = mission.step(&actions).map_err(|e| e.to_string())?;
+        let MissionStep { outcome, comms } = mission.step(&actions)?;
         let now = mission.world().steps();
         describe(now, &outcome.events, &mut log);
         if comms.broadcast && !now.is_multiple_of(s.broadcast_period_steps) {

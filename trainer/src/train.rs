@@ -11,6 +11,7 @@ use glide_policy_runtime::{Architecture, Policy};
 use crate::checkpoint::{Checkpoint, EnvCheckpoint};
 use crate::config::{ClipScope, RatioScope, TrainConfig};
 use crate::engine::{self, Batch, Engine, LossConfig, LossStats, Targets, loss};
+use crate::error::{Result, TrainError};
 use crate::eval::{EpisodeMetrics, Summary};
 use crate::export;
 use crate::nets::NetLayout;
@@ -120,8 +121,8 @@ struct Rollout {
 
 impl Trainer {
     /// A fresh run of a valid configuration.
-    pub fn new(cfg: TrainConfig) -> Result<Self, String> {
-        cfg.validate().map_err(|e| e.to_string())?;
+    pub fn new(cfg: TrainConfig) -> Result<Self> {
+        cfg.validate()?;
         let layout = NetLayout::of(&cfg);
         Self::with_engine(cfg.clone(), engine::new(cfg.engine, layout))
     }
@@ -129,17 +130,19 @@ impl Trainer {
     /// A fresh run whose batched passes run on `engine` (built for
     /// [`NetLayout::of`] this configuration), e.g. the fused engine on a
     /// chosen instruction set.
-    pub fn with_engine(cfg: TrainConfig, engine: Box<dyn Engine>) -> Result<Self, String> {
-        cfg.validate().map_err(|e| e.to_string())?;
+    pub fn with_engine(cfg: TrainConfig, engine: Box<dyn Engine>) -> Result<Self> {
+        cfg.validate()?;
         let scenario = cfg.scenario.scenario();
         let layout = NetLayout::of(&cfg);
         if *engine.layout() != layout {
-            return Err("the engine's networks do not match the configuration".into());
+            return Err(TrainError::Other(
+                "the engine's networks do not match the configuration".into(),
+            ));
         }
         let params = layout.init(cfg.seed, cfg.ppo.init_log_std as f32);
         let envs = (0..cfg.ppo.num_envs)
             .map(|e| Env::new(scenario, cfg.seed, e))
-            .collect::<Result<_, _>>()?;
+            .collect::<Result<_>>()?;
         let threads = match cfg.threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             n => n,
@@ -152,7 +155,9 @@ impl Trainer {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
                     .build()
-                    .map_err(|e| format!("cannot start {threads} threads: {e}"))?,
+                    .map_err(|e| {
+                        TrainError::Other(format!("cannot start {threads} threads: {e}"))
+                    })?,
             ),
             scenario,
             params,
@@ -167,23 +172,29 @@ impl Trainer {
 
     /// A run continued from a checkpoint; `cfg` may differ only in `total_steps`
     /// and `threads`.
-    pub fn resume(cfg: TrainConfig, ckpt: Checkpoint) -> Result<Self, String> {
+    pub fn resume(cfg: TrainConfig, ckpt: Checkpoint) -> Result<Self> {
+        let bad = |problem: String| TrainError::Checkpoint {
+            path: None,
+            problem,
+        };
         let saved = TrainConfig::from_toml(&ckpt.config_toml)
-            .map_err(|e| format!("the checkpoint's configuration does not parse: {e}"))?;
+            .map_err(|e| bad(format!("its configuration does not parse: {e}")))?;
         let comparable = |c: &TrainConfig| TrainConfig {
             total_steps: 0,
             threads: 0,
             ..c.clone()
         };
         if comparable(&saved) != comparable(&cfg) {
-            return Err(
+            return Err(bad(
                 "the configuration differs from the checkpoint's (only total_steps and threads may change on resume)"
                     .into(),
-            );
+            ));
         }
         let mut t = Self::new(cfg)?;
         if ckpt.params.len() != t.params.len() || ckpt.envs.len() != t.envs.len() {
-            return Err("the checkpoint does not match this configuration's networks".into());
+            return Err(bad(
+                "the checkpoint does not match this configuration's networks".into(),
+            ));
         }
         t.params = ckpt.params;
         t.adam = ckpt.adam;
@@ -205,7 +216,7 @@ impl Trainer {
                     &e.episode_actions,
                 )
             })
-            .collect::<Result<_, _>>()?;
+            .collect::<Result<_>>()?;
         Ok(t)
     }
 
@@ -332,12 +343,12 @@ impl Trainer {
     }
 
     /// One rollout and one PPO update.
-    pub fn update(&mut self) -> Result<UpdateRow, String> {
+    pub fn update(&mut self) -> Result<UpdateRow> {
         let start = Instant::now();
         let p = self.cfg.ppo.clone();
         let l = self.layout().clone();
         let bytes = self.policy_bytes(None);
-        let policy = Policy::parse(&bytes).map_err(|e| format!("exported policy: {e}"))?;
+        let policy = Policy::parse(&bytes)?;
         let n3 = 3 * l.num_uavs;
         let log_std = self.params[l.log_std..l.log_std + n3].to_vec();
         let outs = rollout::collect(

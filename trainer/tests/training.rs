@@ -9,6 +9,7 @@ use glide_policy_runtime::{ObsLayout, Policy};
 use glide_trainer::checkpoint::Checkpoint;
 use glide_trainer::config::{Architecture, TrainConfig};
 use glide_trainer::engine::{self, Batch, EngineKind, LossConfig, Targets};
+use glide_trainer::error::TrainError;
 use glide_trainer::ppo;
 use glide_trainer::run::{self, RunDir, TrainOptions};
 use glide_trainer::train::Trainer;
@@ -187,7 +188,8 @@ fn resume_equals_uninterrupted_training() {
         run::train(cfg.clone(), &split, opts(false, Some(2))).unwrap();
         // A fresh start over an existing run is refused, not overwritten.
         let err = run::train(cfg.clone(), &split, opts(false, None)).unwrap_err();
-        assert!(err.contains("--resume"), "{err}");
+        assert!(matches!(err, TrainError::Run { .. }), "{err}");
+        assert!(err.to_string().contains("--resume"), "{err}");
         // Threads do not change the result.
         let mut more_threads = cfg.clone();
         more_threads.threads = 1;
@@ -229,7 +231,11 @@ fn resume_equals_uninterrupted_training() {
         },
     )
     .unwrap_err();
-    assert!(err.contains("not a glide checkpoint"), "{err}");
+    assert!(
+        matches!(&err, TrainError::Checkpoint { path: Some(p), .. } if *p == run.checkpoint()),
+        "{err}"
+    );
+    assert!(err.to_string().contains("not a glide checkpoint"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
