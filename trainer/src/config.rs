@@ -29,6 +29,16 @@ mod architecture_name {
     }
 }
 
+/// Reads and parses the configuration file `path` (not validated).
+pub fn load(path: &std::path::Path) -> Result<TrainConfig, crate::error::TrainError> {
+    use crate::error::TrainError;
+    let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
+    TrainConfig::from_toml(&text).map_err(|message| TrainError::ConfigFile {
+        path: Some(path.to_path_buf()),
+        message,
+    })
+}
+
 /// The architecture called `name`, or an error listing the names.
 pub fn parse_architecture(name: &str) -> Result<Architecture, String> {
     Architecture::from_name(name).ok_or_else(|| {

@@ -216,6 +216,42 @@ impl Report {
     }
 }
 
+impl Report {
+    /// The report as `glide eval --json` writes it: every metric as
+    /// `{"mean": m, "ci95": [low, high]}`, the counts, the policy and the
+    /// first layout seed.
+    pub fn to_json(&self, policy: &str, seed: u64) -> String {
+        let mut json = serde_json::to_value(self).expect("a report serializes");
+        json["policy"] = policy.into();
+        json["seed"] = seed.into();
+        serde_json::to_string_pretty(&json).expect("a report serializes") + "\n"
+    }
+}
+
+/// Evaluates `policy` (`random`, `scripted` or a policy file's path) over
+/// `episodes` episodes of `scenario` with layouts seeded `seed`, `seed + 1`, ...
+pub fn evaluate_named(
+    policy: &str,
+    scenario: Scenario,
+    episodes: u32,
+    seed: u64,
+) -> Result<Report, crate::error::TrainError> {
+    use crate::control::{PolicyController, RandomController, ScriptedController};
+    use crate::error::TrainError;
+    let metrics = match policy {
+        "random" => evaluate(scenario, episodes, seed, &mut RandomController::default())?,
+        "scripted" => evaluate(scenario, episodes, seed, &mut ScriptedController::default())?,
+        path => {
+            let bytes = std::fs::read(path).map_err(|e| TrainError::io(path, e))?;
+            let parsed = glide_policy_runtime::Policy::parse(&bytes)?;
+            let controller = PolicyController::new(parsed);
+            controller.check(&World::seeded(scenario, seed)?)?;
+            evaluate(scenario, episodes, seed, &mut { controller })?
+        }
+    };
+    Ok(Report::of(&metrics))
+}
+
 impl Estimate {
     /// `mean ±half-width` (the interval's larger side, for asymmetric ones).
     fn short(&self, decimals: usize) -> String {

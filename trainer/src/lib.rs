@@ -4,6 +4,7 @@
 //! vectorized rollouts through the policy runtime, checkpoints, export,
 //! evaluation, and the `glide` command line.
 
+pub mod bench;
 pub mod checkpoint;
 pub mod config;
 pub mod control;
@@ -11,6 +12,7 @@ pub mod engine;
 pub mod error;
 pub mod eval;
 pub mod export;
+pub mod job;
 pub mod nets;
 pub mod pause;
 pub mod plot;
@@ -18,4 +20,5 @@ pub mod ppo;
 pub mod rng;
 pub mod rollout;
 pub mod run;
+pub mod simulate;
 pub mod train;

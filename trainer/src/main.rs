@@ -1,22 +1,20 @@
-//! `glide`: the GLIDE command line.
+//! `glide`: the GLIDE command line. This file parses the arguments and
+//! dispatches; every command's work is in the library (`job`, `run`, `eval`,
+//! `bench`, `plot`, `simulate`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
-use glide_policy_runtime::Policy;
-use glide_trainer::checkpoint::{Checkpoint, write_atomic};
+use glide_trainer::checkpoint::write_atomic;
 use glide_trainer::config::{
-    Architecture, FidelityChoice, Preset, TrainConfig, parse_architecture,
+    self, Architecture, FidelityChoice, Preset, TrainConfig, parse_architecture,
 };
-use glide_trainer::control::{Controller, PolicyController, RandomController, ScriptedController};
 use glide_trainer::error::TrainError;
-use glide_trainer::eval::{Report, evaluate, table};
+use glide_trainer::eval::{evaluate_named, table};
 use glide_trainer::run::{self, RunDir, TrainOptions};
-use glide_trainer::train::Trainer;
-
-mod simulate;
+use glide_trainer::simulate;
 
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
@@ -65,17 +63,7 @@ struct PlotArgs {
 }
 
 fn cmd_plot(a: PlotArgs) -> Result<(), TrainError> {
-    let curves = a
-        .runs
-        .iter()
-        .map(|r| {
-            let label = r
-                .file_name()
-                .map_or("run".into(), |n| n.to_string_lossy().into_owned());
-            glide_trainer::plot::read(&r.join("metrics.csv"), &label)
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    glide_trainer::plot::draw_with(&curves, &a.out, a.by_seed)?;
+    glide_trainer::plot::plot_runs(&a.runs, &a.out, a.by_seed)?;
     println!("wrote {}", a.out.display());
     Ok(())
 }
@@ -233,16 +221,7 @@ struct BenchArgs {
 }
 
 fn load_config(path: Option<&PathBuf>) -> Result<TrainConfig, TrainError> {
-    match path {
-        None => Ok(TrainConfig::default()),
-        Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| TrainError::io(p, e))?;
-            TrainConfig::from_toml(&text).map_err(|message| TrainError::ConfigFile {
-                path: Some(p.clone()),
-                message,
-            })
-        }
-    }
+    path.map_or_else(|| Ok(TrainConfig::default()), |p| config::load(p))
 }
 
 fn cmd_train(a: TrainArgs) -> Result<(), TrainError> {
@@ -300,104 +279,11 @@ fn cmd_train(a: TrainArgs) -> Result<(), TrainError> {
 }
 
 fn cmd_run(a: RunArgs) -> Result<(), TrainError> {
-    let cfg = TrainConfig {
-        total_steps: a.total_steps,
-        ..TrainConfig::default()
-    };
-    let run = RunDir::new(&a.runs_dir, &cfg.name);
-    let resume = run.checkpoint().exists();
-    let done = resume && Checkpoint::load(&run.checkpoint())?.updates >= cfg.num_updates();
-    if done {
-        println!("{} is already trained; evaluating it", run.dir.display());
-    } else {
-        println!(
-            "glide: training D-GLIDE on the paper's 4/4/4 scenario for {} steps{} (about {} min on a 2-core machine; Ctrl-C is safe: run `glide` again to continue)",
-            cfg.total_steps,
-            if resume {
-                ", continuing the existing run"
-            } else {
-                ""
-            },
-            cfg.total_steps / MAIN_JOB_STEPS_PER_S / 60
-        );
-    }
-    // Also for a finished run: its last export may have been interrupted,
-    // and a finished run's `train` only writes its files again.
-    run::train(
-        cfg.clone(),
-        &a.runs_dir,
-        TrainOptions {
-            resume,
-            progress: !done,
-            max_updates: None,
-        },
-    )?;
-    let scenario = cfg.scenario.scenario();
-    let bytes = std::fs::read(run.policy()).map_err(|e| TrainError::io(run.policy(), e))?;
-    let policy = Policy::parse(&bytes)?;
-    let seed = 1_000_000;
-    println!(
-        "\nevaluation over {} episodes (layouts seeded from {seed}):",
-        a.episodes
-    );
-    let mut trained = PolicyController::new(policy);
-    let controllers: [(&str, &mut dyn Controller); 3] = [
-        ("D-GLIDE", &mut trained),
-        ("scripted", &mut ScriptedController::default()),
-        ("random", &mut RandomController::default()),
-    ];
-    let mut reports = Vec::new();
-    for (name, c) in controllers {
-        let episodes = evaluate(scenario, a.episodes, seed, c)?;
-        reports.push((name, Report::of(&episodes)));
-    }
-    let rows: Vec<(&str, &Report)> = reports.iter().map(|(n, r)| (*n, r)).collect();
-    print!("{}", table(&rows));
-    println!(
-        "\npolicy files: {}; learning curves: glide plot {}",
-        run.dir.display(),
-        run.dir.display()
-    );
-    print_published();
-    Ok(())
-}
-
-/// D-GLIDE training throughput of the default configuration on the 2-core
-/// development machine (docs/training.md), for the main job's time estimate.
-const MAIN_JOB_STEPS_PER_S: u64 = 6_000;
-
-/// Where the published policies are (docs/results) and how to evaluate them.
-fn print_published() {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results"));
-    let dir = dir.canonicalize().unwrap_or(dir);
-    let mut runs: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
-        .unwrap_or_default();
-    runs.retain(|r| r.join("policy.glpf").is_file() && r.join("config.toml").is_file());
-    runs.sort();
-    if runs.is_empty() {
-        return;
-    }
-    println!("\npublished policies (docs/results, docs/training.md); evaluate one with");
-    for r in runs {
-        let r = r
-            .strip_prefix(std::env::current_dir().unwrap_or_default())
-            .unwrap_or(&r)
-            .display();
-        println!("  cargo run --release -- eval --policy {r}/policy.glpf --run {r} --episodes 500");
-    }
+    glide_trainer::job::main_job(&a.runs_dir, a.total_steps, a.episodes)
 }
 
 fn cmd_export(a: ExportArgs) -> Result<(), TrainError> {
-    let ckpt = Checkpoint::load(&a.run.join("checkpoint.bin"))?;
-    let cfg =
-        TrainConfig::from_toml(&ckpt.config_toml).map_err(|problem| TrainError::Checkpoint {
-            path: Some(a.run.join("checkpoint.bin")),
-            problem: format!("its configuration does not parse: {problem}"),
-        })?;
-    let trainer = Trainer::resume(cfg, ckpt)?;
-    let run = RunDir { dir: a.run.clone() };
-    for p in run::export(&trainer, &run)? {
+    for p in run::export_from_checkpoint(&RunDir::at(&a.run))? {
         println!("wrote {}", p.display());
     }
     Ok(())
@@ -405,7 +291,7 @@ fn cmd_export(a: ExportArgs) -> Result<(), TrainError> {
 
 fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
     let mut cfg = match &a.run {
-        Some(dir) => load_config(Some(&dir.join("config.toml")))?,
+        Some(dir) => RunDir::at(dir).load_config()?,
         None => TrainConfig::default(),
     };
     a.scenario.apply(&mut cfg);
@@ -416,32 +302,15 @@ fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
     let last_seed = a.seed.checked_add(u64::from(a.episodes)).ok_or_else(|| {
         TrainError::Other("--seed: the layout seeds seed..seed+episodes overflow a u64".into())
     })?;
-    let bytes;
-    let mut controller: Box<dyn Controller + '_> = match a.policy.as_str() {
-        "random" => Box::new(RandomController::default()),
-        "scripted" => Box::new(ScriptedController::default()),
-        path => {
-            bytes = std::fs::read(path).map_err(|e| TrainError::io(path, e))?;
-            let policy = Policy::parse(&bytes)?;
-            let c = PolicyController::new(policy);
-            let world = glide_kernel::World::seeded(scenario, a.seed)?;
-            c.check(&world)?;
-            Box::new(c)
-        }
-    };
-    let episodes = evaluate(scenario, a.episodes, a.seed, controller.as_mut())?;
-    let report = Report::of(&episodes);
+    let report = evaluate_named(&a.policy, scenario, a.episodes, a.seed)?;
     println!(
         "{} episodes, layouts seeded {}..{last_seed}; each metric: mean ±half-width of its 95% confidence interval",
         a.episodes, a.seed,
     );
     print!("{}", table(&[(a.policy.as_str(), &report)]));
     if let Some(path) = a.json {
-        let mut json = serde_json::to_value(report).expect("json");
-        json["policy"] = a.policy.clone().into();
-        json["seed"] = a.seed.into();
-        let text = serde_json::to_string_pretty(&json).expect("json") + "\n";
-        write_atomic(&path, text.as_bytes()).map_err(|e| TrainError::io(&path, e))?;
+        let json = report.to_json(&a.policy, a.seed);
+        write_atomic(&path, json.as_bytes()).map_err(|e| TrainError::io(&path, e))?;
         println!("wrote {}", path.display());
     }
     if report.fallback_uav_steps > 0 && !a.allow_fallbacks {
@@ -456,41 +325,12 @@ fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
 fn cmd_bench(a: BenchArgs) -> Result<(), TrainError> {
     let mut cfg = TrainConfig::default();
     a.overrides.apply(&mut cfg);
-    cfg.total_steps = glide_trainer::config::MAX_TOTAL_STEPS;
-    let mut t = Trainer::new(cfg.clone())?;
-    let warm = t.update()?;
+    let s = cfg.scenario.scenario();
     println!(
-        "{} on {}/{}/{}: warm-up update {:.2} s",
-        cfg.architecture,
-        cfg.scenario.scenario().num_uavs,
-        cfg.scenario.scenario().num_mines,
-        cfg.scenario.scenario().num_targets,
-        warm.rollout_s + warm.update_s
+        "{} on {}/{}/{}",
+        cfg.architecture, s.num_uavs, s.num_mines, s.num_targets
     );
-    let (mut rollout, mut update) = (0.0, 0.0);
-    for _ in 0..a.updates {
-        let r = t.update()?;
-        rollout += r.rollout_s;
-        update += r.update_s;
-    }
-    let n = a.updates as f64;
-    let steps = cfg.ppo.batch_size() as f64;
-    let (actor, critic) = t.layout().multiply_adds_per_sample();
-    // Forward + backward ~ 3 forward passes, 2 FLOPs per multiply-add, per sample and epoch,
-    // plus the rollout-wide evaluation pass.
-    let flops = 2.0 * (actor + critic) as f64 * steps * (3.0 * cfg.ppo.update_epochs as f64 + 1.0);
-    println!(
-        "per update of {steps} steps: rollout {:.3} s ({:.0} steps/s), update {:.3} s, total {:.3} s",
-        rollout / n,
-        steps / (rollout / n),
-        update / n,
-        (rollout + update) / n
-    );
-    println!(
-        "training throughput {:.0} env steps/s; update {:.1} GFLOP/s",
-        steps / ((rollout + update) / n),
-        flops / (update / n) / 1e9
-    );
+    print!("{}", glide_trainer::bench::bench_train(cfg, a.updates)?);
     Ok(())
 }
 

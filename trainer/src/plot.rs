@@ -151,6 +151,21 @@ fn seed_bands(runs: &[Curves], pick: Metric, x_max: f64) -> Vec<Band> {
         .collect()
 }
 
+/// Reads the runs in `dirs` (each labelled by its directory name) and draws
+/// them into `out` ([`draw_with`]).
+pub fn plot_runs(dirs: &[std::path::PathBuf], out: &Path, by_seed: bool) -> Result<(), TrainError> {
+    let curves = dirs
+        .iter()
+        .map(|d| {
+            let label = d
+                .file_name()
+                .map_or("run".into(), |n| n.to_string_lossy().into_owned());
+            read(&crate::run::RunDir::at(d).metrics(), &label)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    draw_with(&curves, out, by_seed)
+}
+
 /// Draws four panels (return, targets destroyed, mines triggered, live UAVs) for every run.
 pub fn draw(runs: &[Curves], out: &Path) -> Result<(), TrainError> {
     draw_with(runs, out, false)

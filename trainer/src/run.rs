@@ -29,6 +29,16 @@ impl RunDir {
             dir: runs_dir.join(name),
         }
     }
+
+    /// The run in directory `dir`.
+    pub fn at(dir: impl Into<PathBuf>) -> Self {
+        Self { dir: dir.into() }
+    }
+
+    /// The configuration the run trains, from its `config.toml`.
+    pub fn load_config(&self) -> Result<TrainConfig> {
+        crate::config::load(&self.config())
+    }
     /// `config.toml`.
     pub fn config(&self) -> PathBuf {
         self.dir.join("config.toml")
@@ -66,6 +76,18 @@ pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>> {
         }
     }
     Ok(written)
+}
+
+/// Writes the run's policy file(s) again from its checkpoint (`glide export`).
+pub fn export_from_checkpoint(run: &RunDir) -> Result<Vec<PathBuf>> {
+    let ckpt = Checkpoint::load(&run.checkpoint())?;
+    let cfg =
+        TrainConfig::from_toml(&ckpt.config_toml).map_err(|problem| TrainError::Checkpoint {
+            path: Some(run.checkpoint()),
+            problem: format!("its configuration does not parse: {problem}"),
+        })?;
+    let trainer = Trainer::resume(cfg, ckpt)?;
+    export(&trainer, run)
 }
 
 /// Makes the rows so far durable, then the checkpoint, then the policy files.

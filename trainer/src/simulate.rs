@@ -2,12 +2,12 @@
 
 use std::fmt::Write as _;
 
+use crate::config::{FidelityChoice, Preset, ScenarioConfig};
 use clap::{Args as ClapArgs, ValueEnum};
 use glide_kernel::{EndReason, Events, Mission, MissionStep, Scenario};
-use glide_trainer::config::{FidelityChoice, Preset, ScenarioConfig};
 
-use glide_trainer::control::{Controller, RandomController, ScriptedController};
-use glide_trainer::error::TrainError;
+use crate::control::{Controller, RandomController, ScriptedController};
+use crate::error::TrainError;
 
 /// How the UAVs act.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]

@@ -1,0 +1,72 @@
+//! `glide bench-train`: the training throughput of a configuration, rollout
+//! and update timed apart, and the update's arithmetic rate.
+
+use std::fmt;
+
+use crate::config::{MAX_TOTAL_STEPS, TrainConfig};
+use crate::error::Result;
+use crate::train::Trainer;
+
+/// Mean timings of the timed updates (after one warm-up update).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BenchReport {
+    /// Environment steps per update.
+    pub steps: usize,
+    /// The warm-up update, seconds.
+    pub warm_up_s: f64,
+    /// Rollout per update, seconds.
+    pub rollout_s: f64,
+    /// PPO update per update, seconds.
+    pub update_s: f64,
+    /// Floating-point operations of one PPO update (an estimate, below).
+    pub update_flops: f64,
+}
+
+/// Trains `cfg` (its `total_steps` ignored) for one warm-up update and then
+/// `updates` timed ones, writing nothing.
+pub fn bench_train(mut cfg: TrainConfig, updates: u64) -> Result<BenchReport> {
+    cfg.total_steps = MAX_TOTAL_STEPS;
+    let mut t = Trainer::new(cfg.clone())?;
+    let warm = t.update()?;
+    let (mut rollout, mut update) = (0.0, 0.0);
+    for _ in 0..updates {
+        let r = t.update()?;
+        rollout += r.rollout_s;
+        update += r.update_s;
+    }
+    let n = updates.max(1) as f64;
+    let steps = cfg.ppo.batch_size();
+    let (actor, critic) = t.layout().multiply_adds_per_sample();
+    // Forward + backward ~ 3 forward passes, 2 FLOPs per multiply-add, per
+    // sample and epoch, plus the rollout-wide evaluation pass.
+    let passes = 3.0 * cfg.ppo.update_epochs as f64 + 1.0;
+    Ok(BenchReport {
+        steps,
+        warm_up_s: warm.rollout_s + warm.update_s,
+        rollout_s: rollout / n,
+        update_s: update / n,
+        update_flops: 2.0 * (actor + critic) as f64 * steps as f64 * passes,
+    })
+}
+
+impl fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let steps = self.steps as f64;
+        writeln!(f, "warm-up update {:.2} s", self.warm_up_s)?;
+        writeln!(
+            f,
+            "per update of {} steps: rollout {:.3} s ({:.0} steps/s), update {:.3} s, total {:.3} s",
+            self.steps,
+            self.rollout_s,
+            steps / self.rollout_s,
+            self.update_s,
+            self.rollout_s + self.update_s
+        )?;
+        writeln!(
+            f,
+            "training throughput {:.0} env steps/s; update {:.1} GFLOP/s",
+            steps / (self.rollout_s + self.update_s),
+            self.update_flops / self.update_s / 1e9
+        )
+    }
+}

@@ -1,0 +1,106 @@
+//! The main job, `glide` without arguments: train D-GLIDE with the defaults
+//! on the paper's scenario (or continue the run), evaluate it against the
+//! scripted pilot and random play, and say where the published policies are.
+
+use std::path::{Path, PathBuf};
+
+use glide_policy_runtime::Policy;
+
+use crate::checkpoint::Checkpoint;
+use crate::config::TrainConfig;
+use crate::control::{Controller, PolicyController, RandomController, ScriptedController};
+use crate::error::{Result, TrainError};
+use crate::eval::{Report, evaluate, table};
+use crate::run::{self, RunDir, TrainOptions};
+
+/// D-GLIDE training throughput of the default configuration on the 2-core
+/// development machine (docs/training.md), for the time estimate.
+const STEPS_PER_S: u64 = 6_000;
+
+/// The evaluation layouts' first seed (training draws its layouts from
+/// hashed keys, so these are disjoint from them).
+const EVAL_SEED: u64 = 1_000_000;
+
+/// Trains `total_steps` in `runs_dir`, then evaluates over `episodes` episodes.
+pub fn main_job(runs_dir: &Path, total_steps: u64, episodes: u32) -> Result<()> {
+    let cfg = TrainConfig {
+        total_steps,
+        ..TrainConfig::default()
+    };
+    let run = RunDir::new(runs_dir, &cfg.name);
+    let resume = run.checkpoint().exists();
+    let done = resume && Checkpoint::load(&run.checkpoint())?.updates >= cfg.num_updates();
+    if done {
+        println!("{} is already trained; evaluating it", run.dir.display());
+    } else {
+        println!(
+            "glide: training D-GLIDE on the paper's 4/4/4 scenario for {} steps{} (about {} min on a 2-core machine; Ctrl-C is safe: run `glide` again to continue)",
+            cfg.total_steps,
+            if resume {
+                ", continuing the existing run"
+            } else {
+                ""
+            },
+            cfg.total_steps / STEPS_PER_S / 60
+        );
+    }
+    // Also for a finished run: its last export may have been interrupted,
+    // and a finished run's `train` only writes its files again.
+    let opts = TrainOptions {
+        resume,
+        progress: !done,
+        max_updates: None,
+    };
+    run::train(cfg.clone(), runs_dir, opts)?;
+    evaluate_against_baselines(&cfg, &run, episodes)?;
+    println!(
+        "\npolicy files: {}; learning curves: glide plot {}",
+        run.dir.display(),
+        run.dir.display()
+    );
+    print_published();
+    Ok(())
+}
+
+/// The trained policy, the scripted pilot and random play on the same layouts.
+fn evaluate_against_baselines(cfg: &TrainConfig, run: &RunDir, episodes: u32) -> Result<()> {
+    let bytes = std::fs::read(run.policy()).map_err(|e| TrainError::io(run.policy(), e))?;
+    let policy = Policy::parse(&bytes)?;
+    println!("\nevaluation over {episodes} episodes (layouts seeded from {EVAL_SEED}):");
+    let mut trained = PolicyController::new(policy);
+    let controllers: [(&str, &mut dyn Controller); 3] = [
+        ("D-GLIDE", &mut trained),
+        ("scripted", &mut ScriptedController::default()),
+        ("random", &mut RandomController::default()),
+    ];
+    let mut reports = Vec::new();
+    for (name, c) in controllers {
+        let metrics = evaluate(cfg.scenario.scenario(), episodes, EVAL_SEED, c)?;
+        reports.push((name, Report::of(&metrics)));
+    }
+    let rows: Vec<(&str, &Report)> = reports.iter().map(|(n, r)| (*n, r)).collect();
+    print!("{}", table(&rows));
+    Ok(())
+}
+
+/// Where the published policies are (docs/results) and how to evaluate them.
+fn print_published() {
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results"));
+    let dir = dir.canonicalize().unwrap_or(dir);
+    let mut runs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    runs.retain(|r| RunDir::at(r).policy().is_file() && RunDir::at(r).config().is_file());
+    runs.sort();
+    if runs.is_empty() {
+        return;
+    }
+    println!("\npublished policies (docs/results, docs/training.md); evaluate one with");
+    for r in runs {
+        let r = r
+            .strip_prefix(std::env::current_dir().unwrap_or_default())
+            .unwrap_or(&r)
+            .display();
+        println!("  cargo run --release -- eval --policy {r}/policy.glpf --run {r} --episodes 500");
+    }
+}
