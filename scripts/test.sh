@@ -54,8 +54,14 @@ if ! command -v cargo-fuzz >/dev/null; then
     cargo install cargo-fuzz --locked
 fi
 for target in policy_parse wire_decode; do
-    # pipefail: a crash (the fuzzer's non-zero exit) fails the suite despite `tail`.
-    (cd fuzz && cargo fuzz run "$target" -s none -- -max_total_time=15 2>&1 | tail -n 2)
+    log=$(mktemp)
+    if (cd fuzz && cargo fuzz run "$target" -s none -- -max_total_time=15) > "$log" 2>&1; then
+        tail -n 2 "$log"
+    else
+        cat "$log"
+        echo "error: fuzz target $target failed to build or found a crash (above)" >&2
+        exit 1
+    fi
 done
 
 step "building glide-kernel, glide-policy-runtime and glide-pilot for $TARGET"

@@ -2,8 +2,8 @@
 //! encodes back to the same bytes.
 #![no_main]
 
-use glide::kernel::comm::wire::{MAX_BROADCAST_LEN, MAX_REPORT_LEN};
 use glide::kernel::comm::{Broadcast, Report};
+use glide::kernel::comm::{MAX_BROADCAST_LEN, MAX_REPORT_LEN};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

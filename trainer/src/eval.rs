@@ -16,9 +16,9 @@ pub struct EpisodeMetrics {
     /// Mines triggered (each destroyed a UAV).
     pub mines_destroyed: u32,
     /// Mines discovered.
-    pub mines_found: u32,
+    pub mines_discovered: u32,
     /// UAVs alive at the end.
-    pub uavs_live: u32,
+    pub live_uavs: u32,
     /// Steps taken.
     pub steps: u32,
     /// Time until every target fell, or the whole episode, seconds.
@@ -39,8 +39,8 @@ impl EpisodeMetrics {
         Self {
             targets_destroyed: st.targets_destroyed,
             mines_destroyed: st.mines_destroyed,
-            mines_found: st.mines_found,
-            uavs_live: st.uavs_live,
+            mines_discovered: st.mines_found,
+            live_uavs: st.uavs_live,
             steps: st.steps,
             task_time_s: st.task_time_s(s.dt_s),
             episode_return: st.episode_return,
@@ -60,9 +60,9 @@ pub struct Summary {
     /// Mean mines triggered.
     pub mines_destroyed: f64,
     /// Mean mines discovered.
-    pub mines_found: f64,
+    pub mines_discovered: f64,
     /// Mean UAVs alive at the end.
-    pub uavs_live: f64,
+    pub live_uavs: f64,
     /// Mean episode length, steps.
     pub steps: f64,
     /// Mean task time, seconds.
@@ -80,8 +80,8 @@ impl Summary {
             episodes: episodes.len() as u32,
             targets_destroyed: mean(|e| e.targets_destroyed as f64),
             mines_destroyed: mean(|e| e.mines_destroyed as f64),
-            mines_found: mean(|e| e.mines_found as f64),
-            uavs_live: mean(|e| e.uavs_live as f64),
+            mines_discovered: mean(|e| e.mines_discovered as f64),
+            live_uavs: mean(|e| e.live_uavs as f64),
             steps: mean(|e| e.steps as f64),
             task_time_s: mean(|e| e.task_time_s as f64),
             episode_return: mean(|e| e.episode_return as f64),
@@ -205,8 +205,8 @@ impl Report {
             ),
             targets_destroyed: est(|e| e.targets_destroyed as f64),
             mines_destroyed: est(|e| e.mines_destroyed as f64),
-            mines_discovered: est(|e| e.mines_found as f64),
-            live_uavs: est(|e| e.uavs_live as f64),
+            mines_discovered: est(|e| e.mines_discovered as f64),
+            live_uavs: est(|e| e.live_uavs as f64),
             task_time_s: est(|e| e.task_time_s as f64),
             success_time_s: Estimate::mean_of(&success_times),
             episode_length: est(|e| e.steps as f64),
@@ -261,20 +261,31 @@ impl Estimate {
 }
 
 /// A table of reports, one row per policy: each metric as `mean ±half-width`
-/// of its 95% interval.
+/// of its 95% interval, headed by its label (`metrics`) over two lines.
 pub fn table(rows: &[(&str, &Report)]) -> String {
-    let mut out = format!(
-        "{:<10} {:>13} {:>12} {:>12} {:>12} {:>12} {:>13} {:>14}\n",
-        "policy", "success", "targets", "mines", "mines", "live", "task", "return"
-    );
-    out += &format!(
-        "{:<10} {:>13} {:>12} {:>12} {:>12} {:>12} {:>13} {:>14}\n",
-        "", "rate", "destroyed", "triggered", "discovered", "UAVs", "time (s)", ""
-    );
+    use crate::metrics::{
+        LIVE_UAVS, MINES_DESTROYED, MINES_DISCOVERED, RETURN, SUCCESS_RATE, TARGETS_DESTROYED,
+        TASK_TIME,
+    };
+    let columns = [
+        SUCCESS_RATE,
+        TARGETS_DESTROYED,
+        MINES_DESTROYED,
+        MINES_DISCOVERED,
+        LIVE_UAVS,
+        TASK_TIME,
+        RETURN,
+    ];
+    let widths = [13, 12, 12, 12, 12, 13, 14];
+    let mut lines = [format!("{:<10}", "policy"), format!("{:<10}", "")];
+    for (m, w) in columns.iter().zip(widths) {
+        let (first, second) = m.label.split_once(' ').unwrap_or((m.label, ""));
+        lines[0] += &format!(" {first:>w$}");
+        lines[1] += &format!(" {second:>w$}");
+    }
+    let mut out = format!("{}\n{}\n", lines[0], lines[1]);
     for (name, r) in rows {
-        out += &format!(
-            "{:<10} {:>13} {:>12} {:>12} {:>12} {:>12} {:>13} {:>14}\n",
-            name,
+        let cells = [
             r.success_rate.short(3),
             r.targets_destroyed.short(2),
             r.mines_destroyed.short(2),
@@ -282,7 +293,12 @@ pub fn table(rows: &[(&str, &Report)]) -> String {
             r.live_uavs.short(2),
             r.task_time_s.short(1),
             r.episode_return.short(1),
-        );
+        ];
+        out += &format!("{name:<10}");
+        for (c, w) in cells.iter().zip(widths) {
+            out += &format!(" {c:>w$}");
+        }
+        out += "\n";
     }
     for (name, r) in rows {
         if r.fallback_uav_steps > 0 {
@@ -372,5 +388,37 @@ mod tests {
         // The expansion continues the table smoothly: t(0.975, 31) is 2.0395.
         assert!((t975(31) - 2.0395).abs() < 1e-3 && t975(1000) > Z975);
         assert_eq!(Estimate::mean_of(&[2.0]).ci95, [2.0, 2.0]);
+    }
+
+    /// The JSON's keys are the metrics' keys (one vocabulary).
+    #[test]
+    fn the_json_names_the_metrics_by_their_keys() {
+        use crate::metrics::*;
+        let report = Report::of(&[EpisodeMetrics::default()]);
+        let json: serde_json::Value = serde_json::from_str(&report.to_json("p", 1)).unwrap();
+        let mut keys: Vec<&str> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
+        keys.sort();
+        let mut want = vec![
+            SUCCESS_RATE.key,
+            TARGETS_DESTROYED.key,
+            MINES_DESTROYED.key,
+            MINES_DISCOVERED.key,
+            LIVE_UAVS.key,
+            TASK_TIME.key,
+            SUCCESS_TIME.key,
+            EPISODE_LENGTH.key,
+            RETURN.key,
+            FALLBACK_UAV_STEPS.key,
+            "episodes",
+            "policy",
+            "seed",
+        ];
+        want.sort();
+        assert_eq!(keys, want);
     }
 }

@@ -13,6 +13,7 @@ pub mod error;
 pub mod eval;
 pub mod export;
 pub mod job;
+pub mod metrics;
 pub mod nets;
 pub mod pause;
 pub mod plot;

@@ -6,6 +6,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::TrainError;
+use crate::metrics;
 use plotters::style::FontStyle;
 
 /// One run's curves: (env steps, value) per metric, where episodes ended.
@@ -41,9 +42,9 @@ pub fn read(metrics: &Path, label: &str) -> Result<Curves, TrainError> {
     let (steps, ret, tg, mi, lv) = (
         col("env_steps")?,
         col("mean_return")?,
-        col("targets_destroyed")?,
-        col("mines_destroyed")?,
-        col("live_uavs")?,
+        col(metrics::TARGETS_DESTROYED.key)?,
+        col(metrics::MINES_DESTROYED.key)?,
+        col(metrics::LIVE_UAVS.key)?,
     );
     let mut c = Curves {
         label: label.into(),
@@ -214,18 +215,29 @@ fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError
     let root = BitMapBackend::new(out, (1400, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_error(&e))?;
     let panels = root.split_evenly((2, 2));
-    let metrics: [(&str, Metric); 4] = [
-        ("mean episode return", |c| &c.ret),
-        ("targets destroyed per episode", |c| &c.targets),
-        ("mines triggered per episode", |c| &c.mines),
-        ("live UAVs at episode end", |c| &c.live),
+    let panels_of: [(String, Metric); 4] = [
+        (format!("mean episode {}", metrics::RETURN.label), |c| {
+            &c.ret
+        }),
+        (
+            format!("{} per episode", metrics::TARGETS_DESTROYED.label),
+            |c| &c.targets,
+        ),
+        (
+            format!("{} per episode", metrics::MINES_DESTROYED.label),
+            |c| &c.mines,
+        ),
+        (
+            format!("{} at episode end", metrics::LIVE_UAVS.label),
+            |c| &c.live,
+        ),
     ];
     let x_max = runs
         .iter()
         .flat_map(|c| c.ret.iter().map(|p| p.0))
         .fold(1.0f64, f64::max);
-    for (panel, (title, pick)) in panels.iter().zip(metrics) {
-        draw_panel(panel, title, pick, runs, by_seed, x_max)?;
+    for (panel, (title, pick)) in panels.iter().zip(panels_of) {
+        draw_panel(panel, &title, pick, runs, by_seed, x_max)?;
     }
     root.present().map_err(|e| plot_error(&e))?;
     Ok(())

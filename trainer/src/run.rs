@@ -13,6 +13,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crate::checkpoint::{Checkpoint, remove_temporaries, write_atomic};
 use crate::config::TrainConfig;
 use crate::error::{Result, TrainError};
+use crate::metrics;
 use crate::pause::{self, Point};
 use crate::train::{Trainer, UpdateRow};
 
@@ -185,7 +186,7 @@ fn start_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File)> {
         .map_err(|e| TrainError::io(run.config(), e))?;
     write_atomic(
         &run.metrics(),
-        format!("{}\n", UpdateRow::HEADER).as_bytes(),
+        format!("{}\n", metrics::csv_header()).as_bytes(),
     )
     .map_err(|e| TrainError::io(run.metrics(), e))?;
     let metrics = open_metrics(run)?;
@@ -200,11 +201,16 @@ fn resume_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File)> {
     let trainer = Trainer::resume(cfg, ckpt)?;
     let text = fs::read_to_string(run.metrics()).map_err(|e| TrainError::io(run.metrics(), e))?;
     let mut kept: Vec<&str> = text.lines().take(1 + updates).collect();
-    if kept.first() != Some(&UpdateRow::HEADER) {
-        return Err(TrainError::Run {
-            dir: run.dir.clone(),
-            problem: "metrics.csv is not a metrics file of this version".into(),
-        });
+    let (header, old_header) = (metrics::csv_header(), metrics::csv_header_v1());
+    match kept.first() {
+        // The same columns under their former names: renamed in place.
+        Some(h) if *h == header || *h == old_header => kept[0] = &header,
+        _ => {
+            return Err(TrainError::Run {
+                dir: run.dir.clone(),
+                problem: "metrics.csv is not a metrics file of this version".into(),
+            });
+        }
     }
     if kept.len() < 1 + updates {
         return Err(TrainError::Run {

@@ -51,13 +51,11 @@ pub struct UpdateRow {
 }
 
 impl UpdateRow {
-    /// The CSV header.
-    pub const HEADER: &'static str = "update,env_steps,steps_per_s,rollout_s,update_s,episodes,mean_return,mean_length,targets_destroyed,mines_destroyed,mines_found,live_uavs,task_time_s,policy_loss,value_loss,entropy,approx_kl,clip_fraction,explained_variance,grad_norm";
-
     /// Columns whose values depend on wall-clock time.
     pub const TIMING_COLUMNS: [usize; 3] = [2, 3, 4];
 
-    /// The CSV line (no newline). Means of zero episodes are empty cells.
+    /// The CSV line (no newline), in the order of [`crate::metrics::CSV_COLUMNS`].
+    /// Means of zero episodes are empty cells.
     pub fn csv(&self) -> String {
         let e = &self.episodes;
         let ep = |v: f64| {
@@ -79,8 +77,8 @@ impl UpdateRow {
             ep(e.steps),
             ep(e.targets_destroyed),
             ep(e.mines_destroyed),
-            ep(e.mines_found),
-            ep(e.uavs_live),
+            ep(e.mines_discovered),
+            ep(e.live_uavs),
             ep(e.task_time_s),
             self.policy_loss,
             self.value_loss,

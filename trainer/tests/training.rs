@@ -239,6 +239,32 @@ fn resume_equals_uninterrupted_training() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A run written before the metric names were unified (`mines_found` in
+/// its header) resumes, its header renamed in place.
+#[test]
+fn a_run_with_the_former_metrics_header_resumes() {
+    use glide_trainer::metrics;
+    let dir = std::env::temp_dir().join(format!("glide-header-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let cfg = small(Architecture::PerUav);
+    let opts = |resume, max| TrainOptions {
+        resume,
+        progress: false,
+        max_updates: max,
+    };
+    run::train(cfg.clone(), &dir, opts(false, Some(2))).unwrap();
+    let path = RunDir::new(&dir, &cfg.name).metrics();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let old = text.replacen(&metrics::csv_header(), &metrics::csv_header_v1(), 1);
+    assert_ne!(old, text);
+    std::fs::write(&path, old).unwrap();
+    run::train(cfg, &dir, opts(true, None)).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(text.lines().next(), Some(metrics::csv_header().as_str()));
+    assert_eq!(text.lines().count(), 1 + 4);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn a_short_run_learns() {
     for architecture in Architecture::ALL {
