@@ -250,9 +250,7 @@ impl Actor<'_> {
             }
         }
         if let Some(agent) = self.agent {
-            for (k, xi) in x[d..d + self.header.num_uavs].iter_mut().enumerate() {
-                *xi = if k == agent { 1.0 } else { 0.0 };
-            }
+            Architecture::write_agent_id(agent, &mut x[d..d + self.header.num_uavs]);
         }
     }
 

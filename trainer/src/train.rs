@@ -332,8 +332,9 @@ impl Trainer {
                     for i in 0..n {
                         let at = (s * n + i) * dl;
                         b.actor_obs.extend_from_slice(&r.local[at..at + dl]);
-                        b.actor_obs
-                            .extend((0..n).map(|k| if k == i { 1.0 } else { 0.0 }));
+                        b.actor_obs.extend(std::iter::repeat_n(0.0, n));
+                        let at = b.actor_obs.len() - n;
+                        Architecture::write_agent_id(i, &mut b.actor_obs[at..]);
                     }
                 }
             }

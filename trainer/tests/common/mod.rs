@@ -43,7 +43,9 @@ pub fn batch(l: &NetLayout, rows: usize, dead: impl Fn(usize, usize) -> bool) ->
                 for i in 0..n {
                     let at = (r * n + i) * l.local_dim;
                     actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
-                    actor_obs.extend((0..n).map(|k| if k == i { 1.0 } else { 0.0 }));
+                    actor_obs.extend(std::iter::repeat_n(0.0, n));
+                    let at = actor_obs.len() - n;
+                    Architecture::write_agent_id(i, &mut actor_obs[at..]);
                 }
             }
         }
