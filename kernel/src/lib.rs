@@ -48,12 +48,12 @@ pub use observe::{ObservationError, global_obs_dim};
 pub use scenario::fidelity::{ContactResponse, Fidelity, MineProximity, StartSlots, TargetTest};
 pub use scenario::geometry::Geometry;
 pub use scenario::layout::{Entity, Layout, LayoutError};
-pub use scenario::{ConfigError, Scenario};
+pub use scenario::{ConfigError, RewardWeights, Scenario};
 pub use state::{Mine, MineStatus, Target, TargetStatus, Uav, UavStatus};
 pub use step::episode::{EndReason, EpisodeStats};
 pub use step::events::{EntitySet, Events, Sensed};
 pub use step::physics::ActionComponent;
-pub use step::reward::{RewardTerms, RewardWeights};
+pub use step::reward::RewardTerms;
 pub use world::{PlacementError, StepError, StepOutcome, World, WorldError};
 
 pub use glam::Vec3;

@@ -6,11 +6,13 @@ pub(crate) mod fidelity;
 pub(crate) mod geometry;
 pub(crate) mod layout;
 mod validate;
+mod weights;
+
+pub use weights::RewardWeights;
 
 use core::fmt;
 
 use crate::scenario::fidelity::Fidelity;
-use crate::step::reward::RewardWeights;
 
 /// Everything that defines a scenario. Build one from a preset
 /// ([`Scenario::reference`], [`Scenario::paper`]) and adjust fields; a
