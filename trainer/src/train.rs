@@ -1,7 +1,8 @@
 //! The PPO training loop, CleanRL's `ppo_continuous_action` in shape:
 //! rollout, GAE, then epochs of minibatch updates of the clipped objective.
-//! The runtime acts (on the exported bytes of the current weights), burn
-//! computes the batched passes and gradients, Adam updates one flat vector.
+//! The runtime acts (on the exported bytes of the current weights), an
+//! engine (`engine::fused` by default, or burn) computes the batched passes
+//! and gradients, Adam updates one flat vector.
 
 use std::time::Instant;
 
