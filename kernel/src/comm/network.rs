@@ -111,11 +111,11 @@ impl<U: Link, D: Link> Network<U, D> {
         let mut news = false;
         for i in 0..self.views.len() {
             let was_live = self.views[i].own().is_live();
-            let (seen, destroyed) = self.views[i].sense(world, events);
+            let report = make_report(world, i, events);
+            self.views[i].sense(&report);
             if !was_live {
                 continue;
             }
-            let report = make_report(world, i, events, seen, destroyed);
             self.stats.reports_sent += 1;
             match self.uplink.offer() {
                 Delivery::Dropped => self.stats.reports_dropped += 1,
@@ -232,16 +232,14 @@ impl<U: Link, D: Link> Network<U, D> {
     }
 }
 
-/// UAV `i`'s report after the step that produced `events`, given the mines
-/// it senses and the targets it destroyed (as [`LocalView::sense`] returns them).
-pub fn make_report(
-    world: &World,
-    i: usize,
-    events: &Events,
-    seen: EntitySet,
-    targets: EntitySet,
-) -> Report {
+/// UAV `i`'s report after the step that produced `events`: its state, what
+/// it sensed ([`World::sensed_by`]: the mines in its sphere, the targets it
+/// destroyed) and the mine it triggered. The same bytes a UAV on board builds
+/// from its own sensors.
+pub fn make_report(world: &World, i: usize, events: &Events) -> Report {
     let u = world.uavs()[i];
+    let sensed = world.sensed_by(i);
+    let (seen, targets) = (sensed.mines, sensed.targets_destroyed);
     let mut mines = Vec::new();
     for k in 0..world.mines().len() {
         let triggered = events.mines_triggered_by[i].contains(k);

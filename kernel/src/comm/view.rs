@@ -21,10 +21,10 @@
 use glam::Vec3;
 use heapless::Vec;
 
-use super::message::{Broadcast, KnownMine, UavRecord};
+use super::message::{Broadcast, KnownMine, Report, UavRecord};
 use crate::observe::{self, ObservationError, PER_MINE, PER_TARGET, PER_UAV, Scale};
 use crate::state::{Uav, UavStatus};
-use crate::step::events::{EntitySet, Events};
+use crate::step::events::EntitySet;
 use crate::world::World;
 use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
 
@@ -150,29 +150,32 @@ impl LocalView {
         }
     }
 
-    /// Takes in what this UAV senses after a world step: its own state, the
-    /// mines inside its detection range, the targets it destroyed, the mine it
-    /// triggered. Returns (mines sensed, targets destroyed) for its report.
-    pub fn sense(&mut self, world: &World, events: &Events) -> (EntitySet, EntitySet) {
-        self.step = world.steps();
-        self.own = world.uavs()[self.uav];
-        for k in events.mines_triggered_by[self.uav].iter() {
-            let p = world.mines()[k].position;
-            self.learn_mine(k, KnownMine::Destroyed([p.x, p.y]));
+    /// Takes in what this UAV sensed in a step, as its own report of that
+    /// step carries it: its state, the mines inside its detection sphere, the
+    /// mine it triggered, the targets it destroyed. On board, this is all a
+    /// UAV learns by itself; the rest comes with broadcasts.
+    pub fn sense(&mut self, own: &Report) {
+        self.step = own.step;
+        self.own = Uav {
+            position: own.position,
+            velocity: own.velocity,
+            status: if own.live {
+                UavStatus::Operational
+            } else {
+                UavStatus::Destroyed
+            },
+        };
+        for s in &own.mines {
+            let known = if s.destroyed {
+                KnownMine::Destroyed(s.position)
+            } else {
+                KnownMine::Found(s.position)
+            };
+            if (s.index as usize) < self.mines.len() {
+                self.learn_mine(s.index as usize, known);
+            }
         }
-        if !self.own.is_live() {
-            return (EntitySet::EMPTY, EntitySet::EMPTY);
-        }
-        // The step's sensing phase recorded what each UAV sensed: no second pass.
-        let sensed = world.sensed_by(self.uav);
-        let seen = sensed.mines;
-        for k in seen.iter() {
-            let p = world.mines()[k].position;
-            self.learn_mine(k, KnownMine::Found([p.x, p.y]));
-        }
-        let destroyed = sensed.targets_destroyed;
-        self.learn_targets(destroyed);
-        (seen, destroyed)
+        self.learn_targets(own.targets_destroyed);
     }
 
     /// Merges a broadcast. Knowledge only moves forward: a late broadcast does
