@@ -11,8 +11,8 @@
 //! (a policy that does not fit the mission) is returned.
 #![no_std]
 
-use glide_kernel::comm::{Link, LocalView};
-use glide_kernel::{MAX_MINES, MAX_TARGETS, MAX_UAVS, Mission};
+use glide_kernel::comm::{Broadcast, DecodeError, Link, LocalView, Report};
+use glide_kernel::{ConfigError, MAX_MINES, MAX_TARGETS, MAX_UAVS, Mission, Scenario};
 use glide_policy_runtime::{Actor, Architecture, InferenceError, ObsLayout, Policy};
 
 /// What a UAV flies when its actor returns no action: zero commanded
@@ -99,11 +99,7 @@ impl<'a> Pilot<'a> {
         obs: &mut [f32],
         action: &mut [f32],
     ) -> Result<bool, InferenceError> {
-        let (dim, len) = (view.obs_dim(), obs.len());
-        let o = obs.get_mut(..dim).ok_or(wrong_length(dim, len))?;
-        view.write_observation(o)
-            .map_err(|e| wrong_length(e.expected, e.got))?;
-        fallback(self.actor(i)?.act(ObsLayout::LocalView, o, action), action)
+        act_on_view(self.actor(i)?, view, obs, action)
     }
 
     fn actor(&self, i: usize) -> Result<&Actor<'a>, InferenceError> {
@@ -112,6 +108,96 @@ impl<'a> Pilot<'a> {
             .and_then(Option::as_ref)
             .ok_or(InferenceError::NoActorForUav { uav: i })
     }
+}
+
+/// One UAV on board: its local view and its actor, fed only with the bytes a
+/// UAV has in flight (its own report of each step, the base's broadcasts).
+#[derive(Clone, Debug)]
+pub struct OnboardUav<'a> {
+    uav: usize,
+    view: LocalView,
+    actor: Actor<'a>,
+}
+
+/// Why an on-board UAV cannot start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StartError {
+    /// The scenario or the targets do not fit.
+    Scenario(ConfigError),
+    /// The policy has no actor for this UAV, or does not fit the scenario.
+    Policy(InferenceError),
+}
+
+impl<'a> OnboardUav<'a> {
+    /// UAV `uav` of a mission of `scenario` with targets at `targets` (x, y,
+    /// metres), flying `policy`'s actor for it (a file of all actors, or of
+    /// this UAV's alone).
+    pub fn new(
+        policy: &Policy<'a>,
+        scenario: &Scenario,
+        targets: &[[f32; 2]],
+        uav: usize,
+    ) -> Result<Self, StartError> {
+        let view = LocalView::at_start(scenario, targets, uav).map_err(StartError::Scenario)?;
+        let actor = policy.actor_for_uav(uav).map_err(StartError::Policy)?;
+        if policy.obs_layout() != ObsLayout::LocalView {
+            return Err(StartError::Policy(InferenceError::WrongObsLayout {
+                expected: policy.obs_layout(),
+                got: ObsLayout::LocalView,
+            }));
+        }
+        if policy.obs_dim() != view.obs_dim() {
+            return Err(StartError::Policy(InferenceError::WrongObsLength {
+                expected: policy.obs_dim(),
+                got: view.obs_dim(),
+            }));
+        }
+        Ok(Self { uav, view, actor })
+    }
+
+    /// Takes in the UAV's own report of the step just flown (what its sensors
+    /// tell it), from its wire bytes; returns it, for sending to the base.
+    pub fn sense(&mut self, report: &[u8]) -> Result<Report, DecodeError> {
+        let r = Report::decode(report)?;
+        if r.uav as usize != self.uav {
+            return Err(DecodeError::BadValue { field: "uav" });
+        }
+        self.view.sense(&r);
+        Ok(r)
+    }
+
+    /// Merges a broadcast from the base, from its wire bytes.
+    pub fn receive(&mut self, broadcast: &[u8]) -> Result<(), DecodeError> {
+        self.view.receive(&Broadcast::decode(broadcast)?);
+        Ok(())
+    }
+
+    /// This step's action (3 normalized accelerations); true if the actor
+    /// gave none and the UAV flies [`FALLBACK_ACTION`].
+    pub fn act(&self, action: &mut [f32; 3]) -> Result<bool, InferenceError> {
+        let mut obs = [0.0f32; MAX_OBS];
+        act_on_view(&self.actor, &self.view, &mut obs, action)
+    }
+
+    /// Its local view.
+    pub fn view(&self) -> &LocalView {
+        &self.view
+    }
+}
+
+/// `actor`'s action on `view`'s observation (written into `obs`, at least
+/// the view's length); true if it fell back to [`FALLBACK_ACTION`].
+pub fn act_on_view(
+    actor: &Actor<'_>,
+    view: &LocalView,
+    obs: &mut [f32],
+    action: &mut [f32],
+) -> Result<bool, InferenceError> {
+    let (dim, len) = (view.obs_dim(), obs.len());
+    let o = obs.get_mut(..dim).ok_or(wrong_length(dim, len))?;
+    view.write_observation(o)
+        .map_err(|e| wrong_length(e.expected, e.got))?;
+    fallback(actor.act(ObsLayout::LocalView, o, action), action)
 }
 
 /// A data error (a non-finite observation or output) gives the fallback and

@@ -28,7 +28,7 @@ pub(crate) mod wire;
 pub use base::Base;
 pub use link::{Delivery, Link, LinkError, LossyLink, PerfectLink};
 pub use message::{Broadcast, KnownMine, MineSighting, Report, UavRecord};
-pub use network::{CommStats, Network, StepComms};
+pub use network::{CommStats, Network, StepComms, make_report};
 pub use view::{LocalView, NormalizedRecords, local_obs_dim};
 pub use wire::{DecodeError, EncodeError, MAX_BROADCAST_LEN, MAX_REPORT_LEN};
 

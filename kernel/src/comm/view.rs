@@ -23,6 +23,8 @@ use heapless::Vec;
 
 use super::message::{Broadcast, KnownMine, Report, UavRecord};
 use crate::observe::{self, ObservationError, PER_MINE, PER_TARGET, PER_UAV, Scale};
+use crate::scenario::geometry::Geometry;
+use crate::scenario::{ConfigError, Scenario};
 use crate::state::{Uav, UavStatus};
 use crate::step::events::EntitySet;
 use crate::world::World;
@@ -38,6 +40,15 @@ pub use crate::observe::local_obs_dim;
 #[derive(Clone, Debug, PartialEq)]
 pub struct NormalizedRecords {
     values: [[f32; PER_UAV]; MAX_UAVS],
+}
+
+/// What a view starts from.
+struct Start {
+    step: u32,
+    teammates: Vec<UavRecord, MAX_UAVS>,
+    target_centres: Vec<Vec3, MAX_TARGETS>,
+    num_mines: usize,
+    scale: Scale,
 }
 
 /// What one UAV knows.
@@ -61,18 +72,91 @@ impl LocalView {
     /// The view of UAV `uav` in a freshly reset world: everyone's start state,
     /// the targets of the mission, no mine; stamped as a broadcast at the reset step.
     pub fn new(world: &World, uav: usize, period_steps: u32) -> Self {
-        let teammates = UavRecord::all_of(world);
+        let start = Start {
+            step: world.steps(),
+            teammates: UavRecord::all_of(world),
+            target_centres: world.targets().iter().map(|t| t.centre).collect(),
+            num_mines: world.mines().len(),
+            scale: world.scale(),
+        };
+        Self::from_start(start, uav, period_steps)
+    }
+
+    /// The view UAV `uav` starts a mission with on board, from what it is told
+    /// before take-off: the scenario (validated) and the targets' ground
+    /// positions (x, y, metres). The same view [`LocalView::new`] gives for a
+    /// world freshly reset to that scenario and those targets, bit for bit.
+    pub fn at_start(
+        scenario: &Scenario,
+        targets: &[[f32; 2]],
+        uav: usize,
+    ) -> Result<Self, ConfigError> {
+        scenario.validate()?;
+        if uav >= scenario.num_uavs {
+            return Err(ConfigError::Mismatch {
+                field: "uav",
+                value: uav,
+                expected: scenario.num_uavs,
+            });
+        }
+        if targets.len() != scenario.num_targets {
+            return Err(ConfigError::Mismatch {
+                field: "targets",
+                value: targets.len(),
+                expected: scenario.num_targets,
+            });
+        }
+        let g = Geometry::new(scenario);
+        let start = Start {
+            step: 0,
+            teammates: g
+                .start_slots
+                .iter()
+                .map(|&position| UavRecord {
+                    heard_step: 0,
+                    live: true,
+                    position,
+                    velocity: Vec3::ZERO,
+                })
+                .collect(),
+            target_centres: targets
+                .iter()
+                .map(|&[x, y]| Vec3::new(x, y, g.target_centre_z))
+                .collect(),
+            num_mines: scenario.num_mines,
+            scale: Scale {
+                half_extent: g.half_extent,
+                max_speed: scenario.max_speed_mps,
+            },
+        };
+        Ok(Self::from_start(
+            start,
+            uav,
+            scenario.broadcast_period_steps,
+        ))
+    }
+
+    fn from_start(start: Start, uav: usize, period_steps: u32) -> Self {
+        let r = start.teammates[uav];
         let mut view = Self {
             uav,
-            own: world.uavs()[uav],
-            step: world.steps(),
-            last_broadcast: world.steps(),
+            own: Uav {
+                position: r.position,
+                velocity: r.velocity,
+                status: if r.live {
+                    UavStatus::Operational
+                } else {
+                    UavStatus::Destroyed
+                },
+            },
+            step: start.step,
+            last_broadcast: start.step,
             period_steps: period_steps.max(1),
-            target_centres: world.targets().iter().map(|t| t.centre).collect(),
+            target_centres: start.target_centres,
             targets_destroyed: EntitySet::EMPTY,
-            mines: world.mines().iter().map(|_| KnownMine::Unknown).collect(),
-            teammates,
-            scale: world.scale(),
+            mines: (0..start.num_mines).map(|_| KnownMine::Unknown).collect(),
+            teammates: start.teammates,
+            scale: start.scale,
             body: Vec::new(),
         };
         let len = view.obs_dim() - PER_UAV - 1;

@@ -219,6 +219,16 @@ pub enum ConfigError {
         /// The grid's `uavs_per_plane`.
         uavs_per_plane: usize,
     },
+    /// A value that does not fit the scenario it goes with (a UAV index, a
+    /// number of target positions).
+    Mismatch {
+        /// Which value.
+        field: &'static str,
+        /// Value found.
+        value: usize,
+        /// What the scenario has: the count, or the bound an index stays below.
+        expected: usize,
+    },
     /// A UAV start slot of the reference's start grid falls outside the arena.
     StartSlotOutsideArena {
         /// Slot index.
@@ -237,7 +247,8 @@ impl ConfigError {
             | Self::Negative { field, .. }
             | Self::ArenaTooSmall { field, .. }
             | Self::Zero { field }
-            | Self::OverCapacity { field, .. } => Some(field),
+            | Self::OverCapacity { field, .. }
+            | Self::Mismatch { field, .. } => Some(field),
             Self::UavsPerPlaneTooSmall { .. } => Some("uavs_per_plane"),
             Self::TooFewStartSlots { .. } => Some("num_uavs"),
             Self::StartSlotOutsideArena { .. } => None,
@@ -277,6 +288,14 @@ impl fmt::Display for ConfigError {
             } => write!(
                 f,
                 "num_uavs = {uavs} needs more start slots than the {slots} that uavs_per_plane = {uavs_per_plane} gives"
+            ),
+            Self::Mismatch {
+                field,
+                value,
+                expected,
+            } => write!(
+                f,
+                "{field} = {value} does not fit the scenario's {expected}"
             ),
             Self::StartSlotOutsideArena { slot, position } => write!(
                 f,
