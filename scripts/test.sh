@@ -48,6 +48,19 @@ cargo test --workspace --release
 step "the pinned trajectory hashes in the debug profile too"
 cargo test -p glide-kernel --test determinism
 
+step "the C header: ffi/include/glide.h must be what cbindgen generates from ffi/src/lib.rs"
+if ! command -v cbindgen >/dev/null; then
+    echo "installing cbindgen from crates.io (cargo install cbindgen --locked)"
+    cargo install cbindgen --locked
+fi
+header=$(mktemp)
+cbindgen --quiet --config ffi/cbindgen.toml --crate glide-ffi --output "$header"
+if ! diff -u ffi/include/glide.h "$header"; then
+    echo "error: ffi/include/glide.h is stale; regenerate it: cbindgen --config ffi/cbindgen.toml --crate glide-ffi --output ffi/include/glide.h" >&2
+    exit 1
+fi
+echo "the committed header is the generated one"
+
 step "fuzzing the policy parser and the wire decoders, 15 s each (libFuzzer, stable Rust)"
 if ! command -v cargo-fuzz >/dev/null; then
     echo "installing cargo-fuzz from crates.io (cargo install cargo-fuzz --locked)"
@@ -64,12 +77,12 @@ for target in policy_parse wire_decode; do
     fi
 done
 
-step "building glide-kernel, glide-policy-runtime and glide-pilot for $TARGET"
-cargo build --release -p glide-kernel -p glide-policy-runtime -p glide-pilot --target "$TARGET"
-if grep -rn "extern crate alloc" kernel/src policy-runtime/src pilot/src; then
+step "building glide-kernel, glide-policy-runtime, glide-pilot and the glide-ffi staticlib for $TARGET"
+cargo build --release -p glide-kernel -p glide-policy-runtime -p glide-pilot -p glide-ffi --target "$TARGET"
+if grep -rn "extern crate alloc" kernel/src policy-runtime/src pilot/src ffi/src; then
     echo "error: the no_std crates must not use alloc" >&2
     exit 1
 fi
-echo "kernel, runtime and pilot build for $TARGET without alloc"
+echo "kernel, runtime, pilot and the C ABI build for $TARGET without alloc"
 
 step "all checks passed"

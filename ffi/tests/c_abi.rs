@@ -1,0 +1,240 @@
+//! The C ABI, called as C calls it: a UAV in caller storage flown from wire
+//! bytes decides exactly what the host's mission decides, every step; every
+//! bad pointer, length and message is a status, never a crash.
+
+use glide_ffi::*;
+use glide_kernel::comm::{MAX_BROADCAST_LEN, MAX_REPORT_LEN, local_obs_dim, make_report};
+use glide_kernel::{Mission, Scenario};
+use glide_pilot::Pilot;
+use glide_policy_runtime::{
+    Activation, ActorSpec, Architecture, LayerSpec, ObsLayout, Policy, PolicySpec,
+};
+
+/// A per-UAV policy for the paper's 4/4/4 scenario with fixed pseudo-random weights.
+fn policy_bytes(s: &Scenario) -> Vec<u8> {
+    let dim = local_obs_dim(s.num_uavs, s.num_mines, s.num_targets);
+    let mut k = 0u32;
+    let mut next = |n: usize, scale: f32| -> Vec<f32> {
+        (0..n)
+            .map(|_| {
+                k = k.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                ((k >> 9) as f32 / 8_388_608.0 - 1.0) * scale
+            })
+            .collect()
+    };
+    let weights: Vec<[Vec<f32>; 4]> = (0..s.num_uavs)
+        .map(|_| {
+            [
+                next(dim * 16, 0.4),
+                next(16, 0.1),
+                next(16 * 3, 0.5),
+                next(3, 0.1),
+            ]
+        })
+        .collect();
+    let layers: Vec<[LayerSpec; 2]> = weights
+        .iter()
+        .map(|w| {
+            [
+                LayerSpec {
+                    weight: &w[0],
+                    bias: &w[1],
+                },
+                LayerSpec {
+                    weight: &w[2],
+                    bias: &w[3],
+                },
+            ]
+        })
+        .collect();
+    let actors: Vec<ActorSpec> = layers
+        .iter()
+        .enumerate()
+        .map(|(i, l)| ActorSpec {
+            uav: i as u8,
+            layers: l,
+        })
+        .collect();
+    let spec = PolicySpec {
+        architecture: Architecture::PerUav,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::LocalView,
+        obs_dim: dim,
+        num_uavs: s.num_uavs,
+        hidden: &[16],
+        action_scale: s.max_accel_mps2,
+        normalization: None,
+        actors: &actors,
+    };
+    let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
+    let n = spec.encode(&mut bytes).unwrap();
+    bytes.truncate(n);
+    bytes
+}
+
+/// Storage aligned for a UAV.
+fn storage() -> Vec<u64> {
+    assert!(glide_uav_storage_align() <= 8);
+    vec![0u64; glide_uav_storage_size().div_ceil(8)]
+}
+
+const PAPER: GlideScenario = GlideScenario {
+    preset: 0,
+    fidelity: 0,
+    uavs: 4,
+    mines: 4,
+    targets: 4,
+    broadcast_period_steps: 0,
+};
+
+#[test]
+fn a_uav_in_c_storage_flies_as_the_host_mission_does() {
+    let s = Scenario::paper();
+    let bytes = policy_bytes(&s);
+    let policy = Policy::parse(&bytes).unwrap();
+    assert_eq!(glide_self_test(), GlideStatus::Ok);
+    for seed in [2u64, 9] {
+        let mut mission = Mission::seeded(s, seed).unwrap();
+        let targets: Vec<f32> = mission
+            .world()
+            .targets()
+            .iter()
+            .flat_map(|t| [t.centre.x, t.centre.y])
+            .collect();
+        let mut mem = storage();
+        let uav = mem.as_mut_ptr().cast::<u8>();
+        let size = glide_uav_storage_size();
+        let status = unsafe {
+            glide_uav_init(
+                uav,
+                size,
+                bytes.as_ptr(),
+                bytes.len(),
+                &PAPER,
+                targets.as_ptr(),
+                4,
+                2,
+            )
+        };
+        assert_eq!(status, GlideStatus::Ok);
+        let pilot = Pilot::new(&policy, 4).unwrap();
+        let mut actions = [0.0f32; 12];
+        let mut steps = 0;
+        while !mission.is_done() {
+            pilot.act(&mission, &mut actions).unwrap();
+            let mut mine = [0.0f32; 3];
+            assert_eq!(
+                unsafe { glide_uav_act(uav, mine.as_mut_ptr()) },
+                GlideStatus::Ok
+            );
+            assert_eq!(
+                mine.map(f32::to_bits),
+                [6, 7, 8].map(|k| actions[k].to_bits())
+            );
+            let step = mission.step(&actions).unwrap();
+            let mut wire = [0u8; MAX_BROADCAST_LEN];
+            const { assert!(MAX_BROADCAST_LEN >= MAX_REPORT_LEN) };
+            let n = make_report(mission.world(), 2, &step.outcome.events)
+                .encode(&mut wire)
+                .unwrap();
+            assert_eq!(
+                unsafe { glide_uav_sense(uav, wire.as_ptr(), n) },
+                GlideStatus::Ok
+            );
+            if step.comms.broadcast {
+                let b = mission.network().base().broadcast(mission.world().steps());
+                let n = b.encode(&mut wire).unwrap();
+                assert_eq!(
+                    unsafe { glide_uav_receive(uav, wire.as_ptr(), n) },
+                    GlideStatus::Ok
+                );
+            }
+            steps += 1;
+        }
+        assert!(steps > 10, "{steps}");
+    }
+}
+
+#[test]
+fn bad_pointers_lengths_and_bytes_are_statuses() {
+    let s = Scenario::paper();
+    let bytes = policy_bytes(&s);
+    let targets = [0.0f32; 8];
+    let mut mem = storage();
+    let uav = mem.as_mut_ptr().cast::<u8>();
+    let size = glide_uav_storage_size();
+    let null = core::ptr::null();
+    unsafe {
+        // Not initialized yet.
+        let mut a = [0.0f32; 3];
+        assert_eq!(
+            glide_uav_act(uav, a.as_mut_ptr()),
+            GlideStatus::NotInitialized
+        );
+        let init = |storage, len, policy: &[u8], scenario: &GlideScenario, uav_index| {
+            glide_uav_init(
+                storage,
+                len,
+                policy.as_ptr(),
+                policy.len(),
+                scenario,
+                targets.as_ptr(),
+                4,
+                uav_index,
+            )
+        };
+        assert_eq!(
+            glide_uav_init(
+                core::ptr::null_mut(),
+                size,
+                bytes.as_ptr(),
+                bytes.len(),
+                &PAPER,
+                targets.as_ptr(),
+                4,
+                0
+            ),
+            GlideStatus::NullPointer
+        );
+        assert_eq!(
+            init(uav, size - 1, &bytes, &PAPER, 0),
+            GlideStatus::BadStorage
+        );
+        assert_eq!(
+            init(uav.add(1), size, &bytes, &PAPER, 0),
+            GlideStatus::BadStorage
+        );
+        assert_eq!(
+            init(uav, size, &bytes[..bytes.len() - 1], &PAPER, 0),
+            GlideStatus::BadPolicy
+        );
+        assert_eq!(init(uav, size, &bytes, &PAPER, 4), GlideStatus::BadScenario);
+        let other = GlideScenario { mines: 3, ..PAPER };
+        assert_eq!(
+            init(uav, size, &bytes, &other, 0),
+            GlideStatus::PolicyMismatch
+        );
+        let unknown = GlideScenario { preset: 7, ..PAPER };
+        assert_eq!(
+            init(uav, size, &bytes, &unknown, 0),
+            GlideStatus::BadScenario
+        );
+        assert_eq!(init(uav, size, &bytes, &PAPER, 0), GlideStatus::Ok);
+        assert_eq!(glide_uav_sense(uav, null, 0), GlideStatus::NullPointer);
+        assert_eq!(
+            glide_uav_sense(uav, b"GL\x01\x01".as_ptr(), 4),
+            GlideStatus::BadMessage
+        );
+        assert_eq!(
+            glide_uav_receive(uav, b"junk".as_ptr(), 4),
+            GlideStatus::BadMessage
+        );
+        assert_eq!(
+            glide_uav_act(uav, core::ptr::null_mut()),
+            GlideStatus::NullPointer
+        );
+        assert_eq!(glide_uav_act(uav, a.as_mut_ptr()), GlideStatus::Ok);
+        assert!(a.iter().all(|v| v.is_finite() && (-1.0..=1.0).contains(v)));
+    }
+    assert!(glide_version() >= 100);
+}

@@ -1,0 +1,99 @@
+//! The C ABI from a C program: `tests/c/smoke.c`, compiled with the host's C
+//! compiler against the committed header and the host staticlib, must run
+//! and exit 0 (its checks: the self-test, bad pointers, lengths and bytes as
+//! statuses, a finite action in [-1, 1]). The header it includes must be the
+//! one cbindgen generates from the code (checked by `scripts/test.sh`).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+#[test]
+fn a_c_program_flies_a_uav_through_the_header() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(&cargo)
+        .args(["build", "--release", "--quiet", "-p", "glide-ffi"])
+        .status()
+        .expect("cargo runs");
+    assert!(status.success(), "the staticlib build failed");
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("../target"));
+    let lib = target.join("release/libglide_ffi.a");
+    assert!(lib.is_file(), "no {}", lib.display());
+
+    let dir = std::env::temp_dir().join(format!("glide-c-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let exe = dir.join("smoke");
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let out = Command::new(&cc)
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(root.join("include"))
+        .arg(root.join("tests/c/smoke.c"))
+        .arg(&lib)
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&exe)
+        .output()
+        .unwrap_or_else(|e| panic!("`{cc}` is needed for the C test: {e}"));
+    assert!(
+        out.status.success(),
+        "compiling smoke.c failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let policy = dir.join("policy.glpf");
+    std::fs::write(&policy, per_uav_policy()).unwrap();
+    let out = Command::new(&exe).arg(&policy).output().unwrap();
+    assert!(
+        out.status.success(),
+        "smoke.c failed:\n{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A per-UAV policy for the paper's 4/4/4 scenario, every weight 0.01.
+fn per_uav_policy() -> Vec<u8> {
+    use glide_policy_runtime::{
+        Activation, ActorSpec, Architecture, LayerSpec, ObsLayout, PolicySpec,
+    };
+    let dim = glide_kernel::comm::local_obs_dim(4, 4, 4);
+    let (w1, b1, w2, b2) = (
+        vec![0.01f32; dim * 8],
+        [0.0f32; 8],
+        [0.01f32; 24],
+        [0.0f32; 3],
+    );
+    let layers = [
+        LayerSpec {
+            weight: &w1,
+            bias: &b1,
+        },
+        LayerSpec {
+            weight: &w2,
+            bias: &b2,
+        },
+    ];
+    let actors: Vec<ActorSpec> = (0..4)
+        .map(|i| ActorSpec {
+            uav: i,
+            layers: &layers,
+        })
+        .collect();
+    let spec = PolicySpec {
+        architecture: Architecture::PerUav,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::LocalView,
+        obs_dim: dim,
+        num_uavs: 4,
+        hidden: &[8],
+        action_scale: 50.0,
+        normalization: None,
+        actors: &actors,
+    };
+    let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
+    let n = spec.encode(&mut bytes).unwrap();
+    bytes.truncate(n);
+    bytes
+}
