@@ -218,19 +218,8 @@ pub unsafe extern "C" fn glide_uav_sense(
     report: *const u8,
     len: usize,
 ) -> GlideStatus {
-    let slot = match unsafe { slot(storage) } {
-        Ok(s) => s,
-        Err(e) => return e,
-    };
-    if report.is_null() {
-        return GlideStatus::NullPointer;
-    }
-    // SAFETY: non-null; the caller vouches for the length.
-    let bytes = unsafe { core::slice::from_raw_parts(report, len) };
-    match slot.uav.sense(bytes) {
-        Ok(_) => GlideStatus::Ok,
-        Err(_) => GlideStatus::BadMessage,
-    }
+    // SAFETY: the caller's contract, passed on.
+    unsafe { with_message(storage, report, len, |uav, b| uav.sense(b).map(|_| ())) }
 }
 
 /// Merges a broadcast from the base (`len` bytes at `broadcast`).
@@ -243,16 +232,30 @@ pub unsafe extern "C" fn glide_uav_receive(
     broadcast: *const u8,
     len: usize,
 ) -> GlideStatus {
+    // SAFETY: the caller's contract, passed on.
+    unsafe { with_message(storage, broadcast, len, |uav, b| uav.receive(b)) }
+}
+
+/// Hands the message bytes at `bytes` to `take` for the UAV in `storage`.
+///
+/// # Safety
+/// `storage` null or from [`glide_uav_init`]; `bytes` null or valid for `len` bytes.
+unsafe fn with_message(
+    storage: *mut u8,
+    bytes: *const u8,
+    len: usize,
+    take: impl FnOnce(&mut OnboardUav<'static>, &[u8]) -> Result<(), glide_kernel::comm::DecodeError>,
+) -> GlideStatus {
     let slot = match unsafe { slot(storage) } {
         Ok(s) => s,
         Err(e) => return e,
     };
-    if broadcast.is_null() {
+    if bytes.is_null() {
         return GlideStatus::NullPointer;
     }
     // SAFETY: non-null; the caller vouches for the length.
-    let bytes = unsafe { core::slice::from_raw_parts(broadcast, len) };
-    match slot.uav.receive(bytes) {
+    let message = unsafe { core::slice::from_raw_parts(bytes, len) };
+    match take(&mut slot.uav, message) {
         Ok(()) => GlideStatus::Ok,
         Err(_) => GlideStatus::BadMessage,
     }
