@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The whole glide test suite: formatting, lints, every test in release mode
 # (the reference replay, determinism, properties, communication, the policy
-# runtime, the onboard test in QEMU, unit tests), the fuzz targets for a short
-# bounded time, and the no_std crates built for the Cortex-M4F target. Installs
-# what it needs (the rustup target, Debian's qemu-system-arm, cargo-fuzz).
+# runtime, the onboard test and the C firmware in the loop in QEMU, unit tests),
+# the C header check, the fuzz targets for a short bounded time, and the no_std
+# crates built for the Cortex-M4F target. Installs what it needs (the rustup
+# target, Debian's qemu-system-arm and gcc-arm-none-eabi, cargo-fuzz, cbindgen).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -32,6 +33,20 @@ if ! command -v qemu-system-arm >/dev/null; then
     fi
 fi
 qemu-system-arm --version | head -n 1
+
+step "checking arm-none-eabi-gcc (the C firmware in the loop is built with it)"
+if ! command -v arm-none-eabi-gcc >/dev/null; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        echo "installing Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi (apt-get install)"
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+            gcc-arm-none-eabi libnewlib-arm-none-eabi
+    else
+        echo "error: arm-none-eabi-gcc is missing; install it (Debian: sudo apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)" >&2
+        exit 1
+    fi
+fi
+arm-none-eabi-gcc --version | head -n 1
 
 step "cargo fmt --check"
 cargo fmt --all --check

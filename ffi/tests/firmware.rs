@@ -1,0 +1,330 @@
+//! A C firmware in the loop: `ffi/firmware/` (C, built with Debian's
+//! `arm-none-eabi-gcc`, linked with the thumbv7em staticlib) flies one UAV of
+//! a D-GLIDE episode in `qemu-system-arm` (MPS2 AN386, Cortex-M4F). The host
+//! runs the world, the base and the other UAVs and exchanges the real wire
+//! bytes with it over the emulated UART, step by step: the firmware's action
+//! flies its UAV, the host answers with the UAV's report and the base's
+//! broadcast. The episode must be bit-identical to the same episode run on
+//! the host alone (every action, the trajectory hash).
+//!
+//! Needs `arm-none-eabi-gcc` (Debian: `gcc-arm-none-eabi`,
+//! `libnewlib-arm-none-eabi`) and `qemu-system-arm`; `scripts/test.sh`
+//! installs them.
+
+use std::io::{BufReader, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+
+use glide_kernel::comm::{MAX_BROADCAST_LEN, local_obs_dim, make_report};
+use glide_kernel::{Fnv1a, Mission, Scenario};
+use glide_pilot::Pilot;
+use glide_policy_runtime::{
+    Activation, ActorSpec, Architecture, LayerSpec, ObsLayout, Policy, PolicySpec,
+};
+
+const FLIGHT_UAV: usize = 1;
+
+fn tool(name: &str, install: &str) {
+    let ok = Command::new(name)
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(
+        ok,
+        "`{name}` is needed for the firmware-in-the-loop test: {install}"
+    );
+}
+
+/// The staticlib for the Cortex-M4F and the firmware linked with it.
+fn build_firmware() -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let target = "thumbv7em-none-eabihf";
+    let status = Command::new(cargo)
+        .args([
+            "build",
+            "--release",
+            "--quiet",
+            "-p",
+            "glide-ffi",
+            "--target",
+            target,
+        ])
+        .status()
+        .expect("cargo runs");
+    assert!(status.success(), "the thumbv7em staticlib build failed");
+    let target_dir = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("../target"));
+    let lib = target_dir.join(target).join("release/libglide_ffi.a");
+    let elf = std::env::temp_dir().join(format!("glide-firmware-{}.elf", std::process::id()));
+    let fw = root.join("firmware");
+    let out = Command::new("arm-none-eabi-gcc")
+        .args([
+            "-mcpu=cortex-m4",
+            "-mthumb",
+            "-mfloat-abi=hard",
+            "-mfpu=fpv4-sp-d16",
+        ])
+        .args([
+            "-O2",
+            "-std=c11",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-ffreestanding",
+            "-nostdlib",
+        ])
+        .args([
+            "-ffunction-sections",
+            "-fdata-sections",
+            "-Wl,--gc-sections",
+        ])
+        .arg("-Wl,--no-warn-execstack")
+        .arg("-I")
+        .arg(root.join("include"))
+        .arg("-T")
+        .arg(fw.join("firmware.ld"))
+        .arg(fw.join("startup.c"))
+        .arg(fw.join("main.c"))
+        .arg(&lib)
+        .args(["-lgcc", "-o"])
+        .arg(&elf)
+        .output()
+        .expect("arm-none-eabi-gcc runs");
+    assert!(
+        out.status.success(),
+        "the firmware build failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    elf
+}
+
+/// A per-UAV policy of small fixed pseudo-random weights for `s`.
+fn policy_bytes(s: &Scenario) -> Vec<u8> {
+    let dim = local_obs_dim(s.num_uavs, s.num_mines, s.num_targets);
+    let mut k = 7u32;
+    let mut next = |n: usize, scale: f32| -> Vec<f32> {
+        (0..n)
+            .map(|_| {
+                k = k.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                ((k >> 9) as f32 / 8_388_608.0 - 1.0) * scale
+            })
+            .collect()
+    };
+    let weights: Vec<[Vec<f32>; 4]> = (0..s.num_uavs)
+        .map(|_| {
+            [
+                next(dim * 24, 0.4),
+                next(24, 0.1),
+                next(24 * 3, 0.5),
+                next(3, 0.1),
+            ]
+        })
+        .collect();
+    let layers: Vec<[LayerSpec; 2]> = weights
+        .iter()
+        .map(|w| {
+            [
+                LayerSpec {
+                    weight: &w[0],
+                    bias: &w[1],
+                },
+                LayerSpec {
+                    weight: &w[2],
+                    bias: &w[3],
+                },
+            ]
+        })
+        .collect();
+    let actors: Vec<ActorSpec> = layers
+        .iter()
+        .enumerate()
+        .map(|(i, l)| ActorSpec {
+            uav: i as u8,
+            layers: l,
+        })
+        .collect();
+    let spec = PolicySpec {
+        architecture: Architecture::PerUav,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::LocalView,
+        obs_dim: dim,
+        num_uavs: s.num_uavs,
+        hidden: &[24],
+        action_scale: s.max_accel_mps2,
+        normalization: None,
+        actors: &actors,
+    };
+    let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
+    let n = spec.encode(&mut bytes).unwrap();
+    bytes.truncate(n);
+    bytes
+}
+
+struct Firmware {
+    child: Child,
+    to: ChildStdin,
+    from: BufReader<ChildStdout>,
+}
+
+impl Firmware {
+    fn start(elf: &Path) -> Self {
+        let mut child = Command::new("qemu-system-arm")
+            .args([
+                "-machine",
+                "mps2-an386",
+                "-cpu",
+                "cortex-m4",
+                "-display",
+                "none",
+            ])
+            .args(["-monitor", "none", "-serial", "stdio"])
+            .args([
+                "-semihosting-config",
+                "enable=on,target=native",
+                "-icount",
+                "shift=0",
+            ])
+            .arg("-kernel")
+            .arg(elf)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("qemu-system-arm starts");
+        let to = child.stdin.take().unwrap();
+        let from = BufReader::new(child.stdout.take().unwrap());
+        Self { child, to, from }
+    }
+
+    fn put_u32(&mut self, v: u32) {
+        self.to.write_all(&v.to_le_bytes()).unwrap();
+    }
+
+    fn put_frame(&mut self, bytes: &[u8]) {
+        self.put_u32(bytes.len() as u32);
+        self.to.write_all(bytes).unwrap();
+    }
+
+    fn get_u32(&mut self) -> u32 {
+        let mut b = [0u8; 4];
+        self.from
+            .read_exact(&mut b)
+            .expect("the firmware answers (it stopped: see QEMU's messages above)");
+        u32::from_le_bytes(b)
+    }
+}
+
+#[test]
+fn a_c_firmware_flies_one_uav_of_a_host_episode_bit_for_bit() {
+    tool(
+        "arm-none-eabi-gcc",
+        "apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi",
+    );
+    tool("qemu-system-arm", "apt-get install qemu-system-arm");
+    let elf = build_firmware();
+    let s = Scenario::paper();
+    let bytes = policy_bytes(&s);
+    let policy = Policy::parse(&bytes).unwrap();
+    let seed = 5;
+
+    // The host alone.
+    let (host_hash, host_actions) = run(&s, &policy, seed, None);
+
+    // The same episode with UAV 1 in the firmware.
+    let mut fw = Firmware::start(&elf);
+    fw.put_frame(&bytes);
+    for v in [
+        0,
+        0,
+        s.num_uavs as u32,
+        s.num_mines as u32,
+        s.num_targets as u32,
+        0,
+    ] {
+        fw.put_u32(v);
+    }
+    let mission = Mission::seeded(s, seed).unwrap();
+    fw.put_u32(s.num_targets as u32);
+    for t in mission.world().targets() {
+        fw.put_u32(t.centre.x.to_bits());
+        fw.put_u32(t.centre.y.to_bits());
+    }
+    fw.put_u32(FLIGHT_UAV as u32);
+    fw.to.flush().unwrap();
+    assert_eq!(fw.get_u32(), 0, "the self-test on the Cortex-M4F");
+    assert_eq!(fw.get_u32(), 0, "glide_uav_init on the Cortex-M4F");
+    let (loop_hash, loop_actions) = run(&s, &policy, seed, Some(&mut fw));
+    fw.put_u32(u32::MAX);
+    fw.to.flush().unwrap();
+    let status = fw.child.wait().unwrap();
+    assert!(status.success(), "the firmware ended with {status}");
+
+    assert_eq!(loop_actions.len(), host_actions.len(), "episode lengths");
+    for (t, (a, b)) in loop_actions.iter().zip(&host_actions).enumerate() {
+        assert_eq!(a, b, "step {t}: the firmware's action");
+    }
+    assert_eq!(loop_hash, host_hash, "the trajectory");
+    println!(
+        "{} steps, UAV {FLIGHT_UAV} flown by the Cortex-M4F firmware, trajectory {host_hash:016x}",
+        host_actions.len()
+    );
+    let _ = std::fs::remove_file(&elf);
+}
+
+/// Runs one episode; with `fw`, UAV `FLIGHT_UAV`'s action comes from the
+/// firmware, which gets its report and the broadcasts. Returns the
+/// trajectory hash and that UAV's actions (as bits).
+fn run(
+    s: &Scenario,
+    policy: &Policy<'_>,
+    seed: u64,
+    mut fw: Option<&mut Firmware>,
+) -> (u64, Vec<[u32; 3]>) {
+    let mut mission = Mission::seeded(*s, seed).unwrap();
+    let pilot = Pilot::new(policy, s.num_uavs).unwrap();
+    let mut actions = vec![0.0f32; 3 * s.num_uavs];
+    let mut hash = Fnv1a::new();
+    let mut flown = Vec::new();
+    while !mission.is_done() {
+        pilot.act(&mission, &mut actions).unwrap();
+        let at = 3 * FLIGHT_UAV;
+        if let Some(fw) = fw.as_deref_mut() {
+            assert_eq!(fw.get_u32(), 0, "glide_uav_act's status");
+            for a in &mut actions[at..at + 3] {
+                *a = f32::from_bits(fw.get_u32());
+            }
+        }
+        flown.push([0, 1, 2].map(|k| actions[at + k].to_bits()));
+        let step = mission.step(&actions).unwrap();
+        mission.world().hash_state(&mut hash);
+        hash.write_f32(step.outcome.reward);
+        if let Some(fw) = fw.as_deref_mut() {
+            if mission.is_done() {
+                break;
+            }
+            let mut wire = [0u8; MAX_BROADCAST_LEN];
+            let world = mission.world();
+            let n = make_report(world, FLIGHT_UAV, &step.outcome.events)
+                .encode(&mut wire)
+                .unwrap();
+            fw.put_frame(&wire[..n]);
+            if step.comms.broadcast {
+                let n = mission
+                    .network()
+                    .base()
+                    .broadcast(world.steps())
+                    .encode(&mut wire)
+                    .unwrap();
+                fw.put_frame(&wire[..n]);
+            } else {
+                fw.put_frame(&[]);
+            }
+            fw.to.flush().unwrap();
+        }
+    }
+    (hash.finish(), flown)
+}
