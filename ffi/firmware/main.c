@@ -5,7 +5,7 @@
  * this UAV's report of the step and the base's broadcast, if one was sent.
  *
  *   host -> fw: policy, scenario (GlideScenario's fields), targets, uav index
- *   fw -> host: the status of the self-test and of glide_uav_init
+ *   fw -> host: the status of the self-test and of glide_uav_init, glide_uav_storage_size()
  *   loop:  fw -> host: status, action (3 f32)
  *          host -> fw: report (length 0xFFFFFFFF: the episode is over), broadcast (length 0: none)
  */
@@ -94,6 +94,7 @@ int main(void) {
                                             targets, num_targets, index)
                            : GLIDE_STATUS_BAD_STORAGE;
     put_u32((uint32_t)init);
+    put_u32((uint32_t)glide_uav_storage_size());
     if (init != GLIDE_STATUS_OK) {
         return 1;
     }

@@ -257,6 +257,7 @@ fn a_c_firmware_flies_one_uav_of_a_host_episode_bit_for_bit() {
     fw.to.flush().unwrap();
     assert_eq!(fw.get_u32(), 0, "the self-test on the Cortex-M4F");
     assert_eq!(fw.get_u32(), 0, "glide_uav_init on the Cortex-M4F");
+    let storage = fw.get_u32();
     let (loop_hash, loop_actions) = run(&s, &policy, seed, Some(&mut fw));
     fw.put_u32(u32::MAX);
     fw.to.flush().unwrap();
@@ -269,8 +270,9 @@ fn a_c_firmware_flies_one_uav_of_a_host_episode_bit_for_bit() {
     }
     assert_eq!(loop_hash, host_hash, "the trajectory");
     println!(
-        "{} steps, UAV {FLIGHT_UAV} flown by the Cortex-M4F firmware, trajectory {host_hash:016x}",
-        host_actions.len()
+        "{} steps, UAV {FLIGHT_UAV} flown by the Cortex-M4F firmware, trajectory {host_hash:016x}; one UAV's storage {storage} bytes, policy {} bytes",
+        host_actions.len(),
+        bytes.len()
     );
     let _ = std::fs::remove_file(&elf);
 }
