@@ -68,7 +68,7 @@ static uint32_t get_frame(uint8_t *buf, uint32_t cap) {
 }
 
 static _Alignas(16) uint8_t uav[1 << 14];
-static uint8_t policy[1 << 18];
+static _Alignas(4) uint8_t policy[1 << 18]; /* aligned: the weights are then read as floats */
 static uint8_t message[2048];
 
 int main(void) {

@@ -69,8 +69,16 @@ pub(crate) fn forward(isa: Isa, actor: &Actor<'_>, obs: &[f32], out: &mut [f32])
         }
     }
     let _ = isa;
-    actor.forward::<32>(obs, out);
+    actor.forward::<PORTABLE_BLOCK>(obs, out);
 }
+
+/// Outputs the portable pass accumulates at once: on 32-bit ARM (the
+/// Cortex-M4F's 32 single-precision registers) 16 accumulators, an input and a
+/// weight fit without spilling; elsewhere 32. Bits do not depend on it.
+#[cfg(target_arch = "arm")]
+const PORTABLE_BLOCK: usize = 16;
+#[cfg(not(target_arch = "arm"))]
+const PORTABLE_BLOCK: usize = 32;
 
 /// Forward passes of a batch (inputs already checked) on `isa`.
 #[inline(always)]

@@ -13,22 +13,41 @@ fn le(b: &[u8]) -> f32 {
     f32::from_le_bytes([b[0], b[1], b[2], b[3]])
 }
 
+/// Where a layer's weights come from: the file's little-endian bytes as
+/// they are, or (on little-endian targets, from a 4-byte-aligned file) the
+/// same values as `f32`s, which a core loads with one instruction each. The
+/// values, and so every bit of the output, are the same.
+pub(crate) trait Weights: Copy {
+    /// The `n` values from index `from`.
+    fn values(self, from: usize, n: usize) -> impl Iterator<Item = f32>;
+}
+
+impl Weights for &[u8] {
+    #[inline(always)]
+    fn values(self, from: usize, n: usize) -> impl Iterator<Item = f32> {
+        self[4 * from..4 * (from + n)].chunks_exact(4).map(le)
+    }
+}
+
+impl Weights for &[f32] {
+    #[inline(always)]
+    fn values(self, from: usize, n: usize) -> impl Iterator<Item = f32> {
+        self[from..from + n].iter().copied()
+    }
+}
+
 /// Outputs `y[j0..j0 + B]` of one input, their accumulators held in
 /// registers while the inputs stream past.
 #[inline(always)]
-fn block<const B: usize>(x: &[f32], w: &[u8], bias: &[u8], y: &mut [f32], j0: usize) {
+fn block<const B: usize, V: Weights>(x: &[f32], w: V, bias: V, y: &mut [f32], j0: usize) {
     let d_out = y.len();
     let mut acc = [0.0f32; B];
-    for (a, b) in acc
-        .iter_mut()
-        .zip(bias[4 * j0..4 * (j0 + B)].chunks_exact(4))
-    {
-        *a = le(b);
+    for (a, b) in acc.iter_mut().zip(bias.values(j0, B)) {
+        *a = b;
     }
     for (i, &xi) in x.iter().enumerate() {
-        let at = 4 * (i * d_out + j0);
-        for (a, wj) in acc.iter_mut().zip(w[at..at + 4 * B].chunks_exact(4)) {
-            *a += xi * le(wj);
+        for (a, wj) in acc.iter_mut().zip(w.values(i * d_out + j0, B)) {
+            *a += xi * wj;
         }
     }
     y[j0..j0 + B].copy_from_slice(&acc);
@@ -36,29 +55,25 @@ fn block<const B: usize>(x: &[f32], w: &[u8], bias: &[u8], y: &mut [f32], j0: us
 
 /// Outputs `y[t][j0..j0 + B]` of a tile of inputs, sharing each weight load.
 #[inline(always)]
-fn tile_block<const W: usize, const B: usize>(
+fn tile_block<const W: usize, const B: usize, V: Weights>(
     x: &[[f32; W]; BATCH_TILE],
     d_in: usize,
-    w: &[u8],
-    bias: &[u8],
+    w: V,
+    bias: V,
     y: &mut [[f32; W]; BATCH_TILE],
     d_out: usize,
     j0: usize,
 ) {
     let mut acc = [[0.0f32; B]; BATCH_TILE];
     for row in acc.iter_mut() {
-        for (a, b) in row
-            .iter_mut()
-            .zip(bias[4 * j0..4 * (j0 + B)].chunks_exact(4))
-        {
-            *a = le(b);
+        for (a, b) in row.iter_mut().zip(bias.values(j0, B)) {
+            *a = b;
         }
     }
     for i in 0..d_in {
-        let at = 4 * (i * d_out + j0);
         let mut wv = [0.0f32; B];
-        for (v, wj) in wv.iter_mut().zip(w[at..at + 4 * B].chunks_exact(4)) {
-            *v = le(wj);
+        for (v, wj) in wv.iter_mut().zip(w.values(i * d_out + j0, B)) {
+            *v = wj;
         }
         for (acc_t, x_t) in acc.iter_mut().zip(x.iter()) {
             let xi = x_t[i];
@@ -100,12 +115,12 @@ macro_rules! blocks {
 /// row-major. `BLOCK` outputs are accumulated together: enough independent
 /// sums to hide the add latency, few enough to stay in registers.
 #[inline(always)]
-pub(crate) fn dense<const BLOCK: usize>(x: &[f32], w: &[u8], bias: &[u8], y: &mut [f32]) {
+pub(crate) fn dense<const BLOCK: usize, V: Weights>(x: &[f32], w: V, bias: V, y: &mut [f32]) {
     let d_out = y.len();
     let mut j0 = 0;
     macro_rules! run {
         ($b:tt) => {
-            block::<$b>(x, w, bias, y, j0)
+            block::<$b, V>(x, w, bias, y, j0)
         };
     }
     blocks!(d_out, BLOCK, j0, run);
@@ -114,18 +129,18 @@ pub(crate) fn dense<const BLOCK: usize>(x: &[f32], w: &[u8], bias: &[u8], y: &mu
 /// [`dense`] for a tile of [`BATCH_TILE`] inputs sharing each weight load;
 /// `x[t][..d_in]` in, `y[t][..d_out]` out. Same bits as [`dense`] per input.
 #[inline(always)]
-pub(crate) fn dense_tile<const W: usize, const BLOCK: usize>(
+pub(crate) fn dense_tile<const W: usize, const BLOCK: usize, V: Weights>(
     x: &[[f32; W]; BATCH_TILE],
     d_in: usize,
-    w: &[u8],
-    bias: &[u8],
+    w: V,
+    bias: V,
     y: &mut [[f32; W]; BATCH_TILE],
     d_out: usize,
 ) {
     let mut j0 = 0;
     macro_rules! run {
         ($b:tt) => {
-            tile_block::<W, $b>(x, d_in, w, bias, y, d_out, j0)
+            tile_block::<W, $b, V>(x, d_in, w, bias, y, d_out, j0)
         };
     }
     blocks!(d_out, BLOCK, j0, run);

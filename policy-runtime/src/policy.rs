@@ -138,10 +138,12 @@ impl<'a> Policy<'a> {
             Architecture::Shared => Some(0),
             _ => None,
         };
+        let weights = &self.bytes[start..start + actor_len];
         Some(Actor {
             header: *h,
             normalization: &self.bytes[h.body_offset..h.body_offset + norm_len],
-            weights: &self.bytes[start..start + actor_len],
+            weights,
+            values: as_values(weights),
             agent,
         })
     }
@@ -174,8 +176,21 @@ pub struct Actor<'a> {
     header: Header,
     normalization: &'a [u8],
     weights: &'a [u8],
+    /// The same weights as `f32`s, where the file is 4-byte aligned in memory
+    /// on a little-endian target (one load instruction per weight on board).
+    values: Option<&'a [f32]>,
     /// For shared actors: the agent id of the one-hot input.
     agent: Option<usize>,
+}
+
+/// `bytes` as `f32` values, if they are 4-byte aligned and the target is
+/// little-endian (the file's byte order).
+fn as_values(bytes: &[u8]) -> Option<&[f32]> {
+    if cfg!(target_endian = "little") {
+        bytemuck::try_cast_slice(bytes).ok()
+    } else {
+        None
+    }
 }
 
 fn le(b: &[u8], i: usize) -> f32 {
@@ -254,18 +269,38 @@ impl Actor<'_> {
         }
     }
 
+    /// Value offset of layer `l`'s weights within the actor block.
+    #[inline(always)]
+    fn layer_at(&self, l: usize) -> usize {
+        let h = &self.header;
+        (0..l).map(|k| (h.layer_in(k) + 1) * h.layer_out(k)).sum()
+    }
+
     /// Byte ranges of layer `l`'s weights and bias within the actor block.
     #[inline(always)]
     fn layer(&self, l: usize) -> (&[u8], &[u8]) {
-        let h = &self.header;
-        let mut at = 0;
-        for k in 0..l {
-            at += 4 * (h.layer_in(k) + 1) * h.layer_out(k);
-        }
-        let (d_in, d_out) = (h.layer_in(l), h.layer_out(l));
+        let (at, d_in, d_out) = (
+            4 * self.layer_at(l),
+            self.header.layer_in(l),
+            self.header.layer_out(l),
+        );
         let w = &self.weights[at..at + 4 * d_in * d_out];
         let b = &self.weights[at + 4 * d_in * d_out..at + 4 * (d_in + 1) * d_out];
         (w, b)
+    }
+
+    /// Layer `l`'s weights and bias as values of `values`.
+    #[inline(always)]
+    fn layer_values<'v>(&self, values: &'v [f32], l: usize) -> (&'v [f32], &'v [f32]) {
+        let (at, d_in, d_out) = (
+            self.layer_at(l),
+            self.header.layer_in(l),
+            self.header.layer_out(l),
+        );
+        (
+            &values[at..at + d_in * d_out],
+            &values[at + d_in * d_out..at + (d_in + 1) * d_out],
+        )
     }
 
     /// The Gaussian means for one observation of kind `layout`, on the best
@@ -298,15 +333,28 @@ impl Actor<'_> {
     /// One forward pass, inputs checked, `BLOCK` outputs accumulated at once.
     #[inline(always)]
     pub(crate) fn forward<const BLOCK: usize>(&self, obs: &[f32], out: &mut [f32]) {
+        match self.values {
+            Some(v) => self.forward_on::<BLOCK, _>(|l| self.layer_values(v, l), obs, out),
+            None => self.forward_on::<BLOCK, _>(|l| self.layer(l), obs, out),
+        }
+    }
+
+    #[inline(always)]
+    fn forward_on<const BLOCK: usize, V: mlp::Weights>(
+        &self,
+        layer: impl Fn(usize) -> (V, V),
+        obs: &[f32],
+        out: &mut [f32],
+    ) {
         let h = &self.header;
         let mut a = [0.0f32; MAX_WIDTH];
         let mut b = [0.0f32; MAX_WIDTH];
         self.input(obs, &mut a);
         let mut width = h.input_dim();
         for l in 0..=h.num_hidden {
-            let (w, bias) = self.layer(l);
+            let (w, bias) = layer(l);
             let d_out = h.layer_out(l);
-            mlp::dense::<BLOCK>(&a[..width], w, bias, &mut b[..d_out]);
+            mlp::dense::<BLOCK, V>(&a[..width], w, bias, &mut b[..d_out]);
             if l < h.num_hidden {
                 mlp::activate(&mut b[..d_out], h.activation);
             }
@@ -389,7 +437,7 @@ impl Actor<'_> {
             for l in 0..=h.num_hidden {
                 let (w, bias) = self.layer(l);
                 let d_out = h.layer_out(l);
-                mlp::dense_tile::<MAX_WIDTH, TILE_BLOCK>(&a, width, w, bias, &mut b, d_out);
+                mlp::dense_tile::<MAX_WIDTH, TILE_BLOCK, &[u8]>(&a, width, w, bias, &mut b, d_out);
                 if l < h.num_hidden {
                     for row in b.iter_mut() {
                         mlp::activate(&mut row[..d_out], h.activation);

@@ -16,8 +16,15 @@ use cortex_m_semihosting::{debug, hio};
 use glide_policy_runtime::{ObsLayout, Policy};
 use panic_semihosting as _;
 
+/// A 4-byte-aligned holder, so that the runtime reads the weights as `f32`s
+/// (one load instruction each) instead of assembling them from bytes.
+#[repr(C, align(4))]
+struct Aligned<B: ?Sized>(B);
+
+static POLICY_ALIGNED: &Aligned<[u8]> = &Aligned(*include_bytes!(env!("GLIDE_ONBOARD_POLICY")));
+
 /// The policy file, chosen at build time by `GLIDE_ONBOARD_POLICY`.
-static POLICY: &[u8] = include_bytes!(env!("GLIDE_ONBOARD_POLICY"));
+static POLICY: &[u8] = &POLICY_ALIGNED.0;
 
 const PAINT: u32 = 0xC0DE_CAFE;
 
