@@ -164,4 +164,30 @@ fn host_and_cortex_m4f_fly_the_same_episode() {
         firmware.lines().any(|l| l.starts_with("footprint")),
         "no footprint report"
     );
+    // The instruction budget of one inference (issue: at most 3 per
+    // multiply-add). `-icount shift=0` makes the count exact and the same on
+    // every run, so this is a budget, not a timing.
+    let field = |line: &str, key: &str| -> u64 {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let at = words.iter().position(|w| *w == key).unwrap();
+        words[at + 1].parse().unwrap()
+    };
+    let timed = firmware
+        .lines()
+        .find(|l| l.starts_with("inference multiply_adds"))
+        .expect("an inference report");
+    let random = firmware
+        .lines()
+        .find(|l| l.starts_with("inference over 1000"))
+        .expect("the random-observation report");
+    let macs = field(timed, "multiply_adds");
+    let worst = field(random, "max");
+    println!(
+        "instructions per multiply-add: {:.2} (worst of 1000 random observations)",
+        worst as f64 / macs as f64
+    );
+    assert!(
+        worst <= 3 * macs,
+        "{worst} instructions for {macs} multiply-adds"
+    );
 }

@@ -129,6 +129,24 @@ fn report(out: &mut Semihosting) -> fmt::Result {
     let _ = actor.act(ObsLayout::LocalView, &obs[..dim], &mut action); // the same call as timed
     let inference_stack = peak_stack(bottom, top) - (addr(&raw const _stack_start) - top);
     let instructions = infer_ticks as u64 * 2 * SPIN as u64 / spin_ticks as u64;
+    // The count over 1,000 pseudo-random observations in [-1.5, 1.5): ReLU
+    // and the clip run as selects, so it should not depend on the input.
+    let (mut lo, mut hi) = (u32::MAX, 0u32);
+    let mut state = 0x2545_f491_u32;
+    let mut x = [0.0f32; 64];
+    for _ in 0..1000 {
+        for v in x.iter_mut() {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            *v = (state >> 8) as f32 / 16_777_216.0 * 3.0 - 1.5;
+        }
+        let t = ticks(&mut cp.SYST, || {
+            let _ = actor.act(ObsLayout::LocalView, &x[..dim], &mut action);
+        });
+        (lo, hi) = (lo.min(t), hi.max(t));
+    }
+    let per_tick = |t: u32| t as u64 * 2 * SPIN as u64 / spin_ticks as u64;
 
     let span = |a: *const u8, b: *const u8| addr(b) - addr(a);
     writeln!(
@@ -147,6 +165,12 @@ fn report(out: &mut Semihosting) -> fmt::Result {
         core::mem::size_of::<glide_kernel::World>(),
         core::mem::size_of::<glide_kernel::Mission>(),
         core::mem::size_of::<glide_kernel::comm::LocalView>(),
+    )?;
+    writeln!(
+        out,
+        "inference over 1000 random observations: instructions min {} max {}",
+        per_tick(lo),
+        per_tick(hi)
     )?;
     writeln!(
         out,
