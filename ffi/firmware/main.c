@@ -8,6 +8,7 @@
  *   fw -> host: the status of the self-test and of glide_uav_init, glide_uav_storage_size()
  *   loop:  fw -> host: status, action (3 f32)
  *          host -> fw: report (length 0xFFFFFFFF: the episode is over), broadcast (length 0: none)
+ *   at the end, fw -> host: the peak stack of the whole run, bytes
  */
 #include <stdint.h>
 #include <string.h>
@@ -67,11 +68,31 @@ static uint32_t get_frame(uint8_t *buf, uint32_t cap) {
     return n <= cap ? n : 0xFFFFFFFEu;
 }
 
+extern uint32_t __bss_end, __stack_top;
+
+/* Fills the free stack with a pattern (below the current frame). */
+static void paint_stack(void) {
+    uint32_t *here = (uint32_t *)__builtin_frame_address(0) - 64;
+    for (uint32_t *p = &__bss_end; p < here; p++) {
+        *p = 0xA5A5A5A5u;
+    }
+}
+
+/* The deepest the stack has been since paint_stack, bytes. */
+static uint32_t peak_stack(void) {
+    uint32_t *p = &__bss_end;
+    while (p < &__stack_top && *p == 0xA5A5A5A5u) {
+        p++;
+    }
+    return (uint32_t)((uintptr_t)&__stack_top - (uintptr_t)p);
+}
+
 static _Alignas(16) uint8_t uav[1 << 14];
 static _Alignas(4) uint8_t policy[1 << 18]; /* aligned: the weights are then read as floats */
 static uint8_t message[2048];
 
 int main(void) {
+    paint_stack();
     uart_init();
     uint32_t policy_len = get_frame(policy, sizeof policy);
     GlideScenario scenario;
@@ -109,6 +130,7 @@ int main(void) {
         }
         uint32_t n = get_frame(message, sizeof message);
         if (n == 0xFFFFFFFFu) {
+            put_u32(peak_stack());
             return 0;
         }
         GlideStatus sensed = n <= sizeof message ? glide_uav_sense(uav, message, n)

@@ -24,6 +24,25 @@ use glide_policy_runtime::{
 
 const FLIGHT_UAV: usize = 1;
 
+/// RAM one UAV may take besides its policy file, bytes (docs/c-api.md).
+const RAM_BUDGET: usize = 40 * 1024;
+/// Flash the firmware's code may take besides its policy file, bytes.
+const CODE_BUDGET: usize = 64 * 1024;
+
+/// The `.text` size of an ELF, by `arm-none-eabi-size`.
+fn elf_text_size(elf: &Path) -> usize {
+    let out = Command::new("arm-none-eabi-size")
+        .arg(elf)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text
+        .lines()
+        .nth(1)
+        .expect("arm-none-eabi-size prints a row");
+    line.split_whitespace().next().unwrap().parse().unwrap()
+}
+
 fn tool(name: &str, install: &str) {
     let ok = Command::new(name)
         .arg("--version")
@@ -261,6 +280,7 @@ fn a_c_firmware_flies_one_uav_of_a_host_episode_bit_for_bit() {
     let (loop_hash, loop_actions) = run(&s, &policy, seed, Some(&mut fw));
     fw.put_u32(u32::MAX);
     fw.to.flush().unwrap();
+    let stack = fw.get_u32();
     let status = fw.child.wait().unwrap();
     assert!(status.success(), "the firmware ended with {status}");
 
@@ -270,10 +290,19 @@ fn a_c_firmware_flies_one_uav_of_a_host_episode_bit_for_bit() {
     }
     assert_eq!(loop_hash, host_hash, "the trajectory");
     println!(
-        "{} steps, UAV {FLIGHT_UAV} flown by the Cortex-M4F firmware, trajectory {host_hash:016x}; one UAV's storage {storage} bytes, policy {} bytes",
+        "{} steps, UAV {FLIGHT_UAV} flown by the Cortex-M4F firmware, trajectory {host_hash:016x}; one UAV's storage {storage} bytes, peak stack {stack} bytes, policy {} bytes",
         host_actions.len(),
         bytes.len()
     );
+    // One UAV's RAM budget besides its policy file (docs/c-api.md): its
+    // storage, the stack of a whole flight, and the firmware's message buffer.
+    assert!(
+        storage as usize + stack as usize + 2048 <= RAM_BUDGET,
+        "{storage} + {stack}"
+    );
+    let code = elf_text_size(&elf);
+    println!("firmware code {code} bytes");
+    assert!(code <= CODE_BUDGET, "firmware code {code} bytes");
     let _ = std::fs::remove_file(&elf);
 }
 
