@@ -102,6 +102,58 @@ typedef struct {
   uint32_t broadcast_period_steps;
 } GlideScenario;
 
+/**
+ * One mine a UAV's sensors see, or the mine it triggered.
+ */
+typedef struct {
+  /**
+   * The mine's index in the mission.
+   */
+  uint8_t index;
+  /**
+   * 1: the UAV triggered it (and was destroyed); 0: seen inside its detection sphere.
+   */
+  uint8_t triggered;
+  /**
+   * Its ground position, x and y.
+   */
+  float position[2];
+} GlideSighting;
+
+/**
+ * What a UAV's own sensors tell it after a step: the content of its report.
+ */
+typedef struct {
+  /**
+   * The step just flown (1 after the first).
+   */
+  uint32_t step;
+  /**
+   * 0 once the UAV is destroyed.
+   */
+  uint8_t live;
+  /**
+   * Its position, the scenario's length unit.
+   */
+  float position[3];
+  /**
+   * Its velocity, length unit per second.
+   */
+  float velocity[3];
+  /**
+   * Bit k set: this UAV destroyed target k in this step.
+   */
+  uint32_t targets_destroyed;
+  /**
+   * The sightings, `num_sightings` of them.
+   */
+  const GlideSighting *sightings;
+  /**
+   * How many.
+   */
+  size_t num_sightings;
+} GlideReadings;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -148,6 +200,21 @@ GlideStatus glide_uav_init(uint8_t *storage,
  * `storage` from [`glide_uav_init`]; `report` valid for `len` bytes.
  */
 GlideStatus glide_uav_sense(uint8_t *storage, const uint8_t *report, size_t len);
+
+/**
+ * Takes in the UAV's own readings of the step just flown, and writes its
+ * report of them (the bytes to send to the base) into `out` (`cap` bytes:
+ * 363 always suffice); `*written` gets the length.
+ *
+ * # Safety
+ * `storage` from [`glide_uav_init`]; `readings` valid, with `sightings`
+ * valid for `num_sightings`; `out` valid for `cap` bytes; `written` valid.
+ */
+GlideStatus glide_uav_report(uint8_t *storage,
+                             const GlideReadings *readings,
+                             uint8_t *out,
+                             size_t cap,
+                             size_t *written);
 
 /**
  * Merges a broadcast from the base (`len` bytes at `broadcast`).

@@ -222,6 +222,88 @@ pub unsafe extern "C" fn glide_uav_sense(
     unsafe { with_message(storage, report, len, |uav, b| uav.sense(b).map(|_| ())) }
 }
 
+/// One mine a UAV's sensors see, or the mine it triggered.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct GlideSighting {
+    /// The mine's index in the mission.
+    pub index: u8,
+    /// 1: the UAV triggered it (and was destroyed); 0: seen inside its detection sphere.
+    pub triggered: u8,
+    /// Its ground position, x and y.
+    pub position: [f32; 2],
+}
+
+/// What a UAV's own sensors tell it after a step: the content of its report.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct GlideReadings {
+    /// The step just flown (1 after the first).
+    pub step: u32,
+    /// 0 once the UAV is destroyed.
+    pub live: u8,
+    /// Its position, the scenario's length unit.
+    pub position: [f32; 3],
+    /// Its velocity, length unit per second.
+    pub velocity: [f32; 3],
+    /// Bit k set: this UAV destroyed target k in this step.
+    pub targets_destroyed: u32,
+    /// The sightings, `num_sightings` of them.
+    pub sightings: *const GlideSighting,
+    /// How many.
+    pub num_sightings: usize,
+}
+
+/// Takes in the UAV's own readings of the step just flown, and writes its
+/// report of them (the bytes to send to the base) into `out` (`cap` bytes:
+/// 363 always suffice); `*written` gets the length.
+///
+/// # Safety
+/// `storage` from [`glide_uav_init`]; `readings` valid, with `sightings`
+/// valid for `num_sightings`; `out` valid for `cap` bytes; `written` valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn glide_uav_report(
+    storage: *mut u8,
+    readings: *const GlideReadings,
+    out: *mut u8,
+    cap: usize,
+    written: *mut usize,
+) -> GlideStatus {
+    let slot = match unsafe { slot(storage) } {
+        Ok(s) => s,
+        Err(e) => return e,
+    };
+    if readings.is_null() || out.is_null() || written.is_null() {
+        return GlideStatus::NullPointer;
+    }
+    // SAFETY: non-null; the caller vouches for the rest.
+    let r = unsafe { &*readings };
+    if r.num_sightings > glide_kernel::MAX_MINES || (r.sightings.is_null() && r.num_sightings > 0) {
+        return GlideStatus::BadMessage;
+    }
+    let sightings = if r.num_sightings == 0 {
+        &[][..]
+    } else {
+        // SAFETY: non-null, `num_sightings` of them (the caller's contract).
+        unsafe { core::slice::from_raw_parts(r.sightings, r.num_sightings) }
+    };
+    let Some(report) = slot.uav.readings_report(r, sightings) else {
+        return GlideStatus::BadMessage;
+    };
+    // SAFETY: non-null, `cap` bytes (the caller's contract).
+    let buf = unsafe { core::slice::from_raw_parts_mut(out, cap) };
+    let Ok(n) = report.encode(buf) else {
+        return GlideStatus::BadStorage;
+    };
+    // Sensing from the bytes just written: the same path as glide_uav_sense.
+    if slot.uav.sense(&buf[..n]).is_err() {
+        return GlideStatus::BadMessage;
+    }
+    // SAFETY: non-null (the caller's contract).
+    unsafe { written.write(n) };
+    GlideStatus::Ok
+}
+
 /// Merges a broadcast from the base (`len` bytes at `broadcast`).
 ///
 /// # Safety
@@ -347,6 +429,45 @@ pub extern "C" fn glide_self_test() -> GlideStatus {
     match self_test_bits() {
         Some(bits) if bits == SELF_TEST_BITS => GlideStatus::Ok,
         _ => GlideStatus::SelfTestFailed,
+    }
+}
+
+/// The report of `readings` for the UAV of `uav`.
+trait ReadingsReport {
+    fn readings_report(
+        &self,
+        r: &GlideReadings,
+        sightings: &[GlideSighting],
+    ) -> Option<glide_kernel::comm::Report>;
+}
+
+impl ReadingsReport for OnboardUav<'_> {
+    fn readings_report(
+        &self,
+        r: &GlideReadings,
+        sightings: &[GlideSighting],
+    ) -> Option<glide_kernel::comm::Report> {
+        use glide_kernel::comm::{MineSighting, Report};
+        use glide_kernel::{EntitySet, Vec3};
+        let mut mines = heapless::Vec::new();
+        for s in sightings {
+            mines
+                .push(MineSighting {
+                    index: s.index,
+                    position: s.position,
+                    destroyed: s.triggered != 0,
+                })
+                .ok()?;
+        }
+        Some(Report {
+            uav: self.view().uav() as u8,
+            step: r.step,
+            live: r.live != 0,
+            position: Vec3::from_array(r.position),
+            velocity: Vec3::from_array(r.velocity),
+            mines,
+            targets_destroyed: EntitySet::from_bits(r.targets_destroyed),
+        })
     }
 }
 

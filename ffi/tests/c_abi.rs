@@ -134,13 +134,41 @@ fn a_uav_in_c_storage_flies_as_the_host_mission_does() {
             let step = mission.step(&actions).unwrap();
             let mut wire = [0u8; MAX_BROADCAST_LEN];
             const { assert!(MAX_BROADCAST_LEN >= MAX_REPORT_LEN) };
-            let n = make_report(mission.world(), 2, &step.outcome.events)
-                .encode(&mut wire)
-                .unwrap();
-            assert_eq!(
-                unsafe { glide_uav_sense(uav, wire.as_ptr(), n) },
-                GlideStatus::Ok
-            );
+            let report = make_report(mission.world(), 2, &step.outcome.events);
+            let n = report.encode(&mut wire).unwrap();
+            if seed == 2 {
+                // The report's bytes as they would arrive.
+                let status = unsafe { glide_uav_sense(uav, wire.as_ptr(), n) };
+                assert_eq!(status, GlideStatus::Ok);
+            } else {
+                // The UAV's own readings, as C flight software has them: the
+                // report it writes must be the host's, byte for byte.
+                let sightings: Vec<GlideSighting> = report
+                    .mines
+                    .iter()
+                    .map(|m| GlideSighting {
+                        index: m.index,
+                        triggered: m.destroyed as u8,
+                        position: m.position,
+                    })
+                    .collect();
+                let readings = GlideReadings {
+                    step: report.step,
+                    live: report.live as u8,
+                    position: report.position.to_array(),
+                    velocity: report.velocity.to_array(),
+                    targets_destroyed: report.targets_destroyed.bits(),
+                    sightings: sightings.as_ptr(),
+                    num_sightings: sightings.len(),
+                };
+                let mut out = [0u8; MAX_REPORT_LEN];
+                let mut written = 0usize;
+                let status = unsafe {
+                    glide_uav_report(uav, &readings, out.as_mut_ptr(), out.len(), &mut written)
+                };
+                assert_eq!(status, GlideStatus::Ok);
+                assert_eq!(&out[..written], &wire[..n], "the report's bytes");
+            }
             if step.comms.broadcast {
                 let b = mission.network().base().broadcast(mission.world().steps());
                 let n = b.encode(&mut wire).unwrap();
@@ -235,6 +263,38 @@ fn bad_pointers_lengths_and_bytes_are_statuses() {
         );
         assert_eq!(glide_uav_act(uav, a.as_mut_ptr()), GlideStatus::Ok);
         assert!(a.iter().all(|v| v.is_finite() && (-1.0..=1.0).contains(v)));
+        // The report call: null pointers, too many sightings, a short buffer.
+        let none = GlideReadings {
+            step: 1,
+            live: 1,
+            position: [0.0; 3],
+            velocity: [0.0; 3],
+            targets_destroyed: 0,
+            sightings: core::ptr::null(),
+            num_sightings: 0,
+        };
+        let (mut out, mut written) = ([0u8; 400], 0usize);
+        let report = |r: *const GlideReadings, cap: usize, out: &mut [u8; 400], w: &mut usize| {
+            glide_uav_report(uav, r, out.as_mut_ptr(), cap, w)
+        };
+        assert_eq!(
+            report(core::ptr::null(), 400, &mut out, &mut written),
+            GlideStatus::NullPointer
+        );
+        let many = GlideReadings {
+            num_sightings: 33,
+            ..none
+        };
+        assert_eq!(
+            report(&many, 400, &mut out, &mut written),
+            GlideStatus::BadMessage
+        );
+        assert_eq!(
+            report(&none, 10, &mut out, &mut written),
+            GlideStatus::BadStorage
+        );
+        assert_eq!(report(&none, 400, &mut out, &mut written), GlideStatus::Ok);
+        assert_eq!(written, 4 + 35 + 4);
     }
     assert!(glide_version() >= 100);
 }

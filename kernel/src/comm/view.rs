@@ -317,7 +317,9 @@ impl LocalView {
 
     /// Steps since the last broadcast this UAV received.
     pub fn broadcast_age(&self) -> u32 {
-        self.step - self.last_broadcast
+        // A broadcast stamped later than the UAV's own last step (received
+        // before its report of that step) is as fresh as can be: age 0.
+        self.step.saturating_sub(self.last_broadcast)
     }
 
     /// Length of its observation.
