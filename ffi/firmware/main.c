@@ -8,7 +8,7 @@
  *   fw -> host: the status of the self-test and of glide_uav_init, glide_uav_storage_size()
  *   loop:  fw -> host: status, action (3 f32)
  *          host -> fw: report (length 0xFFFFFFFF: the episode is over), broadcast (length 0: none)
- *   at the end, fw -> host: the peak stack of the whole run, bytes
+ *   at the end, fw -> host: the peak stack of the start (init) and of the flight, bytes
  */
 #include <stdint.h>
 #include <string.h>
@@ -119,6 +119,8 @@ int main(void) {
     if (init != GLIDE_STATUS_OK) {
         return 1;
     }
+    uint32_t init_stack = peak_stack();
+    paint_stack();
     for (;;) {
         float action[3];
         GlideStatus s = glide_uav_act(uav, action);
@@ -130,6 +132,7 @@ int main(void) {
         }
         uint32_t n = get_frame(message, sizeof message);
         if (n == 0xFFFFFFFFu) {
+            put_u32(init_stack);
             put_u32(peak_stack());
             return 0;
         }

@@ -280,6 +280,7 @@ fn a_c_firmware_flies_one_uav_of_a_host_episode_bit_for_bit() {
     let (loop_hash, loop_actions) = run(&s, &policy, seed, Some(&mut fw));
     fw.put_u32(u32::MAX);
     fw.to.flush().unwrap();
+    let init_stack = fw.get_u32();
     let stack = fw.get_u32();
     let status = fw.child.wait().unwrap();
     assert!(status.success(), "the firmware ended with {status}");
@@ -290,12 +291,13 @@ fn a_c_firmware_flies_one_uav_of_a_host_episode_bit_for_bit() {
     }
     assert_eq!(loop_hash, host_hash, "the trajectory");
     println!(
-        "{} steps, UAV {FLIGHT_UAV} flown by the Cortex-M4F firmware, trajectory {host_hash:016x}; one UAV's storage {storage} bytes, peak stack {stack} bytes, policy {} bytes",
+        "{} steps, UAV {FLIGHT_UAV} flown by the Cortex-M4F firmware, trajectory {host_hash:016x}; one UAV's storage {storage} bytes, peak stack {init_stack} bytes to start, {stack} bytes in flight, policy {} bytes",
         host_actions.len(),
         bytes.len()
     );
     // One UAV's RAM budget besides its policy file (docs/c-api.md): its
     // storage, the stack of a whole flight, and the firmware's message buffer.
+    let stack = stack.max(init_stack);
     assert!(
         storage as usize + stack as usize + 2048 <= RAM_BUDGET,
         "{storage} + {stack}"
