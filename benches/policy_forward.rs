@@ -61,6 +61,7 @@ fn policy_bytes(
         layers: &layers,
     }];
     let spec = PolicySpec {
+        precision: glide::runtime::Precision::F32,
         architecture,
         activation: Activation::Relu,
         obs_layout: layout,

@@ -21,7 +21,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use glide::kernel::comm::local_obs_dim;
-use glide::runtime::{Activation, Architecture, ObsLayout, Policy, PolicySpec};
+use glide::runtime::{Activation, Architecture, ObsLayout, Policy, PolicySpec, Precision};
 
 #[path = "onboard/src/episode.rs"]
 mod episode;
@@ -29,8 +29,9 @@ mod episode;
 const QEMU_TIMEOUT: Duration = Duration::from_secs(300);
 
 /// A D-GLIDE policy file: one actor per UAV over its local view, seeded
-/// uniform weights scaled by sqrt(3 / fan_in) (unit variance per layer).
-fn dglide_policy() -> Vec<u8> {
+/// uniform weights scaled by sqrt(3 / fan_in) (unit variance per layer),
+/// stored at `precision`.
+fn dglide_policy(precision: Precision) -> Vec<u8> {
     let s = episode::scenario();
     let obs_dim = local_obs_dim(s.num_uavs, s.num_mines, s.num_targets);
     let dims = [obs_dim, 256, 256, 3];
@@ -40,6 +41,7 @@ fn dglide_policy() -> Vec<u8> {
         .collect();
     let uavs: Vec<u8> = (0..s.num_uavs as u8).collect();
     let base = PolicySpec {
+        precision,
         architecture: Architecture::PerUav,
         activation: Activation::Relu,
         obs_layout: ObsLayout::LocalView,
@@ -130,15 +132,41 @@ fn run_qemu(elf: &Path) -> String {
     out
 }
 
+/// The f32 policy's episode, and its instruction budget (at most 3 per
+/// multiply-add).
 #[test]
 fn host_and_cortex_m4f_fly_the_same_episode() {
+    let (macs, worst) = fly_on_host_and_board(Precision::F32);
+    assert!(
+        worst <= 3 * macs,
+        "{worst} instructions for {macs} multiply-adds"
+    );
+}
+
+/// The same episode with int8 weights: host and board still agree bit for
+/// bit (the same dequantize-then-multiply-add in the same order). Its
+/// instruction count is reported, not budgeted: each weight costs a load,
+/// a conversion and a multiply more.
+#[test]
+fn host_and_cortex_m4f_fly_the_same_int8_episode() {
+    fly_on_host_and_board(Precision::Int8);
+}
+
+/// Flies the episode on the host and in QEMU, requires the same lines, and
+/// returns (multiply-adds per inference, the most instructions of 1000
+/// random observations). The firmware directory is shared, so the two
+/// precisions take turns.
+fn fly_on_host_and_board(precision: Precision) -> (u64, u64) {
+    static FIRMWARE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _turn = FIRMWARE.lock().unwrap_or_else(|e| e.into_inner());
     require(
         "qemu-system-arm",
         &["--version"],
         "install it (Debian: apt-get install qemu-system-arm) or run ./scripts/test.sh",
     );
-    let policy = dglide_policy();
-    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("onboard-policy.glpf");
+    let policy = dglide_policy(precision);
+    let name = format!("onboard-policy-{precision:?}.glpf").to_lowercase();
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     std::fs::write(&path, &policy).unwrap();
 
     let mut host = String::new();
@@ -164,9 +192,8 @@ fn host_and_cortex_m4f_fly_the_same_episode() {
         firmware.lines().any(|l| l.starts_with("footprint")),
         "no footprint report"
     );
-    // The instruction budget of one inference (issue: at most 3 per
-    // multiply-add). `-icount shift=0` makes the count exact and the same on
-    // every run, so this is a budget, not a timing.
+    // `-icount shift=0` makes the instruction count exact and the same on
+    // every run, so a budget on it is not a timing.
     let field = |line: &str, key: &str| -> u64 {
         let words: Vec<&str> = line.split_whitespace().collect();
         let at = words.iter().position(|w| *w == key).unwrap();
@@ -183,11 +210,8 @@ fn host_and_cortex_m4f_fly_the_same_episode() {
     let macs = field(timed, "multiply_adds");
     let worst = field(random, "max");
     println!(
-        "instructions per multiply-add: {:.2} (worst of 1000 random observations)",
+        "{precision:?} weights: {:.2} instructions per multiply-add (worst of 1000 random observations)",
         worst as f64 / macs as f64
     );
-    assert!(
-        worst <= 3 * macs,
-        "{worst} instructions for {macs} multiply-adds"
-    );
+    (macs, worst)
 }

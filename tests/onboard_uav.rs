@@ -23,6 +23,7 @@ fn policy_bytes(architecture: Architecture, s: &Scenario) -> Vec<u8> {
         _ => vec![255],
     };
     let spec = PolicySpec {
+        precision: glide::runtime::Precision::F32,
         architecture,
         activation: Activation::Relu,
         obs_layout: ObsLayout::LocalView,

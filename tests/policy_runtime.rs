@@ -73,6 +73,7 @@ fn build_with_gain(
     let mean: Vec<f32> = (0..obs_dim).map(|_| splitmix(&mut s) * 0.1).collect();
     let inv_std: Vec<f32> = (0..obs_dim).map(|_| 1.0 + splitmix(&mut s).abs()).collect();
     let spec = PolicySpec {
+        precision: glide::runtime::Precision::F32,
         architecture,
         activation,
         obs_layout: ObsLayout::Global,
@@ -443,7 +444,7 @@ fn one_error_per_defect() {
             Box::new(|v| v[14] = 5),
             true,
         ),
-        ("flags", bad("flags"), Box::new(|v| v[15] |= 2), true),
+        ("flags", bad("flags"), Box::new(|v| v[15] |= 4), true),
         (
             "20 bytes",
             FormatError::Truncated {
@@ -691,6 +692,7 @@ fn one_error_per_defect() {
         },
     ];
     let spec = PolicySpec {
+        precision: glide::runtime::Precision::F32,
         architecture: Architecture::Joint,
         activation: Activation::Relu,
         obs_layout: ObsLayout::Global,
@@ -887,4 +889,192 @@ fn every_instruction_set_gives_the_same_bits() {
 
 fn bits(v: &[f32]) -> Vec<u32> {
     v.iter().map(|x| x.to_bits()).collect()
+}
+
+/// `w` (row-major, `d_out` columns) as an int8 file holds it: per column
+/// `s = max |w| / 127`, each weight `round(w / s)` (0 where `s = 0`);
+/// computed here independently of the encoder. Returns (q as f32, s).
+fn quantized(w: &[f32], d_out: usize) -> (Vec<f32>, Vec<f32>) {
+    let d_in = w.len() / d_out;
+    let s: Vec<f32> = (0..d_out)
+        .map(|j| {
+            (0..d_in)
+                .map(|i| w[i * d_out + j].abs())
+                .fold(0.0f32, f32::max)
+                / 127.0
+        })
+        .collect();
+    let q = w
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| {
+            let sj = s[k % d_out];
+            if sj > 0.0 {
+                (v / sj).round().clamp(-127.0, 127.0)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    (q, s)
+}
+
+/// The int8 forward pass as docs/policy-format.md states it: each output
+/// sums `x[i] * q[i][j]` from 0 in input order, then is `b[j] + s[j] * sum`.
+fn int8_reference_forward(w: &Weights, x: &[f32]) -> Vec<f32> {
+    let mut v = x.to_vec();
+    for (l, (weight, bias)) in w.iter().enumerate() {
+        let d_out = bias.len();
+        let (q, s) = quantized(weight, d_out);
+        let mut y = vec![0.0f32; d_out];
+        for (i, xi) in v.iter().enumerate() {
+            for j in 0..d_out {
+                y[j] += xi * q[i * d_out + j];
+            }
+        }
+        for j in 0..d_out {
+            y[j] = bias[j] + s[j] * y[j];
+            if l + 1 < w.len() && y[j] <= 0.0 {
+                y[j] = 0.0;
+            }
+        }
+        v = y;
+    }
+    v
+}
+
+#[test]
+fn int8_files_run_their_stated_arithmetic_bit_for_bit() {
+    use glide::runtime::{Isa, Precision};
+    let (dim, hidden) = (17usize, [24usize, 20]);
+    let mut state = 3u64;
+    let weights = random_weights(&[dim, hidden[0], hidden[1], 6], 1.0, 0.1, &mut state);
+    let layers: Vec<LayerSpec> = weights
+        .iter()
+        .map(|(w, b)| LayerSpec { weight: w, bias: b })
+        .collect();
+    let actors = [ActorSpec {
+        uav: 255,
+        layers: &layers,
+    }];
+    let spec = |precision| PolicySpec {
+        precision,
+        architecture: Architecture::Joint,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::Global,
+        obs_dim: dim,
+        num_uavs: 2,
+        hidden: &hidden,
+        action_scale: 50.0,
+        normalization: None,
+        actors: &actors,
+    };
+    let encode = |precision| {
+        let s = spec(precision);
+        let mut out = vec![0u8; s.encoded_len().unwrap()];
+        let n = s.encode(&mut out).unwrap();
+        out.truncate(n);
+        out
+    };
+    let (f32_bytes, int8_bytes) = (encode(Precision::F32), encode(Precision::Int8));
+    // One byte per weight instead of four, plus one f32 scale per output
+    // column (none of these layers needs padding).
+    let (n_weights, n_columns) = (17 * 24 + 24 * 20 + 20 * 6, 24 + 20 + 6);
+    assert_eq!(
+        int8_bytes.len(),
+        f32_bytes.len() - 3 * n_weights + 4 * n_columns
+    );
+    let policy = Policy::parse(&int8_bytes).unwrap();
+    assert_eq!(policy.header().precision, Precision::Int8);
+    let actor = policy.actor(0).unwrap();
+    let xs = obs(dim * 9, 4);
+    let mut batch = vec![0.0f32; 6 * 9];
+    actor
+        .mean_batch(ObsLayout::Global, &xs, &mut batch)
+        .unwrap();
+    for (x, b) in xs.chunks_exact(dim).zip(batch.chunks_exact(6)) {
+        let want = int8_reference_forward(&weights, x);
+        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
+            let mut got = [0.0f32; 6];
+            actor.mean_on(isa, ObsLayout::Global, x, &mut got).unwrap();
+            assert_eq!(bits(&got), bits(&want), "{isa:?}");
+        }
+        assert_eq!(bits(b), bits(&want), "batch");
+    }
+    // The int8 checks: weight padding must be zero, scales finite; a NaN
+    // weight is refused by the encoder rather than rounded to 0.
+    // Every layer here holds a multiple of 4 int8 weights (408, 480, 120), so
+    // the output layer's scales start right after its weights.
+    let h = policy.header();
+    let last = h.body_offset + h.layer_bytes(0) + h.layer_bytes(1);
+    let scale_at = last + hidden[1] * 6;
+    let mut v = int8_bytes.clone();
+    v[scale_at..scale_at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    refix_crc(&mut v);
+    assert_eq!(
+        Policy::parse(&v).map(|_| ()).unwrap_err(),
+        FormatError::NonFiniteWeight { offset: scale_at }
+    );
+    let mut nan = weights.clone();
+    nan[0].0[3] = f32::NAN;
+    let nan_layers: Vec<LayerSpec> = nan
+        .iter()
+        .map(|(w, b)| LayerSpec { weight: w, bias: b })
+        .collect();
+    let nan_actors = [ActorSpec {
+        uav: 255,
+        layers: &nan_layers,
+    }];
+    let nan_spec = PolicySpec {
+        actors: &nan_actors,
+        ..spec(Precision::Int8)
+    };
+    let mut out = vec![0u8; nan_spec.encoded_len().unwrap()];
+    assert!(matches!(
+        nan_spec.encode(&mut out),
+        Err(EncodeError::Invalid(FormatError::NonFiniteWeight { .. }))
+    ));
+}
+
+/// An int8 layer whose weights do not fill a multiple of 4 bytes is padded
+/// with zeros, and a non-zero padding byte is refused.
+#[test]
+fn int8_weight_padding_must_be_zero() {
+    use glide::runtime::Precision;
+    let mut state = 9u64;
+    // 10 inputs x 3 hidden = 30 weights: 2 bytes of padding.
+    let weights = random_weights(&[10, 3, 3], 1.0, 0.1, &mut state);
+    let layers: Vec<LayerSpec> = weights
+        .iter()
+        .map(|(w, b)| LayerSpec { weight: w, bias: b })
+        .collect();
+    let spec = PolicySpec {
+        precision: Precision::Int8,
+        architecture: Architecture::Joint,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::Global,
+        obs_dim: 10,
+        num_uavs: 1,
+        hidden: &[3],
+        action_scale: 1.0,
+        normalization: None,
+        actors: &[ActorSpec {
+            uav: 255,
+            layers: &layers,
+        }],
+    };
+    let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
+    let n = spec.encode(&mut bytes).unwrap();
+    bytes.truncate(n);
+    let policy = Policy::parse(&bytes).unwrap();
+    let at = policy.header().body_offset + 30;
+    assert_eq!(&bytes[at..at + 2], &[0, 0]);
+    bytes[at + 1] = 1;
+    refix_crc(&mut bytes);
+    assert_eq!(
+        Policy::parse(&bytes).map(|_| ()).unwrap_err(),
+        FormatError::BadField {
+            field: "weight padding"
+        }
+    );
 }

@@ -392,6 +392,7 @@ fn self_test_bits() -> Option<[u32; 3]> {
         },
     ];
     let spec = PolicySpec {
+        precision: glide_policy_runtime::Precision::F32,
         architecture: Architecture::PerUav,
         activation: Activation::Tanh,
         obs_layout: ObsLayout::LocalView,

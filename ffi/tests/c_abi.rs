@@ -56,6 +56,7 @@ fn policy_bytes(s: &Scenario) -> Vec<u8> {
         })
         .collect();
     let spec = PolicySpec {
+        precision: glide_policy_runtime::Precision::F32,
         architecture: Architecture::PerUav,
         activation: Activation::Relu,
         obs_layout: ObsLayout::LocalView,

@@ -11,14 +11,17 @@
 //! 12      1         number of UAVs N of the scenario
 //! 13      1         number of actors A in this file
 //! 14      1         number of hidden layers H (1..=4)
-//! 15      1         flags: bit 0 observation normalization present
+//! 15      1         flags: bit 0 observation normalization present, bit 1 int8 weights
 //! 16      2 H       hidden layer widths
 //! ..      2         action dimension per actor (3N joint, 3 otherwise)
 //! ..      4         action scale: m/s^2 that a normalized action of 1 means (f32)
 //! ..      A         UAV index of each actor (255 for joint and shared actors)
 //! ..      pad       zero bytes up to a multiple of 4
 //! [normalization: obs_dim f32 mean, obs_dim f32 inverse std, f32 clip (0: none)]
-//! per actor, per layer: weights d_in x d_out f32 (row-major, y = x W + b), bias d_out f32
+//! per actor, per layer, f32 weights: weights d_in x d_out f32 (row-major, y = x W + b), bias d_out f32
+//! per actor, per layer, int8 weights: weights d_in x d_out i8 (row-major), zero bytes up to
+//!                   a multiple of 4, one f32 scale per output, bias d_out f32;
+//!                   y[j] = b[j] + s[j] * (x q)[j], the sum from 0 in input order
 //! end-4   4         CRC-32 (IEEE 802.3, zlib's crc32) of every byte before it
 //! ```
 //!
@@ -38,6 +41,16 @@ pub const MAGIC: [u8; 4] = *b"GLPF";
 pub const VERSION: u16 = 1;
 /// The actor index byte of joint and shared actors.
 pub const NO_UAV: u8 = 255;
+
+/// How a file stores its layers' weights (biases and normalization are f32).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    /// Every weight an f32.
+    F32,
+    /// Every weight an i8; an output is its bias plus its f32 scale times
+    /// the sum of `x[i] * q[i][j]`. A quarter of the weight bytes.
+    Int8,
+}
 
 /// How the actors of a file relate to the UAVs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -288,6 +301,8 @@ pub struct Header {
     pub actor_uav: [u8; MAX_ACTORS],
     /// Whether observation normalization is stored.
     pub normalized: bool,
+    /// How the weights are stored.
+    pub precision: Precision,
     /// Byte offset of the normalization block, or of the first actor's weights.
     pub body_offset: usize,
 }
@@ -316,11 +331,19 @@ impl Header {
         }
     }
 
-    /// f32 values of one actor's weights and biases.
-    pub fn actor_values(&self) -> usize {
-        (0..=self.num_hidden)
-            .map(|l| (self.layer_in(l) + 1) * self.layer_out(l))
-            .sum()
+    /// Bytes of layer `l` in an actor block: its weights (with their
+    /// padding and scales, for int8) and biases.
+    pub fn layer_bytes(&self, l: usize) -> usize {
+        let (d_in, d_out) = (self.layer_in(l), self.layer_out(l));
+        match self.precision {
+            Precision::F32 => 4 * (d_in + 1) * d_out,
+            Precision::Int8 => (d_in * d_out).next_multiple_of(4) + 8 * d_out,
+        }
+    }
+
+    /// Bytes of one actor's layers.
+    pub fn actor_bytes(&self) -> usize {
+        (0..=self.num_hidden).map(|l| self.layer_bytes(l)).sum()
     }
 
     /// f32 values of the normalization block.
@@ -335,7 +358,8 @@ impl Header {
     /// Total file length, bytes.
     pub fn file_len(&self) -> usize {
         self.body_offset
-            + 4 * (self.normalization_values() + self.num_actors * self.actor_values())
+            + 4 * self.normalization_values()
+            + self.num_actors * self.actor_bytes()
             + 4
     }
 }
@@ -394,7 +418,7 @@ fn parse_fixed(b: &[u8]) -> Result<Header, FormatError> {
         n if n > MAX_HIDDEN_LAYERS => return too_many("hidden layers", n, MAX_HIDDEN_LAYERS),
         _ => {}
     }
-    if flags & !1 != 0 {
+    if flags & !3 != 0 {
         return bad("flags");
     }
     Ok(Header {
@@ -410,6 +434,11 @@ fn parse_fixed(b: &[u8]) -> Result<Header, FormatError> {
         action_scale: 0.0,
         actor_uav: [NO_UAV; MAX_ACTORS],
         normalized: flags & 1 != 0,
+        precision: if flags & 2 != 0 {
+            Precision::Int8
+        } else {
+            Precision::F32
+        },
         body_offset: 0,
     })
 }
@@ -559,16 +588,11 @@ pub(crate) fn parse(b: &[u8]) -> Result<Header, FormatError> {
     if stored != computed {
         return Err(FormatError::Checksum { stored, computed });
     }
+    check_values(&header, b)?;
     let value = |i: usize| {
         let at = header.body_offset + 4 * i;
         f32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
     };
-    let values = (declared - 4 - header.body_offset) / 4;
-    if let Some(i) = (0..values).find(|&i| !value(i).is_finite()) {
-        return Err(FormatError::NonFiniteWeight {
-            offset: header.body_offset + 4 * i,
-        });
-    }
     if header.normalized {
         let d = header.obs_dim;
         if (d..2 * d).any(|i| value(i) <= 0.0) {
@@ -583,6 +607,94 @@ pub(crate) fn parse(b: &[u8]) -> Result<Header, FormatError> {
         }
     }
     Ok(header)
+}
+
+/// Every f32 of the body finite (the first bad one named by its offset),
+/// and an int8 file's weight padding zero.
+fn check_values(h: &Header, b: &[u8]) -> Result<(), FormatError> {
+    let finite = |from: usize, to: usize| -> Result<(), FormatError> {
+        match (from..to)
+            .step_by(4)
+            .find(|&at| !f32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]).is_finite())
+        {
+            Some(offset) => Err(FormatError::NonFiniteWeight { offset }),
+            None => Ok(()),
+        }
+    };
+    let mut at = h.body_offset + 4 * h.normalization_values();
+    finite(h.body_offset, at)?;
+    for _ in 0..h.num_actors {
+        for l in 0..=h.num_hidden {
+            let (d_in, d_out) = (h.layer_in(l), h.layer_out(l));
+            let weights_end = match h.precision {
+                Precision::F32 => {
+                    finite(at, at + 4 * d_in * d_out)?;
+                    at + 4 * d_in * d_out
+                }
+                Precision::Int8 => {
+                    let padded = at + (d_in * d_out).next_multiple_of(4);
+                    if b[at + d_in * d_out..padded].iter().any(|&p| p != 0) {
+                        return Err(FormatError::BadField {
+                            field: "weight padding",
+                        });
+                    }
+                    padded
+                }
+            };
+            let end = at + h.layer_bytes(l);
+            finite(weights_end, end)?;
+            at = end;
+        }
+    }
+    Ok(())
+}
+
+/// Writes `values` (exactly `expected` of them) little-endian at `*at`.
+fn put(
+    out: &mut [u8],
+    at: &mut usize,
+    values: &[f32],
+    what: &'static str,
+    expected: usize,
+) -> Result<(), EncodeError> {
+    if values.len() != expected {
+        return Err(EncodeError::WrongLength {
+            what,
+            expected,
+            got: values.len(),
+        });
+    }
+    for v in values {
+        out[*at..*at + 4].copy_from_slice(&v.to_le_bytes());
+        *at += 4;
+    }
+    Ok(())
+}
+
+/// Writes `w` (row-major, `d_out` columns) as int8: the weights rounded to
+/// multiples of their column's scale `max |w| / 127`, zero padding to a
+/// multiple of 4, then the scales. Returns the bytes written.
+fn quantize(w: &[f32], d_out: usize, out: &mut [u8]) -> usize {
+    let d_in = w.len() / d_out;
+    let mut scales = [0.0f32; MAX_WIDTH];
+    for (j, s) in scales.iter_mut().enumerate().take(d_out) {
+        let max = (0..d_in)
+            .map(|i| libm::fabsf(w[i * d_out + j]))
+            .fold(0.0f32, f32::max);
+        *s = max / 127.0;
+    }
+    let scale = |j: usize| scales[j];
+    for (k, &v) in w.iter().enumerate() {
+        let s = scale(k % d_out);
+        let q = if s > 0.0 { libm::roundf(v / s) } else { 0.0 };
+        out[k] = (q.clamp(-127.0, 127.0) as i8) as u8;
+    }
+    let padded = w.len().next_multiple_of(4);
+    out[w.len()..padded].fill(0);
+    for j in 0..d_out {
+        out[padded + 4 * j..padded + 4 * j + 4].copy_from_slice(&scale(j).to_le_bytes());
+    }
+    padded + 4 * d_out
 }
 
 /// One dense layer to encode: `y = x W + b`, `W` row-major `[d_in, d_out]`.
@@ -635,6 +747,10 @@ pub struct PolicySpec<'a> {
     pub normalization: Option<Normalization<'a>>,
     /// The actors.
     pub actors: &'a [ActorSpec<'a>],
+    /// How to store the weights: as given, or quantized to int8 with one
+    /// scale per output (`max |w| / 127` of its column, each weight rounded
+    /// to the nearest multiple).
+    pub precision: Precision,
 }
 
 /// A spec that cannot be written.
@@ -713,7 +829,12 @@ impl PolicySpec<'_> {
         h[12] = self.num_uavs as u8;
         h[13] = self.actors.len() as u8;
         h[14] = num_hidden as u8;
-        h[15] = self.normalization.is_some() as u8;
+        h[15] = self.normalization.is_some() as u8
+            | if self.precision == Precision::Int8 {
+                2
+            } else {
+                0
+            };
         let mut at = 16;
         for &w in self.hidden {
             if w > u16::MAX as usize {
@@ -762,24 +883,16 @@ impl PolicySpec<'_> {
         }
         let mut at = self.header_bytes(out)?;
         let header = parse_header(&out[..at]).map_err(EncodeError::Invalid)?;
-        let mut put = |values: &[f32], what: &'static str, expected: usize| {
-            if values.len() != expected {
-                return Err(EncodeError::WrongLength {
-                    what,
-                    expected,
-                    got: values.len(),
-                });
-            }
-            for v in values {
-                out[at..at + 4].copy_from_slice(&v.to_le_bytes());
-                at += 4;
-            }
-            Ok(())
-        };
         if let Some(n) = &self.normalization {
-            put(n.mean, "normalization mean", self.obs_dim)?;
-            put(n.inv_std, "normalization inverse std", self.obs_dim)?;
-            put(&[n.clip], "normalization clip", 1)?;
+            put(out, &mut at, n.mean, "normalization mean", self.obs_dim)?;
+            put(
+                out,
+                &mut at,
+                n.inv_std,
+                "normalization inverse std",
+                self.obs_dim,
+            )?;
+            put(out, &mut at, &[n.clip], "normalization clip", 1)?;
         }
         for actor in self.actors {
             if actor.layers.len() != header.num_hidden + 1 {
@@ -791,8 +904,28 @@ impl PolicySpec<'_> {
             }
             for (l, layer) in actor.layers.iter().enumerate() {
                 let (d_in, d_out) = (header.layer_in(l), header.layer_out(l));
-                put(layer.weight, "layer weight", d_in * d_out)?;
-                put(layer.bias, "layer bias", d_out)?;
+                match self.precision {
+                    Precision::F32 => {
+                        put(out, &mut at, layer.weight, "layer weight", d_in * d_out)?
+                    }
+                    Precision::Int8 => {
+                        if layer.weight.len() != d_in * d_out {
+                            return Err(EncodeError::WrongLength {
+                                what: "layer weight",
+                                expected: d_in * d_out,
+                                got: layer.weight.len(),
+                            });
+                        }
+                        if !layer.weight.iter().all(|w| w.is_finite()) {
+                            // A NaN would round to a valid-looking 0.
+                            return Err(EncodeError::Invalid(FormatError::NonFiniteWeight {
+                                offset: at,
+                            }));
+                        }
+                        at += quantize(layer.weight, d_out, &mut out[at..]);
+                    }
+                }
+                put(out, &mut at, layer.bias, "layer bias", d_out)?;
             }
         }
         let crc = CRC32.checksum(&out[..at]);

@@ -69,7 +69,7 @@ pub(crate) fn forward(isa: Isa, actor: &Actor<'_>, obs: &[f32], out: &mut [f32])
         }
     }
     let _ = isa;
-    actor.forward::<PORTABLE_BLOCK>(obs, out);
+    actor.forward::<PORTABLE_BLOCK, PORTABLE_INT8_BLOCK>(obs, out);
 }
 
 /// Outputs the portable pass accumulates at once: on 32-bit ARM (the
@@ -79,6 +79,13 @@ pub(crate) fn forward(isa: Isa, actor: &Actor<'_>, obs: &[f32], out: &mut [f32])
 const PORTABLE_BLOCK: usize = 16;
 #[cfg(not(target_arch = "arm"))]
 const PORTABLE_BLOCK: usize = 32;
+/// The same for int8 layers, whose weights need a register each to be
+/// converted: 12 accumulators on 32-bit ARM (5.15 instructions per
+/// multiply-add on the Cortex-M4F, against 6.65 with 16, which spill).
+#[cfg(target_arch = "arm")]
+const PORTABLE_INT8_BLOCK: usize = 12;
+#[cfg(not(target_arch = "arm"))]
+const PORTABLE_INT8_BLOCK: usize = 32;
 
 /// Forward passes of a batch (inputs already checked) on `isa`.
 #[inline(always)]
@@ -108,7 +115,7 @@ mod x86 {
 
     #[target_feature(enable = "avx512f")]
     pub(super) fn forward_avx512(a: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
-        a.forward::<128>(obs, out)
+        a.forward::<128, 128>(obs, out)
     }
 
     #[target_feature(enable = "avx512f")]
@@ -118,7 +125,7 @@ mod x86 {
 
     #[target_feature(enable = "avx2")]
     pub(super) fn forward_avx2(a: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
-        a.forward::<64>(obs, out)
+        a.forward::<64, 64>(obs, out)
     }
 
     #[target_feature(enable = "avx2")]

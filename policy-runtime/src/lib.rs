@@ -24,7 +24,7 @@ pub mod policy;
 
 pub use format::{
     Activation, ActorSpec, Architecture, EncodeError, FormatError, LayerSpec, Normalization,
-    ObsLayout, PolicySpec,
+    ObsLayout, PolicySpec, Precision,
 };
 pub use isa::Isa;
 pub use policy::{Actor, InferenceError, Policy};

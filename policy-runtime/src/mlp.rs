@@ -4,6 +4,8 @@
 //! in turn, one rounded multiply and one rounded add each: the loops run over
 //! outputs (contiguous weights), never re-associating a sum. Vectorizing
 //! across outputs, as compilers do, leaves every output's sequence unchanged.
+//! An int8 layer sums `x[i] * q[i][j]` the same way from 0, then its output
+//! is `bias[j] + scale[j] * sum`.
 
 use crate::BATCH_TILE;
 use crate::format::Activation;
@@ -29,6 +31,67 @@ impl Weights for &[u8] {
     }
 }
 
+/// Int8 weights of one layer, `q[i * d_out + j]`, each streamed as the f32
+/// it equals exactly (|q| <= 127); their scales are applied once per output,
+/// by [`Int8Bias`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Int8<'a> {
+    /// The weights, row-major, one byte each (two's complement).
+    pub q: &'a [u8],
+}
+
+impl Weights for Int8<'_> {
+    #[inline(always)]
+    fn values(self, from: usize, n: usize) -> impl Iterator<Item = f32> {
+        self.q[from..from + n].iter().map(|&q| (q as i8) as f32)
+    }
+}
+
+/// How an output's sum starts and ends: f32 layers start at the bias; int8
+/// layers start at 0 and end as `bias[j] + scale[j] * sum` (a rounded
+/// multiply, then a rounded add).
+pub(crate) trait Bias: Copy {
+    /// The starting values of outputs `j0..j0 + n`.
+    fn start(self, j0: usize, n: usize) -> impl Iterator<Item = f32>;
+    /// Turns the sums of outputs `j0..j0 + acc.len()` into the outputs.
+    fn finish(self, j0: usize, acc: &mut [f32]);
+}
+
+impl<T: Weights> Bias for T {
+    #[inline(always)]
+    fn start(self, j0: usize, n: usize) -> impl Iterator<Item = f32> {
+        self.values(j0, n)
+    }
+    #[inline(always)]
+    fn finish(self, _: usize, _: &mut [f32]) {}
+}
+
+/// The per-output scales and f32 biases of an int8 layer, little-endian.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Int8Bias<'a> {
+    /// One f32 scale per output.
+    pub scales: &'a [u8],
+    /// One f32 bias per output.
+    pub bias: &'a [u8],
+}
+
+impl Bias for Int8Bias<'_> {
+    #[inline(always)]
+    fn start(self, _: usize, n: usize) -> impl Iterator<Item = f32> {
+        core::iter::repeat_n(0.0, n)
+    }
+    #[inline(always)]
+    fn finish(self, j0: usize, acc: &mut [f32]) {
+        let n = acc.len();
+        let scales = self.scales[4 * j0..4 * (j0 + n)].chunks_exact(4);
+        let bias = self.bias[4 * j0..4 * (j0 + n)].chunks_exact(4);
+        for ((a, s), b) in acc.iter_mut().zip(scales).zip(bias) {
+            let scaled = le(s) * *a;
+            *a = le(b) + scaled;
+        }
+    }
+}
+
 impl Weights for &[f32] {
     #[inline(always)]
     fn values(self, from: usize, n: usize) -> impl Iterator<Item = f32> {
@@ -39,10 +102,10 @@ impl Weights for &[f32] {
 /// Outputs `y[j0..j0 + B]` of one input, their accumulators held in
 /// registers while the inputs stream past.
 #[inline(always)]
-fn block<const B: usize, V: Weights>(x: &[f32], w: V, bias: V, y: &mut [f32], j0: usize) {
+fn block<const B: usize, V: Weights, C: Bias>(x: &[f32], w: V, bias: C, y: &mut [f32], j0: usize) {
     let d_out = y.len();
     let mut acc = [0.0f32; B];
-    for (a, b) in acc.iter_mut().zip(bias.values(j0, B)) {
+    for (a, b) in acc.iter_mut().zip(bias.start(j0, B)) {
         *a = b;
     }
     for (i, &xi) in x.iter().enumerate() {
@@ -50,23 +113,24 @@ fn block<const B: usize, V: Weights>(x: &[f32], w: V, bias: V, y: &mut [f32], j0
             *a += xi * wj;
         }
     }
+    bias.finish(j0, &mut acc);
     y[j0..j0 + B].copy_from_slice(&acc);
 }
 
 /// Outputs `y[t][j0..j0 + B]` of a tile of inputs, sharing each weight load.
 #[inline(always)]
-fn tile_block<const W: usize, const B: usize, V: Weights>(
+fn tile_block<const W: usize, const B: usize, V: Weights, C: Bias>(
     x: &[[f32; W]; BATCH_TILE],
     d_in: usize,
     w: V,
-    bias: V,
+    bias: C,
     y: &mut [[f32; W]; BATCH_TILE],
     d_out: usize,
     j0: usize,
 ) {
     let mut acc = [[0.0f32; B]; BATCH_TILE];
     for row in acc.iter_mut() {
-        for (a, b) in row.iter_mut().zip(bias.values(j0, B)) {
+        for (a, b) in row.iter_mut().zip(bias.start(j0, B)) {
             *a = b;
         }
     }
@@ -82,7 +146,8 @@ fn tile_block<const W: usize, const B: usize, V: Weights>(
             }
         }
     }
-    for (y_t, acc_t) in y.iter_mut().zip(acc.iter()) {
+    for (y_t, acc_t) in y.iter_mut().zip(acc.iter_mut()) {
+        bias.finish(j0, acc_t);
         y_t[j0..j0 + B].copy_from_slice(acc_t);
     }
 }
@@ -115,12 +180,17 @@ macro_rules! blocks {
 /// row-major. `BLOCK` outputs are accumulated together: enough independent
 /// sums to hide the add latency, few enough to stay in registers.
 #[inline(always)]
-pub(crate) fn dense<const BLOCK: usize, V: Weights>(x: &[f32], w: V, bias: V, y: &mut [f32]) {
+pub(crate) fn dense<const BLOCK: usize, V: Weights, C: Bias>(
+    x: &[f32],
+    w: V,
+    bias: C,
+    y: &mut [f32],
+) {
     let d_out = y.len();
     let mut j0 = 0;
     macro_rules! run {
         ($b:tt) => {
-            block::<$b, V>(x, w, bias, y, j0)
+            block::<$b, V, C>(x, w, bias, y, j0)
         };
     }
     blocks!(d_out, BLOCK, j0, run);
@@ -129,18 +199,18 @@ pub(crate) fn dense<const BLOCK: usize, V: Weights>(x: &[f32], w: V, bias: V, y:
 /// [`dense`] for a tile of [`BATCH_TILE`] inputs sharing each weight load;
 /// `x[t][..d_in]` in, `y[t][..d_out]` out. Same bits as [`dense`] per input.
 #[inline(always)]
-pub(crate) fn dense_tile<const W: usize, const BLOCK: usize, V: Weights>(
+pub(crate) fn dense_tile<const W: usize, const BLOCK: usize, V: Weights, C: Bias>(
     x: &[[f32; W]; BATCH_TILE],
     d_in: usize,
     w: V,
-    bias: V,
+    bias: C,
     y: &mut [[f32; W]; BATCH_TILE],
     d_out: usize,
 ) {
     let mut j0 = 0;
     macro_rules! run {
         ($b:tt) => {
-            tile_block::<W, $b, V>(x, d_in, w, bias, y, d_out, j0)
+            tile_block::<W, $b, V, C>(x, d_in, w, bias, y, d_out, j0)
         };
     }
     blocks!(d_out, BLOCK, j0, run);

@@ -2,7 +2,7 @@
 
 use core::fmt;
 
-use crate::format::{self, Architecture, FormatError, Header, NO_UAV, ObsLayout};
+use crate::format::{self, Architecture, FormatError, Header, NO_UAV, ObsLayout, Precision};
 use crate::isa::{self, Isa};
 use crate::mlp;
 use crate::{BATCH_TILE, MAX_WIDTH};
@@ -132,7 +132,7 @@ impl<'a> Policy<'a> {
         }
         let h = &self.header;
         let norm_len = 4 * h.normalization_values();
-        let actor_len = 4 * h.actor_values();
+        let actor_len = h.actor_bytes();
         let start = h.body_offset + norm_len + index * actor_len;
         let agent = match h.architecture {
             Architecture::Shared => Some(0),
@@ -143,7 +143,10 @@ impl<'a> Policy<'a> {
             header: *h,
             normalization: &self.bytes[h.body_offset..h.body_offset + norm_len],
             weights,
-            values: as_values(weights),
+            values: match h.precision {
+                Precision::F32 => as_values(weights),
+                Precision::Int8 => None,
+            },
             agent,
         })
     }
@@ -269,18 +272,17 @@ impl Actor<'_> {
         }
     }
 
-    /// Value offset of layer `l`'s weights within the actor block.
+    /// Byte offset of layer `l` within the actor block.
     #[inline(always)]
     fn layer_at(&self, l: usize) -> usize {
-        let h = &self.header;
-        (0..l).map(|k| (h.layer_in(k) + 1) * h.layer_out(k)).sum()
+        (0..l).map(|k| self.header.layer_bytes(k)).sum()
     }
 
-    /// Byte ranges of layer `l`'s weights and bias within the actor block.
+    /// Byte ranges of layer `l`'s f32 weights and bias within the actor block.
     #[inline(always)]
     fn layer(&self, l: usize) -> (&[u8], &[u8]) {
         let (at, d_in, d_out) = (
-            4 * self.layer_at(l),
+            self.layer_at(l),
             self.header.layer_in(l),
             self.header.layer_out(l),
         );
@@ -289,11 +291,11 @@ impl Actor<'_> {
         (w, b)
     }
 
-    /// Layer `l`'s weights and bias as values of `values`.
+    /// Layer `l`'s f32 weights and bias as values of `values`.
     #[inline(always)]
     fn layer_values<'v>(&self, values: &'v [f32], l: usize) -> (&'v [f32], &'v [f32]) {
         let (at, d_in, d_out) = (
-            self.layer_at(l),
+            self.layer_at(l) / 4,
             self.header.layer_in(l),
             self.header.layer_out(l),
         );
@@ -301,6 +303,21 @@ impl Actor<'_> {
             &values[at..at + d_in * d_out],
             &values[at + d_in * d_out..at + (d_in + 1) * d_out],
         )
+    }
+
+    /// Layer `l`'s int8 weights, and its scales with its f32 bias.
+    #[inline(always)]
+    fn layer_int8(&self, l: usize) -> (mlp::Int8<'_>, mlp::Int8Bias<'_>) {
+        let (at, d_in, d_out) = (
+            self.layer_at(l),
+            self.header.layer_in(l),
+            self.header.layer_out(l),
+        );
+        let padded = (d_in * d_out).next_multiple_of(4);
+        let q = &self.weights[at..at + d_in * d_out];
+        let scales = &self.weights[at + padded..at + padded + 4 * d_out];
+        let b = &self.weights[at + padded + 4 * d_out..at + padded + 8 * d_out];
+        (mlp::Int8 { q }, mlp::Int8Bias { scales, bias: b })
     }
 
     /// The Gaussian means for one observation of kind `layout`, on the best
@@ -332,17 +349,26 @@ impl Actor<'_> {
 
     /// One forward pass, inputs checked, `BLOCK` outputs accumulated at once.
     #[inline(always)]
-    pub(crate) fn forward<const BLOCK: usize>(&self, obs: &[f32], out: &mut [f32]) {
-        match self.values {
-            Some(v) => self.forward_on::<BLOCK, _>(|l| self.layer_values(v, l), obs, out),
-            None => self.forward_on::<BLOCK, _>(|l| self.layer(l), obs, out),
+    pub(crate) fn forward<const BLOCK: usize, const INT8_BLOCK: usize>(
+        &self,
+        obs: &[f32],
+        out: &mut [f32],
+    ) {
+        match (self.header.precision, self.values) {
+            (Precision::Int8, _) => {
+                self.forward_on::<INT8_BLOCK, _, _>(|l| self.layer_int8(l), obs, out)
+            }
+            (Precision::F32, Some(v)) => {
+                self.forward_on::<BLOCK, _, _>(|l| self.layer_values(v, l), obs, out)
+            }
+            (Precision::F32, None) => self.forward_on::<BLOCK, _, _>(|l| self.layer(l), obs, out),
         }
     }
 
     #[inline(always)]
-    fn forward_on<const BLOCK: usize, V: mlp::Weights>(
+    fn forward_on<const BLOCK: usize, V: mlp::Weights, B: mlp::Bias>(
         &self,
-        layer: impl Fn(usize) -> (V, V),
+        layer: impl Fn(usize) -> (V, B),
         obs: &[f32],
         out: &mut [f32],
     ) {
@@ -354,7 +380,7 @@ impl Actor<'_> {
         for l in 0..=h.num_hidden {
             let (w, bias) = layer(l);
             let d_out = h.layer_out(l);
-            mlp::dense::<BLOCK, V>(&a[..width], w, bias, &mut b[..d_out]);
+            mlp::dense::<BLOCK, V, B>(&a[..width], w, bias, &mut b[..d_out]);
             if l < h.num_hidden {
                 mlp::activate(&mut b[..d_out], h.activation);
             }
@@ -416,6 +442,28 @@ impl Actor<'_> {
         obs: &[f32],
         out: &mut [f32],
     ) {
+        match self.header.precision {
+            Precision::F32 => {
+                self.forward_batch_on::<BLOCK, TILE_BLOCK, _, _>(|l| self.layer(l), obs, out)
+            }
+            Precision::Int8 => {
+                self.forward_batch_on::<BLOCK, TILE_BLOCK, _, _>(|l| self.layer_int8(l), obs, out)
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn forward_batch_on<
+        const BLOCK: usize,
+        const TILE_BLOCK: usize,
+        V: mlp::Weights,
+        B: mlp::Bias,
+    >(
+        &self,
+        layer: impl Fn(usize) -> (V, B),
+        obs: &[f32],
+        out: &mut [f32],
+    ) {
         let h = &self.header;
         let (d, da) = (h.obs_dim, h.action_dim);
         let mut a = [[0.0f32; MAX_WIDTH]; BATCH_TILE];
@@ -426,7 +474,7 @@ impl Actor<'_> {
         {
             let live = obs_tile.len() / d;
             if live == 1 {
-                self.forward::<BLOCK>(obs_tile, out_tile);
+                self.forward::<BLOCK, BLOCK>(obs_tile, out_tile);
                 continue;
             }
             for (t, row) in a.iter_mut().enumerate() {
@@ -435,9 +483,9 @@ impl Actor<'_> {
             }
             let mut width = h.input_dim();
             for l in 0..=h.num_hidden {
-                let (w, bias) = self.layer(l);
+                let (w, bias) = layer(l);
                 let d_out = h.layer_out(l);
-                mlp::dense_tile::<MAX_WIDTH, TILE_BLOCK, &[u8]>(&a, width, w, bias, &mut b, d_out);
+                mlp::dense_tile::<MAX_WIDTH, TILE_BLOCK, V, B>(&a, width, w, bias, &mut b, d_out);
                 if l < h.num_hidden {
                     for row in b.iter_mut() {
                         mlp::activate(&mut row[..d_out], h.activation);

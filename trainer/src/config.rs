@@ -31,9 +31,22 @@ mod architecture_name {
 
 /// Reads and parses the configuration file `path` (not validated).
 pub fn load(path: &std::path::Path) -> Result<TrainConfig, crate::error::TrainError> {
+    load_with(path, TrainConfig::from_toml)
+}
+
+/// Reads a configuration that glide saved (a run's `config.toml`), older
+/// formats included ([`TrainConfig::from_saved_toml`]).
+pub fn load_saved(path: &std::path::Path) -> Result<TrainConfig, crate::error::TrainError> {
+    load_with(path, TrainConfig::from_saved_toml)
+}
+
+fn load_with(
+    path: &std::path::Path,
+    parse: fn(&str) -> Result<TrainConfig, String>,
+) -> Result<TrainConfig, crate::error::TrainError> {
     use crate::error::TrainError;
     let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
-    TrainConfig::from_toml(&text).map_err(|message| TrainError::ConfigFile {
+    parse(&text).map_err(|message| TrainError::ConfigFile {
         path: Some(path.to_path_buf()),
         message,
     })
@@ -337,6 +350,33 @@ impl TrainConfig {
         })
     }
 
+    /// Parses the configuration a checkpoint saved. Checkpoints written before
+    /// `architecture` replaced `algorithm` and `shared_actor` are read as the
+    /// architecture they trained (`cglide`; `dglide`, or `dglide-shared` with
+    /// `shared_actor = true`), so that old runs still resume and export;
+    /// configuration files the user writes get the error instead.
+    pub fn from_saved_toml(text: &str) -> Result<Self, String> {
+        let strict = Self::from_toml(text);
+        let Ok(mut table) = text.parse::<toml::Table>() else {
+            return strict;
+        };
+        let Some(algorithm) = table.remove("algorithm") else {
+            return strict;
+        };
+        let shared = table.remove("shared_actor");
+        let architecture = match (
+            algorithm.as_str(),
+            shared.as_ref().and_then(|v| v.as_bool()),
+        ) {
+            (Some("cglide"), None | Some(false)) => "cglide",
+            (Some("dglide"), None | Some(false)) => "dglide",
+            (Some("dglide"), Some(true)) => "dglide-shared",
+            _ => return strict,
+        };
+        table.insert("architecture".into(), architecture.into());
+        Self::from_toml(&table.to_string())
+    }
+
     /// The configuration as TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(self).expect("the configuration serializes")
@@ -513,6 +553,38 @@ mod tests {
         assert!(err.contains("cglide, dglide, dglide-shared"), "{err}");
         let err = TrainConfig::from_toml("algorithm = \"dglide\"").unwrap_err();
         assert!(err.contains("architecture = "), "{err}");
+    }
+
+    /// What checkpoints and run directories saved before `architecture`
+    /// existed still read as the architecture they trained.
+    #[test]
+    fn saved_configurations_of_the_old_format_migrate() {
+        for (old, architecture) in [
+            ("algorithm = \"cglide\"", Architecture::Joint),
+            ("algorithm = \"dglide\"", Architecture::PerUav),
+            (
+                "algorithm = \"dglide\"\nshared_actor = false",
+                Architecture::PerUav,
+            ),
+            (
+                "algorithm = \"dglide\"\nshared_actor = true",
+                Architecture::Shared,
+            ),
+        ] {
+            let text = format!("name = \"old\"\n{old}\nseed = 3\n[ppo]\nanneal_lr = false\n");
+            let c = TrainConfig::from_saved_toml(&text).unwrap();
+            assert_eq!(
+                (c.architecture, c.seed, c.ppo.anneal_lr),
+                (architecture, 3, false)
+            );
+            assert!(TrainConfig::from_toml(&text).is_err());
+        }
+        for bad in [
+            "algorithm = \"cglide\"\nshared_actor = true",
+            "algorithm = 3",
+        ] {
+            assert!(TrainConfig::from_saved_toml(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

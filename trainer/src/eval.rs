@@ -277,7 +277,15 @@ pub fn table(rows: &[(&str, &Report)]) -> String {
         RETURN,
     ];
     let widths = [13, 12, 12, 12, 12, 13, 14];
-    let mut lines = [format!("{:<10}", "policy"), format!("{:<10}", "")];
+    // The name column fits the longest name (a policy file's path, often).
+    let name_width = rows
+        .iter()
+        .map(|(n, _)| n.chars().count())
+        .fold(10, usize::max);
+    let mut lines = [
+        format!("{:<name_width$}", "policy"),
+        format!("{:<name_width$}", ""),
+    ];
     for (m, w) in columns.iter().zip(widths) {
         let (first, second) = m.label.split_once(' ').unwrap_or((m.label, ""));
         lines[0] += &format!(" {first:>w$}");
@@ -294,7 +302,7 @@ pub fn table(rows: &[(&str, &Report)]) -> String {
             r.task_time_s.short(1),
             r.episode_return.short(1),
         ];
-        out += &format!("{name:<10}");
+        out += &format!("{name:<name_width$}");
         for (c, w) in cells.iter().zip(widths) {
             out += &format!(" {c:>w$}");
         }

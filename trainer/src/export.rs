@@ -3,18 +3,21 @@
 
 use glide_policy_runtime::format::NO_UAV;
 use glide_policy_runtime::{
-    Activation, ActorSpec, Architecture, EncodeError, LayerSpec, ObsLayout, PolicySpec,
+    Activation, ActorSpec, Architecture, EncodeError, LayerSpec, ObsLayout, PolicySpec, Precision,
 };
 
 use crate::nets::NetLayout;
 
 /// Encodes the actors of `flat` (all of them, or only UAV `only`'s for a
-/// per-UAV file). `action_scale`: the scenario's maximum acceleration, m/s^2.
+/// per-UAV file) at `precision`. `action_scale`: the scenario's maximum
+/// acceleration, m/s^2. Rollouts always run the f32 file; int8 is for
+/// flight software short of flash.
 pub fn policy_bytes(
     layout: &NetLayout,
     flat: &[f32],
     action_scale: f32,
     only: Option<usize>,
+    precision: Precision,
 ) -> Result<Vec<u8>, EncodeError> {
     let l = layout;
     let architecture = l.architecture;
@@ -56,6 +59,7 @@ pub fn policy_bytes(
         })
         .collect();
     let spec = PolicySpec {
+        precision,
         architecture,
         activation: Activation::Relu,
         obs_layout,

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
+use glide_policy_runtime::Precision;
 use glide_trainer::checkpoint::write_atomic;
 use glide_trainer::config::{
     self, Architecture, FidelityChoice, Preset, TrainConfig, parse_architecture,
@@ -184,6 +185,20 @@ struct RunArgs {
 struct ExportArgs {
     /// The run directory (runs/<name>).
     run: PathBuf,
+    /// Weight precision. `int8` writes `policy.int8.glpf` (and, for separate
+    /// D-GLIDE actors, `policy-uav<i>.int8.glpf`) beside the f32 files: a
+    /// quarter of the weight bytes, one scale per output column.
+    #[arg(long, value_enum, default_value_t = PrecisionChoice::F32)]
+    precision: PrecisionChoice,
+}
+
+/// Weight precision of an exported policy file.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum PrecisionChoice {
+    /// 32-bit floats: what training runs.
+    F32,
+    /// 8-bit integers, a scale per output column.
+    Int8,
 }
 
 #[derive(Args)]
@@ -283,7 +298,11 @@ fn cmd_run(a: RunArgs) -> Result<(), TrainError> {
 }
 
 fn cmd_export(a: ExportArgs) -> Result<(), TrainError> {
-    for p in run::export_from_checkpoint(&RunDir::at(&a.run))? {
+    let precision = match a.precision {
+        PrecisionChoice::F32 => Precision::F32,
+        PrecisionChoice::Int8 => Precision::Int8,
+    };
+    for p in run::export_from_checkpoint(&RunDir::at(&a.run), precision)? {
         println!("wrote {}", p.display());
     }
     Ok(())

@@ -7,7 +7,7 @@ use std::fs::{self, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use glide_policy_runtime::Architecture;
+use glide_policy_runtime::{Architecture, Precision};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::checkpoint::{Checkpoint, remove_temporaries, write_atomic};
@@ -38,7 +38,7 @@ impl RunDir {
 
     /// The configuration the run trains, from its `config.toml`.
     pub fn load_config(&self) -> Result<TrainConfig> {
-        crate::config::load(&self.config())
+        crate::config::load_saved(&self.config())
     }
     /// `config.toml`.
     pub fn config(&self) -> PathBuf {
@@ -60,6 +60,14 @@ impl RunDir {
     pub fn uav_policy(&self, i: usize) -> PathBuf {
         self.dir.join(format!("policy-uav{i}.glpf"))
     }
+    /// `policy.int8.glpf`: the policy with int8 weights (`glide export --precision int8`).
+    pub fn int8_policy(&self) -> PathBuf {
+        self.dir.join("policy.int8.glpf")
+    }
+    /// `policy-uav<i>.int8.glpf`: UAV i's actor alone, int8 weights.
+    pub fn int8_uav_policy(&self, i: usize) -> PathBuf {
+        self.dir.join(format!("policy-uav{i}.int8.glpf"))
+    }
 }
 
 /// Writes the policy file(s) of the trainer's current weights.
@@ -79,16 +87,40 @@ pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
-/// Writes the run's policy file(s) again from its checkpoint (`glide export`).
-pub fn export_from_checkpoint(run: &RunDir) -> Result<Vec<PathBuf>> {
+/// Writes the run's policy file(s) again from its checkpoint (`glide export`);
+/// at int8, beside the f32 ones under their own names (`policy.int8.glpf`,
+/// `policy-uav<i>.int8.glpf`), which training never touches.
+pub fn export_from_checkpoint(run: &RunDir, precision: Precision) -> Result<Vec<PathBuf>> {
     let ckpt = Checkpoint::load(&run.checkpoint())?;
-    let cfg =
-        TrainConfig::from_toml(&ckpt.config_toml).map_err(|problem| TrainError::Checkpoint {
+    let cfg = TrainConfig::from_saved_toml(&ckpt.config_toml).map_err(|problem| {
+        TrainError::Checkpoint {
             path: Some(run.checkpoint()),
             problem: format!("its configuration does not parse: {problem}"),
-        })?;
+        }
+    })?;
     let trainer = Trainer::resume(cfg, ckpt)?;
-    export(&trainer, run)
+    match precision {
+        Precision::F32 => export(&trainer, run),
+        Precision::Int8 => export_int8(&trainer, run),
+    }
+}
+
+fn export_int8(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>> {
+    let mut files = vec![(run.int8_policy(), None)];
+    let l = trainer.layout();
+    if l.architecture == Architecture::PerUav {
+        files.extend((0..l.num_uavs).map(|i| (run.int8_uav_policy(i), Some(i))));
+    }
+    for (path, only) in &files {
+        let bytes = trainer
+            .policy_bytes_as(*only, Precision::Int8)
+            .map_err(|e| TrainError::Run {
+                dir: run.dir.clone(),
+                problem: format!("its weights do not encode as int8: {e}"),
+            })?;
+        write_atomic(path, &bytes).map_err(|e| TrainError::io(path, e))?;
+    }
+    Ok(files.into_iter().map(|(p, _)| p).collect())
 }
 
 /// Makes the rows so far durable, then the checkpoint, then the policy files.

@@ -7,7 +7,7 @@
 use std::time::Instant;
 
 use glide_kernel::Scenario;
-use glide_policy_runtime::{Architecture, Policy};
+use glide_policy_runtime::{Architecture, EncodeError, Policy, Precision};
 
 use crate::checkpoint::{Checkpoint, EnvCheckpoint};
 use crate::config::{ClipScope, RatioScope, TrainConfig};
@@ -176,7 +176,7 @@ impl Trainer {
             path: None,
             problem,
         };
-        let saved = TrainConfig::from_toml(&ckpt.config_toml)
+        let saved = TrainConfig::from_saved_toml(&ckpt.config_toml)
             .map_err(|e| bad(format!("its configuration does not parse: {e}")))?;
         let comparable = |c: &TrainConfig| TrainConfig {
             total_steps: 0,
@@ -266,15 +266,27 @@ impl Trainer {
         self.engine.layout()
     }
 
-    /// The policy file of the current weights (all actors, or UAV `only`'s).
+    /// The f32 policy file of the current weights (all actors, or UAV
+    /// `only`'s): what the rollouts run.
     pub fn policy_bytes(&self, only: Option<usize>) -> Vec<u8> {
+        self.policy_bytes_as(only, Precision::F32)
+            .expect("the layout always encodes as f32")
+    }
+
+    /// The policy file of the current weights at `precision`; int8 refuses
+    /// non-finite weights.
+    pub fn policy_bytes_as(
+        &self,
+        only: Option<usize>,
+        precision: Precision,
+    ) -> Result<Vec<u8>, EncodeError> {
         export::policy_bytes(
             self.layout(),
             &self.params,
             self.scenario.max_accel_mps2,
             only,
+            precision,
         )
-        .expect("the layout always encodes")
     }
 
     fn flatten(&self, outs: &[EnvRollout]) -> Rollout {

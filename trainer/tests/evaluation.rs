@@ -38,7 +38,14 @@ fn overflowing_policy(cfg: &TrainConfig) -> Vec<u8> {
             *w = 1e30;
         }
     }
-    policy_bytes(&l, &params, 50.0, None).unwrap()
+    policy_bytes(
+        &l,
+        &params,
+        50.0,
+        None,
+        glide_policy_runtime::Precision::F32,
+    )
+    .unwrap()
 }
 
 #[test]

@@ -354,3 +354,67 @@ fn fused_training_runs_have_pinned_bits() {
         "the training arithmetic changed: {wrong:?}"
     );
 }
+
+/// `glide export --precision int8` writes the int8 files beside the f32
+/// ones (which it leaves alone), one per UAV for separate actors, and
+/// `glide eval` flies them.
+#[test]
+fn glide_export_writes_int8_files_beside_the_f32_ones() {
+    use glide_policy_runtime::Precision;
+    let glide = env!("CARGO_BIN_EXE_glide");
+    let runs = std::env::temp_dir().join(format!("glide-int8-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&runs);
+    let mut cfg = small(Architecture::PerUav);
+    cfg.total_steps = 2 * 64;
+    let opts = TrainOptions {
+        resume: false,
+        progress: false,
+        max_updates: None,
+    };
+    run::train(cfg.clone(), &runs, opts).unwrap();
+    let dir = RunDir::new(&runs, &cfg.name);
+    let f32_before = std::fs::read(dir.policy()).unwrap();
+    let out = std::process::Command::new(glide)
+        .arg("export")
+        .arg(&dir.dir)
+        .args(["--precision", "int8"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(std::fs::read(dir.policy()).unwrap(), f32_before);
+    let f32_policy = Policy::parse(&f32_before).unwrap();
+    for path in [
+        dir.int8_policy(),
+        dir.int8_uav_policy(0),
+        dir.int8_uav_policy(1),
+    ] {
+        let bytes = std::fs::read(&path).unwrap();
+        let p = Policy::parse(&bytes).unwrap();
+        assert_eq!(p.header().precision, Precision::Int8, "{}", path.display());
+        assert_eq!(p.header().obs_dim, f32_policy.header().obs_dim);
+    }
+    let eval = std::process::Command::new(glide)
+        .args(["eval", "--episodes", "2", "--policy"])
+        .arg(dir.int8_policy())
+        .arg("--run")
+        .arg(&dir.dir)
+        .output()
+        .unwrap();
+    assert!(
+        eval.status.success(),
+        "{}",
+        String::from_utf8_lossy(&eval.stderr)
+    );
+    let bad = std::process::Command::new(glide)
+        .arg("export")
+        .arg(&dir.dir)
+        .args(["--precision", "int4"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2), "a usage error, not a panic");
+    let _ = std::fs::remove_dir_all(&runs);
+}
