@@ -22,4 +22,5 @@ pub mod rng;
 pub mod rollout;
 pub mod run;
 pub mod simulate;
+pub mod sweep;
 pub mod train;

@@ -47,6 +47,9 @@ enum Command {
     BenchTrain(BenchArgs),
     /// Draw learning curves of runs to a PNG.
     Plot(PlotArgs),
+    /// Sweeps: many runs from one sweep file, on this machine or a Slurm
+    /// cluster (docs/experiments.md).
+    Sweep(glide_trainer::sweep::cli::SweepArgs),
 }
 
 #[derive(Args)]
@@ -363,6 +366,7 @@ fn main() -> ExitCode {
         Some(Command::Eval(args)) => cmd_eval(args),
         Some(Command::BenchTrain(args)) => cmd_bench(args),
         Some(Command::Plot(args)) => cmd_plot(args),
+        Some(Command::Sweep(args)) => glide_trainer::sweep::cli::run(args),
         None => cmd_run(RunArgs {
             runs_dir: "runs".into(),
             total_steps: TrainConfig::default().total_steps,

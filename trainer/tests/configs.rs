@@ -149,3 +149,40 @@ fn the_documented_defaults_are_the_defaults() {
         TrainConfig::default()
     );
 }
+
+/// The sweep files are the paper's sweep: 16 settings (1-6 of each count,
+/// the others at 4) for C-GLIDE and D-GLIDE, and differ only in name and budget.
+#[test]
+fn the_sweep_files_are_the_papers_32_runs() {
+    use glide_trainer::sweep::SweepSpec;
+    let load = |name: &str| SweepSpec::load(&configs().join("sweeps").join(name)).unwrap();
+    let (full, reduced) = (load("paper.toml"), load("paper-1m.toml"));
+    for (spec, steps) in [(&full, 25_000_000), (&reduced, 1_000_000)] {
+        let runs = spec.runs().unwrap();
+        assert_eq!(runs.len(), 32);
+        let settings: Vec<_> = runs
+            .iter()
+            .map(|r| r.config.scenario.scenario())
+            .map(|s| (s.num_uavs, s.num_mines, s.num_targets))
+            .collect();
+        for n in 1..=6 {
+            for point in [(n, 4, 4), (4, n, 4), (4, 4, n)] {
+                assert!(settings.contains(&point), "{point:?}");
+            }
+        }
+        assert!(runs.iter().all(|r| r.config.total_steps == steps));
+        let archs: Vec<_> = runs.iter().map(|r| r.config.architecture).collect();
+        assert_eq!(
+            archs.iter().filter(|&&a| a == Architecture::Joint).count(),
+            16
+        );
+        assert_eq!(
+            archs.iter().filter(|&&a| a == Architecture::Shared).count(),
+            16
+        );
+    }
+    let mut same = reduced.clone();
+    same.name = full.name.clone();
+    same.total_steps = full.total_steps;
+    assert_eq!(same, full);
+}

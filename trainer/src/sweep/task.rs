@@ -1,0 +1,67 @@
+//! One run of a sweep, trained and evaluated: what `glide sweep task` does,
+//! whichever executor starts it.
+
+use crate::checkpoint::write_atomic;
+use crate::error::{Result, TrainError};
+use crate::eval::evaluate_named;
+use crate::run::{self, TrainOptions};
+
+use super::{SweepDir, SweepRun, SweepSpec};
+
+/// What a task found and did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TaskOutcome {
+    /// The run was already evaluated: nothing to do.
+    AlreadyDone,
+    /// Trained (fresh, or resumed from its checkpoint) and evaluated.
+    Done {
+        /// Whether training continued from a checkpoint.
+        resumed: bool,
+    },
+}
+
+/// Trains run `index` of the sweep in `dir` (resuming it if it has a
+/// checkpoint, starting over if its directory holds none), then evaluates
+/// its policy into `eval.json`, written last and atomically.
+pub fn run_task(dir: &SweepDir, index: usize) -> Result<TaskOutcome> {
+    let (spec, runs) = dir.load()?;
+    let run = runs.get(index).ok_or_else(|| TrainError::Run {
+        dir: dir.dir.clone(),
+        problem: format!(
+            "the sweep has {} runs (indices 0..{}); there is no run {index}",
+            runs.len(),
+            runs.len().saturating_sub(1)
+        ),
+    })?;
+    run_one(dir, &spec, run)
+}
+
+fn run_one(dir: &SweepDir, spec: &SweepSpec, run: &SweepRun) -> Result<TaskOutcome> {
+    let eval_json = dir.eval_json(run);
+    if eval_json.exists() {
+        return Ok(TaskOutcome::AlreadyDone);
+    }
+    let run_dir = dir.run(run);
+    let resumed = run_dir.checkpoint().exists();
+    run::train(
+        run.config.clone(),
+        &dir.runs_dir(),
+        TrainOptions {
+            resume: resumed,
+            progress: false,
+            max_updates: None,
+        },
+    )?;
+    let policy = run_dir.policy();
+    let report = evaluate_named(
+        &policy.to_string_lossy(),
+        run.config.scenario.scenario(),
+        spec.eval_episodes,
+        spec.eval_seed,
+    )?;
+    // The policy named relative to the run, so that the file does not
+    // depend on where the sweep lives.
+    let json = report.to_json("policy.glpf", spec.eval_seed);
+    write_atomic(&eval_json, json.as_bytes()).map_err(|e| TrainError::io(&eval_json, e))?;
+    Ok(TaskOutcome::Done { resumed })
+}

@@ -1,0 +1,279 @@
+//! `glide sweep`: a sweep file expands to ordinary runs; the local executor
+//! runs them all, and after SIGKILL of the whole sweep (every task inside an
+//! update) the same command completes it with the bits of an uninterrupted
+//! sweep; the Slurm job array's tasks, run with `SLURM_ARRAY_TASK_ID` set,
+//! make the same run directories as the local executor.
+
+mod common;
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use glide_trainer::checkpoint::Checkpoint;
+
+const GLIDE: &str = env!("CARGO_BIN_EXE_glide");
+
+/// 2 architectures x 2 UAV counts (the base's 2 mines and 2 targets), one
+/// seed, 4 updates of a tiny network each, evaluated over 4 episodes.
+const SWEEP: &str = r#"
+name = "t"
+architectures = ["cglide", "dglide"]
+seeds = [3]
+total_steps = 512
+eval_episodes = 4
+[vary]
+uavs = [1, 2]
+[base]
+checkpoint_every = 1
+[base.scenario]
+uavs = 2
+mines = 2
+targets = 2
+[base.ppo]
+num_envs = 2
+num_steps = 64
+minibatch_size = 32
+update_epochs = 2
+hidden = [16, 16]
+"#;
+
+const RUNS: [&str; 4] = [
+    "t-cglide-u1m2t2-s3",
+    "t-cglide-u2m2t2-s3",
+    "t-dglide-u1m2t2-s3",
+    "t-dglide-u2m2t2-s3",
+];
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("glide-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn glide(args: &[&str]) -> Command {
+    let mut c = Command::new(GLIDE);
+    c.args(args).env_remove("GLIDE_PAUSE_AT");
+    c
+}
+
+fn succeed(c: &mut Command) -> String {
+    let out = c.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{c:?}: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Every file of a finished run that must not depend on how it was run:
+/// the policy files, the checkpoint, the metrics without timings, eval.json.
+fn assert_same_runs(want: &Path, got: &Path) {
+    for name in RUNS {
+        let (a, b) = (want.join("runs").join(name), got.join("runs").join(name));
+        assert_eq!(
+            common::rows_without_timing(&a.join("metrics.csv")),
+            common::rows_without_timing(&b.join("metrics.csv")),
+            "{name}: metrics differ"
+        );
+        for file in ["policy.glpf", "eval.json", "config.toml"] {
+            assert_eq!(
+                std::fs::read(a.join(file)).unwrap(),
+                std::fs::read(b.join(file)).unwrap(),
+                "{name}: {file} differs"
+            );
+        }
+        let (ca, cb) = (
+            Checkpoint::load(&a.join("checkpoint.bin")).unwrap(),
+            Checkpoint::load(&b.join("checkpoint.bin")).unwrap(),
+        );
+        assert_eq!(cb.updates, 4, "{name}");
+        let bits = |c: &Checkpoint| c.params.iter().map(|p| p.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&ca), bits(&cb), "{name}: parameters differ");
+    }
+}
+
+/// A straight local sweep of SWEEP into `out`.
+fn local_sweep(spec: &Path, out: &Path) -> String {
+    succeed(
+        glide(&[
+            "sweep",
+            "run",
+            spec.to_str().unwrap(),
+            "--jobs",
+            "2",
+            "--quiet",
+            "--out",
+        ])
+        .arg(out),
+    )
+}
+
+#[test]
+fn sweep_list_names_every_run_in_order() {
+    let dir = scratch("list");
+    let spec = dir.join("sweep.toml");
+    std::fs::write(&spec, SWEEP).unwrap();
+    let out = succeed(&mut glide(&["sweep", "list", spec.to_str().unwrap()]));
+    let names: Vec<&str> = out
+        .lines()
+        .skip(1)
+        .map(|l| l.split('\t').nth(1).unwrap())
+        .collect();
+    assert_eq!(names, RUNS);
+    // A bad sweep is an error naming its field, never a panic.
+    std::fs::write(&spec, SWEEP.replace("uavs = [1, 2]", "uavs = [1, 40]")).unwrap();
+    let out = glide(&["sweep", "list", spec.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("scenario.uavs"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_killed_local_sweep_completes_with_the_bits_of_an_uninterrupted_one() {
+    let dir = scratch("local");
+    let spec = dir.join("sweep.toml");
+    std::fs::write(&spec, SWEEP).unwrap();
+    let straight = dir.join("straight");
+    let said = local_sweep(&spec, &straight);
+    assert!(
+        said.contains("0 already done, 4 completed, 0 failed"),
+        "{said}"
+    );
+
+    // Every task stops inside its third update; once two are there, the
+    // whole sweep (its process group: the sweep and its tasks) is killed.
+    let killed = dir.join("killed");
+    let mut child = glide(&[
+        "sweep",
+        "run",
+        spec.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--quiet",
+        "--out",
+    ])
+    .arg(&killed)
+    .env("GLIDE_PAUSE_AT", "update:3")
+    .stdout(Stdio::null())
+    .stderr(Stdio::null())
+    .process_group(0)
+    .spawn()
+    .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(300);
+    let paused = || {
+        RUNS.iter()
+            .filter(|r| {
+                std::fs::read_to_string(killed.join("logs").join(format!("{r}.log")))
+                    .is_ok_and(|l| l.contains("paused at"))
+            })
+            .count()
+    };
+    while paused() < 2 {
+        assert!(Instant::now() < deadline, "the tasks never paused");
+        assert!(child.try_wait().unwrap().is_none(), "the sweep ended early");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let group = format!("-{}", child.id());
+    assert!(
+        Command::new("kill")
+            .args(["-KILL", "--", &group])
+            .status()
+            .unwrap()
+            .success()
+    );
+    child.wait().unwrap();
+    assert!(!killed.join("runs").join(RUNS[0]).join("eval.json").exists());
+
+    let said = local_sweep(&spec, &killed);
+    assert!(
+        said.contains("0 already done, 4 completed, 0 failed"),
+        "{said}"
+    );
+    assert_same_runs(&straight, &killed);
+    // Once done, the same command does nothing more.
+    let said = local_sweep(&spec, &killed);
+    assert!(said.contains("4 already done, 0 completed"), "{said}");
+    // Another sweep file in the same directory is refused.
+    std::fs::write(&spec, SWEEP.replace("seeds = [3]", "seeds = [4]")).unwrap();
+    let out = glide(&["sweep", "run", spec.to_str().unwrap(), "--out"])
+        .arg(&killed)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("another sweep"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn slurm_array_tasks_make_the_local_executors_runs() {
+    let dir = scratch("slurm");
+    let spec = dir.join("sweep.toml");
+    std::fs::write(&spec, SWEEP).unwrap();
+    let local = dir.join("local");
+    local_sweep(&spec, &local);
+
+    let slurm = dir.join("slurm");
+    let said = succeed(
+        glide(&[
+            "sweep",
+            "run",
+            spec.to_str().unwrap(),
+            "--executor",
+            "slurm",
+        ])
+        .args(["--max-concurrent", "2", "--time-limit", "01:00:00", "--out"])
+        .arg(&slurm),
+    );
+    assert!(said.contains("sbatch"), "{said}");
+    let script = slurm.join("sweep.sbatch");
+    let text = std::fs::read_to_string(&script).unwrap();
+    for line in [
+        "#SBATCH --array=0-3%2",
+        "#SBATCH --cpus-per-task=1",
+        "#SBATCH --time=01:00:00",
+    ] {
+        assert!(text.lines().any(|l| l == line), "{line} missing:\n{text}");
+    }
+    let manifest = std::fs::read_to_string(slurm.join("manifest.tsv")).unwrap();
+    assert_eq!(manifest.lines().count(), 1 + RUNS.len());
+    // What each array task runs, from another working directory; the last
+    // index twice (a requeued task finds its run done).
+    for index in [0, 1, 2, 3, 3] {
+        let out = Command::new("bash")
+            .arg(&script)
+            .env("SLURM_ARRAY_TASK_ID", index.to_string())
+            .env_remove("GLIDE_PAUSE_AT")
+            .current_dir(std::env::temp_dir())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    assert_same_runs(&local, &slurm);
+    // Without an index the script says what it needs.
+    let out = Command::new("bash")
+        .arg(&script)
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("SLURM_ARRAY_TASK_ID"));
+    let out = glide(&["sweep", "task"])
+        .arg(&slurm)
+        .args(["--index", "4"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no run 4"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
