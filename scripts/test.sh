@@ -4,7 +4,8 @@
 # runtime, the onboard test and the C firmware in the loop in QEMU, unit tests),
 # the C header check, the fuzz targets for a short bounded time, and the no_std
 # crates built for the Cortex-M4F target. Installs what it needs (the rustup
-# target, Debian's qemu-system-arm and gcc-arm-none-eabi, cargo-fuzz, cbindgen).
+# target, Debian's qemu-system-arm and gcc-arm-none-eabi, cargo-fuzz, cbindgen,
+# Ray from PyPI into target/py-ray for the sweep's Ray executor test).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -47,6 +48,22 @@ if ! command -v arm-none-eabi-gcc >/dev/null; then
     fi
 fi
 arm-none-eabi-gcc --version | head -n 1
+
+# The Ray executor's test starts a real (local) Ray cluster.
+RAY_VERSION=2.61.0
+step "checking Ray $RAY_VERSION in target/py-ray (the sweep's Ray executor test)"
+if ! target/py-ray/bin/python -c "import ray, sys; sys.exit(ray.__version__ != '$RAY_VERSION')" 2>/dev/null; then
+    if ! command -v python3 >/dev/null; then
+        echo "error: python3 is missing; install Python 3.9-3.13 with venv and pip" >&2
+        exit 1
+    fi
+    echo "installing ray==$RAY_VERSION from PyPI into target/py-ray (python3 -m venv; pip install)"
+    rm -rf target/py-ray
+    python3 -m venv target/py-ray
+    target/py-ray/bin/pip install --quiet --disable-pip-version-check "ray==$RAY_VERSION"
+fi
+export GLIDE_PYTHON="$PWD/target/py-ray/bin/python"
+"$GLIDE_PYTHON" -c "import ray; print('ray', ray.__version__)"
 
 step "cargo fmt --check"
 cargo fmt --all --check

@@ -53,7 +53,11 @@ pub fn reached(point: Point) {
     let Some((want, n)) = target() else { return };
     let count = REACHED[point as usize].fetch_add(1, Ordering::SeqCst) + 1;
     if want == point && count == n {
-        eprintln!("glide: paused at {}:{n} (GLIDE_PAUSE_AT)", point.name());
+        eprintln!(
+            "glide: paused at {}:{n} (GLIDE_PAUSE_AT), pid {}",
+            point.name(),
+            std::process::id()
+        );
         loop {
             std::thread::park();
         }

@@ -7,6 +7,7 @@ use clap::{Args, Subcommand, ValueEnum};
 use crate::error::{Result, TrainError};
 
 use super::local::run_local;
+use super::ray::run_ray;
 use super::slurm::{SlurmOptions, write_script};
 use super::task::{TaskOutcome, run_task};
 use super::{SweepDir, SweepSpec, manifest};
@@ -47,6 +48,9 @@ enum Executor {
     Local,
     /// An `sbatch --array` script in the sweep directory, to submit.
     Slurm,
+    /// One Ray task per run on a Ray cluster (`--ray-address` or
+    /// `RAY_ADDRESS`; neither: a local Ray), retried when a worker dies.
+    Ray,
 }
 
 #[derive(Args, Debug)]
@@ -74,9 +78,18 @@ struct RunArgs {
     /// Slurm: the partition.
     #[arg(long)]
     partition: Option<String>,
-    /// Slurm: the glide binary as the compute nodes see it (default: this one).
+    /// Slurm, Ray: the glide binary as the compute nodes see it (default: this one).
     #[arg(long)]
     glide: Option<PathBuf>,
+    /// Ray: the cluster's address (default: RAY_ADDRESS, else a local Ray).
+    #[arg(long)]
+    ray_address: Option<String>,
+    /// Ray: retries of a task whose attempt failed or whose worker died.
+    #[arg(long, default_value_t = 3)]
+    retries: u32,
+    /// Ray: the Python that has Ray (default: GLIDE_PYTHON, else python3).
+    #[arg(long)]
+    python: Option<PathBuf>,
 }
 
 /// Runs `glide sweep ...`.
@@ -150,6 +163,31 @@ fn run_sweep(a: RunArgs) -> Result<()> {
                     list.join(", ")
                 )))
             }
+        }
+        Executor::Ray => {
+            let glide = match &a.glide {
+                Some(g) => std::path::absolute(g).map_err(|e| TrainError::io(g, e))?,
+                None => this,
+            };
+            let python = a
+                .python
+                .clone()
+                .or_else(|| std::env::var_os("GLIDE_PYTHON").map(PathBuf::from))
+                .unwrap_or_else(|| "python3".into());
+            println!(
+                "sweep {}: {} runs in {}, as Ray tasks",
+                spec.name,
+                runs.len(),
+                dir.dir.display()
+            );
+            run_ray(
+                &dir,
+                &glide,
+                &python,
+                a.ray_address.as_deref(),
+                a.retries,
+                &spec,
+            )
         }
         Executor::Slurm => {
             let glide = match a.glide {

@@ -2,7 +2,7 @@
 //! of its axes, architecture and seed, each trained and evaluated by one
 //! `glide sweep task` (a process), whichever executor starts it: a process
 //! pool here ([`local`]), a Slurm job array ([`slurm`]) or Ray tasks
-//! (`python/glide_ray.py`). A task skips a finished run and resumes an
+//! ([`ray`]). A task skips a finished run and resumes an
 //! interrupted one, so any executor may start a task again after a crash.
 //!
 //! A sweep directory holds `sweep.toml` (the sweep file, as given),
@@ -11,6 +11,7 @@
 
 pub mod cli;
 pub mod local;
+pub mod ray;
 pub mod slurm;
 pub mod task;
 

@@ -37,6 +37,15 @@ pub fn run_task(dir: &SweepDir, index: usize) -> Result<TaskOutcome> {
 }
 
 fn run_one(dir: &SweepDir, spec: &SweepSpec, run: &SweepRun) -> Result<TaskOutcome> {
+    // One process per run at a time: a retry started while a killed
+    // attempt is still ending waits here for its lock, which the system
+    // releases when that process dies.
+    let lock_path = dir.runs_dir().join(format!("{}.lock", run.name()));
+    let lock = std::fs::File::create(&lock_path).map_err(|e| TrainError::io(&lock_path, e))?;
+    if lock.try_lock().is_err() {
+        eprintln!("run {}: waiting for the task that holds it", run.name());
+        lock.lock().map_err(|e| TrainError::io(&lock_path, e))?;
+    }
     let eval_json = dir.eval_json(run);
     if eval_json.exists() {
         return Ok(TaskOutcome::AlreadyDone);
