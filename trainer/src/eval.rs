@@ -236,9 +236,21 @@ pub fn evaluate_named(
     episodes: u32,
     seed: u64,
 ) -> Result<Report, crate::error::TrainError> {
+    Ok(Report::of(&episodes_named(
+        policy, scenario, episodes, seed,
+    )?))
+}
+
+/// Each episode's metrics of [`evaluate_named`].
+pub fn episodes_named(
+    policy: &str,
+    scenario: Scenario,
+    episodes: u32,
+    seed: u64,
+) -> Result<Vec<EpisodeMetrics>, crate::error::TrainError> {
     use crate::control::{PolicyController, RandomController, ScriptedController};
     use crate::error::TrainError;
-    let metrics = match policy {
+    Ok(match policy {
         "random" => evaluate(scenario, episodes, seed, &mut RandomController::default())?,
         "scripted" => evaluate(scenario, episodes, seed, &mut ScriptedController::default())?,
         path => {
@@ -248,8 +260,62 @@ pub fn evaluate_named(
             controller.check(&World::seeded(scenario, seed)?)?;
             evaluate(scenario, episodes, seed, &mut { controller })?
         }
-    };
-    Ok(Report::of(&metrics))
+    })
+}
+
+/// The header of [`episodes_csv`].
+pub const EPISODES_CSV_HEADER: &str = "seed,targets_destroyed,mines_destroyed,mines_discovered,live_uavs,steps,task_time_s,return,success,fallback_uav_steps";
+
+/// One line per episode (layout seeds `first_seed`, `first_seed + 1`, ...),
+/// floats in their shortest exact form: what box plots are drawn from.
+pub fn episodes_csv(episodes: &[EpisodeMetrics], first_seed: u64) -> String {
+    let mut out = format!("{EPISODES_CSV_HEADER}\n");
+    for (e, m) in (first_seed..).zip(episodes) {
+        out += &format!(
+            "{e},{},{},{},{},{},{},{},{},{}\n",
+            m.targets_destroyed,
+            m.mines_destroyed,
+            m.mines_discovered,
+            m.live_uavs,
+            m.steps,
+            m.task_time_s,
+            m.episode_return,
+            u8::from(m.success),
+            m.fallbacks
+        );
+    }
+    out
+}
+
+/// Parses [`episodes_csv`]'s text; the error names the line.
+pub fn parse_episodes_csv(text: &str) -> Result<Vec<EpisodeMetrics>, String> {
+    let mut lines = text.lines();
+    if lines.next() != Some(EPISODES_CSV_HEADER) {
+        return Err("line 1: not the header of an episodes file".into());
+    }
+    lines
+        .enumerate()
+        .map(|(i, line)| {
+            let bad = || format!("line {}: `{line}` is not an episode", i + 2);
+            let f: Vec<&str> = line.split(',').collect();
+            if f.len() != 10 {
+                return Err(bad());
+            }
+            let int = |k: usize| f[k].parse::<u32>().map_err(|_| bad());
+            let float = |k: usize| f[k].parse::<f32>().map_err(|_| bad());
+            Ok(EpisodeMetrics {
+                targets_destroyed: int(1)?,
+                mines_destroyed: int(2)?,
+                mines_discovered: int(3)?,
+                live_uavs: int(4)?,
+                steps: int(5)?,
+                task_time_s: float(6)?,
+                episode_return: float(7)?,
+                success: int(8)? == 1,
+                fallbacks: int(9)?,
+            })
+        })
+        .collect()
 }
 
 impl Estimate {

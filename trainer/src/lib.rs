@@ -12,6 +12,7 @@ pub mod engine;
 pub mod error;
 pub mod eval;
 pub mod export;
+pub mod figures;
 pub mod job;
 pub mod metrics;
 pub mod nets;

@@ -47,9 +47,29 @@ enum Command {
     BenchTrain(BenchArgs),
     /// Draw learning curves of runs to a PNG.
     Plot(PlotArgs),
-    /// Sweeps: many runs from one sweep file, on this machine or a Slurm
-    /// cluster (docs/experiments.md).
+    /// Sweeps: many runs from one sweep file, on this machine, a Ray cluster
+    /// or a Slurm cluster (docs/experiments.md).
     Sweep(glide_trainer::sweep::cli::SweepArgs),
+    /// The paper's figures (Figs 5-9) from a sweep's evaluated runs, as PNG.
+    Figures(FiguresArgs),
+}
+
+#[derive(Args)]
+struct FiguresArgs {
+    /// The sweep directory (sweeps/<name>).
+    sweep: PathBuf,
+    /// Where the PNGs and summary.md go (default: <sweep>/figures).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn cmd_figures(a: FiguresArgs) -> Result<(), TrainError> {
+    let out = a.out.unwrap_or_else(|| a.sweep.join("figures"));
+    let dir = glide_trainer::sweep::SweepDir::at(&a.sweep);
+    for p in glide_trainer::figures::figures(&dir, &out)? {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
 }
 
 #[derive(Args)]
@@ -367,6 +387,7 @@ fn main() -> ExitCode {
         Some(Command::BenchTrain(args)) => cmd_bench(args),
         Some(Command::Plot(args)) => cmd_plot(args),
         Some(Command::Sweep(args)) => glide_trainer::sweep::cli::run(args),
+        Some(Command::Figures(args)) => cmd_figures(args),
         None => cmd_run(RunArgs {
             runs_dir: "runs".into(),
             total_steps: TrainConfig::default().total_steps,

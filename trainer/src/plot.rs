@@ -68,7 +68,7 @@ pub fn read(metrics: &Path, label: &str) -> Result<Curves, TrainError> {
 }
 
 /// Picks one metric's points out of a run's curves.
-type Metric = fn(&Curves) -> &Vec<(f64, f64)>;
+pub(crate) type Metric = fn(&Curves) -> &Vec<(f64, f64)>;
 
 /// A centred moving average over `w` points.
 fn smooth(v: &[(f64, f64)], w: usize) -> Vec<(f64, f64)> {
@@ -112,12 +112,12 @@ fn binned(v: &[(f64, f64)], x_max: f64, bins: usize) -> Vec<f64> {
 }
 
 /// A seed group's label and its points (x, mean, lowest seed, highest seed).
-type Band = (String, Vec<(f64, f64, f64, f64)>);
+pub(crate) type Band = (String, Vec<(f64, f64, f64, f64)>);
 
 /// Seed groups of `runs` (by [`seed_group`], in first-seen order): each
 /// group's mean curve per metric and the band between its seeds' lowest and
 /// highest binned values.
-fn seed_bands(runs: &[Curves], pick: Metric, x_max: f64) -> Vec<Band> {
+pub(crate) fn seed_bands(runs: &[Curves], pick: Metric, x_max: f64) -> Vec<Band> {
     const BINS: usize = 120;
     let mut groups: Vec<(String, Vec<Vec<f64>>)> = Vec::new();
     for c in runs {
@@ -192,7 +192,7 @@ pub fn draw_with(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), Train
 }
 
 /// matplotlib's tab10: ten colors told apart at a glance.
-const TAB10: [RGBColor; 10] = [
+pub(crate) const TAB10: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),

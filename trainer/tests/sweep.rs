@@ -71,7 +71,7 @@ fn succeed(c: &mut Command) -> String {
 }
 
 /// Every file of a finished run that must not depend on how it was run:
-/// the policy files, the checkpoint, the metrics without timings, eval.json.
+/// the policy files, the checkpoint, the metrics without timings, the evaluation.
 fn assert_same_runs(want: &Path, got: &Path) {
     for name in RUNS {
         let (a, b) = (want.join("runs").join(name), got.join("runs").join(name));
@@ -80,7 +80,7 @@ fn assert_same_runs(want: &Path, got: &Path) {
             common::rows_without_timing(&b.join("metrics.csv")),
             "{name}: metrics differ"
         );
-        for file in ["policy.glpf", "eval.json", "config.toml"] {
+        for file in ["policy.glpf", "eval.json", "episodes.csv", "config.toml"] {
             assert_eq!(
                 std::fs::read(a.join(file)).unwrap(),
                 std::fs::read(b.join(file)).unwrap(),
@@ -111,6 +111,58 @@ fn local_sweep(spec: &Path, out: &Path) -> String {
         ])
         .arg(out),
     )
+}
+
+/// `glide figures` draws the figures of the axes the sweep varies (here
+/// UAVs: Figs 5, 8 and 9) and a summary with a row per run.
+fn figures_of(sweep: &Path) {
+    let out = sweep.join("figures");
+    let said = succeed(glide(&["figures"]).arg(sweep));
+    for name in [
+        "fig5-learning.png",
+        "fig8-uavs.png",
+        "fig9-mines-discovered.png",
+    ] {
+        let png = std::fs::read(out.join(name)).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+        assert!(png.len() > 10_000, "{name}: {} bytes", png.len());
+        assert!(said.contains(name), "{said}");
+    }
+    assert!(
+        !out.join("fig6-targets.png").exists(),
+        "targets are not varied"
+    );
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    for name in RUNS {
+        assert_eq!(
+            summary.matches(&format!("| {name} |")).count(),
+            1,
+            "{summary}"
+        );
+    }
+}
+
+#[test]
+fn figures_of_a_sweep_without_evaluated_runs_is_an_error() {
+    let dir = scratch("nofigures");
+    let spec = dir.join("sweep.toml");
+    std::fs::write(&spec, SWEEP).unwrap();
+    let sweep = dir.join("s");
+    succeed(
+        glide(&[
+            "sweep",
+            "run",
+            spec.to_str().unwrap(),
+            "--executor",
+            "slurm",
+            "--out",
+        ])
+        .arg(&sweep),
+    );
+    let out = glide(&["figures"]).arg(&sweep).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no run of the sweep is evaluated"));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -146,6 +198,7 @@ fn a_killed_local_sweep_completes_with_the_bits_of_an_uninterrupted_one() {
         said.contains("0 already done, 4 completed, 0 failed"),
         "{said}"
     );
+    figures_of(&straight);
 
     // Every task stops inside its third update; once two are there, the
     // whole sweep (its process group: the sweep and its tasks) is killed.

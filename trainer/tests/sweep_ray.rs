@@ -151,7 +151,7 @@ fn assert_same_runs(want: &Path, got: &Path) {
             common::rows_without_timing(&b.join("metrics.csv")),
             "{name}: metrics differ"
         );
-        for file in ["policy.glpf", "eval.json"] {
+        for file in ["policy.glpf", "eval.json", "episodes.csv"] {
             assert_eq!(
                 std::fs::read(a.join(file)).unwrap(),
                 std::fs::read(b.join(file)).unwrap(),

@@ -40,8 +40,7 @@ pub fn run_local(
     if jobs == 0 {
         return Err(TrainError::Other("--jobs: must be at least 1".into()));
     }
-    let (done, todo): (Vec<&SweepRun>, Vec<&SweepRun>) =
-        runs.iter().partition(|r| dir.eval_json(r).exists());
+    let (done, todo): (Vec<&SweepRun>, Vec<&SweepRun>) = runs.iter().partition(|r| dir.is_done(r));
     let total_steps: u64 = runs.iter().map(|r| r.config.total_steps).sum();
     let bar = if progress {
         let b = ProgressBar::new(total_steps);
@@ -86,7 +85,7 @@ pub fn run_local(
                 let mut steps = finished_steps
                     + todo
                         .iter()
-                        .filter(|r| dir.eval_json(r).exists())
+                        .filter(|r| dir.is_done(r))
                         .map(|r| r.config.total_steps)
                         .sum::<u64>();
                 steps += now_running

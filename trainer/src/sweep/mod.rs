@@ -7,7 +7,8 @@
 //!
 //! A sweep directory holds `sweep.toml` (the sweep file, as given),
 //! `manifest.tsv` (one line per run, its index first), `runs/<name>/` (each
-//! an ordinary run directory, `eval.json` when it is done) and `logs/`.
+//! an ordinary run directory, with `episodes.csv` and `eval.json` once
+//! evaluated) and `logs/`.
 
 pub mod cli;
 pub mod local;
@@ -290,9 +291,18 @@ impl SweepDir {
     pub fn run(&self, run: &SweepRun) -> RunDir {
         RunDir::new(&self.runs_dir(), run.name())
     }
-    /// `runs/<name>/eval.json`: written last, so its presence means done.
+    /// `runs/<name>/eval.json`: the evaluation's metrics with their
+    /// confidence intervals, written last.
     pub fn eval_json(&self, run: &SweepRun) -> PathBuf {
         self.run(run).dir.join("eval.json")
+    }
+    /// `runs/<name>/episodes.csv`: each evaluation episode's metrics.
+    pub fn episodes_csv(&self, run: &SweepRun) -> PathBuf {
+        self.run(run).dir.join("episodes.csv")
+    }
+    /// Whether `run` is trained and evaluated (both evaluation files there).
+    pub fn is_done(&self, run: &SweepRun) -> bool {
+        self.eval_json(run).exists() && self.episodes_csv(run).exists()
     }
 
     /// The sweep this directory holds.

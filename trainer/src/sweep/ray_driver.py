@@ -59,7 +59,11 @@ def main():
     with open(os.path.join(a.dir, "manifest.tsv")) as f:
         rows = [line.rstrip("\n").split("\t") for line in f][1:]
     runs = [(int(r[0]), r[1]) for r in rows]
-    todo = [(i, n) for i, n in runs if not os.path.exists(os.path.join(a.dir, "runs", n, "eval.json"))]
+    def done(name):
+        run = os.path.join(a.dir, "runs", name)
+        return all(os.path.exists(os.path.join(run, f)) for f in ("episodes.csv", "eval.json"))
+
+    todo = [(i, n) for i, n in runs if not done(n)]
     print(f"ray: {len(runs) - len(todo)} of {len(runs)} runs already done", flush=True)
     if not todo:
         return 0

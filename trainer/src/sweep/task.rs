@@ -3,7 +3,7 @@
 
 use crate::checkpoint::write_atomic;
 use crate::error::{Result, TrainError};
-use crate::eval::evaluate_named;
+use crate::eval::{Report, episodes_csv, episodes_named};
 use crate::run::{self, TrainOptions};
 
 use super::{SweepDir, SweepRun, SweepSpec};
@@ -22,7 +22,8 @@ pub enum TaskOutcome {
 
 /// Trains run `index` of the sweep in `dir` (resuming it if it has a
 /// checkpoint, starting over if its directory holds none), then evaluates
-/// its policy into `eval.json`, written last and atomically.
+/// its policy into `episodes.csv` and `eval.json`, each written atomically,
+/// `eval.json` last.
 pub fn run_task(dir: &SweepDir, index: usize) -> Result<TaskOutcome> {
     let (spec, runs) = dir.load()?;
     let run = runs.get(index).ok_or_else(|| TrainError::Run {
@@ -46,8 +47,7 @@ fn run_one(dir: &SweepDir, spec: &SweepSpec, run: &SweepRun) -> Result<TaskOutco
         eprintln!("run {}: waiting for the task that holds it", run.name());
         lock.lock().map_err(|e| TrainError::io(&lock_path, e))?;
     }
-    let eval_json = dir.eval_json(run);
-    if eval_json.exists() {
+    if dir.is_done(run) {
         return Ok(TaskOutcome::AlreadyDone);
     }
     let run_dir = dir.run(run);
@@ -62,15 +62,19 @@ fn run_one(dir: &SweepDir, spec: &SweepSpec, run: &SweepRun) -> Result<TaskOutco
         },
     )?;
     let policy = run_dir.policy();
-    let report = evaluate_named(
+    let episodes = episodes_named(
         &policy.to_string_lossy(),
         run.config.scenario.scenario(),
         spec.eval_episodes,
         spec.eval_seed,
     )?;
+    let csv = dir.episodes_csv(run);
+    write_atomic(&csv, episodes_csv(&episodes, spec.eval_seed).as_bytes())
+        .map_err(|e| TrainError::io(&csv, e))?;
     // The policy named relative to the run, so that the file does not
     // depend on where the sweep lives.
-    let json = report.to_json("policy.glpf", spec.eval_seed);
+    let json = Report::of(&episodes).to_json("policy.glpf", spec.eval_seed);
+    let eval_json = dir.eval_json(run);
     write_atomic(&eval_json, json.as_bytes()).map_err(|e| TrainError::io(&eval_json, e))?;
     Ok(TaskOutcome::Done { resumed })
 }
