@@ -5,7 +5,8 @@
 # the C header check, the fuzz targets for a short bounded time, and the no_std
 # crates built for the Cortex-M4F target. Installs what it needs (the rustup
 # target, Debian's qemu-system-arm and gcc-arm-none-eabi, cargo-fuzz, cbindgen,
-# Ray from PyPI into target/py-ray for the sweep's Ray executor test).
+# Ray from PyPI into target/py-ray for the sweep's Ray executor test, Debian's
+# chromium for the replay page's test).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -48,6 +49,19 @@ if ! command -v arm-none-eabi-gcc >/dev/null; then
     fi
 fi
 arm-none-eabi-gcc --version | head -n 1
+
+step "checking chromium (the replay page is tested in a headless browser)"
+if ! command -v chromium >/dev/null; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        echo "installing Debian's chromium (apt-get install chromium)"
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium
+    else
+        echo "error: chromium is missing; install it (Debian: sudo apt-get install chromium)" >&2
+        exit 1
+    fi
+fi
+chromium --version 2>/dev/null | head -n 1
 
 # The Ray executor's test starts a real (local) Ray cluster.
 RAY_VERSION=2.61.0

@@ -52,6 +52,68 @@ enum Command {
     Sweep(glide_trainer::sweep::cli::SweepArgs),
     /// The paper's figures (Figs 5-9) from a sweep's evaluated runs, as PNG.
     Figures(FiguresArgs),
+    /// One episode as a PNG: the arena from above (targets, mines, the base,
+    /// each UAV's path coloured by time) and the altitudes.
+    Render(WatchArgs),
+    /// One episode as a self-contained HTML page that plays it (play/pause,
+    /// a time slider, each step's reward terms).
+    Replay(WatchArgs),
+}
+
+#[derive(Args)]
+struct WatchArgs {
+    /// A policy file, `scripted` or `random`.
+    #[arg(long)]
+    policy: String,
+    /// Layout seed (default: the first evaluation layout, disjoint from training's).
+    #[arg(long, default_value_t = 1_000_000)]
+    seed: u64,
+    /// Output file (PNG for render, HTML for replay).
+    #[arg(long)]
+    out: PathBuf,
+    /// Take the scenario from this run's config.toml (default: the flags below).
+    #[arg(long)]
+    run: Option<PathBuf>,
+    #[command(flatten)]
+    scenario: ScenarioOverrides,
+}
+
+fn record(a: &WatchArgs) -> Result<glide_trainer::watch::Recording, TrainError> {
+    let mut cfg = match &a.run {
+        Some(dir) => RunDir::at(dir).load_config()?,
+        None => TrainConfig::default(),
+    };
+    a.scenario.apply(&mut cfg);
+    let scenario = cfg.scenario.scenario();
+    scenario
+        .validate()
+        .map_err(|e| TrainError::World(e.into()))?;
+    glide_trainer::watch::record(&a.policy, scenario, a.seed)
+}
+
+fn cmd_render(a: WatchArgs) -> Result<(), TrainError> {
+    let rec = record(&a)?;
+    glide_trainer::watch::render::render_png(&rec, &a.out)?;
+    println!(
+        "wrote {} ({} steps: {})",
+        a.out.display(),
+        rec.len(),
+        rec.end
+    );
+    Ok(())
+}
+
+fn cmd_replay(a: WatchArgs) -> Result<(), TrainError> {
+    let rec = record(&a)?;
+    let html = glide_trainer::watch::html::replay_html(&rec);
+    write_atomic(&a.out, html.as_bytes()).map_err(|e| TrainError::io(&a.out, e))?;
+    println!(
+        "wrote {} ({} steps: {}); open it in a browser",
+        a.out.display(),
+        rec.len(),
+        rec.end
+    );
+    Ok(())
 }
 
 #[derive(Args)]
@@ -388,6 +450,8 @@ fn main() -> ExitCode {
         Some(Command::Plot(args)) => cmd_plot(args),
         Some(Command::Sweep(args)) => glide_trainer::sweep::cli::run(args),
         Some(Command::Figures(args)) => cmd_figures(args),
+        Some(Command::Render(args)) => cmd_render(args),
+        Some(Command::Replay(args)) => cmd_replay(args),
         None => cmd_run(RunArgs {
             runs_dir: "runs".into(),
             total_steps: TrainConfig::default().total_steps,
