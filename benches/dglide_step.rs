@@ -1,5 +1,7 @@
 //! One full D-GLIDE step: world step, reports, base, broadcast, every UAV's
-//! local observation, against the plain world step with the global observation.
+//! local observation, against the plain world step with the global
+//! observation, and the mission step with the global observation (what the
+//! Python package's `JointVectorEnv` does per sub-environment and step).
 //!
 //! `cargo bench --bench dglide_step`
 
@@ -36,6 +38,21 @@ fn bench(c: &mut Criterion) {
                 let out = world.step(black_box(a)).unwrap();
                 world.write_global_observation(&mut global).unwrap();
                 black_box((&global, out.reward));
+            })
+        });
+
+        let mut mission = Mission::new(scenario, &layout).unwrap();
+        let mut t = 0;
+        group.bench_function(format!("mission_global_obs/{name}"), |b| {
+            b.iter(|| {
+                if mission.is_done() {
+                    mission.reset(&layout).unwrap();
+                }
+                let a = &actions[3 * n * t..3 * n * (t + 1)];
+                t = (t + 1) % STEPS;
+                let step = mission.step(black_box(a)).unwrap();
+                mission.write_global_observation(&mut global).unwrap();
+                black_box((&global, step.outcome.reward));
             })
         });
 

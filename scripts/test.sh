@@ -6,7 +6,8 @@
 # crates built for the Cortex-M4F target. Installs what it needs (the rustup
 # target, Debian's qemu-system-arm and gcc-arm-none-eabi, cargo-fuzz, cbindgen,
 # Ray from PyPI into target/py-ray for the sweep's Ray executor test, Debian's
-# chromium for the replay page's test).
+# chromium for the replay page's test; pytest, NumPy, Gymnasium, PettingZoo
+# and maturin from PyPI into target/py-glide for the Python package).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -90,6 +91,20 @@ cargo clippy --workspace --all-targets --release -- -D warnings
 
 step "cargo test --workspace --release"
 cargo test --workspace --release
+
+step "the Python package: pip install ./python into target/py-glide, then its pytest suite"
+# Pinned, so that the ecosystem's checkers are the same on every machine.
+PY_TEST_DEPS="pytest==9.2.0 numpy==2.4.6 gymnasium==1.4.0 pettingzoo==1.28.0 maturin==1.16.0"
+if [ ! -x target/py-glide/bin/python ]; then
+    echo "creating target/py-glide (python3 -m venv) and installing $PY_TEST_DEPS from PyPI"
+    python3 -m venv target/py-glide
+fi
+target/py-glide/bin/pip install --quiet --disable-pip-version-check $PY_TEST_DEPS
+# No build isolation: maturin builds with the workspace's target directory.
+PATH="$PWD/target/py-glide/bin:$PATH" target/py-glide/bin/pip install --quiet --disable-pip-version-check \
+    --no-build-isolation --force-reinstall --no-deps ./python
+cargo build --release -p glide-trainer --bin glide
+(cd python && GLIDE_BIN="$PWD/../target/release/glide" ../target/py-glide/bin/python -m pytest -q tests)
 
 step "the pinned trajectory hashes in the debug profile too"
 cargo test -p glide-kernel --test determinism

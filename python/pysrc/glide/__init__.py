@@ -1,0 +1,81 @@
+"""glide: GLIDE's UAV fleet simulator for Python.
+
+The simulator is glide's Rust kernel: a fleet of UAVs destroys ground targets
+while discovering and avoiding hidden mines, with D-GLIDE's communication
+(base, reports, broadcasts, each UAV's local view). Environments:
+
+- ``JointEnv``, ``JointVectorEnv``: Gymnasium, the joint (C-GLIDE) view: one
+  observation of the whole fleet, one action of 3 accelerations per UAV.
+- ``glide.pettingzoo.ParallelEnv``: PettingZoo, D-GLIDE: one agent per UAV on
+  its local view, ``state()`` for a centralized critic.
+- ``Policy``: an exported policy file (``glide export``) run by the Rust
+  policy runtime; ``evaluate``: the metrics of ``glide eval``.
+
+Seeds reproduce the Rust side bit for bit: sub-environment ``i``'s ``k``-th
+episode after ``reset(seed=s)`` is the layout ``Mission::seeded(scenario,
+s + i + k * num_envs)``.
+"""
+
+import json as _json
+
+import numpy as _np
+
+from . import _glide
+from .envs import JointEnv, JointVectorEnv
+
+__version__ = _glide.__version__
+
+__all__ = ["JointEnv", "JointVectorEnv", "Policy", "evaluate", "__version__"]
+
+
+class Policy:
+    """An exported policy file (``policy.glpf``), run by the Rust runtime: the
+    actions are exactly what the file's actors compute on board."""
+
+    def __init__(self, path):
+        self.path = str(path)
+        with open(path, "rb") as f:
+            self._policy = _glide.Policy(f.read())
+
+    @property
+    def architecture(self):
+        """``"joint"`` (C-GLIDE), ``"per-uav"`` or ``"shared"`` (D-GLIDE)."""
+        return self._policy.architecture
+
+    @property
+    def obs_layout(self):
+        """``"global"`` (the joint observation) or ``"local"`` (a UAV's view)."""
+        return self._policy.obs_layout
+
+    @property
+    def obs_dim(self):
+        return self._policy.obs_dim
+
+    @property
+    def num_uavs(self):
+        return self._policy.num_uavs
+
+    def act(self, obs, uav=0):
+        """Deterministic actions in [-1, 1] of one observation (1-D) or a batch
+        (2-D), by UAV ``uav``'s actor (ignored by a joint policy, which acts for
+        every UAV). Raises ``ValueError`` for an observation of the wrong
+        length or a non-finite result."""
+        obs = _np.ascontiguousarray(obs, dtype=_np.float32)
+        single = obs.ndim == 1
+        batch = obs.reshape(1, -1) if single else obs
+        if batch.ndim != 2:
+            raise ValueError(f"obs: 1-D or 2-D, not {obs.ndim}-D")
+        action_dim = 3 * self.num_uavs if self.architecture == "joint" else 3
+        out = _np.empty((batch.shape[0], action_dim), dtype=_np.float32)
+        self._policy.act(uav, batch, out)
+        return out[0] if single else out
+
+
+def evaluate(policy, episodes=100, seed=1_000_000, **scenario):
+    """``glide eval``: ``policy`` (a policy file's path, ``"scripted"`` or
+    ``"random"``) over ``episodes`` episodes on the layouts seeded ``seed``,
+    ``seed + 1``, ...; returns each metric's mean and 95% confidence interval
+    (the JSON of ``glide eval --json``). ``scenario``: ``preset``, ``uavs``,
+    ``mines``, ``targets``, ``fidelity``, ``broadcast_period_steps``,
+    ``max_steps``."""
+    return _json.loads(_glide.evaluate_json(str(policy), episodes, seed, **scenario))

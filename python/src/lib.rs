@@ -1,0 +1,510 @@
+//! `glide._glide`: the Rust side of the Python package. [`Missions`] steps
+//! `num_envs` kernel missions (world, base, links, every UAV's local view)
+//! in one call, with the GIL released, writing observations and rewards into
+//! NumPy arrays the caller owns (no copy, no allocation per step). [`Policy`]
+//! runs an exported policy file through the policy runtime, so Python
+//! evaluates exactly what flies. The Gymnasium, PettingZoo and
+//! Stable-Baselines3 classes are in Python (`pysrc/glide/`), over these.
+
+use glide_kernel::{EndReason, Mission, Scenario};
+use glide_policy_runtime::{ObsLayout, Policy as RtPolicy};
+use glide_trainer::config::{FidelityChoice, Preset, ScenarioConfig, TrainConfig};
+use numpy::{PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// A scenario from the constructor's arguments, validated; the error names
+/// the argument.
+#[allow(clippy::too_many_arguments)]
+fn scenario(
+    preset: &str,
+    uavs: Option<usize>,
+    mines: Option<usize>,
+    targets: Option<usize>,
+    fidelity: &str,
+    broadcast_period_steps: Option<u32>,
+    max_steps: Option<u32>,
+) -> PyResult<Scenario> {
+    let preset = match preset {
+        "paper" => Preset::Paper,
+        "reference" => Preset::Reference,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "preset: `{other}` is not a preset; expected \"paper\" or \"reference\""
+            )));
+        }
+    };
+    let fidelity = match fidelity {
+        "reference" => FidelityChoice::Reference,
+        "corrected" => FidelityChoice::Corrected,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "fidelity: `{other}` is not a fidelity; expected \"reference\" or \"corrected\""
+            )));
+        }
+    };
+    let cfg = TrainConfig {
+        scenario: ScenarioConfig {
+            preset,
+            uavs,
+            mines,
+            targets,
+            fidelity,
+            broadcast_period_steps,
+            max_steps,
+        },
+        ..TrainConfig::default()
+    };
+    cfg.validate().map_err(|e| {
+        let field = e.field.strip_prefix("scenario.").unwrap_or(&e.field);
+        PyValueError::new_err(format!("{field}: {}", e.problem))
+    })?;
+    Ok(cfg.scenario.scenario())
+}
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// `num_envs` missions of one scenario. Sub-environment `i`'s `k`-th episode
+/// (from 0, counted since the last `reset`) is the layout
+/// `Mission::seeded(scenario, seed + i + k * episode_stride)` (wrapping),
+/// where `seed` is the one given to `reset` and `episode_stride` defaults to
+/// `num_envs` (every layout flown once).
+#[pyclass(module = "glide._glide")]
+pub struct Missions {
+    scenario: Scenario,
+    missions: Vec<Mission>,
+    seed: u64,
+    episode_stride: u64,
+    episodes: Vec<u64>,
+    /// Next-step autoreset: the sub-environment ended in the previous call.
+    ended: Vec<bool>,
+}
+
+impl Missions {
+    fn layout_seed(&self, env: usize) -> u64 {
+        self.seed
+            .wrapping_add(env as u64)
+            .wrapping_add(self.episodes[env].wrapping_mul(self.episode_stride))
+    }
+
+    fn start_episode(&mut self, env: usize) -> PyResult<()> {
+        let seed = self.layout_seed(env);
+        self.missions[env].reset_seeded(seed).map_err(value_error)
+    }
+
+    fn check_rows(&self, what: &str, rows: usize, cols: usize, want_cols: usize) -> PyResult<()> {
+        let n = self.missions.len();
+        if rows != n || cols != want_cols {
+            return Err(PyValueError::new_err(format!(
+                "{what}: shape ({rows}, {cols}), expected ({n}, {want_cols})"
+            )));
+        }
+        Ok(())
+    }
+}
+
+#[pymethods]
+impl Missions {
+    #[new]
+    #[pyo3(signature = (num_envs, preset = "paper", uavs = None, mines = None, targets = None,
+        fidelity = "reference", broadcast_period_steps = None, max_steps = None, episode_stride = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        num_envs: usize,
+        preset: &str,
+        uavs: Option<usize>,
+        mines: Option<usize>,
+        targets: Option<usize>,
+        fidelity: &str,
+        broadcast_period_steps: Option<u32>,
+        max_steps: Option<u32>,
+        episode_stride: Option<u64>,
+    ) -> PyResult<Self> {
+        if !(1..=4096).contains(&num_envs) {
+            return Err(PyValueError::new_err("num_envs: from 1 to 4096"));
+        }
+        let s = scenario(
+            preset,
+            uavs,
+            mines,
+            targets,
+            fidelity,
+            broadcast_period_steps,
+            max_steps,
+        )?;
+        let missions = (0..num_envs)
+            .map(|i| Mission::seeded(s, i as u64))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(value_error)?;
+        Ok(Self {
+            scenario: s,
+            missions,
+            seed: 0,
+            episode_stride: episode_stride.unwrap_or(num_envs as u64),
+            episodes: vec![0; num_envs],
+            ended: vec![false; num_envs],
+        })
+    }
+
+    /// Sub-environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.missions.len()
+    }
+    /// UAVs per mission.
+    #[getter]
+    fn num_uavs(&self) -> usize {
+        self.scenario.num_uavs
+    }
+    /// Mines per mission.
+    #[getter]
+    fn num_mines(&self) -> usize {
+        self.scenario.num_mines
+    }
+    /// Targets per mission.
+    #[getter]
+    fn num_targets(&self) -> usize {
+        self.scenario.num_targets
+    }
+    /// Step limit of an episode.
+    #[getter]
+    fn max_steps(&self) -> u32 {
+        self.scenario.max_steps
+    }
+    /// Length of the joint (C-GLIDE) observation.
+    #[getter]
+    fn global_obs_dim(&self) -> usize {
+        self.missions[0].world().global_obs_dim()
+    }
+    /// Length of one UAV's local view (D-GLIDE).
+    #[getter]
+    fn local_obs_dim(&self) -> usize {
+        self.missions[0].view(0).obs_dim()
+    }
+
+    /// Starts every sub-environment's episode 0 from `seed`.
+    fn reset(&mut self, seed: u64) -> PyResult<()> {
+        self.seed = seed;
+        for env in 0..self.missions.len() {
+            self.episodes[env] = 0;
+            self.ended[env] = false;
+            self.start_episode(env)?;
+        }
+        Ok(())
+    }
+
+    /// Writes every sub-environment's joint observation into `obs`
+    /// (`num_envs x global_obs_dim`, float32, C-contiguous).
+    fn write_global(&self, mut obs: PyReadwriteArray2<'_, f32>) -> PyResult<()> {
+        let shape = obs.shape().to_vec();
+        let d = self.global_obs_dim();
+        self.check_rows("obs", shape[0], shape[1], d)?;
+        let out = obs.as_slice_mut().map_err(value_error)?;
+        for (m, o) in self.missions.iter().zip(out.chunks_exact_mut(d)) {
+            m.write_global_observation(o).map_err(value_error)?;
+        }
+        Ok(())
+    }
+
+    /// One step of every sub-environment, Gymnasium's next-step autoreset:
+    /// a sub-environment whose episode ended in the previous call starts its
+    /// next episode instead (its action ignored, reward 0, both flags false).
+    /// `actions`: `num_envs x 3N` normalized accelerations (NaN is read as
+    /// 0, values beyond [-1, 1] as the bound). Writes the joint observations,
+    /// the team rewards and whether each episode terminated (every target
+    /// destroyed) or was truncated (the step limit). The GIL is released.
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        actions: PyReadonlyArray2<'_, f32>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut rewards: PyReadwriteArray1<'_, f32>,
+        mut terminated: PyReadwriteArray1<'_, bool>,
+        mut truncated: PyReadwriteArray1<'_, bool>,
+    ) -> PyResult<()> {
+        let n = self.missions.len();
+        let (a_dim, d) = (3 * self.scenario.num_uavs, self.global_obs_dim());
+        let a_shape = actions.shape().to_vec();
+        self.check_rows("actions", a_shape[0], a_shape[1], a_dim)?;
+        let o_shape = obs.shape().to_vec();
+        self.check_rows("obs", o_shape[0], o_shape[1], d)?;
+        for (what, len) in [
+            ("rewards", rewards.len()),
+            ("terminated", terminated.len()),
+            ("truncated", truncated.len()),
+        ] {
+            if len != n {
+                return Err(PyValueError::new_err(format!(
+                    "{what}: length {len}, expected {n}"
+                )));
+            }
+        }
+        let actions = actions.as_slice().map_err(value_error)?;
+        let obs = obs.as_slice_mut().map_err(value_error)?;
+        let rewards = rewards.as_slice_mut().map_err(value_error)?;
+        let terminated = terminated.as_slice_mut().map_err(value_error)?;
+        let truncated = truncated.as_slice_mut().map_err(value_error)?;
+        let result: Result<(), String> = py.detach(|| {
+            for env in 0..n {
+                if self.ended[env] {
+                    self.ended[env] = false;
+                    self.episodes[env] += 1;
+                    let seed = self.layout_seed(env);
+                    self.missions[env]
+                        .reset_seeded(seed)
+                        .map_err(|e| e.to_string())?;
+                    rewards[env] = 0.0;
+                    terminated[env] = false;
+                    truncated[env] = false;
+                } else {
+                    let step = self.missions[env]
+                        .step(&actions[env * a_dim..(env + 1) * a_dim])
+                        .map_err(|e| e.to_string())?;
+                    rewards[env] = step.outcome.reward;
+                    terminated[env] = step.outcome.end == Some(EndReason::AllTargetsDestroyed);
+                    truncated[env] = step.outcome.end == Some(EndReason::TimeLimit);
+                    self.ended[env] = step.outcome.end.is_some();
+                }
+                self.missions[env]
+                    .write_global_observation(&mut obs[env * d..(env + 1) * d])
+                    .map_err(|e| e.to_string())?;
+            }
+            Ok(())
+        });
+        result.map_err(PyRuntimeError::new_err)
+    }
+
+    /// One step of sub-environment `env` for per-UAV agents (PettingZoo):
+    /// `actions` is `N x 3` (rows of destroyed UAVs are ignored). Returns
+    /// (team reward, terminated, truncated). No autoreset: call
+    /// `reset_env` after the end.
+    fn step_env(
+        &mut self,
+        env: usize,
+        actions: PyReadonlyArray2<'_, f32>,
+    ) -> PyResult<(f32, bool, bool)> {
+        let n = self.scenario.num_uavs;
+        let shape = actions.shape().to_vec();
+        if env >= self.missions.len() || shape != [n, 3] {
+            return Err(PyValueError::new_err(format!(
+                "env {env} of {}, actions of shape {shape:?}: expected an index below {} and shape ({n}, 3)",
+                self.missions.len(),
+                self.missions.len()
+            )));
+        }
+        let actions = actions.as_slice().map_err(value_error)?;
+        let step = self.missions[env].step(actions).map_err(value_error)?;
+        let end = step.outcome.end;
+        Ok((
+            step.outcome.reward,
+            end == Some(EndReason::AllTargetsDestroyed),
+            end == Some(EndReason::TimeLimit),
+        ))
+    }
+
+    /// Starts sub-environment `env`'s next episode (the layout of its
+    /// episode counter, which this advances).
+    fn reset_env(&mut self, env: usize) -> PyResult<()> {
+        self.episodes[env] += 1;
+        self.start_episode(env)
+    }
+
+    /// Writes each UAV's local view of sub-environment `env` into `obs`
+    /// (`N x local_obs_dim`) and whether it is flying into `live` (`N`).
+    fn write_local(
+        &self,
+        env: usize,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut live: PyReadwriteArray1<'_, bool>,
+    ) -> PyResult<()> {
+        let m = self
+            .missions
+            .get(env)
+            .ok_or_else(|| PyValueError::new_err("env: out of range"))?;
+        let (n, d) = (self.scenario.num_uavs, self.local_obs_dim());
+        let shape = obs.shape().to_vec();
+        if shape != [n, d] || live.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "obs of shape {shape:?}, live of length {}: expected ({n}, {d}) and {n}",
+                live.len()
+            )));
+        }
+        let out = obs.as_slice_mut().map_err(value_error)?;
+        let live = live.as_slice_mut().map_err(value_error)?;
+        for (i, (o, l)) in out.chunks_exact_mut(d).zip(live.iter_mut()).enumerate() {
+            m.view(i).write_observation(o).map_err(value_error)?;
+            *l = m.world().uavs()[i].is_live();
+        }
+        Ok(())
+    }
+
+    /// Writes sub-environment `env`'s joint observation (the global state,
+    /// for a centralized critic) into `out` (`global_obs_dim`).
+    fn write_state(&self, env: usize, mut out: PyReadwriteArray1<'_, f32>) -> PyResult<()> {
+        let m = self
+            .missions
+            .get(env)
+            .ok_or_else(|| PyValueError::new_err("env: out of range"))?;
+        m.write_global_observation(out.as_slice_mut().map_err(value_error)?)
+            .map_err(value_error)
+    }
+
+    /// The layout seed of sub-environment `env`'s current episode.
+    fn episode_seed(&self, env: usize) -> PyResult<u64> {
+        if env >= self.missions.len() {
+            return Err(PyValueError::new_err("env: out of range"));
+        }
+        Ok(self.layout_seed(env))
+    }
+
+    /// Sub-environment `env`'s episode so far, as `glide eval` counts it.
+    fn metrics<'py>(&self, py: Python<'py>, env: usize) -> PyResult<Bound<'py, PyDict>> {
+        let m = self
+            .missions
+            .get(env)
+            .ok_or_else(|| PyValueError::new_err("env: out of range"))?;
+        let e = glide_trainer::eval::EpisodeMetrics::of(m.world(), 0);
+        let d = PyDict::new(py);
+        d.set_item("targets_destroyed", e.targets_destroyed)?;
+        d.set_item("mines_destroyed", e.mines_destroyed)?;
+        d.set_item("mines_discovered", e.mines_discovered)?;
+        d.set_item("live_uavs", e.live_uavs)?;
+        d.set_item("steps", e.steps)?;
+        d.set_item("task_time_s", e.task_time_s)?;
+        d.set_item("return", e.episode_return)?;
+        d.set_item("success", e.success)?;
+        Ok(d)
+    }
+}
+
+/// An exported policy file, run by the policy runtime.
+#[pyclass(module = "glide._glide")]
+pub struct Policy {
+    // Field order: `policy` borrows `bytes` and is dropped first.
+    policy: RtPolicy<'static>,
+    bytes: Box<[u8]>,
+}
+
+#[pymethods]
+impl Policy {
+    /// Parses and validates a policy file's bytes.
+    #[new]
+    fn new(data: Vec<u8>) -> PyResult<Self> {
+        let bytes = data.into_boxed_slice();
+        // SAFETY: the slice lives on the heap, is never mutated or moved out
+        // of its box, and outlives `policy` (dropped first, field order).
+        let view: &'static [u8] =
+            unsafe { std::slice::from_raw_parts(bytes.as_ptr(), bytes.len()) };
+        let policy = RtPolicy::parse(view).map_err(value_error)?;
+        Ok(Self { policy, bytes })
+    }
+
+    /// Bytes of the file.
+    fn __len__(&self) -> usize {
+        self.bytes.len()
+    }
+
+    /// `"joint"` (C-GLIDE), `"per-uav"` or `"shared"` (D-GLIDE).
+    #[getter]
+    fn architecture(&self) -> &'static str {
+        match self.policy.header().architecture {
+            glide_policy_runtime::Architecture::Joint => "joint",
+            glide_policy_runtime::Architecture::PerUav => "per-uav",
+            glide_policy_runtime::Architecture::Shared => "shared",
+        }
+    }
+
+    /// `"global"` (the joint observation) or `"local"` (a UAV's local view).
+    #[getter]
+    fn obs_layout(&self) -> &'static str {
+        match self.policy.obs_layout() {
+            ObsLayout::Global => "global",
+            ObsLayout::LocalView => "local",
+        }
+    }
+
+    /// Observation length.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.policy.obs_dim()
+    }
+
+    /// UAVs of the scenario it was trained for.
+    #[getter]
+    fn num_uavs(&self) -> usize {
+        self.policy.header().num_uavs
+    }
+
+    /// The deterministic actions (the clipped Gaussian means) of a batch of
+    /// observations (`batch x obs_dim`) into `out` (`batch x action_dim`),
+    /// by UAV `uav`'s actor (any UAV for a joint policy). A non-finite
+    /// action is an error, never returned.
+    fn act(
+        &self,
+        uav: usize,
+        obs: PyReadonlyArray2<'_, f32>,
+        mut out: PyReadwriteArray2<'_, f32>,
+    ) -> PyResult<()> {
+        let actor = self.policy.actor_for_uav(uav).map_err(value_error)?;
+        let layout = self.policy.obs_layout();
+        let obs = obs.as_slice().map_err(value_error)?;
+        let out = out.as_slice_mut().map_err(value_error)?;
+        actor.act_batch(layout, obs, out).map_err(value_error)
+    }
+}
+
+/// `glide eval`'s evaluation, as its JSON: `policy` a policy file's path,
+/// `"scripted"` or `"random"`; layouts seeded `seed`, `seed + 1`, ...
+#[pyfunction]
+#[pyo3(signature = (policy, episodes = 100, seed = 1_000_000, preset = "paper", uavs = None,
+    mines = None, targets = None, fidelity = "reference", broadcast_period_steps = None, max_steps = None))]
+#[allow(clippy::too_many_arguments)]
+fn evaluate_json(
+    py: Python<'_>,
+    policy: &str,
+    episodes: u32,
+    seed: u64,
+    preset: &str,
+    uavs: Option<usize>,
+    mines: Option<usize>,
+    targets: Option<usize>,
+    fidelity: &str,
+    broadcast_period_steps: Option<u32>,
+    max_steps: Option<u32>,
+) -> PyResult<String> {
+    let s = scenario(
+        preset,
+        uavs,
+        mines,
+        targets,
+        fidelity,
+        broadcast_period_steps,
+        max_steps,
+    )?;
+    if episodes == 0 {
+        return Err(PyValueError::new_err("episodes: at least 1"));
+    }
+    if seed.checked_add(u64::from(episodes)).is_none() {
+        return Err(PyValueError::new_err(
+            "seed: the layout seeds seed..seed+episodes overflow",
+        ));
+    }
+    let policy = policy.to_string();
+    let report = py
+        .detach(|| glide_trainer::eval::evaluate_named(&policy, s, episodes, seed))
+        .map_err(value_error)?;
+    Ok(report.to_json(&policy, seed))
+}
+
+/// The Rust side of the `glide` Python package.
+#[pymodule]
+fn _glide(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Missions>()?;
+    m.add_class::<Policy>()?;
+    m.add_function(wrap_pyfunction!(evaluate_json, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

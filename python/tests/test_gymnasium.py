@@ -1,0 +1,92 @@
+"""The joint view under Gymnasium's own checker, and the vector environment
+against Gymnasium's SyncVectorEnv of single environments."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import glide
+
+
+@pytest.mark.filterwarnings("error")
+def test_gymnasium_env_checker_passes_without_warnings():
+    env = glide.JointEnv()
+    check_env(env, skip_render_check=True)
+    check_env(glide.JointEnv(preset="reference", uavs=2, mines=1, targets=3), skip_render_check=True)
+
+
+def test_invalid_arguments_raise_value_errors_naming_them():
+    for kwargs, name in [
+        ({"uavs": 0}, "uavs"),
+        ({"uavs": 33}, "uavs"),
+        ({"targets": 0}, "targets"),
+        ({"preset": "moon"}, "preset"),
+        ({"fidelity": "exact"}, "fidelity"),
+        ({"broadcast_period_steps": 0}, "broadcast_period_steps"),
+        ({"max_steps": 0}, "max_steps"),
+    ]:
+        with pytest.raises(ValueError, match=name):
+            glide.JointEnv(**kwargs)
+    with pytest.raises(ValueError, match="num_envs"):
+        glide.JointVectorEnv(0)
+    with pytest.raises(TypeError):
+        glide.JointVectorEnv(2).reset(seed=[1, 2])
+
+
+def test_episodes_end_as_documented():
+    env = glide.JointEnv(max_steps=7)
+    env.reset(seed=5)
+    for t in range(7):
+        obs, reward, terminated, truncated, info = env.step(np.zeros(12, np.float32))
+        assert obs.dtype == np.float32 and np.isfinite(reward)
+    assert truncated and not terminated
+    assert info["episode_metrics"]["steps"] == 7
+    assert env.reset()[1]["layout_seed"] == 6, "a reset without a seed flies the next layout"
+    with pytest.raises(ValueError):
+        for _ in range(8):
+            env.step(np.zeros(12, np.float32))
+
+
+def test_vector_env_equals_sync_vector_env_of_single_envs():
+    n, steps = 3, 50
+    kwargs = dict(max_steps=9, uavs=2, mines=2, targets=2)
+    ours = glide.JointVectorEnv(n, **kwargs)
+    theirs = gym.vector.SyncVectorEnv(
+        [lambda: glide.JointEnv(episode_stride=n, **kwargs) for _ in range(n)],
+        autoreset_mode=gym.vector.AutoresetMode.NEXT_STEP,
+    )
+    assert ours.observation_space == theirs.observation_space
+    assert ours.action_space == theirs.action_space
+    o1, _ = ours.reset(seed=100)
+    o2, _ = theirs.reset(seed=100)
+    np.testing.assert_array_equal(o1, o2)
+    rng = np.random.default_rng(1)
+    ends = 0
+    for _ in range(steps):
+        a = rng.uniform(-1, 1, size=(n, 3 * 2)).astype(np.float32)
+        r1 = ours.step(a)
+        r2 = theirs.step(a)
+        for x, y in zip(r1[:4], r2[:4]):
+            np.testing.assert_array_equal(x, y)
+        ends += int(np.sum(r1[2] | r1[3]))
+    assert ends >= n * 4, "several autoresets per sub-environment"
+
+
+def test_copy_false_returns_the_internal_buffers():
+    v = glide.JointVectorEnv(2, copy=False)
+    o, _ = v.reset(seed=0)
+    o2 = v.step(np.zeros((2, 12), np.float32))[0]
+    assert o2 is o
+    w = glide.JointVectorEnv(2)
+    p, _ = w.reset(seed=0)
+    assert w.step(np.zeros((2, 12), np.float32))[0] is not p
+
+
+def test_observations_stay_in_the_space_over_long_random_episodes():
+    v = glide.JointVectorEnv(16, preset="reference", uavs=6, mines=6, targets=6)
+    o, _ = v.reset(seed=7)
+    rng = np.random.default_rng(3)
+    for _ in range(700):
+        assert v.observation_space.contains(o)
+        o = v.step(rng.uniform(-1, 1, size=v.action_space.shape).astype(np.float32))[0]

@@ -1,0 +1,39 @@
+"""D-GLIDE under PettingZoo's own API and seed tests, and dead UAVs."""
+
+import numpy as np
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+from glide.pettingzoo import ParallelEnv
+
+
+def test_parallel_api_test_passes():
+    parallel_api_test(ParallelEnv(), num_cycles=1000)
+    parallel_api_test(ParallelEnv(uavs=3, mines=6, targets=2, max_steps=60), num_cycles=500)
+
+
+def test_parallel_seed_test_passes():
+    parallel_seed_test(lambda: ParallelEnv(max_steps=50))
+
+
+def test_a_destroyed_uav_terminates_and_leaves_the_agents():
+    env = ParallelEnv(uavs=4, mines=8, targets=4)
+    rng = np.random.default_rng(0)
+    for seed in range(50):
+        obs, _ = env.reset(seed=seed)
+        assert set(obs) == set(env.possible_agents)
+        while env.agents:
+            acting = list(env.agents)
+            actions = {a: rng.uniform(-1, 1, 3).astype(np.float32) for a in acting}
+            obs, rewards, terms, truncs, infos = env.step(actions)
+            assert set(obs) == set(acting) == set(rewards) == set(terms) == set(truncs)
+            assert len(set(rewards.values())) == 1, "one team reward"
+            dead = [a for a in acting if terms[a]]
+            if dead and env.agents:
+                # Mid-episode: the destroyed UAV left the agents, the others fly
+                # on, and the global state marks it (its live flag, the first of
+                # its 7 values after 4 targets and 8 mines of 3 values each).
+                assert not set(dead) & set(env.agents)
+                i = env.possible_agents.index(dead[0])
+                assert env.state()[3 * 4 + 3 * 8 + 7 * i] == 0.0
+                return
+    raise AssertionError("no UAV was destroyed while others flew on in 50 random episodes")
