@@ -277,6 +277,75 @@ impl Missions {
         result.map_err(PyRuntimeError::new_err)
     }
 
+    /// [`Missions::step`] with Stable-Baselines3's same-step autoreset: a
+    /// sub-environment whose episode ends in this call writes its last
+    /// observation into `final_obs` and starts its next episode at once, so
+    /// `obs` holds the new episode's first observation. Rows of `final_obs`
+    /// of sub-environments that did not end are left as they are.
+    #[allow(clippy::too_many_arguments)]
+    fn step_same_step(
+        &mut self,
+        py: Python<'_>,
+        actions: PyReadonlyArray2<'_, f32>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut rewards: PyReadwriteArray1<'_, f32>,
+        mut terminated: PyReadwriteArray1<'_, bool>,
+        mut truncated: PyReadwriteArray1<'_, bool>,
+        mut final_obs: PyReadwriteArray2<'_, f32>,
+    ) -> PyResult<()> {
+        let n = self.missions.len();
+        let (a_dim, d) = (3 * self.scenario.num_uavs, self.global_obs_dim());
+        let a_shape = actions.shape().to_vec();
+        self.check_rows("actions", a_shape[0], a_shape[1], a_dim)?;
+        let o_shape = obs.shape().to_vec();
+        self.check_rows("obs", o_shape[0], o_shape[1], d)?;
+        let f_shape = final_obs.shape().to_vec();
+        self.check_rows("final_obs", f_shape[0], f_shape[1], d)?;
+        for (what, len) in [
+            ("rewards", rewards.len()),
+            ("terminated", terminated.len()),
+            ("truncated", truncated.len()),
+        ] {
+            if len != n {
+                return Err(PyValueError::new_err(format!(
+                    "{what}: length {len}, expected {n}"
+                )));
+            }
+        }
+        let actions = actions.as_slice().map_err(value_error)?;
+        let obs = obs.as_slice_mut().map_err(value_error)?;
+        let final_obs = final_obs.as_slice_mut().map_err(value_error)?;
+        let rewards = rewards.as_slice_mut().map_err(value_error)?;
+        let terminated = terminated.as_slice_mut().map_err(value_error)?;
+        let truncated = truncated.as_slice_mut().map_err(value_error)?;
+        let result: Result<(), String> = py.detach(|| {
+            for env in 0..n {
+                let step = self.missions[env]
+                    .step(&actions[env * a_dim..(env + 1) * a_dim])
+                    .map_err(|e| e.to_string())?;
+                rewards[env] = step.outcome.reward;
+                terminated[env] = step.outcome.end == Some(EndReason::AllTargetsDestroyed);
+                truncated[env] = step.outcome.end == Some(EndReason::TimeLimit);
+                let row = env * d..(env + 1) * d;
+                if step.outcome.end.is_some() {
+                    self.missions[env]
+                        .write_global_observation(&mut final_obs[row.clone()])
+                        .map_err(|e| e.to_string())?;
+                    self.episodes[env] += 1;
+                    let seed = self.layout_seed(env);
+                    self.missions[env]
+                        .reset_seeded(seed)
+                        .map_err(|e| e.to_string())?;
+                }
+                self.missions[env]
+                    .write_global_observation(&mut obs[row])
+                    .map_err(|e| e.to_string())?;
+            }
+            Ok(())
+        });
+        result.map_err(PyRuntimeError::new_err)
+    }
+
     /// One step of sub-environment `env` for per-UAV agents (PettingZoo):
     /// `actions` is `N x 3` (rows of destroyed UAVs are ignored). Returns
     /// (team reward, terminated, truncated). No autoreset: call

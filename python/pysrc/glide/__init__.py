@@ -8,6 +8,7 @@ while discovering and avoiding hidden mines, with D-GLIDE's communication
   observation of the whole fleet, one action of 3 accelerations per UAV.
 - ``glide.pettingzoo.ParallelEnv``: PettingZoo, D-GLIDE: one agent per UAV on
   its local view, ``state()`` for a centralized critic.
+- ``glide.sb3.GlideVecEnv``: a Stable-Baselines3 ``VecEnv`` of the joint view.
 - ``Policy``: an exported policy file (``glide export``) run by the Rust
   policy runtime; ``evaluate``: the metrics of ``glide eval``.
 
