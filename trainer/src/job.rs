@@ -52,6 +52,7 @@ pub fn main_job(runs_dir: &Path, total_steps: u64, episodes: u32) -> Result<()> 
         max_updates: None,
     };
     run::train(cfg.clone(), runs_dir, opts)?;
+    crate::rollout::check_evaluation_layouts(&cfg, EVAL_SEED, episodes)?;
     evaluate_against_baselines(&cfg, &run, episodes)?;
     println!(
         "\npolicy files: {}; learning curves: glide plot {}",

@@ -80,7 +80,11 @@ struct WatchArgs {
 
 fn record(a: &WatchArgs) -> Result<glide_trainer::watch::Recording, TrainError> {
     let mut cfg = match &a.run {
-        Some(dir) => RunDir::at(dir).load_config()?,
+        Some(dir) => {
+            let cfg = RunDir::at(dir).load_config()?;
+            glide_trainer::rollout::check_evaluation_layouts(&cfg, a.seed, 1)?;
+            cfg
+        }
         None => TrainConfig::default(),
     };
     a.scenario.apply(&mut cfg);
@@ -395,7 +399,11 @@ fn cmd_export(a: ExportArgs) -> Result<(), TrainError> {
 
 fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
     let mut cfg = match &a.run {
-        Some(dir) => RunDir::at(dir).load_config()?,
+        Some(dir) => {
+            let cfg = RunDir::at(dir).load_config()?;
+            glide_trainer::rollout::check_evaluation_layouts(&cfg, a.seed, a.episodes)?;
+            cfg
+        }
         None => TrainConfig::default(),
     };
     a.scenario.apply(&mut cfg);

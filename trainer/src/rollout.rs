@@ -16,6 +16,46 @@ pub fn layout_seed(run_seed: u64, env: usize, episode: u64) -> u64 {
     rng::key(run_seed, &[10, env as u64, episode])
 }
 
+/// The first training layout of the run `cfg` that is also one of the
+/// evaluation layouts `first..first + episodes`, as (layout seed, env,
+/// episode); None when the two sets are disjoint. Training draws its layouts
+/// from hashed keys ([`layout_seed`]); every environment starts at most one
+/// episode per step it takes (plus its first), so the episodes checked cover
+/// every layout the run can ever fly. About 0.1 s for a 25M-step run.
+pub fn training_layout_among(
+    cfg: &crate::config::TrainConfig,
+    first: u64,
+    episodes: u32,
+) -> Option<(u64, usize, u64)> {
+    let envs = cfg.ppo.num_envs;
+    let per_env = cfg.total_steps.div_ceil(envs.max(1) as u64) + 1;
+    let last = first.saturating_add(u64::from(episodes));
+    (0..envs).find_map(|env| {
+        (0..per_env).find_map(|episode| {
+            let seed = layout_seed(cfg.seed, env, episode);
+            (first..last)
+                .contains(&seed)
+                .then_some((seed, env, episode))
+        })
+    })
+}
+
+/// Refuses evaluation layouts that the run `cfg` can train on.
+pub fn check_evaluation_layouts(
+    cfg: &crate::config::TrainConfig,
+    first: u64,
+    episodes: u32,
+) -> Result<()> {
+    match training_layout_among(cfg, first, episodes) {
+        None => Ok(()),
+        Some((seed, env, episode)) => Err(TrainError::Other(format!(
+            "evaluation layout {seed} is also the layout of training environment {env}'s episode {episode} \
+             of run {}: evaluate on other seeds (--seed)",
+            cfg.name
+        ))),
+    }
+}
+
 /// One environment and where it stands.
 #[derive(Clone, Debug)]
 pub struct Env {
@@ -316,4 +356,22 @@ fn step_env(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn evaluation_layouts_that_training_flies_are_found() {
+        let cfg = crate::config::TrainConfig::default();
+        // The default run (7M steps) never trains on the evaluation layouts.
+        assert_eq!(training_layout_among(&cfg, 1_000_000, 500), None);
+        let seed = layout_seed(cfg.seed, 3, 12_345);
+        assert_eq!(
+            training_layout_among(&cfg, seed, 1),
+            Some((seed, 3, 12_345))
+        );
+        assert!(check_evaluation_layouts(&cfg, seed.saturating_sub(2), 5).is_err());
+    }
 }

@@ -68,8 +68,9 @@ pub struct SweepSpec {
     /// The counts to vary.
     #[serde(default)]
     pub vary: Axes,
-    /// Evaluation episodes of each run, on layouts seeded from `eval_seed` on
-    /// (disjoint from training's, which start at the run's seed).
+    /// Evaluation episodes of each run, on layouts seeded from `eval_seed` on;
+    /// the task refuses them if the run can train on one of them
+    /// ([`crate::rollout::check_evaluation_layouts`]).
     #[serde(default = "default_eval_episodes")]
     pub eval_episodes: u32,
     /// Layout seed of the first evaluation episode.

@@ -61,6 +61,7 @@ fn run_one(dir: &SweepDir, spec: &SweepSpec, run: &SweepRun) -> Result<TaskOutco
             max_updates: None,
         },
     )?;
+    crate::rollout::check_evaluation_layouts(&run.config, spec.eval_seed, spec.eval_episodes)?;
     let policy = run_dir.policy();
     let episodes = episodes_named(
         &policy.to_string_lossy(),

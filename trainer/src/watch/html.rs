@@ -94,7 +94,7 @@ const TEMPLATE: &str = r##"<!doctype html>
   <canvas id="alt" width="520" height="260"></canvas>
   <div id="status" data-step="0">loading</div>
   <table id="terms"></table>
-  <p>Targets: green squares (crossed when destroyed). Mines: grey not yet found, orange found,
+  <p>Targets: green squares (crossed when destroyed) in their destruction range. Mines: grey not yet found, orange found,
   red X triggered; dashed circle: radar, dotted: detection range. Paths: colour is time.
   Magenta: a flying UAV; red X: a UAV destroyed. Triangles: the base.</p>
   <pre id="errors"></pre>
@@ -152,6 +152,8 @@ function drawMap(step) {
     const x = px(t.xy[0]), y = py(t.xy[1]), down = happened(t.destroyed_step, step);
     g.fillStyle = down ? "rgba(44,160,44,0.25)" : "rgb(44,160,44)";
     g.fillRect(x - h, y - h, 2 * h, 2 * h);
+    g.strokeStyle = "rgba(44,160,44,0.4)"; g.lineWidth = 1;
+    g.beginPath(); g.arc(x, y, a.destruction_range_m * scale, 0, 2 * Math.PI); g.stroke();
     if (down) { cross(g, x, y, 7, "#000000"); }
   }
   g.fillStyle = "#000000";
