@@ -6,16 +6,15 @@
 //! evaluates exactly what flies. The Gymnasium, PettingZoo and
 //! Stable-Baselines3 classes are in Python (`pysrc/glide/`), over these.
 
-use glide_kernel::{EndReason, Mission, Scenario};
+use glide_kernel::{EndReason, Fidelity, Mission, Scenario};
 use glide_policy_runtime::{ObsLayout, Policy as RtPolicy};
-use glide_trainer::config::{FidelityChoice, Preset, ScenarioConfig, TrainConfig};
 use numpy::{PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// A scenario from the constructor's arguments, validated; the error names
-/// the argument.
+/// the argument (a count or limit the caller set, else the preset).
 #[allow(clippy::too_many_arguments)]
 fn scenario(
     preset: &str,
@@ -26,41 +25,42 @@ fn scenario(
     broadcast_period_steps: Option<u32>,
     max_steps: Option<u32>,
 ) -> PyResult<Scenario> {
-    let preset = match preset {
-        "paper" => Preset::Paper,
-        "reference" => Preset::Reference,
+    let mut s = match preset {
+        "paper" => Scenario::paper(),
+        "reference" => Scenario::reference(),
         other => {
             return Err(PyValueError::new_err(format!(
                 "preset: `{other}` is not a preset; expected \"paper\" or \"reference\""
             )));
         }
     };
-    let fidelity = match fidelity {
-        "reference" => FidelityChoice::Reference,
-        "corrected" => FidelityChoice::Corrected,
+    s.fidelity = match fidelity {
+        "reference" => Fidelity::REFERENCE,
+        "corrected" => Fidelity::CORRECTED,
         other => {
             return Err(PyValueError::new_err(format!(
                 "fidelity: `{other}` is not a fidelity; expected \"reference\" or \"corrected\""
             )));
         }
     };
-    let cfg = TrainConfig {
-        scenario: ScenarioConfig {
-            preset,
-            uavs,
-            mines,
-            targets,
-            fidelity,
-            broadcast_period_steps,
-            max_steps,
-        },
-        ..TrainConfig::default()
-    };
-    cfg.validate().map_err(|e| {
-        let field = e.field.strip_prefix("scenario.").unwrap_or(&e.field);
-        PyValueError::new_err(format!("{field}: {}", e.problem))
+    s.num_uavs = uavs.unwrap_or(s.num_uavs);
+    s.num_mines = mines.unwrap_or(s.num_mines);
+    s.num_targets = targets.unwrap_or(s.num_targets);
+    s.broadcast_period_steps = broadcast_period_steps.unwrap_or(s.broadcast_period_steps);
+    s.max_steps = max_steps.unwrap_or(s.max_steps);
+    s.validate().map_err(|e| {
+        // The kernel's names of the fields the caller can set; the others
+        // come from the preset.
+        let field = match e.field() {
+            Some("num_uavs") => "uavs",
+            Some("num_mines") => "mines",
+            Some("num_targets") => "targets",
+            Some(f @ ("broadcast_period_steps" | "max_steps")) => f,
+            _ => "preset",
+        };
+        PyValueError::new_err(format!("{field}: {e}"))
     })?;
-    Ok(cfg.scenario.scenario())
+    Ok(s)
 }
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
@@ -435,7 +435,7 @@ impl Missions {
             .missions
             .get(env)
             .ok_or_else(|| PyValueError::new_err("env: out of range"))?;
-        let e = glide_trainer::eval::EpisodeMetrics::of(m.world(), 0);
+        let e = glide_eval::EpisodeMetrics::of(m.world(), 0);
         let d = PyDict::new(py);
         d.set_item("targets_destroyed", e.targets_destroyed)?;
         d.set_item("mines_destroyed", e.mines_destroyed)?;
@@ -563,7 +563,7 @@ fn evaluate_json(
     }
     let policy = policy.to_string();
     let report = py
-        .detach(|| glide_trainer::eval::evaluate_named(&policy, s, episodes, seed))
+        .detach(|| glide_eval::evaluate_named(&policy, s, episodes, seed))
         .map_err(value_error)?;
     Ok(report.to_json(&policy, seed))
 }

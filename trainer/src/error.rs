@@ -163,9 +163,16 @@ impl From<InferenceError> for TrainError {
 
 impl From<crate::eval::EvalError> for TrainError {
     fn from(e: crate::eval::EvalError) -> Self {
+        use crate::eval::EvalError;
         match e {
-            crate::eval::EvalError::World(e) => Self::World(e),
-            crate::eval::EvalError::Control(e) => Self::Inference(e),
+            EvalError::World(e) => Self::World(e),
+            EvalError::Control(e) => Self::Inference(e),
+            EvalError::Mismatch(m) => Self::Control(m),
+            EvalError::Io { path, source } => Self::Io {
+                path,
+                source: std::io::Error::other(source),
+            },
+            EvalError::Policy(e) => Self::Policy(e),
         }
     }
 }

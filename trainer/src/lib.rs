@@ -5,16 +5,17 @@
 //! evaluation, and the `glide` command line.
 
 pub mod bench;
+// Evaluation lives in glide-eval (no training framework), re-exported under
+// the paths the trainer has always used.
+pub use glide_eval as eval;
+pub use glide_eval::{control, metrics};
 pub mod checkpoint;
 pub mod config;
-pub mod control;
 pub mod engine;
 pub mod error;
-pub mod eval;
 pub mod export;
 pub mod figures;
 pub mod job;
-pub mod metrics;
 pub mod nets;
 pub mod pause;
 pub mod plot;

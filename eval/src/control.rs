@@ -5,7 +5,7 @@ use glide_kernel::scripted::ScriptedPilot;
 use glide_kernel::{Mission, World};
 use glide_policy_runtime::InferenceError;
 
-use crate::error::TrainError;
+use crate::EvalError;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -89,7 +89,7 @@ impl<'a> PolicyController<'a> {
     }
 
     /// Checks that the policy fits `world`'s observation and UAVs.
-    pub fn check(&self, world: &World) -> Result<(), TrainError> {
+    pub fn check(&self, world: &World) -> Result<(), EvalError> {
         use glide_policy_runtime::ObsLayout;
         let h = self.policy.header();
         let s = world.scenario();
@@ -100,12 +100,12 @@ impl<'a> PolicyController<'a> {
             }
         };
         if h.num_uavs != s.num_uavs || h.obs_dim != expected {
-            return Err(TrainError::Control(format!(
+            return Err(EvalError::Mismatch(format!(
                 "the policy was made for {} UAVs and {:?} observations of {} values; this scenario has {} UAVs and needs {}",
                 h.num_uavs, h.obs_layout, h.obs_dim, s.num_uavs, expected
             )));
         }
-        glide_pilot::Pilot::new(&self.policy, s.num_uavs)?;
+        glide_pilot::Pilot::new(&self.policy, s.num_uavs).map_err(EvalError::Control)?;
         Ok(())
     }
 }
