@@ -103,7 +103,9 @@ target/py-glide/bin/pip install --quiet --disable-pip-version-check $PY_TEST_DEP
 # No build isolation: maturin builds with the workspace's target directory.
 PATH="$PWD/target/py-glide/bin:$PATH" target/py-glide/bin/pip install --quiet --disable-pip-version-check \
     --no-build-isolation --force-reinstall --no-deps ./python
-cargo build --release -p glide-trainer --bin glide
+# target/release/glide is the binary `cargo test --workspace --release` built for the
+# trainer's integration tests; a separate `cargo build -p glide-trainer` would unify
+# features differently and rebuild burn.
 (cd python && GLIDE_BIN="$PWD/../target/release/glide" ../target/py-glide/bin/python -m pytest -q tests)
 
 step "the pinned trajectory hashes in the debug profile too"
