@@ -209,6 +209,12 @@ fn sample_broadcast() -> Broadcast {
             .push(UavRecord {
                 heard_step: 40 + i,
                 live: i != 2,
+                home: i == 3,
+                energy_j: if i == 1 {
+                    f32::INFINITY
+                } else {
+                    1000.0 * i as f32
+                },
                 position: Vec3::new(i as f32, -3.5, 100.25),
                 velocity: Vec3::new(0.0, 90.0, -90.0),
             })
@@ -228,13 +234,13 @@ fn sample_broadcast() -> Broadcast {
 fn broadcast_round_trip_and_errors() {
     let b = sample_broadcast();
     // The longest messages docs/communication.md states.
-    assert_eq!(MAX_REPORT_LEN, 4 + 35 + 10 * 32 + 4);
-    assert_eq!(MAX_REPORT_LEN, 363);
-    assert_eq!(MAX_BROADCAST_LEN, 4 + 11 + 29 * 32 + 9 * 32 + 4);
-    assert_eq!(MAX_BROADCAST_LEN, 1235);
+    assert_eq!(MAX_REPORT_LEN, 4 + 39 + 10 * 32 + 4);
+    assert_eq!(MAX_REPORT_LEN, 367);
+    assert_eq!(MAX_BROADCAST_LEN, 4 + 11 + 33 * 32 + 9 * 32 + 4);
+    assert_eq!(MAX_BROADCAST_LEN, 1363);
     let mut buf = [0u8; MAX_BROADCAST_LEN];
     let n = b.encode(&mut buf).unwrap();
-    assert_eq!(n, 4 + 11 + 4 * 29 + 3 * 9 + 4);
+    assert_eq!(n, 4 + 11 + 4 * 33 + 3 * 9 + 4);
     assert_eq!(Broadcast::decode(&buf[..n]), Ok(b));
     assert!(matches!(
         Broadcast::decode(&buf[..n - 1]),
@@ -251,9 +257,9 @@ fn broadcast_round_trip_and_errors() {
     assert_eq!(Broadcast::decode(&bad), Err(DecodeError::BadMagic));
 }
 
-/// A report with one sighting: header 4, uav 4, step 5..9, live 9, position
-/// 10..22, velocity 22..34, mask 34..38, sightings 38, then index 39, state
-/// 40, x 41..45, y 45..49, CRC 49..53.
+/// A report with one sighting: header 4, uav 4, step 5..9, status 9, position
+/// 10..22, velocity 22..34, energy 34..38, mask 38..42, sightings 42, then
+/// index 43, state 44, x 45..49, y 49..53, CRC 53..57.
 fn sample_report_bytes() -> Vec<u8> {
     let mut mines = heapless::Vec::new();
     mines
@@ -267,6 +273,8 @@ fn sample_report_bytes() -> Vec<u8> {
         uav: 2,
         step: 9,
         live: true,
+        home: false,
+        energy_j: 500.0,
         position: Vec3::new(1.0, 2.0, 3.0),
         velocity: Vec3::new(-1.0, 0.0, 1.0),
         mines,
@@ -274,7 +282,7 @@ fn sample_report_bytes() -> Vec<u8> {
     };
     let mut buf = [0u8; MAX_REPORT_LEN];
     let n = r.encode(&mut buf).unwrap();
-    assert_eq!(n, 53);
+    assert_eq!(n, 57);
     buf[..n].to_vec()
 }
 
@@ -290,7 +298,15 @@ fn bad_values_and_counts_are_named_behind_a_valid_crc() {
     let bad = |field| DecodeError::BadValue { field };
     let report_cases: Vec<Case> = vec![
         (Box::new(|v| v[4] = 32), bad("uav")),
-        (Box::new(|v| v[9] = 2), bad("live")),
+        (Box::new(|v| v[9] = 3), bad("status")),
+        (
+            Box::new(move |v| v[34..38].copy_from_slice(&nan)),
+            bad("energy"),
+        ),
+        (
+            Box::new(|v| v[34..38].copy_from_slice(&(-1.0f32).to_le_bytes())),
+            bad("energy"),
+        ),
         (
             Box::new(move |v| v[14..18].copy_from_slice(&nan)),
             bad("position"),
@@ -299,18 +315,18 @@ fn bad_values_and_counts_are_named_behind_a_valid_crc() {
             Box::new(move |v| v[30..34].copy_from_slice(&nan)),
             bad("velocity"),
         ),
-        (Box::new(|v| v[39] = 32), bad("sighting.index")),
-        (Box::new(|v| v[40] = 3), bad("sighting.state")),
+        (Box::new(|v| v[43] = 32), bad("sighting.index")),
+        (Box::new(|v| v[44] = 3), bad("sighting.state")),
         (
-            Box::new(move |v| v[45..49].copy_from_slice(&nan)),
+            Box::new(move |v| v[49..53].copy_from_slice(&nan)),
             bad("sighting.position"),
         ),
         (
             // 33 sightings, their 330 bytes present: the count is refused.
             Box::new(|v| {
-                v[38] = 33;
-                let record = v[39..49].to_vec();
-                v.truncate(39);
+                v[42] = 33;
+                let record = v[43..53].to_vec();
+                v.truncate(43);
                 for _ in 0..33 {
                     v.extend_from_slice(&record);
                 }
@@ -330,14 +346,18 @@ fn bad_values_and_counts_are_named_behind_a_valid_crc() {
         assert_eq!(Report::decode(&v), Err(want));
     }
 
-    // The sample broadcast: step 4..8, uavs 8, 4 records of 29 bytes from 9
-    // (heard 4, live 1, position 12, velocity 12), targets 125, mask 126..130,
-    // mines 130, 3 records of 9 bytes from 131 (state, x, y), CRC.
+    // The sample broadcast: step 4..8, uavs 8, 4 records of 33 bytes from 9
+    // (heard 4, status 1, position 12, velocity 12, energy 4), targets 141,
+    // mask 142..146, mines 146, 3 records of 9 bytes from 147 (state, x, y), CRC.
     let mut buf = [0u8; MAX_BROADCAST_LEN];
     let n = sample_broadcast().encode(&mut buf).unwrap();
     let broadcast = buf[..n].to_vec();
     let broadcast_cases: Vec<Case> = vec![
-        (Box::new(|v| v[9 + 4] = 2), bad("uav.live")),
+        (Box::new(|v| v[9 + 4] = 3), bad("uav.status")),
+        (
+            Box::new(move |v| v[9 + 29..9 + 33].copy_from_slice(&nan)),
+            bad("uav.energy"),
+        ),
         (
             Box::new(move |v| v[9 + 5..9 + 9].copy_from_slice(&nan)),
             bad("uav.position"),
@@ -346,15 +366,15 @@ fn bad_values_and_counts_are_named_behind_a_valid_crc() {
             Box::new(move |v| v[9 + 17..9 + 21].copy_from_slice(&nan)),
             bad("uav.velocity"),
         ),
-        (Box::new(|v| v[125] = 2), bad("targets_destroyed")), // bit 3 set, only 2 targets
-        (Box::new(|v| v[131] = 3), bad("mine.state")),
-        (Box::new(|v| v[132] = 1), bad("mine.position")), // an unknown mine with a position
+        (Box::new(|v| v[141] = 2), bad("targets_destroyed")), // bit 3 set, only 2 targets
+        (Box::new(|v| v[147] = 3), bad("mine.state")),
+        (Box::new(|v| v[148] = 1), bad("mine.position")), // an unknown mine with a position
         (
-            Box::new(move |v| v[140 + 1..140 + 5].copy_from_slice(&nan)),
+            Box::new(move |v| v[156 + 1..156 + 5].copy_from_slice(&nan)),
             bad("mine.position"),
         ),
         (
-            Box::new(|v| v[125] = 33),
+            Box::new(|v| v[141] = 33),
             DecodeError::CountOverCapacity {
                 field: "targets",
                 value: 33,
@@ -364,8 +384,8 @@ fn bad_values_and_counts_are_named_behind_a_valid_crc() {
         (
             // 33 UAV records present.
             Box::new(|v| {
-                let record = v[9..38].to_vec();
-                let rest = v[125..v.len() - 4].to_vec();
+                let record = v[9..42].to_vec();
+                let rest = v[141..v.len() - 4].to_vec();
                 v[8] = 33;
                 v.truncate(9);
                 for _ in 0..33 {
@@ -383,9 +403,9 @@ fn bad_values_and_counts_are_named_behind_a_valid_crc() {
         (
             // 33 mine records present.
             Box::new(|v| {
-                let record = v[131..140].to_vec();
-                v[130] = 33;
-                v.truncate(131);
+                let record = v[147..156].to_vec();
+                v[146] = 33;
+                v.truncate(147);
                 for _ in 0..33 {
                     v.extend_from_slice(&record);
                 }
@@ -452,7 +472,8 @@ prop_compose! {
     fn report()(
         uav in 0u8..32,
         step in any::<u32>(),
-        live in any::<bool>(),
+        status in 0u8..3,
+        energy_j in prop_oneof![0.0f32..1e6, Just(f32::INFINITY)],
         position in vec3(),
         velocity in vec3(),
         targets in any::<u32>(),
@@ -462,7 +483,8 @@ prop_compose! {
         for (index, x, y, destroyed) in sightings {
             mines.push(MineSighting { index, position: [x, y], destroyed }).unwrap();
         }
-        Report { uav, step, live, position, velocity, mines, targets_destroyed: EntitySet::from_bits(targets) }
+        let (live, home) = (status > 0, status == 2);
+        Report { uav, step, live, home, energy_j, position, velocity, mines, targets_destroyed: EntitySet::from_bits(targets) }
     }
 }
 

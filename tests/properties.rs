@@ -1,11 +1,14 @@
 //! Property tests: random valid scenarios and arbitrary actions (NaN,
 //! infinities, huge values) never panic, keep the state finite and inside the
 //! arena, move statuses only forward, and give finite rewards and observations.
-//! Invalid scenarios are refused with the field to blame.
+//! Under random mission rules, energy never goes negative or up, a UAV that
+//! is home stays home and counted, and the statistics count what the statuses
+//! say. Invalid scenarios are refused with the field to blame.
 
 use glide::kernel::{
-    ContactResponse, Fidelity, Layout, LayoutError, MineProximity, MineStatus, RewardWeights,
-    Scenario, StartSlots, StepError, TargetStatus, TargetTest, UavStatus, World,
+    Battery, ContactResponse, Fidelity, Homecoming, Layout, LayoutError, MineProximity, MineStatus,
+    MissionRules, RewardWeights, Scenario, StartSlots, StepError, TargetStatus, TargetTest,
+    ThreatModel, UavStatus, World,
 };
 use proptest::prelude::*;
 
@@ -34,6 +37,30 @@ fn fidelity() -> impl Strategy<Value = Fidelity> {
     })
 }
 
+fn rules() -> impl Strategy<Value = MissionRules> {
+    (
+        any::<bool>(),
+        prop::option::of((1.0f32..200_000.0, 1.0f32..2_000.0)),
+        any::<bool>(),
+    )
+        .prop_map(|(home, battery, cylinder)| MissionRules {
+            homecoming: if home {
+                Homecoming::ReturnToBase
+            } else {
+                Homecoming::EndAtLastTarget
+            },
+            battery: battery.map(|(capacity_j, hover_power_w)| Battery {
+                capacity_j,
+                hover_power_w,
+            }),
+            threat: if cylinder {
+                ThreatModel::Cylinder
+            } else {
+                ThreatModel::Sphere
+            },
+        })
+}
+
 prop_compose! {
     fn scenario()(
         size in (2.0f32..3000.0, 2.0f32..3000.0, 2.0f32..1000.0),
@@ -45,7 +72,8 @@ prop_compose! {
         dynamics in (0.1f32..200.0, 0.1f32..100.0, 0.01f32..5.0),
         max_steps in 1u32..60,
         fidelity in fidelity(),
-        w in prop::array::uniform7(-5.0f32..5.0),
+        rules in rules(),
+        w in prop::array::uniform8(-5.0f32..5.0),
     ) -> Scenario {
         let mut s = Scenario::paper().with_counts(counts.0, counts.1, counts.2);
         (s.length_m, s.breadth_m, s.height_m) = size;
@@ -56,6 +84,7 @@ prop_compose! {
         (s.max_speed_mps, s.max_accel_mps2, s.dt_s) = dynamics;
         s.max_steps = max_steps;
         s.fidelity = fidelity;
+        s.rules = rules;
         s.reward_weights = RewardWeights {
             uav_destroyed: w[0],
             target_proximity: w[1],
@@ -64,6 +93,7 @@ prop_compose! {
             mines_found: w[4],
             time: w[5],
             live_uavs: w[6],
+            home: w[7],
         };
         s
     }
@@ -98,13 +128,14 @@ proptest! {
         prop_assume!(scenario.validate().is_ok());
         let layout = match Layout::seeded(&scenario, seed) {
             Ok(l) => l,
-            Err(LayoutError::MinesDoNotFit { .. }) => return Ok(()),
+            Err(LayoutError::MinesDoNotFit { .. } | LayoutError::MineReachesBase { .. }) => return Ok(()),
             Err(e) => panic!("unexpected layout error {e}"),
         };
         let mut world = World::new(scenario, &layout).unwrap();
         let g = world.geometry().clone();
         let n = world.uavs().len();
         let mut obs = vec![0.0f32; world.global_obs_dim()];
+        let mut energy: Vec<f32> = world.uavs().iter().map(|u| u.energy_j).collect();
         let mut prev = (
             world.uavs().iter().map(|u| u.status).collect::<Vec<_>>(),
             world.targets().iter().map(|t| t.status).collect::<Vec<_>>(),
@@ -121,11 +152,35 @@ proptest! {
             };
             prop_assert!(out.reward.is_finite(), "reward {}", out.reward);
             let t = out.terms;
-            for term in [t.uav_destroyed, t.target_proximity, t.mine_proximity, t.targets_destroyed, t.mines_found, t.time, t.live_uavs] {
+            for term in [t.uav_destroyed, t.target_proximity, t.mine_proximity, t.targets_destroyed, t.mines_found, t.time, t.live_uavs, t.home] {
                 prop_assert!(term.is_finite());
             }
             prop_assert!((-1.0..=0.0).contains(&t.target_proximity));
             prop_assert!((-1.0..=0.0).contains(&t.mine_proximity));
+            prop_assert!((-1.0..=0.0).contains(&t.home));
+            if scenario.rules.homecoming == Homecoming::EndAtLastTarget {
+                prop_assert_eq!(t.home, 0.0);
+            }
+            let st = world.stats();
+            let count = |s: UavStatus| world.uavs().iter().filter(|u| u.status == s).count() as u32;
+            prop_assert_eq!(st.uavs_home, count(UavStatus::Landed));
+            prop_assert_eq!(st.uavs_live, n as u32 - count(UavStatus::Destroyed));
+            prop_assert!(st.uavs_depleted <= n as u32 - st.uavs_live);
+            prop_assert!(st.energy_used_j >= 0.0 && st.energy_used_j.is_finite());
+            if st.mission_success() {
+                prop_assert!(st.uavs_live > 0 && st.uavs_home == st.uavs_live);
+                prop_assert_eq!(st.targets_destroyed as usize, world.targets().len());
+            }
+            for (u, before) in world.uavs().iter().zip(&energy) {
+                match scenario.rules.battery {
+                    Some(b) => {
+                        prop_assert!(u.energy_j >= 0.0 && u.energy_j <= b.capacity_j, "energy {}", u.energy_j);
+                        prop_assert!(u.energy_j <= *before);
+                    }
+                    None => prop_assert_eq!(u.energy_j, f32::INFINITY),
+                }
+            }
+            energy = world.uavs().iter().map(|u| u.energy_j).collect();
             for u in world.uavs() {
                 prop_assert!(u.position.is_finite() && u.velocity.is_finite());
                 prop_assert!(u.position.cmpge(g.lo).all() && u.position.cmple(g.hi).all(),
@@ -141,7 +196,8 @@ proptest! {
                 world.mines().iter().map(|m| m.status).collect::<Vec<_>>(),
             );
             for (a, b) in prev.0.iter().zip(&now.0) {
-                prop_assert!(!(*a == UavStatus::Destroyed && *b == UavStatus::Operational));
+                // Flying -> destroyed or landed; destroyed and landed are for good.
+                prop_assert!(*a == UavStatus::Operational || a == b, "{:?} -> {:?}", a, b);
             }
             for (a, b) in prev.1.iter().zip(&now.1) {
                 prop_assert!(!(*a == TargetStatus::Destroyed && *b == TargetStatus::Operational));
@@ -156,9 +212,10 @@ proptest! {
     }
 
     #[test]
-    fn invalid_scenarios_name_the_field(which in 0usize..12, bad in prop::sample::select(vec![f32::NAN, f32::INFINITY, -1.0, 0.0])) {
-        let mut s = Scenario::paper();
-        let fields: [(&str, &mut f32); 12] = [
+    fn invalid_scenarios_name_the_field(which in 0usize..14, bad in prop::sample::select(vec![f32::NAN, f32::INFINITY, -1.0, 0.0])) {
+        let mut s = Scenario::paper_mission();
+        let mut battery = Battery::SMALL_QUADROTOR;
+        let fields: [(&str, &mut f32); 14] = [
             ("length_m", &mut s.length_m),
             ("breadth_m", &mut s.breadth_m),
             ("height_m", &mut s.height_m),
@@ -171,9 +228,12 @@ proptest! {
             ("max_speed_mps", &mut s.max_speed_mps),
             ("max_accel_mps2", &mut s.max_accel_mps2),
             ("dt_s", &mut s.dt_s),
+            ("rules.battery.capacity_j", &mut battery.capacity_j),
+            ("rules.battery.hover_power_w", &mut battery.hover_power_w),
         ];
         let (name, _) = fields[which];
         *fields[which].1 = bad;
+        s.rules.battery = Some(battery);
         let err = s.validate().unwrap_err();
         prop_assert_eq!(err.field(), Some(name), "{}", err);
         prop_assert!(World::seeded(s, 1).is_err());

@@ -90,14 +90,26 @@ impl<'a> PolicyController<'a> {
 
     /// Checks that the policy fits `world`'s observation and UAVs.
     pub fn check(&self, world: &World) -> Result<(), EvalError> {
-        use glide_policy_runtime::ObsLayout;
         let h = self.policy.header();
         let s = world.scenario();
-        let expected = match h.obs_layout {
-            ObsLayout::Global => world.global_obs_dim(),
-            ObsLayout::LocalView => {
-                glide_kernel::comm::local_obs_dim(s.num_uavs, s.num_mines, s.num_targets)
-            }
+        let mission = s.rules.extends_observation();
+        if h.obs_layout.has_mission() != mission {
+            return Err(EvalError::Mismatch(format!(
+                "the policy reads {:?} observations, {} the mission block (base, energy, phase); \
+                 this scenario's rules give observations {} it",
+                h.obs_layout,
+                if h.obs_layout.has_mission() {
+                    "with"
+                } else {
+                    "without"
+                },
+                if mission { "with" } else { "without" },
+            )));
+        }
+        let expected = if h.obs_layout.is_local() {
+            s.local_obs_dim()
+        } else {
+            s.global_obs_dim()
         };
         if h.num_uavs != s.num_uavs || h.obs_dim != expected {
             return Err(EvalError::Mismatch(format!(

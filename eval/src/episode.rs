@@ -31,6 +31,24 @@ pub struct EpisodeMetrics {
     /// UAV-steps flown on the fallback action because the actor gave no
     /// finite action (`control::FALLBACK_ACTION`); 0 in a sound evaluation.
     pub fallbacks: u32,
+    /// The mission's metrics, under rules that bring UAVs home or give them
+    /// batteries (`MissionRules::extends_observation`); `None` otherwise.
+    pub mission: Option<MissionMetrics>,
+}
+
+/// What the mission rules add to an episode's metrics.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MissionMetrics {
+    /// Every target destroyed and every surviving UAV home (at least one).
+    pub success: bool,
+    /// Time until the last live UAV was home, or the whole episode, seconds.
+    pub time_s: f32,
+    /// UAVs home at the end.
+    pub uavs_home: u32,
+    /// UAVs lost to an empty battery.
+    pub uavs_depleted: u32,
+    /// Energy drawn from every battery, joules.
+    pub energy_used_j: f32,
 }
 
 impl EpisodeMetrics {
@@ -47,6 +65,13 @@ impl EpisodeMetrics {
             episode_return: st.episode_return,
             success: st.targets_destroyed == s.num_targets as u32,
             fallbacks,
+            mission: s.rules.extends_observation().then(|| MissionMetrics {
+                success: st.mission_success(),
+                time_s: st.mission_time_s(s.dt_s),
+                uavs_home: st.uavs_home,
+                uavs_depleted: st.uavs_depleted,
+                energy_used_j: st.energy_used_j,
+            }),
         }
     }
 }
@@ -130,13 +155,24 @@ pub fn episodes_named(
 /// The header of [`episodes_csv`].
 pub const EPISODES_CSV_HEADER: &str = "seed,targets_destroyed,mines_destroyed,mines_discovered,live_uavs,steps,task_time_s,return,success,fallback_uav_steps";
 
+/// The columns [`episodes_csv`] appends for mission episodes.
+pub const MISSION_CSV_COLUMNS: &str =
+    "mission_success,mission_time_s,uavs_home,uavs_depleted,energy_used_j";
+
 /// One line per episode (layout seeds `first_seed`, `first_seed + 1`, ...),
-/// floats in their shortest exact form: what box plots are drawn from.
+/// floats in their shortest exact form: what box plots are drawn from. Mission
+/// episodes (all or none of them) add [`MISSION_CSV_COLUMNS`].
 pub fn episodes_csv(episodes: &[EpisodeMetrics], first_seed: u64) -> String {
-    let mut out = format!("{EPISODES_CSV_HEADER}\n");
+    let mission = episodes.first().is_some_and(|e| e.mission.is_some());
+    let mut out = String::from(EPISODES_CSV_HEADER);
+    if mission {
+        out += ",";
+        out += MISSION_CSV_COLUMNS;
+    }
+    out += "\n";
     for (e, m) in (first_seed..).zip(episodes) {
         out += &format!(
-            "{e},{},{},{},{},{},{},{},{},{}\n",
+            "{e},{},{},{},{},{},{},{},{},{}",
             m.targets_destroyed,
             m.mines_destroyed,
             m.mines_discovered,
@@ -147,6 +183,17 @@ pub fn episodes_csv(episodes: &[EpisodeMetrics], first_seed: u64) -> String {
             u8::from(m.success),
             m.fallbacks
         );
+        if let Some(x) = m.mission {
+            out += &format!(
+                ",{},{},{},{},{}",
+                u8::from(x.success),
+                x.time_s,
+                x.uavs_home,
+                x.uavs_depleted,
+                x.energy_used_j
+            );
+        }
+        out += "\n";
     }
     out
 }
@@ -154,19 +201,33 @@ pub fn episodes_csv(episodes: &[EpisodeMetrics], first_seed: u64) -> String {
 /// Parses [`episodes_csv`]'s text; the error names the line.
 pub fn parse_episodes_csv(text: &str) -> Result<Vec<EpisodeMetrics>, String> {
     let mut lines = text.lines();
-    if lines.next() != Some(EPISODES_CSV_HEADER) {
-        return Err("line 1: not the header of an episodes file".into());
-    }
+    let mission_header = format!("{EPISODES_CSV_HEADER},{MISSION_CSV_COLUMNS}");
+    let mission = match lines.next() {
+        Some(h) if h == EPISODES_CSV_HEADER => false,
+        Some(h) if h == mission_header => true,
+        _ => return Err("line 1: not the header of an episodes file".into()),
+    };
     lines
         .enumerate()
         .map(|(i, line)| {
             let bad = || format!("line {}: `{line}` is not an episode", i + 2);
             let f: Vec<&str> = line.split(',').collect();
-            if f.len() != 10 {
+            if f.len() != if mission { 15 } else { 10 } {
                 return Err(bad());
             }
             let int = |k: usize| f[k].parse::<u32>().map_err(|_| bad());
             let float = |k: usize| f[k].parse::<f32>().map_err(|_| bad());
+            let mission = if mission {
+                Some(MissionMetrics {
+                    success: int(10)? == 1,
+                    time_s: float(11)?,
+                    uavs_home: int(12)?,
+                    uavs_depleted: int(13)?,
+                    energy_used_j: float(14)?,
+                })
+            } else {
+                None
+            };
             Ok(EpisodeMetrics {
                 targets_destroyed: int(1)?,
                 mines_destroyed: int(2)?,
@@ -177,6 +238,7 @@ pub fn parse_episodes_csv(text: &str) -> Result<Vec<EpisodeMetrics>, String> {
                 episode_return: float(7)?,
                 success: int(8)? == 1,
                 fallbacks: int(9)?,
+                mission,
             })
         })
         .collect()

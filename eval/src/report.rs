@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use crate::EpisodeMetrics;
+use crate::{EpisodeMetrics, MissionMetrics};
 
 /// A mean with its two-sided 95% confidence interval.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -101,6 +101,54 @@ pub struct Report {
     /// UAV-steps flown on the fallback action, all episodes together: the
     /// metrics above are the policy's alone only where this is 0.
     pub fallback_uav_steps: u64,
+    /// The mission's metrics, where the episodes have them (JSON: absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mission: Option<MissionReport>,
+}
+
+/// What the mission rules add to a report, each with its 95% interval.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct MissionReport {
+    /// Fraction of episodes with every target destroyed and every survivor home.
+    pub mission_success_rate: Estimate,
+    /// Time until the last live UAV was home (the whole episode otherwise), seconds.
+    pub mission_time_s: Estimate,
+    /// Mission time over the successful missions only, seconds.
+    pub mission_success_time_s: Estimate,
+    /// UAVs home at the end.
+    pub uavs_home: Estimate,
+    /// UAVs lost to an empty battery.
+    pub uavs_depleted: Estimate,
+    /// Energy drawn from every battery, joules.
+    pub energy_used_j: Estimate,
+}
+
+impl MissionReport {
+    /// The mission report of `episodes`, if every one has mission metrics.
+    fn of(episodes: &[EpisodeMetrics]) -> Option<Self> {
+        let m: Vec<MissionMetrics> = episodes.iter().map(|e| e.mission).collect::<Option<_>>()?;
+        if m.is_empty() {
+            return None;
+        }
+        let est =
+            |f: fn(&MissionMetrics) -> f64| Estimate::mean_of(&m.iter().map(f).collect::<Vec<_>>());
+        let success_times: Vec<f64> = m
+            .iter()
+            .filter(|x| x.success)
+            .map(|x| x.time_s as f64)
+            .collect();
+        Some(Self {
+            mission_success_rate: Estimate::proportion(
+                m.iter().filter(|x| x.success).count(),
+                m.len(),
+            ),
+            mission_time_s: est(|x| x.time_s as f64),
+            mission_success_time_s: Estimate::mean_of(&success_times),
+            uavs_home: est(|x| x.uavs_home as f64),
+            uavs_depleted: est(|x| x.uavs_depleted as f64),
+            energy_used_j: est(|x| x.energy_used_j as f64),
+        })
+    }
 }
 
 impl Report {
@@ -129,6 +177,7 @@ impl Report {
             episode_length: est(|e| e.steps as f64),
             episode_return: est(|e| e.episode_return as f64),
             fallback_uav_steps: episodes.iter().map(|e| e.fallbacks as u64).sum(),
+            mission: MissionReport::of(episodes),
         }
     }
 }
@@ -201,6 +250,7 @@ pub fn table(rows: &[(&str, &Report)]) -> String {
         }
         out += "\n";
     }
+    out += &mission_table(rows, name_width);
     for (name, r) in rows {
         if r.fallback_uav_steps > 0 {
             out += &format!(
@@ -208,6 +258,53 @@ pub fn table(rows: &[(&str, &Report)]) -> String {
                 r.fallback_uav_steps
             );
         }
+    }
+    out
+}
+
+/// The mission's columns for the rows that have them (empty if none does).
+fn mission_table(rows: &[(&str, &Report)], name_width: usize) -> String {
+    let with: Vec<(&str, &MissionReport)> = rows
+        .iter()
+        .filter_map(|(n, r)| r.mission.as_ref().map(|m| (*n, m)))
+        .collect();
+    if with.is_empty() {
+        return String::new();
+    }
+    let heads = [
+        ("mission", "success"),
+        ("mission", "time (s)"),
+        ("UAVs", "home"),
+        ("UAVs out of", "energy"),
+        ("energy", "used (kJ)"),
+    ];
+    let w = 13;
+    let mut out = format!("\n{:<name_width$}", "mission");
+    for (a, _) in heads {
+        out += &format!(" {a:>w$}");
+    }
+    out += &format!("\n{:<name_width$}", "");
+    for (_, b) in heads {
+        out += &format!(" {b:>w$}");
+    }
+    out += "\n";
+    for (name, m) in with {
+        let kj = Estimate {
+            mean: m.energy_used_j.mean / 1000.0,
+            ci95: m.energy_used_j.ci95.map(|v| v / 1000.0),
+        };
+        let cells = [
+            m.mission_success_rate.short(3),
+            m.mission_time_s.short(1),
+            m.uavs_home.short(2),
+            m.uavs_depleted.short(2),
+            kj.short(1),
+        ];
+        out += &format!("{name:<name_width$}");
+        for c in cells {
+            out += &format!(" {c:>w$}");
+        }
+        out += "\n";
     }
     out
 }

@@ -129,9 +129,13 @@ typedef struct {
    */
   uint32_t step;
   /**
-   * 0 once the UAV is destroyed.
+   * 0 once the UAV is destroyed, 1 while it flies, 2 once it has landed in the base box.
    */
-  uint8_t live;
+  uint8_t status;
+  /**
+   * Energy left in its battery, joules (`INFINITY` without batteries).
+   */
+  float energy_j;
   /**
    * Its position, the scenario's length unit.
    */
@@ -204,7 +208,7 @@ GlideStatus glide_uav_sense(uint8_t *storage, const uint8_t *report, size_t len)
 /**
  * Takes in the UAV's own readings of the step just flown, and writes its
  * report of them (the bytes to send to the base) into `out` (`cap` bytes:
- * 363 always suffice); `*written` gets the length.
+ * 367 always suffice); `*written` gets the length.
  *
  * # Safety
  * `storage` from [`glide_uav_init`]; `readings` valid, with `sightings`

@@ -240,8 +240,10 @@ pub struct GlideSighting {
 pub struct GlideReadings {
     /// The step just flown (1 after the first).
     pub step: u32,
-    /// 0 once the UAV is destroyed.
-    pub live: u8,
+    /// 0 once the UAV is destroyed, 1 while it flies, 2 once it has landed in the base box.
+    pub status: u8,
+    /// Energy left in its battery, joules (`INFINITY` without batteries).
+    pub energy_j: f32,
     /// Its position, the scenario's length unit.
     pub position: [f32; 3],
     /// Its velocity, length unit per second.
@@ -256,7 +258,7 @@ pub struct GlideReadings {
 
 /// Takes in the UAV's own readings of the step just flown, and writes its
 /// report of them (the bytes to send to the base) into `out` (`cap` bytes:
-/// 363 always suffice); `*written` gets the length.
+/// 367 always suffice); `*written` gets the length.
 ///
 /// # Safety
 /// `storage` from [`glide_uav_init`]; `readings` valid, with `sightings`
@@ -460,10 +462,21 @@ impl ReadingsReport for OnboardUav<'_> {
                 })
                 .ok()?;
         }
+        let (live, home) = match r.status {
+            0 => (false, false),
+            1 => (true, false),
+            2 => (true, true),
+            _ => return None,
+        };
+        if r.energy_j.is_nan() || r.energy_j < 0.0 {
+            return None;
+        }
         Some(Report {
             uav: self.view().uav() as u8,
             step: r.step,
-            live: r.live != 0,
+            live,
+            home,
+            energy_j: r.energy_j,
             position: Vec3::from_array(r.position),
             velocity: Vec3::from_array(r.velocity),
             mines,

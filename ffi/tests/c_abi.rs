@@ -155,7 +155,12 @@ fn a_uav_in_c_storage_flies_as_the_host_mission_does() {
                     .collect();
                 let readings = GlideReadings {
                     step: report.step,
-                    live: report.live as u8,
+                    status: match report.status() {
+                        glide_kernel::UavStatus::Destroyed => 0,
+                        glide_kernel::UavStatus::Operational => 1,
+                        glide_kernel::UavStatus::Landed => 2,
+                    },
+                    energy_j: report.energy_j,
                     position: report.position.to_array(),
                     velocity: report.velocity.to_array(),
                     targets_destroyed: report.targets_destroyed.bits(),
@@ -267,7 +272,8 @@ fn bad_pointers_lengths_and_bytes_are_statuses() {
         // The report call: null pointers, too many sightings, a short buffer.
         let none = GlideReadings {
             step: 1,
-            live: 1,
+            status: 1,
+            energy_j: f32::INFINITY,
             position: [0.0; 3],
             velocity: [0.0; 3],
             targets_destroyed: 0,
@@ -294,8 +300,20 @@ fn bad_pointers_lengths_and_bytes_are_statuses() {
             report(&none, 10, &mut out, &mut written),
             GlideStatus::BadStorage
         );
+        for (status, energy_j) in [(3, 1.0), (1, f32::NAN), (1, -1.0)] {
+            let bad = GlideReadings {
+                status,
+                energy_j,
+                ..none
+            };
+            assert_eq!(
+                report(&bad, 400, &mut out, &mut written),
+                GlideStatus::BadMessage,
+                "status {status}, energy {energy_j}"
+            );
+        }
         assert_eq!(report(&none, 400, &mut out, &mut written), GlideStatus::Ok);
-        assert_eq!(written, 4 + 35 + 4);
+        assert_eq!(written, 4 + 39 + 4);
     }
     assert!(glide_version() >= 100);
 }

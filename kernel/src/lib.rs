@@ -44,10 +44,11 @@ mod world;
 
 pub use hash::Fnv1a;
 pub use mission::{Mission, MissionStep};
-pub use observe::{ObservationError, global_obs_dim};
+pub use observe::{ObservationError, global_obs_dim, mission_block_dim};
 pub use scenario::fidelity::{ContactResponse, Fidelity, MineProximity, StartSlots, TargetTest};
 pub use scenario::geometry::Geometry;
 pub use scenario::layout::{Entity, Layout, LayoutError};
+pub use scenario::rules::{Battery, GRAVITY_MPS2, Homecoming, MissionRules, ThreatModel};
 pub use scenario::{ConfigError, RewardWeights, Scenario};
 pub use state::{Mine, MineStatus, Target, TargetStatus, Uav, UavStatus};
 pub use step::episode::{EndReason, EpisodeStats};

@@ -10,7 +10,11 @@
 //!   half the destruction range above the target tops.
 //! - **Mine avoidance**: a known live mine closer than its radar reach plus the
 //!   margin plus one step of travel pushes the desired velocity away from it
-//!   and upwards.
+//!   and upwards; under [`ThreatModel::Cylinder`] the distance is horizontal
+//!   and the push too (climbing does not help).
+//! - **Going home** ([`Homecoming::ReturnToBase`]): once the view knows every
+//!   target fallen, the goal is the base box's centre at cruise altitude
+//!   (inside the box), where the UAV lands.
 //! - **Control**: per axis, the fastest speed that can still brake before the
 //!   goal under the trapezoidal update, tracked with a bounded acceleration
 //!   command in [-1, 1].
@@ -22,6 +26,7 @@ use crate::comm::message::KnownMine;
 use crate::comm::view::LocalView;
 use crate::scenario::Scenario;
 use crate::scenario::geometry::Geometry;
+use crate::scenario::rules::{Homecoming, ThreatModel};
 
 /// The baseline pilot's parameters, derived from a scenario.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,6 +40,9 @@ pub struct ScriptedPilot {
     max_speed: f32,
     max_accel: f32,
     dt: f32,
+    threat: ThreatModel,
+    /// Where to go once every target is down, when UAVs must come home.
+    home: Option<Vec3>,
 }
 
 impl ScriptedPilot {
@@ -53,14 +61,22 @@ impl ScriptedPilot {
         } else {
             top + 0.5 * scenario.destruction_range_m
         };
+        let cruise_z = cruise_z.min(g.hi.z);
+        let home = Vec3::new(
+            g.base_centre.x,
+            g.base_centre.y,
+            cruise_z.clamp(g.base_lo.z, g.base_hi.z),
+        );
         Self {
             ground_z: g.ground_z,
-            cruise_z: cruise_z.min(g.hi.z),
+            cruise_z,
             mine_reach,
             margin: margin_m,
             max_speed: scenario.max_speed_mps,
             max_accel: scenario.max_accel_mps2,
             dt: scenario.dt_s,
+            threat: scenario.rules.threat,
+            home: (scenario.rules.homecoming == Homecoming::ReturnToBase).then_some(home),
         }
     }
 
@@ -91,9 +107,10 @@ impl ScriptedPilot {
         };
         let live_uav = |j: usize| {
             if j == me {
-                view.own().is_live()
+                view.own().is_flying()
             } else {
-                view.teammates()[j].live
+                let r = view.teammates()[j];
+                r.live && !r.home
             }
         };
         let n = view.teammates().len();
@@ -152,7 +169,7 @@ impl ScriptedPilot {
     /// Normalized acceleration command in [-1, 1]^3 for this view's UAV.
     pub fn act(&self, view: &LocalView) -> [f32; 3] {
         let own = view.own();
-        if !own.is_live() {
+        if !own.is_flying() {
             return [0.0; 3];
         }
         let p = own.position;
@@ -161,7 +178,10 @@ impl ScriptedPilot {
                 let c = view.target_centres()[k];
                 Vec3::new(c.x, c.y, self.cruise_z)
             }
-            None => Vec3::new(p.x, p.y, self.cruise_z),
+            None => match self.home {
+                Some(home) => home,
+                None => Vec3::new(p.x, p.y, self.cruise_z),
+            },
         };
         let mut desired = Vec3::ZERO;
         for axis in 0..3 {
@@ -171,12 +191,18 @@ impl ScriptedPilot {
         let keep_out = self.mine_reach + self.margin + self.max_speed * self.dt;
         for m in view.mines() {
             if let KnownMine::Found([x, y]) = *m {
-                let away = Vec3::new(p.x - x, p.y - y, p.z - self.ground_z);
+                let up = match self.threat {
+                    ThreatModel::Sphere => p.z - self.ground_z,
+                    ThreatModel::Cylinder => 0.0,
+                };
+                let away = Vec3::new(p.x - x, p.y - y, up);
                 let d = away.length();
                 if d < keep_out && d > 0.0 {
                     let strength = (keep_out - d) / keep_out;
                     desired += away * (self.max_speed * 2.0 * strength / d);
-                    desired.z = desired.z.max(self.max_speed * strength);
+                    if self.threat == ThreatModel::Sphere {
+                        desired.z = desired.z.max(self.max_speed * strength);
+                    }
                 }
             }
         }

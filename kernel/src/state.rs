@@ -7,8 +7,14 @@ use glam::Vec3;
 pub enum UavStatus {
     /// Flying and sensing.
     Operational,
-    /// Hit a mine: frozen at its last position with zero velocity, for the rest of the episode.
+    /// Hit a mine, or ran out of energy: frozen at its last position with zero
+    /// velocity, for the rest of the episode.
     Destroyed,
+    /// Home: landed in the base box after the last target fell
+    /// ([`Homecoming::ReturnToBase`](crate::Homecoming::ReturnToBase) only).
+    /// Alive, no longer flying: its actions are ignored, it senses nothing,
+    /// draws no energy and nothing can hit it.
+    Landed,
 }
 
 /// Whether a target still stands.
@@ -39,14 +45,21 @@ pub struct Uav {
     pub position: Vec3,
     /// Velocity, metres per second.
     pub velocity: Vec3,
-    /// Flying or destroyed.
+    /// Flying, destroyed or landed.
     pub status: UavStatus,
+    /// Energy left in the battery, joules; infinite without batteries.
+    pub energy_j: f32,
 }
 
 impl Uav {
-    /// Whether the UAV is operational.
-    pub fn is_live(&self) -> bool {
+    /// Whether the UAV is flying (operational): it moves, senses and can be hit.
+    pub fn is_flying(&self) -> bool {
         self.status == UavStatus::Operational
+    }
+
+    /// Whether the UAV is alive: flying or landed.
+    pub fn is_alive(&self) -> bool {
+        self.status != UavStatus::Destroyed
     }
 }
 

@@ -9,12 +9,13 @@ use crate::observe::{self, ObservationError};
 use crate::scenario::fidelity::ContactResponse;
 use crate::scenario::geometry::Geometry;
 use crate::scenario::layout::{Layout, LayoutError};
+use crate::scenario::rules::Homecoming;
 use crate::scenario::{ConfigError, Scenario};
 use crate::state::{Mine, MineStatus, Target, TargetStatus, Uav, UavStatus};
-use crate::step::episode::{EndReason, EpisodeStats};
+use crate::step::episode::{EndReason, EndRule, EpisodeStats};
 use crate::step::events::{Events, Sensed};
 use crate::step::physics::{self, ActionComponent, Limits};
-use crate::step::reward::{PerUavSums, RewardTerms};
+use crate::step::reward::{PerUavSums, Proximity, RewardTerms};
 use crate::step::sensing;
 use crate::{ACTION_DIM_PER_UAV, MAX_MINES, MAX_TARGETS, MAX_UAVS, Vec3};
 
@@ -119,7 +120,7 @@ impl core::error::Error for PlacementError {}
 pub struct StepOutcome {
     /// The weighted sum of the terms.
     pub reward: f32,
-    /// The seven reward terms, unweighted.
+    /// The eight reward terms, unweighted.
     pub terms: RewardTerms,
     /// What happened.
     pub events: Events,
@@ -192,11 +193,17 @@ impl World {
             });
         }
         self.uavs.clear();
+        let energy_j = self
+            .scenario
+            .rules
+            .battery
+            .map_or(f32::INFINITY, |b| b.capacity_j);
         for &slot in &g.start_slots {
             let _ = self.uavs.push(Uav {
                 position: slot,
                 velocity: Vec3::ZERO,
                 status: UavStatus::Operational,
+                energy_j,
             });
         }
         self.stats = EpisodeStats {
@@ -245,11 +252,21 @@ impl World {
             self.geometry.detect_d2,
             &mut self.sensed,
         );
-        let terms = self.reward(&sums);
+        let returning = self.returning();
+        if returning {
+            self.land(&mut events);
+        }
+        let mut terms = self.reward(&sums);
+        if returning {
+            terms.home = self.home_term();
+        }
         let reward = terms.total(&self.scenario.reward_weights);
-        let end = self
-            .stats
-            .record(&events, reward, self.targets.len(), self.scenario.max_steps);
+        let rule = EndRule {
+            num_targets: self.targets.len(),
+            max_steps: self.scenario.max_steps,
+            homecoming: self.scenario.rules.homecoming,
+        };
+        let end = self.stats.record(&events, reward, &rule);
         Ok(StepOutcome {
             reward,
             terms,
@@ -258,32 +275,94 @@ impl World {
         })
     }
 
-    /// Phase 1: each live UAV in index order moves, then meets mines and
-    /// teammates as they are at that moment, then scores its proximity terms.
+    /// Whether the UAVs are on their way home: they must return, and every
+    /// target has fallen.
+    fn returning(&self) -> bool {
+        self.scenario.rules.homecoming == Homecoming::ReturnToBase
+            && self.targets.iter().all(|t| !t.is_operational())
+    }
+
+    /// Phase 3b, on the way home: every flying UAV inside the base box lands.
+    fn land(&mut self, events: &mut Events) {
+        for (i, u) in self.uavs.iter_mut().enumerate() {
+            if u.is_flying() && self.geometry.in_base(u.position) {
+                u.status = UavStatus::Landed;
+                u.velocity = Vec3::ZERO;
+                events.uavs_landed.insert(i);
+            }
+        }
+    }
+
+    /// The home term: `-sum over flying UAVs of d_base / D / N`.
+    fn home_term(&self) -> f32 {
+        let g = &self.geometry;
+        let mut sum = 0.0;
+        for u in self.uavs.iter().filter(|u| u.is_flying()) {
+            sum -= g.distance_to_base(u.position) / g.diagonal_m;
+        }
+        sum / self.uavs.len() as f32
+    }
+
+    /// Draws the energy of one step at `accel` (m/s^2) from UAV `i`'s battery;
+    /// false when the battery cannot supply it (the UAV is then lost with its
+    /// battery empty). Always true without batteries.
+    fn draw_energy(&mut self, i: usize, accel: Vec3) -> bool {
+        let Some(battery) = self.scenario.rules.battery else {
+            return true;
+        };
+        let need = battery.power_w(accel) * self.scenario.dt_s;
+        let uav = &mut self.uavs[i];
+        if need > uav.energy_j {
+            self.stats.energy_used_j += uav.energy_j;
+            uav.energy_j = 0.0;
+            false
+        } else {
+            self.stats.energy_used_j += need;
+            uav.energy_j -= need;
+            true
+        }
+    }
+
+    /// Phase 1: each flying UAV in index order draws its step's energy, moves,
+    /// then meets mines and teammates as they are at that moment, then scores
+    /// its proximity terms.
     fn move_and_collide<A: ActionComponent>(
         &mut self,
         actions: &[A],
         events: &mut Events,
     ) -> PerUavSums {
-        let s = &self.scenario;
-        let g = &self.geometry;
         let mut sums = PerUavSums::default();
         for i in 0..self.uavs.len() {
-            if !self.uavs[i].is_live() {
+            if !self.uavs[i].is_flying() {
+                // Landed UAVs are alive: they count in the live-UAV term.
+                sums.live += u32::from(self.uavs[i].is_alive());
                 continue;
             }
             let action = &actions[ACTION_DIM_PER_UAV * i..ACTION_DIM_PER_UAV * (i + 1)];
-            let (accel, sanitized) = physics::acceleration(action, s.max_accel_mps2);
+            let (accel, sanitized) = physics::acceleration(action, self.scenario.max_accel_mps2);
             if sanitized {
                 events.actions_sanitized.insert(i);
             }
+            if !self.draw_energy(i, accel) {
+                // Lost where it is (a start slot kept outside the arena comes in).
+                let p = physics::clamp_to_arena(self.uavs[i].position, &self.limits);
+                self.uavs[i].position = p;
+                self.uavs[i].status = UavStatus::Destroyed;
+                self.uavs[i].velocity = Vec3::ZERO;
+                events.uavs_destroyed.insert(i);
+                events.uavs_depleted.insert(i);
+                sums.destroyed += 1;
+                continue;
+            }
+            let s = &self.scenario;
+            let g = &self.geometry;
             let uav = self.uavs[i];
             let (mut p, v) = physics::integrate(uav.position, uav.velocity, accel, &self.limits);
             self.uavs[i].position = p;
             self.uavs[i].velocity = v;
 
             // Hits are collected before any is applied.
-            let mines_hit = sensing::mines_hit(p, &self.mines, g.mine_hit_d2);
+            let mines_hit = sensing::mines_hit(p, &self.mines, g.mine_hit_d2, s.rules.threat);
             let touched = sensing::uavs_touched(i, p, &self.uavs, g.contact_d2);
             for k in mines_hit.iter() {
                 self.mines[k].status = MineStatus::Destroyed;
@@ -309,14 +388,7 @@ impl World {
             if killed {
                 sums.destroyed += 1;
             } else {
-                sums.add_survivor(
-                    p,
-                    &self.targets,
-                    &self.mines,
-                    s.destruction_range_m,
-                    s.mine_radar_range_m,
-                    s.fidelity.mine_proximity,
-                );
+                sums.add_survivor(p, &self.targets, &self.mines, &Proximity::of(s));
             }
         }
         sums
@@ -367,7 +439,7 @@ impl World {
             .uavs
             .get(index)
             .ok_or(PlacementError::NoSuchUav { index })?;
-        if !uav.is_live() {
+        if !uav.is_flying() {
             return Err(PlacementError::Destroyed { index });
         }
         let l = &self.limits;
@@ -398,15 +470,13 @@ impl World {
 
     /// What observations divide positions and velocities by.
     pub(crate) fn scale(&self) -> observe::Scale {
-        observe::Scale {
-            half_extent: self.geometry.half_extent,
-            max_speed: self.scenario.max_speed_mps,
-        }
+        observe::Scale::of(&self.scenario, &self.geometry)
     }
 
-    /// Length of the global observation: `3T + 3M + 7N`.
+    /// Length of the global observation: `3T + 3M + 7N`, and `5N + 1` more
+    /// with the mission block.
     pub fn global_obs_dim(&self) -> usize {
-        observe::global_obs_dim(self.uavs.len(), self.mines.len(), self.targets.len())
+        self.scenario.global_obs_dim()
     }
 
     /// Length of the joint action: `3N`.
@@ -415,7 +485,7 @@ impl World {
     }
 
     /// Feeds the dynamic state to `h`: the step count, every UAV's position,
-    /// velocity and status, every target's and mine's status. Not the layout
+    /// velocity, status and (with batteries) energy, every target's and mine's status. Not the layout
     /// (an episode never moves a target or a mine) nor the statistics.
     pub fn hash_state(&self, h: &mut Fnv1a) {
         h.write_u32(self.stats.steps);
@@ -426,6 +496,11 @@ impl World {
                 h.write_f32(v.z);
             }
             h.write(&[u.status as u8]);
+            // Only with batteries: without, the energy is always infinite, and
+            // leaving it out keeps the reference's hashes.
+            if self.scenario.rules.battery.is_some() {
+                h.write_f32(u.energy_j);
+            }
         }
         for t in &self.targets {
             h.write(&[t.status as u8]);

@@ -50,7 +50,7 @@ fn trajectory(scenario: Scenario, seed: u64, episodes: u64) -> ((u64, u32), (u32
 
 #[test]
 fn golden_trajectory_hashes() {
-    let cases = [
+    let cases: [(&str, Scenario, u64, u64, u32); 4] = [
         (
             "reference 4/4/8",
             Scenario::reference(),
@@ -67,6 +67,14 @@ fn golden_trajectory_hashes() {
             99,
             0x5396b2ee9bc099c0,
             900,
+        ),
+        (
+            // Return to base, batteries (these actions drain them), cylinders.
+            "paper mission 4/4/4",
+            Scenario::paper_mission(),
+            7,
+            0xf98b5f8a8f9a3686,
+            131,
         ),
     ];
     let mut failures = Vec::new();

@@ -19,8 +19,10 @@ use glide_policy_runtime::{Actor, Architecture, InferenceError, ObsLayout, Polic
 /// acceleration, so it keeps its velocity for the step.
 pub const FALLBACK_ACTION: [f32; 3] = [0.0; 3];
 
-/// Longest observation a pilot writes (the kernel's largest local view).
-pub const MAX_OBS: usize = glide_kernel::comm::local_obs_dim(MAX_UAVS, MAX_MINES, MAX_TARGETS);
+/// Longest observation a pilot writes (the kernel's largest local view, with
+/// the mission block).
+pub const MAX_OBS: usize = glide_kernel::comm::local_obs_dim(MAX_UAVS, MAX_MINES, MAX_TARGETS)
+    + glide_kernel::mission_block_dim(MAX_UAVS);
 
 /// A policy's actors, looked up once for a mission of `num_uavs` UAVs.
 #[derive(Clone, Copy, Debug)]
@@ -72,7 +74,9 @@ impl<'a> Pilot<'a> {
                 .write_global_observation(o)
                 .map_err(|e| wrong_length(e.expected, e.got))?;
             let actor = self.actor(0)?;
-            let fell_back = fallback(actor.act(ObsLayout::Global, o, actions), actions)?;
+            let layout = ObsLayout::Global
+                .with_mission(mission.world().scenario().rules.extends_observation());
+            let fell_back = fallback(actor.act(layout, o, actions), actions)?;
             return Ok(fell_back as u32 * self.num_uavs as u32);
         }
         let mut fallbacks = 0;
@@ -140,10 +144,11 @@ impl<'a> OnboardUav<'a> {
     ) -> Result<Self, StartError> {
         let view = LocalView::at_start(scenario, targets, uav).map_err(StartError::Scenario)?;
         let actor = policy.actor_for_uav(uav).map_err(StartError::Policy)?;
-        if policy.obs_layout() != ObsLayout::LocalView {
+        let layout = ObsLayout::LocalView.with_mission(view.has_mission_block());
+        if policy.obs_layout() != layout {
             return Err(StartError::Policy(InferenceError::WrongObsLayout {
                 expected: policy.obs_layout(),
-                got: ObsLayout::LocalView,
+                got: layout,
             }));
         }
         if policy.obs_dim() != view.obs_dim() {
@@ -197,7 +202,8 @@ pub fn act_on_view(
     let o = obs.get_mut(..dim).ok_or(wrong_length(dim, len))?;
     view.write_observation(o)
         .map_err(|e| wrong_length(e.expected, e.got))?;
-    fallback(actor.act(ObsLayout::LocalView, o, action), action)
+    let layout = ObsLayout::LocalView.with_mission(view.has_mission_block());
+    fallback(actor.act(layout, o, action), action)
 }
 
 /// A data error (a non-finite observation or output) gives the fallback and

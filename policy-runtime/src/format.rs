@@ -91,6 +91,12 @@ impl Architecture {
         }
     }
 
+    /// [`Architecture::obs_layout`], with the kernel's mission block when
+    /// `mission` (the scenario's rules extend observations).
+    pub const fn obs_layout_for(self, mission: bool) -> ObsLayout {
+        self.obs_layout().with_mission(mission)
+    }
+
     /// True for D-GLIDE: each UAV computes its own action from its local view.
     pub const fn is_decentralized(self) -> bool {
         !matches!(self, Self::Joint)
@@ -155,6 +161,43 @@ pub enum ObsLayout {
     Global = 1,
     /// The kernel's D-GLIDE local view (`3T + 3M + 7N + 1`).
     LocalView = 2,
+    /// The global observation with the mission block (`3T + 3M + 12N + 1`:
+    /// base-relative position, energy and landed flag per UAV, the phase).
+    GlobalMission = 3,
+    /// The local view with the mission block (`3T + 3M + 12N + 2`).
+    LocalViewMission = 4,
+}
+
+impl ObsLayout {
+    /// Whether it is a D-GLIDE local view (with or without the mission block).
+    pub const fn is_local(self) -> bool {
+        matches!(self, Self::LocalView | Self::LocalViewMission)
+    }
+
+    /// Whether it carries the mission block.
+    pub const fn has_mission(self) -> bool {
+        matches!(self, Self::GlobalMission | Self::LocalViewMission)
+    }
+
+    /// The same view, with the mission block or without.
+    pub const fn with_mission(self, mission: bool) -> Self {
+        match (self.is_local(), mission) {
+            (false, false) => Self::Global,
+            (true, false) => Self::LocalView,
+            (false, true) => Self::GlobalMission,
+            (true, true) => Self::LocalViewMission,
+        }
+    }
+
+    /// Values beyond the entities' `3T + 3M` and `7N`: `(per UAV, fixed)`.
+    const fn extra(self) -> (usize, usize) {
+        match self {
+            Self::Global => (0, 0),
+            Self::LocalView => (0, 1),
+            Self::GlobalMission => (5, 1),
+            Self::LocalViewMission => (5, 2),
+        }
+    }
 }
 
 /// Why bytes are not a policy file.
@@ -459,6 +502,8 @@ fn parse_codes(b: &[u8]) -> Result<(Architecture, Activation, ObsLayout), Format
     let obs_layout = match u16_at(b, 8) {
         1 => ObsLayout::Global,
         2 => ObsLayout::LocalView,
+        3 => ObsLayout::GlobalMission,
+        4 => ObsLayout::LocalViewMission,
         found => return Err(FormatError::BadObsLayout { found }),
     };
     Ok((architecture, activation, obs_layout))
@@ -516,12 +561,10 @@ fn check_consistency(h: &Header) -> Result<(), FormatError> {
             field: "action_dim",
         });
     }
-    // Global: 3T + 3M + 7N; local view: one more. At least one target (T >= 1, M >= 0).
-    let extra = match h.obs_layout {
-        ObsLayout::Global => 0,
-        ObsLayout::LocalView => 1,
-    };
-    let entities = h.obs_dim.checked_sub(7 * h.num_uavs + extra);
+    // Global: 3T + 3M + 7N; local view: one more; the mission block 5N + 1
+    // more. At least one target (T >= 1, M >= 0).
+    let (per_uav, fixed) = h.obs_layout.extra();
+    let entities = h.obs_dim.checked_sub((7 + per_uav) * h.num_uavs + fixed);
     if !entities.is_some_and(|d| d >= 3 && d.is_multiple_of(3)) {
         return Err(FormatError::BadField { field: "obs_dim" });
     }

@@ -28,9 +28,10 @@ fn scenario(
     let mut s = match preset {
         "paper" => Scenario::paper(),
         "reference" => Scenario::reference(),
+        "paper-mission" => Scenario::paper_mission(),
         other => {
             return Err(PyValueError::new_err(format!(
-                "preset: `{other}` is not a preset; expected \"paper\" or \"reference\""
+                "preset: `{other}` is not a preset; expected \"paper\", \"reference\" or \"paper-mission\""
             )));
         }
     };
@@ -405,7 +406,7 @@ impl Missions {
         let live = live.as_slice_mut().map_err(value_error)?;
         for (i, (o, l)) in out.chunks_exact_mut(d).zip(live.iter_mut()).enumerate() {
             m.view(i).write_observation(o).map_err(value_error)?;
-            *l = m.world().uavs()[i].is_live();
+            *l = m.world().uavs()[i].is_flying();
         }
         Ok(())
     }
@@ -486,12 +487,15 @@ impl Policy {
         }
     }
 
-    /// `"global"` (the joint observation) or `"local"` (a UAV's local view).
+    /// `"global"` (the joint observation) or `"local"` (a UAV's local view);
+    /// `"global-mission"` and `"local-mission"` with the mission block.
     #[getter]
     fn obs_layout(&self) -> &'static str {
         match self.policy.obs_layout() {
             ObsLayout::Global => "global",
             ObsLayout::LocalView => "local",
+            ObsLayout::GlobalMission => "global-mission",
+            ObsLayout::LocalViewMission => "local-mission",
         }
     }
 

@@ -10,7 +10,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use glide_policy_runtime::{ObsLayout, Policy};
+use glide_policy_runtime::Policy;
 use glide_trainer::config::{Architecture, Preset, TrainConfig};
 use glide_trainer::engine::Batch;
 use glide_trainer::train::Trainer;
@@ -32,10 +32,11 @@ fn bench(c: &mut Criterion) {
         let policy = Policy::parse(&bytes).unwrap();
         // One actor: the joint one, or UAV 0's.
         let actor = policy.actor_for_uav(0).unwrap();
-        let layout = architecture.obs_layout();
-        let dim = match layout {
-            ObsLayout::Global => l.global_dim,
-            ObsLayout::LocalView => l.local_dim,
+        let layout = l.obs_layout();
+        let dim = if layout.is_local() {
+            l.local_dim
+        } else {
+            l.global_dim
         };
         let flops = 2 * actor.multiply_adds() as u64;
         // burn runs the same single actor: a one-stack layout of UAV 0's weights.

@@ -6,7 +6,7 @@
 
 use std::fmt;
 
-use glide_kernel::{Fidelity, Scenario};
+use glide_kernel::{Battery, Fidelity, Homecoming, MissionRules, Scenario, ThreatModel};
 pub use glide_policy_runtime::Architecture;
 use serde::{Deserialize, Serialize};
 
@@ -71,6 +71,21 @@ pub enum Preset {
     Paper,
     /// The reference code's units (4 UAVs, 4 mines, 8 targets).
     Reference,
+    /// The paper's field and counts with the mission as the paper describes
+    /// it: return to base, batteries, mines that reach up to the ceiling.
+    #[serde(rename = "paper-mission")]
+    #[value(name = "paper-mission")]
+    PaperMission,
+}
+
+/// What a mine reaches (`docs/simulator.md`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ThreatChoice {
+    /// A sphere around the mine (the reference): altitude is safe.
+    Sphere,
+    /// A vertical cylinder up to the ceiling: altitude is not safe.
+    Cylinder,
 }
 
 /// Simulator fidelity.
@@ -101,6 +116,17 @@ pub struct ScenarioConfig {
     pub broadcast_period_steps: Option<u32>,
     /// Step limit of an episode (default: the preset's, 300).
     pub max_steps: Option<u32>,
+    /// UAVs must land in the base after the last target (default: the preset's).
+    pub return_to_base: Option<bool>,
+    /// What a mine reaches (default: the preset's).
+    pub threat: Option<ThreatChoice>,
+    /// UAVs fly on batteries (default: the preset's; with `true` and no
+    /// preset battery, the paper mission's).
+    pub battery: Option<bool>,
+    /// Battery capacity, joules (default: the preset's battery, 90,000).
+    pub battery_capacity_j: Option<f32>,
+    /// Power drawn while hovering, watts (default: the preset's battery, 150).
+    pub hover_power_w: Option<f32>,
 }
 
 impl Default for ScenarioConfig {
@@ -113,6 +139,11 @@ impl Default for ScenarioConfig {
             fidelity: FidelityChoice::Reference,
             broadcast_period_steps: None,
             max_steps: None,
+            return_to_base: None,
+            threat: None,
+            battery: None,
+            battery_capacity_j: None,
+            hover_power_w: None,
         }
     }
 }
@@ -123,7 +154,9 @@ impl ScenarioConfig {
         let mut s = match self.preset {
             Preset::Paper => Scenario::paper(),
             Preset::Reference => Scenario::reference(),
+            Preset::PaperMission => Scenario::paper_mission(),
         };
+        self.apply_rules(&mut s.rules);
         s.num_uavs = self.uavs.unwrap_or(s.num_uavs);
         s.num_mines = self.mines.unwrap_or(s.num_mines);
         s.num_targets = self.targets.unwrap_or(s.num_targets);
@@ -136,6 +169,49 @@ impl ScenarioConfig {
             FidelityChoice::Corrected => Fidelity::CORRECTED,
         };
         s
+    }
+}
+
+impl ScenarioConfig {
+    /// Sets the mission rules this file overrides.
+    fn apply_rules(&self, r: &mut MissionRules) {
+        if let Some(home) = self.return_to_base {
+            r.homecoming = if home {
+                Homecoming::ReturnToBase
+            } else {
+                Homecoming::EndAtLastTarget
+            };
+        }
+        if let Some(t) = self.threat {
+            r.threat = match t {
+                ThreatChoice::Sphere => ThreatModel::Sphere,
+                ThreatChoice::Cylinder => ThreatModel::Cylinder,
+            };
+        }
+        match self.battery {
+            Some(false) => r.battery = None,
+            Some(true) if r.battery.is_none() => r.battery = Some(Battery::SMALL_QUADROTOR),
+            _ => {}
+        }
+        if let Some(b) = r.battery.as_mut() {
+            b.capacity_j = self.battery_capacity_j.unwrap_or(b.capacity_j);
+            b.hover_power_w = self.hover_power_w.unwrap_or(b.hover_power_w);
+        }
+    }
+
+    /// The scenario fields set without a battery to apply them to.
+    fn battery_fields_without_battery(&self) -> Option<&'static str> {
+        let s = self.scenario();
+        if s.rules.battery.is_some() {
+            return None;
+        }
+        if self.battery_capacity_j.is_some() {
+            Some("battery_capacity_j")
+        } else if self.hover_power_w.is_some() {
+            Some("hover_power_w")
+        } else {
+            None
+        }
     }
 }
 
@@ -421,6 +497,12 @@ impl TrainConfig {
     }
 
     fn validate_scenario(&self) -> Result<(), ConfigError> {
+        if let Some(field) = self.scenario.battery_fields_without_battery() {
+            return Err(bad(
+                &format!("scenario.{field}"),
+                "applies to a battery: set scenario.battery = true, or use preset = \"paper-mission\"",
+            ));
+        }
         self.scenario.scenario().validate().map_err(|e| {
             // The kernel's names of the fields this file can set; the others
             // come from the preset.
@@ -429,6 +511,8 @@ impl TrainConfig {
                 Some("num_mines") => "mines",
                 Some("num_targets") => "targets",
                 Some(f @ ("broadcast_period_steps" | "max_steps")) => f,
+                Some("rules.battery.capacity_j") => "battery_capacity_j",
+                Some("rules.battery.hover_power_w") => "hover_power_w",
                 _ => "preset",
             };
             bad(&format!("scenario.{field}"), e.to_string())

@@ -3,7 +3,7 @@
 
 use glide_policy_runtime::format::NO_UAV;
 use glide_policy_runtime::{
-    Activation, ActorSpec, Architecture, EncodeError, LayerSpec, ObsLayout, PolicySpec, Precision,
+    Activation, ActorSpec, Architecture, EncodeError, LayerSpec, PolicySpec, Precision,
 };
 
 use crate::nets::NetLayout;
@@ -21,10 +21,11 @@ pub fn policy_bytes(
 ) -> Result<Vec<u8>, EncodeError> {
     let l = layout;
     let architecture = l.architecture;
-    let obs_layout = architecture.obs_layout();
-    let obs_dim = match obs_layout {
-        ObsLayout::Global => l.global_dim,
-        ObsLayout::LocalView => l.local_dim,
+    let obs_layout = l.obs_layout();
+    let obs_dim = if obs_layout.is_local() {
+        l.local_dim
+    } else {
+        l.global_dim
     };
     let stacks: Vec<usize> = match only {
         Some(uav) if architecture == Architecture::PerUav => vec![uav],

@@ -10,7 +10,7 @@ use clap::{Args, Parser, Subcommand};
 use glide_policy_runtime::Precision;
 use glide_trainer::checkpoint::write_atomic;
 use glide_trainer::config::{
-    self, Architecture, FidelityChoice, Preset, TrainConfig, parse_architecture,
+    self, Architecture, FidelityChoice, Preset, ThreatChoice, TrainConfig, parse_architecture,
 };
 use glide_trainer::error::TrainError;
 use glide_trainer::eval::{evaluate_named, table};
@@ -214,10 +214,22 @@ struct ScenarioOverrides {
     /// Simulator fidelity.
     #[arg(long, value_enum)]
     fidelity: Option<FidelityChoice>,
+    /// UAVs must land in the base after the last target (true/false).
+    #[arg(long)]
+    return_to_base: Option<bool>,
+    /// What a mine reaches.
+    #[arg(long, value_enum)]
+    threat: Option<ThreatChoice>,
+    /// UAVs fly on batteries (true/false).
+    #[arg(long)]
+    battery: Option<bool>,
 }
 
 impl ScenarioOverrides {
     fn apply(&self, c: &mut TrainConfig) {
+        c.scenario.return_to_base = self.return_to_base.or(c.scenario.return_to_base);
+        c.scenario.threat = self.threat.or(c.scenario.threat);
+        c.scenario.battery = self.battery.or(c.scenario.battery);
         if let Some(v) = self.preset {
             c.scenario.preset = v;
         }

@@ -7,11 +7,17 @@
 //! ReLU between layers; a state-independent log-std of `3N`; critic: one MLP
 //! over the global state to one value.
 
-use glide_kernel::comm::local_obs_dim;
-use glide_kernel::{Scenario, global_obs_dim};
+use glide_kernel::Scenario;
 
 use crate::rng;
 use glide_policy_runtime::{Architecture, ObsLayout};
+
+impl NetLayout {
+    /// The observation layout its actors read.
+    pub fn obs_layout(&self) -> ObsLayout {
+        self.architecture.obs_layout_for(self.mission)
+    }
+}
 
 /// One dense layer's place in the flat vector.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,6 +43,8 @@ pub struct NetLayout {
     pub global_dim: usize,
     /// Local observation length.
     pub local_dim: usize,
+    /// Whether observations carry the kernel's mission block.
+    pub mission: bool,
     /// Stacked actors.
     pub stacks: usize,
     /// Input width of one actor.
@@ -59,11 +67,12 @@ impl NetLayout {
     /// The layout of `architecture`'s networks for a scenario.
     pub fn new(s: &Scenario, architecture: Architecture, hidden: &[usize]) -> Self {
         let n = s.num_uavs;
-        let global_dim = global_obs_dim(n, s.num_mines, s.num_targets);
-        let local_dim = local_obs_dim(n, s.num_mines, s.num_targets);
-        let obs_dim = match architecture.obs_layout() {
-            ObsLayout::Global => global_dim,
-            ObsLayout::LocalView => local_dim,
+        let (global_dim, local_dim) = (s.global_obs_dim(), s.local_obs_dim());
+        let mission = s.rules.extends_observation();
+        let obs_dim = if architecture.obs_layout().is_local() {
+            local_dim
+        } else {
+            global_dim
         };
         let stacks = architecture.actor_count(n);
         let actor_in = architecture.input_dim(obs_dim, n);
@@ -110,6 +119,7 @@ impl NetLayout {
             num_uavs: n,
             global_dim,
             local_dim,
+            mission,
             stacks,
             actor_in,
             actor_out,

@@ -244,6 +244,7 @@ impl EnvRollout {
 /// One actor's inputs and outputs for every environment of a thread.
 struct ActorBatch {
     dglide: bool,
+    layout: ObsLayout,
     n: usize,
     dg: usize,
     dl: usize,
@@ -260,6 +261,7 @@ impl ActorBatch {
         let (d_in, d_out) = if dglide { (dl, 3) } else { (dg, 3 * n) };
         Self {
             dglide,
+            layout: layout.obs_layout(),
             n,
             dg,
             dl,
@@ -280,11 +282,7 @@ impl ActorBatch {
         means: &mut [f32],
     ) -> Result<()> {
         let (n, dg, dl, d_in, d_out) = (self.n, self.dg, self.dl, self.d_in, self.d_out);
-        let kind = if self.dglide {
-            ObsLayout::LocalView
-        } else {
-            ObsLayout::Global
-        };
+        let kind = self.layout;
         for (i, actor) in actors
             .iter()
             .enumerate()
@@ -333,7 +331,7 @@ fn step_env(
         *a = m + std[k] * eps as f32;
     }
     for (i, u) in env.mission.world().uavs().iter().enumerate() {
-        out.live[t * n + i] = if u.is_live() { 1.0 } else { 0.0 };
+        out.live[t * n + i] = if u.is_flying() { 1.0 } else { 0.0 };
     }
     let outcome = env.mission.step(a)?.outcome;
     env.steps += 1;

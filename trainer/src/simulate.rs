@@ -72,7 +72,7 @@ pub fn scenario(args: &Args) -> Scenario {
         targets: args.targets,
         fidelity: args.fidelity,
         broadcast_period_steps: args.broadcast_period,
-        max_steps: None,
+        ..ScenarioConfig::default()
     }
     .scenario()
 }
@@ -141,14 +141,7 @@ pub fn run(args: &Args) -> Result<(), TrainError> {
 fn print_summary(mission: &Mission, end: EndReason) {
     let world = mission.world();
     let (s, st) = (world.scenario(), world.stats());
-    println!(
-        "episode over after {} steps: {}",
-        st.steps,
-        match end {
-            EndReason::AllTargetsDestroyed => "all targets destroyed",
-            EndReason::TimeLimit => "step limit reached",
-        }
-    );
+    println!("episode over after {} steps: {}", st.steps, end);
     println!("  return              {:>8.2}", st.episode_return);
     println!(
         "  targets destroyed   {:>5} / {}",

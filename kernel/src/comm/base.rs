@@ -45,6 +45,8 @@ impl Base {
             *record = UavRecord {
                 heard_step: report.step,
                 live: report.live,
+                home: report.home,
+                energy_j: report.energy_j,
                 position: report.position,
                 velocity: report.velocity,
             };

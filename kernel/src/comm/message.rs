@@ -26,6 +26,10 @@ pub struct Report {
     pub step: u32,
     /// `false` when the sender was destroyed in this step (its last report).
     pub live: bool,
+    /// `true` when the sender landed in the base box in this step (its last report).
+    pub home: bool,
+    /// Energy left in the sender's battery, joules; infinite without batteries.
+    pub energy_j: f32,
     /// Sender's position, metres.
     pub position: Vec3,
     /// Sender's velocity, m/s.
@@ -36,13 +40,32 @@ pub struct Report {
     pub targets_destroyed: EntitySet,
 }
 
+impl Report {
+    /// The sender's status after the step: destroyed, landed or flying.
+    pub fn status(&self) -> crate::UavStatus {
+        status_of(self.live, self.home)
+    }
+}
+
+fn status_of(live: bool, home: bool) -> crate::UavStatus {
+    match (live, home) {
+        (false, _) => crate::UavStatus::Destroyed,
+        (true, true) => crate::UavStatus::Landed,
+        (true, false) => crate::UavStatus::Operational,
+    }
+}
+
 /// The base's last word on one UAV.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UavRecord {
     /// Step of the report it comes from (0: the start position).
     pub heard_step: u32,
-    /// Operational as last heard.
+    /// Alive (flying or landed) as last heard.
     pub live: bool,
+    /// Landed in the base box as last heard.
+    pub home: bool,
+    /// Energy left as last heard, joules; infinite without batteries.
+    pub energy_j: f32,
     /// Position as last heard, metres.
     pub position: Vec3,
     /// Velocity as last heard, m/s.
@@ -50,6 +73,11 @@ pub struct UavRecord {
 }
 
 impl UavRecord {
+    /// The status this record says: destroyed, landed or flying.
+    pub fn status(&self) -> crate::UavStatus {
+        status_of(self.live, self.home)
+    }
+
     /// Every UAV of `world` as it is now, heard at the current step.
     pub fn all_of(world: &crate::World) -> Vec<UavRecord, MAX_UAVS> {
         world
@@ -57,7 +85,9 @@ impl UavRecord {
             .iter()
             .map(|u| UavRecord {
                 heard_step: world.steps(),
-                live: u.is_live(),
+                live: u.is_alive(),
+                home: u.status == crate::UavStatus::Landed,
+                energy_j: u.energy_j,
                 position: u.position,
                 velocity: u.velocity,
             })

@@ -11,6 +11,12 @@
 //! | 7 + 3T + 3M | teammates, index order, self skipped | as last heard: live, position, velocity, normalized as the own state |
 //! | 3T + 3M + 7N | broadcast age | `min(steps since the last broadcast received / K, 1)` |
 //!
+//! Under mission rules that extend observations, a mission block follows
+//! (length `5N + 1`): the own entry, then the teammates' (index order, self
+//! skipped, as last heard), each base-relative position, energy fraction and
+//! landed flag as in the global mission block, then the phase as this UAV
+//! knows it (1 once it knows every target fallen).
+//!
 //! Targets, mines and teammates use the global observation's encoding, so with
 //! K = 1 and a perfect link they equal the global observation's entries.
 //!
@@ -22,7 +28,9 @@ use glam::Vec3;
 use heapless::Vec;
 
 use super::message::{Broadcast, KnownMine, Report, UavRecord};
-use crate::observe::{self, ObservationError, PER_MINE, PER_TARGET, PER_UAV, Scale};
+use crate::observe::{
+    self, MissionFrame, ObservationError, PER_MINE, PER_TARGET, PER_UAV, PER_UAV_MISSION, Scale,
+};
 use crate::scenario::geometry::Geometry;
 use crate::scenario::{ConfigError, Scenario};
 use crate::state::{Uav, UavStatus};
@@ -115,6 +123,11 @@ impl LocalView {
                 .map(|&position| UavRecord {
                     heard_step: 0,
                     live: true,
+                    home: false,
+                    energy_j: scenario
+                        .rules
+                        .battery
+                        .map_or(f32::INFINITY, |b| b.capacity_j),
                     position,
                     velocity: Vec3::ZERO,
                 })
@@ -124,10 +137,7 @@ impl LocalView {
                 .map(|&[x, y]| Vec3::new(x, y, g.target_centre_z))
                 .collect(),
             num_mines: scenario.num_mines,
-            scale: Scale {
-                half_extent: g.half_extent,
-                max_speed: scenario.max_speed_mps,
-            },
+            scale: Scale::of(scenario, &g),
         };
         Ok(Self::from_start(
             start,
@@ -143,11 +153,8 @@ impl LocalView {
             own: Uav {
                 position: r.position,
                 velocity: r.velocity,
-                status: if r.live {
-                    UavStatus::Operational
-                } else {
-                    UavStatus::Destroyed
-                },
+                status: r.status(),
+                energy_j: r.energy_j,
             },
             step: start.step,
             last_broadcast: start.step,
@@ -159,7 +166,7 @@ impl LocalView {
             scale: start.scale,
             body: Vec::new(),
         };
-        let len = view.obs_dim() - PER_UAV - 1;
+        let len = view.core_dim() - PER_UAV - 1;
         let _ = view.body.resize(len, 0.0);
         for k in 0..view.target_centres.len() {
             view.write_target(k);
@@ -243,11 +250,8 @@ impl LocalView {
         self.own = Uav {
             position: own.position,
             velocity: own.velocity,
-            status: if own.live {
-                UavStatus::Operational
-            } else {
-                UavStatus::Destroyed
-            },
+            status: own.status(),
+            energy_j: own.energy_j,
         };
         for s in &own.mines {
             let known = if s.destroyed {
@@ -322,13 +326,53 @@ impl LocalView {
         self.step.saturating_sub(self.last_broadcast)
     }
 
+    /// Whether its observation carries the mission block (the scenario's
+    /// rules extend observations).
+    pub fn has_mission_block(&self) -> bool {
+        self.scale.mission.is_some()
+    }
+
     /// Length of its observation.
     pub fn obs_dim(&self) -> usize {
+        self.core_dim()
+            + self
+                .scale
+                .mission
+                .map_or(0, |_| observe::mission_block_dim(self.teammates.len()))
+    }
+
+    /// Length of its observation without the mission block.
+    fn core_dim(&self) -> usize {
         local_obs_dim(
             self.teammates.len(),
             self.mines.len(),
             self.target_centres.len(),
         )
+    }
+
+    /// Writes the mission block (layout in the module docs) into `out`.
+    fn write_mission_block(&self, m: &MissionFrame, out: &mut [f32]) {
+        let h = self.scale.half_extent;
+        let own_home = self.own.status == UavStatus::Landed;
+        let (own, rest) = out.split_at_mut(PER_UAV_MISSION);
+        own.copy_from_slice(&observe::uav_mission(
+            self.own.position,
+            self.own.energy_j,
+            own_home,
+            h,
+            m,
+        ));
+        let (mates, phase) = rest.split_at_mut(rest.len() - 1);
+        let others = self
+            .teammates
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != self.uav);
+        for (o, (_, r)) in mates.chunks_exact_mut(PER_UAV_MISSION).zip(others) {
+            o.copy_from_slice(&observe::uav_mission(r.position, r.energy_j, r.home, h, m));
+        }
+        let all_down = self.targets_destroyed.len() == self.target_centres.len();
+        phase[0] = if all_down { 1.0 } else { 0.0 };
     }
 
     /// Writes its observation (layout in the module docs) into `out`.
@@ -340,10 +384,13 @@ impl LocalView {
                 got: out.len(),
             });
         }
+        let (out, block) = out.split_at_mut(self.core_dim());
+        if let Some(m) = &self.scale.mission {
+            self.write_mission_block(m, block);
+        }
         let (own, rest) = out.split_at_mut(PER_UAV);
-        let live = self.own.status == UavStatus::Operational;
         own.copy_from_slice(&observe::uav(
-            live,
+            self.own.is_alive(),
             self.own.position,
             self.own.velocity,
             &self.scale,

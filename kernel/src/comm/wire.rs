@@ -4,17 +4,23 @@
 //! offset  size  field
 //! 0       2     magic "GL"
 //! 2       1     kind: 1 report, 2 broadcast
-//! 3       1     format version (1)
+//! 3       1     format version (2)
 //! 4       ...   payload (below)
 //! end-4   4     CRC-32 (IEEE 802.3, as zlib's crc32) of every byte before it
 //! ```
-//! Report payload: `uav u8, step u32, live u8, position 3 x f32, velocity 3 x f32,
-//! targets_destroyed u32 mask, sightings u8, then per sighting: index u8,
+//! Report payload: `uav u8, step u32, status u8, position 3 x f32, velocity 3 x f32,
+//! energy f32, targets_destroyed u32 mask, sightings u8, then per sighting: index u8,
 //! state u8 (1 found, 2 destroyed), x f32, y f32`.
-//! Broadcast payload: `step u32, uavs u8, then per UAV: heard_step u32, live u8,
-//! position 3 x f32, velocity 3 x f32; targets u8, targets_destroyed u32 mask,
+//! Broadcast payload: `step u32, uavs u8, then per UAV: heard_step u32, status u8,
+//! position 3 x f32, velocity 3 x f32, energy f32; targets u8, targets_destroyed u32 mask,
 //! mines u8, then per mine: state u8 (0 unknown, 1 found, 2 destroyed), x f32, y f32`
 //! (x, y are 0 for an unknown mine).
+//! A UAV's status is 0 destroyed, 1 flying, 2 landed (home); its energy is the
+//! battery's charge in joules, `+inf` without batteries (never NaN or negative).
+//!
+//! Version 2 added the landed status and the energy (version 1 had a live flag
+//! and no energy); a version-1 message is refused with
+//! [`DecodeError::UnsupportedVersion`].
 
 use core::fmt;
 
@@ -30,15 +36,15 @@ const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
 /// The two magic bytes that start every message.
 pub const MAGIC: [u8; 2] = *b"GL";
 /// The format version this code writes and reads.
-pub const VERSION: u8 = 1;
+pub const VERSION: u8 = 2;
 const KIND_REPORT: u8 = 1;
 const KIND_BROADCAST: u8 = 2;
 const HEADER: usize = 4;
 const TRAILER: usize = 4;
 const SIGHTING: usize = 1 + 1 + 8;
-const UAV_RECORD: usize = 4 + 1 + 24;
+const UAV_RECORD: usize = 4 + 1 + 24 + 4;
 const MINE_RECORD: usize = 1 + 8;
-const REPORT_FIXED: usize = 1 + 4 + 1 + 24 + 4 + 1;
+const REPORT_FIXED: usize = 1 + 4 + 1 + 24 + 4 + 4 + 1;
 const BROADCAST_FIXED: usize = 4 + 1 + 1 + 4 + 1;
 /// Longest encoded report, bytes.
 pub const MAX_REPORT_LEN: usize = HEADER + REPORT_FIXED + SIGHTING * MAX_MINES + TRAILER;
@@ -227,10 +233,21 @@ impl<'a> Reader<'a> {
             self.f32(field)?,
         ))
     }
-    fn flag(&mut self, field: &'static str) -> Result<bool, DecodeError> {
+    /// A battery charge: not NaN, not negative; `+inf` means no battery.
+    fn energy(&mut self, field: &'static str) -> Result<f32, DecodeError> {
+        let v = f32::from_bits(self.u32()?);
+        if v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(DecodeError::BadValue { field })
+        }
+    }
+    /// A UAV's status byte as (live, home).
+    fn status(&mut self, field: &'static str) -> Result<(bool, bool), DecodeError> {
         match self.u8()? {
-            0 => Ok(false),
-            1 => Ok(true),
+            0 => Ok((false, false)),
+            1 => Ok((true, false)),
+            2 => Ok((true, true)),
             _ => Err(DecodeError::BadValue { field }),
         }
     }
@@ -332,6 +349,15 @@ fn close(r: Reader<'_>) -> Result<(), DecodeError> {
     }
 }
 
+/// 0 destroyed, 1 flying, 2 landed. A destroyed UAV is never home.
+fn status_byte(live: bool, home: bool) -> u8 {
+    match (live, home) {
+        (false, _) => 0,
+        (true, false) => 1,
+        (true, true) => 2,
+    }
+}
+
 fn check_mask(mask: u32, count: usize, field: &'static str) -> Result<EntitySet, DecodeError> {
     if count < 32 && mask >> count != 0 {
         return Err(DecodeError::BadValue { field });
@@ -350,9 +376,10 @@ impl Report {
         let mut w = start(buf, self.encoded_len(), KIND_REPORT)?;
         w.u8(self.uav);
         w.u32(self.step);
-        w.u8(self.live as u8);
+        w.u8(status_byte(self.live, self.home));
         w.vec3(self.position);
         w.vec3(self.velocity);
+        w.f32(self.energy_j);
         w.u32(self.targets_destroyed.bits());
         w.u8(self.mines.len() as u8);
         for s in &self.mines {
@@ -372,9 +399,10 @@ impl Report {
             return Err(DecodeError::BadValue { field: "uav" });
         }
         let step = r.u32()?;
-        let live = r.flag("live")?;
+        let (live, home) = r.status("status")?;
         let position = r.vec3("position")?;
         let velocity = r.vec3("velocity")?;
+        let energy_j = r.energy("energy")?;
         let targets_destroyed = check_mask(r.u32()?, MAX_TARGETS, "targets_destroyed")?;
         let n = r.count("sightings", MAX_MINES)?;
         let mut mines = Vec::new();
@@ -406,6 +434,8 @@ impl Report {
             uav,
             step,
             live,
+            home,
+            energy_j,
             position,
             velocity,
             mines,
@@ -431,9 +461,10 @@ impl Broadcast {
         w.u8(self.uavs.len() as u8);
         for u in &self.uavs {
             w.u32(u.heard_step);
-            w.u8(u.live as u8);
+            w.u8(status_byte(u.live, u.home));
             w.vec3(u.position);
             w.vec3(u.velocity);
+            w.f32(u.energy_j);
         }
         w.u8(self.num_targets);
         w.u32(self.targets_destroyed.bits());
@@ -459,12 +490,15 @@ impl Broadcast {
         let mut uavs = Vec::new();
         for _ in 0..n {
             let heard_step = r.u32()?;
-            let live = r.flag("uav.live")?;
+            let (live, home) = r.status("uav.status")?;
             let position = r.vec3("uav.position")?;
             let velocity = r.vec3("uav.velocity")?;
+            let energy_j = r.energy("uav.energy")?;
             let _ = uavs.push(UavRecord {
                 heard_step,
                 live,
+                home,
+                energy_j,
                 position,
                 velocity,
             });
@@ -520,6 +554,8 @@ mod tests {
             uav: 2,
             step: 17,
             live: true,
+            home: true,
+            energy_j: 1234.5,
             position: Vec3::new(1.0, 2.0, 3.0),
             velocity: Vec3::new(-9.0, 0.5, 0.0),
             mines,
@@ -533,10 +569,46 @@ mod tests {
         let mut buf = [0u8; MAX_REPORT_LEN];
         let n = r.encode(&mut buf).unwrap();
         assert_eq!(n, r.encoded_len());
-        assert_eq!(&buf[..4], &[b'G', b'L', 1, 1]);
+        assert_eq!(&buf[..4], &[b'G', b'L', 1, 2]);
         assert_eq!(buf[4], 2); // uav
         assert_eq!(&buf[5..9], &17u32.to_le_bytes());
-        assert_eq!(Report::decode(&buf[..n]), Ok(r));
+        assert_eq!(buf[9], 2); // landed
+        assert_eq!(&buf[34..38], &1234.5f32.to_le_bytes());
+        assert_eq!(Report::decode(&buf[..n]), Ok(r.clone()));
+        let mut flying = r.clone();
+        flying.home = false;
+        flying.energy_j = f32::INFINITY;
+        let n = flying.encode(&mut buf).unwrap();
+        assert_eq!(buf[9], 1);
+        assert_eq!(Report::decode(&buf[..n]), Ok(flying));
+    }
+
+    /// A status byte past 2, a NaN or negative energy: each named.
+    #[test]
+    fn status_and_energy_are_checked() {
+        let r = report();
+        let mut buf = [0u8; MAX_REPORT_LEN];
+        let n = r.encode(&mut buf).unwrap();
+        let reseal = |b: &mut [u8]| {
+            let crc = CRC32.checksum(&b[..n - 4]);
+            b[n - 4..n].copy_from_slice(&crc.to_le_bytes());
+        };
+        let mut bad = buf;
+        bad[9] = 3;
+        reseal(&mut bad);
+        assert_eq!(
+            Report::decode(&bad[..n]),
+            Err(DecodeError::BadValue { field: "status" })
+        );
+        for energy in [f32::NAN, -1.0] {
+            let mut bad = buf;
+            bad[34..38].copy_from_slice(&energy.to_le_bytes());
+            reseal(&mut bad);
+            assert_eq!(
+                Report::decode(&bad[..n]),
+                Err(DecodeError::BadValue { field: "energy" })
+            );
+        }
     }
 
     #[test]
@@ -553,13 +625,15 @@ mod tests {
             Broadcast::decode(bytes),
             Err(DecodeError::WrongKind { found: 1 })
         );
-        let mut v2 = [0u8; MAX_REPORT_LEN];
-        v2[..n].copy_from_slice(bytes);
-        v2[3] = 2;
-        assert_eq!(
-            Report::decode(&v2[..n]),
-            Err(DecodeError::UnsupportedVersion { found: 2 })
-        );
+        for version in [1, 3] {
+            let mut other = [0u8; MAX_REPORT_LEN];
+            other[..n].copy_from_slice(bytes);
+            other[3] = version;
+            assert_eq!(
+                Report::decode(&other[..n]),
+                Err(DecodeError::UnsupportedVersion { found: version })
+            );
+        }
         bytes[10] ^= 0x40;
         assert!(matches!(
             Report::decode(bytes),

@@ -11,11 +11,22 @@
 //! | UAVs, index order | 7 | live 1/0, `x/floor(L/2)`, `y/floor(B/2)`, `z/floor(H/2)`, `vx/V`, `vy/V`, `vz/V` |
 //!
 //! This is the reference's observation with its axes relabelled to z up.
+//!
+//! Under mission rules that bring UAVs home or give them batteries
+//! ([`MissionRules::extends_observation`](crate::MissionRules::extends_observation)),
+//! a mission block follows (length `5N + 1`):
+//!
+//! | part | per entity | values |
+//! |---|---|---|
+//! | UAVs, index order | 5 | `(x - bx)/floor(L/2)`, `(y - by)/floor(B/2)`, `(z - bz)/floor(H/2)` (the base box's centre `b`), energy left / capacity (1 without batteries), 1 landed / 0 |
+//! | phase | 1 | 0 while a target stands, 1 once every target has fallen (time to go home) |
 
 use core::fmt;
 
 use glam::Vec3;
 
+use crate::scenario::Scenario;
+use crate::scenario::geometry::Geometry;
 use crate::state::{Mine, MineStatus, Target, Uav, UavStatus};
 
 /// Values per target.
@@ -25,9 +36,18 @@ pub const PER_MINE: usize = 3;
 /// Values per UAV.
 pub const PER_UAV: usize = 7;
 
-/// Length of the global observation for `uavs`, `mines`, `targets`.
+/// Values per UAV in the mission block.
+pub const PER_UAV_MISSION: usize = 5;
+
+/// Length of the global observation for `uavs`, `mines`, `targets`, without
+/// the mission block.
 pub const fn global_obs_dim(uavs: usize, mines: usize, targets: usize) -> usize {
     PER_TARGET * targets + PER_MINE * mines + PER_UAV * uavs
+}
+
+/// Length of the mission block for `uavs`: 5 per UAV and the phase.
+pub const fn mission_block_dim(uavs: usize) -> usize {
+    PER_UAV_MISSION * uavs + 1
 }
 
 /// Length of a D-GLIDE local view for `uavs`, `mines`, `targets`: the own
@@ -64,6 +84,48 @@ pub(crate) struct Scale {
     pub half_extent: Vec3,
     /// The speed limit per axis.
     pub max_speed: f32,
+    /// What the mission block measures against, when observations carry it.
+    pub mission: Option<MissionFrame>,
+}
+
+impl Scale {
+    /// The normalizers of a validated scenario and its geometry.
+    pub fn of(s: &Scenario, g: &Geometry) -> Self {
+        Self {
+            half_extent: g.half_extent,
+            max_speed: s.max_speed_mps,
+            mission: s.rules.extends_observation().then(|| MissionFrame {
+                base_centre: g.base_centre,
+                capacity_j: s.rules.battery.map_or(f32::INFINITY, |b| b.capacity_j),
+            }),
+        }
+    }
+}
+
+/// The base and the battery, for the mission block.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct MissionFrame {
+    /// Centre of the base box, metres.
+    pub base_centre: Vec3,
+    /// Battery capacity, joules; infinite without batteries.
+    pub capacity_j: f32,
+}
+
+/// A UAV's mission entry: base-relative position, energy fraction, landed.
+pub(crate) fn uav_mission(
+    p: Vec3,
+    energy_j: f32,
+    home: bool,
+    h: Vec3,
+    m: &MissionFrame,
+) -> [f32; PER_UAV_MISSION] {
+    let d = p - m.base_centre;
+    let energy = if m.capacity_j.is_finite() {
+        energy_j / m.capacity_j
+    } else {
+        1.0
+    };
+    [d.x / h.x, d.y / h.y, d.z / h.z, energy, flag(home)]
 }
 
 fn flag(b: bool) -> f32 {
@@ -109,12 +171,28 @@ pub(crate) fn write_global(
     scale: &Scale,
     out: &mut [f32],
 ) -> Result<(), ObservationError> {
-    let expected = global_obs_dim(uavs.len(), mines.len(), targets.len());
+    let core = global_obs_dim(uavs.len(), mines.len(), targets.len());
+    let expected = core + scale.mission.map_or(0, |_| mission_block_dim(uavs.len()));
     if out.len() != expected {
         return Err(ObservationError {
             expected,
             got: out.len(),
         });
+    }
+    let (out, block) = out.split_at_mut(core);
+    if let Some(m) = &scale.mission {
+        let (per_uav, phase) = block.split_at_mut(PER_UAV_MISSION * uavs.len());
+        for (o, u) in per_uav.chunks_exact_mut(PER_UAV_MISSION).zip(uavs) {
+            let home = u.status == UavStatus::Landed;
+            o.copy_from_slice(&uav_mission(
+                u.position,
+                u.energy_j,
+                home,
+                scale.half_extent,
+                m,
+            ));
+        }
+        phase[0] = flag(targets.iter().all(|t| !t.is_operational()));
     }
     let (t_out, rest) = out.split_at_mut(PER_TARGET * targets.len());
     let (m_out, u_out) = rest.split_at_mut(PER_MINE * mines.len());
@@ -126,7 +204,7 @@ pub(crate) fn write_global(
         o.copy_from_slice(&mine(known, m.status == MineStatus::Destroyed, scale));
     }
     for (o, u) in u_out.chunks_exact_mut(PER_UAV).zip(uavs) {
-        let live = u.status == UavStatus::Operational;
+        let live = u.is_alive();
         o.copy_from_slice(&uav(live, u.position, u.velocity, scale));
     }
     Ok(())

@@ -53,6 +53,15 @@ pub struct Geometry {
     pub target_half_footprint: f32,
     /// Half the target height, metres.
     pub target_half_height: f32,
+    /// Lower corner of the base box, metres: the box the start grid fills,
+    /// `length/10 x breadth/10 x height/2` in the (+x, -y) corner, on the ground.
+    pub base_lo: Vec3,
+    /// Upper corner of the base box, metres.
+    pub base_hi: Vec3,
+    /// Centre of the base box, metres: observations give positions relative to it.
+    pub base_centre: Vec3,
+    /// Length of the arena's diagonal, metres: the home term's scale.
+    pub diagonal_m: f32,
 }
 
 impl Geometry {
@@ -72,6 +81,8 @@ impl Geometry {
         let ground_z = lo.z;
         let target_centre_z = (ground_z as f64 + s.target_height_m as f64 / 2.0) as f32;
 
+        let (base_centre, base_half) = base_box(s);
+        let size = hi - lo;
         let radius = s.body_radius_m;
         let sq = |r: f32| r * r;
         let bound_reach = s.destruction_range_m as f64
@@ -90,7 +101,30 @@ impl Geometry {
             target_bound_d2: (bound_reach * bound_reach) as f32,
             target_half_footprint: s.target_footprint_m * 0.5,
             target_half_height: s.target_height_m * 0.5,
+            base_lo: base_centre.offset(base_half, -1.0),
+            base_hi: base_centre.offset(base_half, 1.0),
+            base_centre: base_centre.offset(base_half, 0.0),
+            diagonal_m: libm::sqrtf(size.x * size.x + size.y * size.y + size.z * size.z),
         }
+    }
+
+    /// Whether `p` (metres) lies inside the base box, walls included.
+    pub fn in_base(&self, p: Vec3) -> bool {
+        p.cmpge(self.base_lo).all() && p.cmple(self.base_hi).all()
+    }
+
+    /// Horizontal distance from the ground point (x, y) to the base box's
+    /// footprint, metres (0 inside it).
+    pub fn ground_distance_to_base(&self, x: f32, y: f32) -> f32 {
+        let dx = (self.base_lo.x - x).max(x - self.base_hi.x).max(0.0);
+        let dy = (self.base_lo.y - y).max(y - self.base_hi.y).max(0.0);
+        libm::sqrtf(dx * dx + dy * dy)
+    }
+
+    /// Distance from `p` to the base box, metres (0 inside it).
+    pub fn distance_to_base(&self, p: Vec3) -> f32 {
+        let d = (self.base_lo - p).max(p - self.base_hi).max(Vec3::ZERO);
+        libm::sqrtf(d.x * d.x + d.y * d.y + d.z * d.z)
     }
 
     /// Whether a ground point (x, y), metres, lies inside the arena's footprint.
@@ -99,20 +133,49 @@ impl Geometry {
     }
 }
 
+/// The base box the start grid fills: centre and half extents, metres (f64,
+/// as the grid computes them).
+fn base_box(s: &Scenario) -> (Xyz, Xyz) {
+    let (l, b, h) = (s.length_m as f64, s.breadth_m as f64, s.height_m as f64);
+    let centre = Xyz {
+        x: l / 2.0 - l / 20.0,
+        y: -b / 2.0 + b / 20.0,
+        z: -h / 2.0 + h / 4.0,
+    };
+    let half = Xyz {
+        x: floor_half(l / 10.0),
+        y: floor_half(b / 10.0),
+        z: floor_half(h / 2.0),
+    };
+    (centre, half)
+}
+
+/// An f64 point (glam's f64 types are not enabled).
+#[derive(Clone, Copy)]
+struct Xyz {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+impl Xyz {
+    fn offset(self, d: Xyz, sign: f64) -> Vec3 {
+        Vec3::new(
+            (self.x + sign * d.x) as f32,
+            (self.y + sign * d.y) as f32,
+            (self.z + sign * d.z) as f32,
+        )
+    }
+}
+
 /// The reference's start grid: a base box in the (+x, -y) corner of the arena,
 /// `floor(uavs_per_plane/2)` positions along x and y, planes from the base's top
 /// downwards; enumerated plane, then x, then y, and the first `num_uavs` taken.
 fn start_slots(s: &Scenario) -> Vec<Vec3, MAX_UAVS> {
-    let (l, b, h) = (s.length_m as f64, s.breadth_m as f64, s.height_m as f64);
-    let centre = (l / 2.0 - l / 20.0, -b / 2.0 + b / 20.0, -h / 2.0 + h / 4.0);
-    let half = (
-        floor_half(l / 10.0),
-        floor_half(b / 10.0),
-        floor_half(h / 2.0),
-    );
-    let (x_hi, x_lo) = (centre.0 + half.0, centre.0 - half.0);
-    let (y_hi, y_lo) = (centre.1 + half.1, centre.1 - half.1);
-    let (z_hi, z_lo) = (centre.2 + half.2, centre.2 - half.2);
+    let (centre, half) = base_box(s);
+    let (x_hi, x_lo) = (centre.x + half.x, centre.x - half.x);
+    let (y_hi, y_lo) = (centre.y + half.y, centre.y - half.y);
+    let (z_hi, z_lo) = (centre.z + half.z, centre.z - half.z);
     let z_last = z_lo + 2.0 * s.mine_radar_range_m as f64;
     let per_axis = s.uavs_per_plane / 2;
     let planes = s.num_uavs.div_ceil(s.uavs_per_plane);
@@ -154,6 +217,25 @@ mod tests {
         for (slot, (x, y, z)) in g.start_slots.iter().zip(want) {
             assert_eq!(*slot, Vec3::new(x, y, z));
         }
+    }
+
+    #[test]
+    fn the_start_grid_lies_in_the_base_box() {
+        for s in [
+            Scenario::reference().with_counts(6, 4, 8),
+            Scenario::paper().with_counts(16, 4, 4),
+        ] {
+            let g = Geometry::new(&s);
+            assert!(g.start_slots.iter().all(|&p| g.in_base(p)));
+            assert_eq!(g.distance_to_base(g.base_centre), 0.0);
+            assert_eq!(
+                g.ground_distance_to_base(g.base_lo.x - 3.0, g.base_lo.y - 4.0),
+                5.0
+            );
+        }
+        let g = Geometry::new(&Scenario::paper());
+        assert_eq!(g.base_lo, Vec3::new(400.0, -500.0, -250.0));
+        assert_eq!(g.base_hi, Vec3::new(500.0, -400.0, 0.0));
     }
 
     #[test]

@@ -8,6 +8,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::scenario::Scenario;
 use crate::scenario::geometry::Geometry;
+use crate::scenario::rules::ThreatModel;
 use crate::{MAX_MINES, MAX_TARGETS};
 
 /// Ground positions (x, y), metres, of every target and mine of an episode.
@@ -76,6 +77,16 @@ pub enum LayoutError {
         /// Its y, metres.
         y: f32,
     },
+    /// Under [`ThreatModel::Cylinder`] a mine's reach covers part of the base
+    /// box, where the UAVs start and land.
+    MineReachesBase {
+        /// The mine's index.
+        index: usize,
+        /// Its horizontal distance to the base box, metres.
+        distance_m: f32,
+        /// The least distance: `mine_radar_range_m + body_radius_m`, metres.
+        least_m: f32,
+    },
     /// A seeded draw could not place every mine clear of the targets.
     MinesDoNotFit {
         /// Mines placed before the attempts ran out.
@@ -117,6 +128,15 @@ impl fmt::Display for LayoutError {
             } => {
                 write!(f, "{entity} {index} at ({x}, {y}) m lies outside the arena")
             }
+            Self::MineReachesBase {
+                index,
+                distance_m,
+                least_m,
+            } => write!(
+                f,
+                "mine {index} lies {distance_m} m from the base box; a cylinder threat needs at \
+                 least {least_m} m (mine_radar_range_m + body_radius_m)"
+            ),
             Self::MinesDoNotFit {
                 placed,
                 required,
@@ -131,6 +151,12 @@ impl fmt::Display for LayoutError {
 }
 
 impl core::error::Error for LayoutError {}
+
+/// How far from the base box a mine must lie not to reach it under a
+/// cylinder threat, metres: its radar plus a UAV body.
+fn reach_of_base(s: &Scenario) -> f32 {
+    s.mine_radar_range_m + s.body_radius_m
+}
 
 impl Layout {
     /// A layout from explicit ground points, metres.
@@ -151,7 +177,10 @@ impl Layout {
     /// Draws a layout from `seed` (xoshiro256++): targets uniformly over the
     /// arena floor, then mines by rejection, each at least
     /// `mine_radar_range + target_clearance` from every target, with at most
-    /// `layout_attempts_per_mine * num_mines` candidates in all.
+    /// `layout_attempts_per_mine * num_mines` candidates in all. Under
+    /// [`ThreatModel::Cylinder`] a candidate must also lie at least
+    /// `mine_radar_range + body_radius + target_clearance` from the base box
+    /// (horizontally), so that no mine reaches the base.
     /// The scenario must be valid.
     pub fn seeded(scenario: &Scenario, seed: u64) -> Result<Self, LayoutError> {
         let geometry = Geometry::new(scenario);
@@ -169,6 +198,7 @@ impl Layout {
             let _ = layout.targets.push([x, y]);
         }
         let clearance = scenario.mine_radar_range_m + scenario.target_clearance_m;
+        let base_clearance = reach_of_base(scenario) + scenario.target_clearance_m;
         let required = scenario.num_mines.min(MAX_MINES);
         let budget = scenario
             .layout_attempts_per_mine
@@ -188,7 +218,8 @@ impl Layout {
             let clear = layout.targets.iter().all(|t| {
                 let (dx, dy) = (x - t[0], y - t[1]);
                 libm::sqrtf(dx * dx + dy * dy) >= clearance
-            });
+            }) && (scenario.rules.threat == ThreatModel::Sphere
+                || geometry.ground_distance_to_base(x, y) >= base_clearance);
             if clear {
                 let _ = layout.mines.push([x, y]);
             }
@@ -196,7 +227,8 @@ impl Layout {
         Ok(layout)
     }
 
-    /// Checks the layout against a scenario: counts, finiteness, inside the arena.
+    /// Checks the layout against a scenario: counts, finiteness, inside the
+    /// arena, and under [`ThreatModel::Cylinder`] no mine reaching the base box.
     pub fn check(&self, scenario: &Scenario, geometry: &Geometry) -> Result<(), LayoutError> {
         let groups = [
             (Entity::Target, &self.targets[..], scenario.num_targets),
@@ -220,6 +252,19 @@ impl Layout {
                         index,
                         x,
                         y,
+                    });
+                }
+            }
+        }
+        if scenario.rules.threat == ThreatModel::Cylinder {
+            let least_m = reach_of_base(scenario);
+            for (index, &[x, y]) in self.mines.iter().enumerate() {
+                let distance_m = geometry.ground_distance_to_base(x, y);
+                if distance_m < least_m {
+                    return Err(LayoutError::MineReachesBase {
+                        index,
+                        distance_m,
+                        least_m,
                     });
                 }
             }

@@ -5,6 +5,7 @@
 pub(crate) mod fidelity;
 pub(crate) mod geometry;
 pub(crate) mod layout;
+pub(crate) mod rules;
 mod validate;
 mod weights;
 
@@ -13,6 +14,7 @@ pub use weights::RewardWeights;
 use core::fmt;
 
 use crate::scenario::fidelity::Fidelity;
+use crate::scenario::rules::MissionRules;
 
 /// Everything that defines a scenario. Build one from a preset
 /// ([`Scenario::reference`], [`Scenario::paper`]) and adjust fields; a
@@ -60,7 +62,7 @@ pub struct Scenario {
     pub max_steps: u32,
     /// Reference quirks or the paper's model.
     pub fidelity: Fidelity,
-    /// Weights of the seven reward terms.
+    /// Weights of the eight reward terms.
     pub reward_weights: RewardWeights,
     /// Candidate draws per mine before a seeded layout gives up.
     pub layout_attempts_per_mine: u32,
@@ -68,6 +70,9 @@ pub struct Scenario {
     /// in the step after a report brings mine news. K = 1 is C-GLIDE's
     /// continuous contact.
     pub broadcast_period_steps: u32,
+    /// Return to base, batteries, the mines' reach; [`MissionRules::REFERENCE`]
+    /// changes nothing in the reference simulator.
+    pub rules: MissionRules,
 }
 
 impl Default for Scenario {
@@ -104,6 +109,7 @@ impl Scenario {
             reward_weights: RewardWeights::UNIT,
             layout_attempts_per_mine: 64,
             broadcast_period_steps: 4,
+            rules: MissionRules::REFERENCE,
         }
     }
 
@@ -134,7 +140,24 @@ impl Scenario {
             reward_weights: RewardWeights::UNIT,
             layout_attempts_per_mine: 64,
             broadcast_period_steps: 4,
+            rules: MissionRules::REFERENCE,
         }
+    }
+
+    /// The paper's mission on [`Scenario::paper`]'s field: UAVs return to the
+    /// base after the last target, fly on batteries
+    /// ([`Battery::SMALL_QUADROTOR`](crate::Battery::SMALL_QUADROTOR)), and a
+    /// mine reaches up to the ceiling ([`ThreatModel::Cylinder`](crate::ThreatModel::Cylinder)).
+    pub const fn paper_mission() -> Self {
+        let mut s = Self::paper();
+        s.rules = MissionRules::PAPER_MISSION;
+        s
+    }
+
+    /// The same scenario with other mission rules.
+    pub const fn with_rules(mut self, rules: MissionRules) -> Self {
+        self.rules = rules;
+        self
     }
 
     /// The same scenario with other entity counts.
@@ -149,6 +172,28 @@ impl Scenario {
     pub const fn with_fidelity(mut self, fidelity: Fidelity) -> Self {
         self.fidelity = fidelity;
         self
+    }
+
+    /// Length of the global observation: `3T + 3M + 7N`, plus the mission
+    /// block's `5N + 1` when the rules extend observations.
+    pub const fn global_obs_dim(&self) -> usize {
+        let core = crate::observe::global_obs_dim(self.num_uavs, self.num_mines, self.num_targets);
+        core + self.mission_block_dim()
+    }
+
+    /// Length of a D-GLIDE local view: `3T + 3M + 7N + 1`, plus the mission
+    /// block's `5N + 1` when the rules extend observations.
+    pub const fn local_obs_dim(&self) -> usize {
+        let core = crate::observe::local_obs_dim(self.num_uavs, self.num_mines, self.num_targets);
+        core + self.mission_block_dim()
+    }
+
+    const fn mission_block_dim(&self) -> usize {
+        if self.rules.extends_observation() {
+            crate::observe::mission_block_dim(self.num_uavs)
+        } else {
+            0
+        }
     }
 
     /// Number of start slots the reference's start grid offers for this scenario.
@@ -359,6 +404,35 @@ mod tests {
         assert_eq!(Scenario::reference().validate(), Ok(()));
         assert_eq!(Scenario::paper().validate(), Ok(()));
         assert_eq!(Scenario::paper().with_counts(16, 16, 16).validate(), Ok(()));
+        assert_eq!(Scenario::paper_mission().validate(), Ok(()));
+    }
+
+    #[test]
+    fn battery_fields_are_named() {
+        let mut s = Scenario::paper_mission();
+        let Some(b) = s.rules.battery.as_mut() else {
+            panic!("the paper mission has a battery")
+        };
+        b.capacity_j = 0.0;
+        assert!(matches!(
+            s.validate(),
+            Err(ConfigError::NotPositive {
+                field: "rules.battery.capacity_j",
+                ..
+            })
+        ));
+        let mut s = Scenario::paper_mission();
+        s.rules.battery = Some(crate::Battery {
+            capacity_j: 1.0,
+            hover_power_w: f32::NAN,
+        });
+        assert!(matches!(
+            s.validate(),
+            Err(ConfigError::NotFinite {
+                field: "rules.battery.hover_power_w",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -16,6 +16,18 @@ impl Scenario {
         for (term, weight) in self.reward_weights.named() {
             finite(term, weight)?;
         }
+        if let Some(b) = self.rules.battery {
+            let battery = [
+                ("rules.battery.capacity_j", b.capacity_j),
+                ("rules.battery.hover_power_w", b.hover_power_w),
+            ];
+            for (field, value) in battery {
+                finite(field, value)?;
+                if value <= 0.0 {
+                    return Err(ConfigError::NotPositive { field, value });
+                }
+            }
+        }
         Ok(())
     }
 

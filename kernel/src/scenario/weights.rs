@@ -1,7 +1,7 @@
 //! The reward's weights: part of a scenario, applied by the step's reward
-//! phase (`step::reward`) to its seven terms.
+//! phase (`step::reward`) to its eight terms.
 
-/// Weights of the seven terms, in the order they are summed.
+/// Weights of the eight terms, in the order they are summed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RewardWeights {
     /// Weight of [`crate::RewardTerms::uav_destroyed`].
@@ -18,6 +18,8 @@ pub struct RewardWeights {
     pub time: f32,
     /// Weight of [`crate::RewardTerms::live_uavs`].
     pub live_uavs: f32,
+    /// Weight of [`crate::RewardTerms::home`].
+    pub home: f32,
 }
 
 impl RewardWeights {
@@ -30,10 +32,11 @@ impl RewardWeights {
         mines_found: 1.0,
         time: 1.0,
         live_uavs: 1.0,
+        home: 1.0,
     };
 
     /// The weights with their configuration names, in summation order.
-    pub fn named(&self) -> [(&'static str, f32); 7] {
+    pub fn named(&self) -> [(&'static str, f32); 8] {
         [
             ("reward_weights.uav_destroyed", self.uav_destroyed),
             ("reward_weights.target_proximity", self.target_proximity),
@@ -42,6 +45,7 @@ impl RewardWeights {
             ("reward_weights.mines_found", self.mines_found),
             ("reward_weights.time", self.time),
             ("reward_weights.live_uavs", self.live_uavs),
+            ("reward_weights.home", self.home),
         ]
     }
 }

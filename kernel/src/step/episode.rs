@@ -3,13 +3,21 @@
 use core::fmt;
 
 use super::events::Events;
+use crate::scenario::rules::Homecoming;
 
-/// Why an episode ended. When both hold in the same step, the targets win.
+/// Why an episode ended. When several hold in the same step, the first listed wins.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EndReason {
-    /// Every target has been destroyed.
+    /// Every target has been destroyed ([`Homecoming::EndAtLastTarget`]).
     AllTargetsDestroyed,
-    /// The step limit was reached (all UAVs dead does not end an episode).
+    /// Every target has been destroyed and every live UAV has landed in the
+    /// base box ([`Homecoming::ReturnToBase`]).
+    MissionComplete,
+    /// No UAV is left alive ([`Homecoming::ReturnToBase`] only; under
+    /// [`Homecoming::EndAtLastTarget`] a dead fleet flies on to the step limit,
+    /// as in the reference).
+    FleetLost,
+    /// The step limit was reached.
     TimeLimit,
 }
 
@@ -17,6 +25,8 @@ impl fmt::Display for EndReason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Self::AllTargetsDestroyed => "all targets destroyed",
+            Self::MissionComplete => "all targets destroyed and every live UAV home",
+            Self::FleetLost => "no UAV left alive",
             Self::TimeLimit => "step limit reached",
         })
     }
@@ -35,12 +45,20 @@ pub struct EpisodeStats {
     pub mines_found: u32,
     /// Mines triggered by UAVs (each one destroyed a UAV).
     pub mines_destroyed: u32,
-    /// UAVs still operational.
+    /// UAVs alive: flying or landed.
     pub uavs_live: u32,
+    /// UAVs landed in the base box.
+    pub uavs_home: u32,
+    /// UAVs lost to an empty battery (also counted out of `uavs_live`).
+    pub uavs_depleted: u32,
+    /// Energy drawn from every battery so far, joules (0 without batteries).
+    pub energy_used_j: f32,
     /// UAV-UAV contacts so far.
     pub contacts: u32,
     /// Step at which the last target fell, if it did.
     pub all_targets_destroyed_at: Option<u32>,
+    /// Step at which the mission was complete (the last live UAV home), if it was.
+    pub mission_complete_at: Option<u32>,
     /// Set once the episode has ended.
     pub end: Option<EndReason>,
 }
@@ -52,15 +70,25 @@ impl EpisodeStats {
         self.all_targets_destroyed_at.unwrap_or(self.steps) as f32 * dt_s
     }
 
+    /// The mission's time, seconds: until the last live UAV was home, or the
+    /// whole episode when it never was.
+    pub fn mission_time_s(&self, dt_s: f32) -> f32 {
+        self.mission_complete_at.unwrap_or(self.steps) as f32 * dt_s
+    }
+
+    /// Mission success: every target destroyed and every surviving UAV home,
+    /// with at least one survivor ([`EndReason::MissionComplete`]).
+    pub fn mission_success(&self) -> bool {
+        self.end == Some(EndReason::MissionComplete)
+    }
+
     /// Phase 4 of a step: counts the step that produced `events` and `reward`
-    /// in an episode of `num_targets` targets and at most `max_steps` steps,
-    /// and decides whether the episode ended (the targets win a tie).
+    /// and decides whether the episode ended under `rule`.
     pub(crate) fn record(
         &mut self,
         events: &Events,
         reward: f32,
-        num_targets: usize,
-        max_steps: u32,
+        rule: &EndRule,
     ) -> Option<EndReason> {
         self.steps += 1;
         self.episode_return += reward;
@@ -68,18 +96,35 @@ impl EpisodeStats {
         self.mines_found += events.mines_found.len() as u32;
         self.mines_destroyed += events.mines_destroyed.len() as u32;
         self.uavs_live -= events.uavs_destroyed.len() as u32;
+        self.uavs_home += events.uavs_landed.len() as u32;
+        self.uavs_depleted += events.uavs_depleted.len() as u32;
         self.contacts += events.contacts;
-        let all_down = self.targets_destroyed as usize == num_targets;
+        let all_down = self.targets_destroyed as usize == rule.num_targets;
         if all_down && self.all_targets_destroyed_at.is_none() {
             self.all_targets_destroyed_at = Some(self.steps);
         }
-        self.end = if all_down {
-            Some(EndReason::AllTargetsDestroyed)
-        } else if self.steps >= max_steps {
-            Some(EndReason::TimeLimit)
-        } else {
-            None
+        self.end = match rule.homecoming {
+            Homecoming::EndAtLastTarget if all_down => Some(EndReason::AllTargetsDestroyed),
+            Homecoming::ReturnToBase
+                if all_down && self.uavs_live > 0 && self.uavs_home == self.uavs_live =>
+            {
+                self.mission_complete_at = Some(self.steps);
+                Some(EndReason::MissionComplete)
+            }
+            Homecoming::ReturnToBase if self.uavs_live == 0 => Some(EndReason::FleetLost),
+            _ if self.steps >= rule.max_steps => Some(EndReason::TimeLimit),
+            _ => None,
         };
         self.end
     }
+}
+
+/// What decides the end of an episode.
+pub(crate) struct EndRule {
+    /// Targets of the scenario.
+    pub num_targets: usize,
+    /// The step limit.
+    pub max_steps: u32,
+    /// Whether UAVs must come home.
+    pub homecoming: Homecoming,
 }

@@ -113,8 +113,12 @@ pub struct Events {
     pub mines_found: EntitySet,
     /// Mines triggered this step (hidden or found -> destroyed).
     pub mines_destroyed: EntitySet,
-    /// UAVs destroyed by a mine this step.
+    /// UAVs destroyed this step: by a mine, or by an empty battery.
     pub uavs_destroyed: EntitySet,
+    /// UAVs whose battery could not supply this step (a subset of `uavs_destroyed`).
+    pub uavs_depleted: EntitySet,
+    /// UAVs that landed in the base box this step.
+    pub uavs_landed: EntitySet,
     /// For each UAV, the mines it triggered this step (by UAV index).
     pub mines_triggered_by: [EntitySet; MAX_UAVS],
 

@@ -1,19 +1,22 @@
-//! The reward: the reference's seven terms, reported separately and summed
-//! with configurable weights (all 1 by default, which is the reference).
+//! The reward: the reference's seven terms and the return-to-base term,
+//! reported separately and summed with configurable weights (all 1 by
+//! default; the eighth is 0 unless UAVs must come home, so the sum is the
+//! reference's).
 
 use glam::Vec3;
 
 use crate::scenario::RewardWeights;
 use crate::scenario::fidelity::MineProximity;
+use crate::scenario::rules::ThreatModel;
 use crate::state::{Mine, MineStatus, Target};
-use crate::step::sensing::distance2;
+use crate::step::sensing::{distance2, threat_distance2};
 
 /// Closeness `C(d, r)`: 1 within `r`, `r/d` beyond (`d`, `r` in metres).
 pub fn closeness(d: f32, r: f32) -> f32 {
     if d <= r { 1.0 } else { r / d }
 }
 
-/// The seven terms of one step's reward, unweighted.
+/// The eight terms of one step's reward, unweighted.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RewardTerms {
     /// `-(UAVs destroyed this step) / N`.
@@ -22,7 +25,8 @@ pub struct RewardTerms {
     /// `d_target` is the distance to the nearest operational target centre.
     pub target_proximity: f32,
     /// `-sum over surviving UAVs of C(d_mine, R_radar) / N`, in [-1, 0];
-    /// `d_mine` is the distance to the nearest mine counted by [`MineProximity`].
+    /// `d_mine` is the distance to the nearest mine counted by
+    /// [`MineProximity`], measured as the [`ThreatModel`] measures reach.
     pub mine_proximity: f32,
     /// `(targets destroyed so far) / T`: every destroyed target pays every step.
     pub targets_destroyed: f32,
@@ -30,8 +34,12 @@ pub struct RewardTerms {
     pub mines_found: f32,
     /// `-1`: the time penalty.
     pub time: f32,
-    /// `(operational UAVs) / N - 1`.
+    /// `(live UAVs: flying or landed) / N - 1`.
     pub live_uavs: f32,
+    /// Getting home, once every target has fallen ([`crate::Homecoming::ReturnToBase`]
+    /// only, else 0): `-sum over flying UAVs of d_base / D / N`, in [-1, 0];
+    /// `d_base` is the distance to the base box, `D` the arena's diagonal.
+    pub home: f32,
 }
 
 impl RewardTerms {
@@ -44,6 +52,7 @@ impl RewardTerms {
             + w.mines_found * self.mines_found
             + w.time * self.time
             + w.live_uavs * self.live_uavs
+            + w.home * self.home
     }
 }
 
@@ -60,17 +69,41 @@ pub struct PerUavSums {
     pub mine_proximity: f32,
 }
 
+/// What the proximity terms measure against: the ranges, the mines counted,
+/// and how reach is measured.
+#[derive(Clone, Copy, Debug)]
+pub struct Proximity {
+    /// Destruction range, metres.
+    pub destruction_range: f32,
+    /// Mine radar range, metres.
+    pub mine_radar_range: f32,
+    /// Which mines count.
+    pub counted: MineProximity,
+    /// Euclidean or horizontal distance to mines.
+    pub threat: ThreatModel,
+}
+
+impl Proximity {
+    /// The proximity rule of a scenario.
+    pub fn of(s: &crate::Scenario) -> Self {
+        Self {
+            destruction_range: s.destruction_range_m,
+            mine_radar_range: s.mine_radar_range_m,
+            counted: s.fidelity.mine_proximity,
+            threat: s.rules.threat,
+        }
+    }
+}
+
 impl PerUavSums {
     /// Adds the proximity terms of a UAV that survived the phase at `p`.
-    pub fn add_survivor(
-        &mut self,
-        p: Vec3,
-        targets: &[Target],
-        mines: &[Mine],
-        destruction_range: f32,
-        mine_radar_range: f32,
-        counted: MineProximity,
-    ) {
+    pub fn add_survivor(&mut self, p: Vec3, targets: &[Target], mines: &[Mine], r: &Proximity) {
+        let Proximity {
+            destruction_range,
+            mine_radar_range,
+            counted,
+            threat,
+        } = *r;
         self.live += 1;
         let nearest_target = targets
             .iter()
@@ -80,13 +113,14 @@ impl PerUavSums {
         let nearest_mine = mines
             .iter()
             .filter(|m| counted == MineProximity::AllMines || m.status != MineStatus::Destroyed)
-            .map(|m| distance2(p, m.position))
+            .map(|m| threat_distance2(p, m.position, threat))
             .fold(f32::INFINITY, f32::min);
         self.target_proximity += closeness(libm::sqrtf(nearest_target), destruction_range) - 1.0;
         self.mine_proximity -= closeness(libm::sqrtf(nearest_mine), mine_radar_range);
     }
 
-    /// The seven terms, given the statuses after the step.
+    /// The seven reference terms, given the statuses after the step (the home
+    /// term is 0 here; the world adds it).
     pub fn terms(
         &self,
         n: usize,
@@ -108,6 +142,7 @@ impl PerUavSums {
             },
             time: -1.0,
             live_uavs: self.live as f32 / n - 1.0,
+            home: 0.0,
         }
     }
 }

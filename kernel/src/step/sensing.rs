@@ -5,6 +5,7 @@ use glam::Vec3;
 
 use crate::scenario::fidelity::TargetTest;
 use crate::scenario::geometry::Geometry;
+use crate::scenario::rules::ThreatModel;
 use crate::state::{Mine, MineStatus, Target, Uav};
 use crate::step::events::{EntitySet, Sensed};
 
@@ -14,12 +15,29 @@ pub fn distance2(a: Vec3, b: Vec3) -> f32 {
     d.x * d.x + d.y * d.y + d.z * d.z
 }
 
-/// Mines whose radar the UAV body at `p` is inside: every mine not yet
+/// Squared horizontal distance `dx^2 + dy^2`, m^2.
+pub fn ground_distance2(a: Vec3, b: Vec3) -> f32 {
+    let d = a - b;
+    d.x * d.x + d.y * d.y
+}
+
+/// Squared distance from a UAV at `p` to a mine at `mine` as the threat
+/// model measures it, m^2: Euclidean for a sphere, horizontal for a cylinder.
+pub fn threat_distance2(p: Vec3, mine: Vec3, threat: ThreatModel) -> f32 {
+    match threat {
+        ThreatModel::Sphere => distance2(p, mine),
+        ThreatModel::Cylinder => ground_distance2(p, mine),
+    }
+}
+
+/// Mines whose reach the UAV body at `p` is inside: every mine not yet
 /// destroyed, hidden or found.
-pub fn mines_hit(p: Vec3, mines: &[Mine], mine_hit_d2: f32) -> EntitySet {
+pub fn mines_hit(p: Vec3, mines: &[Mine], mine_hit_d2: f32, threat: ThreatModel) -> EntitySet {
     let mut hit = EntitySet::EMPTY;
     for (k, mine) in mines.iter().enumerate() {
-        if mine.status != MineStatus::Destroyed && distance2(p, mine.position) <= mine_hit_d2 {
+        if mine.status != MineStatus::Destroyed
+            && threat_distance2(p, mine.position, threat) <= mine_hit_d2
+        {
             hit.insert(k);
         }
     }
@@ -31,7 +49,7 @@ pub fn mines_hit(p: Vec3, mines: &[Mine], mine_hit_d2: f32) -> EntitySet {
 pub fn uavs_touched(i: usize, p: Vec3, uavs: &[Uav], contact_d2: f32) -> EntitySet {
     let mut touched = EntitySet::EMPTY;
     for (j, other) in uavs.iter().enumerate() {
-        if j != i && other.is_live() && distance2(p, other.position) <= contact_d2 {
+        if j != i && other.is_flying() && distance2(p, other.position) <= contact_d2 {
             touched.insert(j);
         }
     }
@@ -72,7 +90,7 @@ pub fn destroy_targets(
             continue;
         }
         for (i, u) in uavs.iter().enumerate() {
-            if u.is_live() && reaches_target(u.position, target.centre, g, test) {
+            if u.is_flying() && reaches_target(u.position, target.centre, g, test) {
                 sensed[i].targets_destroyed.insert(k);
                 destroyed.insert(k);
             }
@@ -99,7 +117,7 @@ pub fn discover_mines(
             continue;
         }
         for (i, u) in uavs.iter().enumerate() {
-            if u.is_live() && distance2(u.position, mine.position) <= detect_d2 {
+            if u.is_flying() && distance2(u.position, mine.position) <= detect_d2 {
                 sensed[i].mines.insert(k);
                 if mine.status == MineStatus::Hidden {
                     found.insert(k);

@@ -5,7 +5,7 @@
 pub mod html;
 pub mod render;
 
-use glide_kernel::{EndReason, Mission, MissionStep, Scenario, UavStatus};
+use glide_kernel::{Mission, MissionStep, Scenario, UavStatus};
 use serde::Serialize;
 
 use crate::control::{Controller, PolicyController, RandomController, ScriptedController};
@@ -61,18 +61,18 @@ pub struct UavTrack {
     pub destroyed_step: Option<u32>,
 }
 
-/// One step's reward and its seven terms (unweighted, `docs/simulator.md`).
+/// One step's reward and its eight terms (unweighted, `docs/simulator.md`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StepRecord {
     /// The step's reward (the weighted sum).
     pub reward: f32,
     /// `[uav_destroyed, target_proximity, mine_proximity, targets_destroyed,
-    /// mines_found, time, live_uavs]`.
-    pub terms: [f32; 7],
+    /// mines_found, time, live_uavs, home]`.
+    pub terms: [f32; 8],
 }
 
 /// Names of [`StepRecord::terms`], in order.
-pub const TERM_NAMES: [&str; 7] = [
+pub const TERM_NAMES: [&str; 8] = [
     "UAVs destroyed",
     "target proximity",
     "mine proximity",
@@ -80,6 +80,7 @@ pub const TERM_NAMES: [&str; 7] = [
     "mines found",
     "time",
     "live UAVs",
+    "home",
 ];
 
 /// One recorded episode.
@@ -207,16 +208,14 @@ pub fn record(policy: &str, scenario: Scenario, seed: u64) -> Result<Recording> 
                 t.mines_found,
                 t.time,
                 t.live_uavs,
+                t.home,
             ],
         });
         if let Some(end) = outcome.end {
             break end;
         }
     };
-    rec.end = match end {
-        EndReason::AllTargetsDestroyed => "all targets destroyed".into(),
-        EndReason::TimeLimit => "step limit reached".into(),
-    };
+    rec.end = end.to_string();
     rec.episode_return = mission.world().stats().episode_return;
     Ok(rec)
 }
