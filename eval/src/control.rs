@@ -1,11 +1,13 @@
 //! Controllers that fly a mission's UAVs: uniform random play, the scripted
-//! baseline of `glide_kernel::scripted`, and an exported policy.
+//! baseline of `glide_kernel::scripted`, the [`Planner`] baseline, and an
+//! exported policy.
 
 use glide_kernel::scripted::ScriptedPilot;
 use glide_kernel::{Mission, World};
 use glide_policy_runtime::InferenceError;
 
 use crate::EvalError;
+use crate::planner::Planner;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -66,6 +68,28 @@ impl Controller for ScriptedController {
             .get_or_insert_with(|| ScriptedPilot::for_scenario(mission.world().scenario()));
         for (view, a) in mission.views().iter().zip(actions.chunks_exact_mut(3)) {
             a.copy_from_slice(&pilot.act(view));
+        }
+        Ok(0)
+    }
+}
+
+/// The planner baseline: every UAV flies its [`Planner`] on its own local view.
+#[derive(Clone, Debug, Default)]
+pub struct PlannerController {
+    planner: Option<Planner>,
+}
+
+impl Controller for PlannerController {
+    fn reset(&mut self, world: &World, _episode_seed: u64) {
+        self.planner = Some(Planner::new(world.scenario()));
+    }
+
+    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, InferenceError> {
+        let planner = self
+            .planner
+            .get_or_insert_with(|| Planner::new(mission.world().scenario()));
+        for (view, a) in mission.views().iter().zip(actions.chunks_exact_mut(3)) {
+            a.copy_from_slice(&planner.act(view));
         }
         Ok(0)
     }

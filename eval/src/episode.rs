@@ -115,7 +115,7 @@ impl Summary {
     }
 }
 
-/// Evaluates `policy` (`random`, `scripted` or a policy file's path) over
+/// Evaluates `policy` (`random`, `scripted`, `planner` or a policy file's path) over
 /// `episodes` episodes of `scenario` with layouts seeded `seed`, `seed + 1`, ...
 pub fn evaluate_named(
     policy: &str,
@@ -135,10 +135,13 @@ pub fn episodes_named(
     episodes: u32,
     seed: u64,
 ) -> Result<Vec<EpisodeMetrics>, EvalError> {
-    use crate::control::{PolicyController, RandomController, ScriptedController};
+    use crate::control::{
+        PlannerController, PolicyController, RandomController, ScriptedController,
+    };
     match policy {
         "random" => evaluate(scenario, episodes, seed, &mut RandomController::default()),
         "scripted" => evaluate(scenario, episodes, seed, &mut ScriptedController::default()),
+        "planner" => evaluate(scenario, episodes, seed, &mut PlannerController::default()),
         path => {
             let bytes = std::fs::read(path).map_err(|source| EvalError::Io {
                 path: path.into(),

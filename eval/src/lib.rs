@@ -10,6 +10,7 @@
 pub mod control;
 mod episode;
 pub mod metrics;
+pub mod planner;
 mod report;
 
 pub use episode::*;

@@ -530,7 +530,7 @@ impl Policy {
 }
 
 /// `glide eval`'s evaluation, as its JSON: `policy` a policy file's path,
-/// `"scripted"` or `"random"`; layouts seeded `seed`, `seed + 1`, ...
+/// `"scripted"`, `"planner"` or `"random"`; layouts seeded `seed`, `seed + 1`, ...
 #[pyfunction]
 #[pyo3(signature = (policy, episodes = 100, seed = 1_000_000, preset = "paper", uavs = None,
     mines = None, targets = None, fidelity = "reference", broadcast_period_steps = None, max_steps = None))]

@@ -8,7 +8,9 @@ use glide_policy_runtime::Policy;
 
 use crate::checkpoint::Checkpoint;
 use crate::config::TrainConfig;
-use crate::control::{Controller, PolicyController, RandomController, ScriptedController};
+use crate::control::{
+    Controller, PlannerController, PolicyController, RandomController, ScriptedController,
+};
 use crate::error::{Result, TrainError};
 use crate::eval::{Report, evaluate, table};
 use crate::run::{self, RunDir, TrainOptions};
@@ -63,15 +65,16 @@ pub fn main_job(runs_dir: &Path, total_steps: u64, episodes: u32) -> Result<()> 
     Ok(())
 }
 
-/// The trained policy, the scripted pilot and random play on the same layouts.
+/// The trained policy, the scripted pilot, the planner and random play on the same layouts.
 fn evaluate_against_baselines(cfg: &TrainConfig, run: &RunDir, episodes: u32) -> Result<()> {
     let bytes = std::fs::read(run.policy()).map_err(|e| TrainError::io(run.policy(), e))?;
     let policy = Policy::parse(&bytes)?;
     println!("\nevaluation over {episodes} episodes (layouts seeded from {EVAL_SEED}):");
     let mut trained = PolicyController::new(policy);
-    let controllers: [(&str, &mut dyn Controller); 3] = [
+    let controllers: [(&str, &mut dyn Controller); 4] = [
         ("D-GLIDE", &mut trained),
         ("scripted", &mut ScriptedController::default()),
+        ("planner", &mut PlannerController::default()),
         ("random", &mut RandomController::default()),
     ];
     let mut reports = Vec::new();

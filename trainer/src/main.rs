@@ -62,7 +62,7 @@ enum Command {
 
 #[derive(Args)]
 struct WatchArgs {
-    /// A policy file, `scripted` or `random`.
+    /// A policy file, `scripted`, `planner` or `random`.
     #[arg(long)]
     policy: String,
     /// Layout seed (default: the first evaluation layout, disjoint from training's).
@@ -304,7 +304,7 @@ enum PrecisionChoice {
 
 #[derive(Args)]
 struct EvalArgs {
-    /// A policy file, `random` or `scripted`.
+    /// A policy file, `random`, `scripted` or `planner`.
     #[arg(long)]
     policy: String,
     /// Take the scenario from this run's config.toml (default: the flags below).

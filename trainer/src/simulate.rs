@@ -6,7 +6,7 @@ use crate::config::{FidelityChoice, Preset, ScenarioConfig};
 use clap::{Args as ClapArgs, ValueEnum};
 use glide_kernel::{EndReason, Events, Mission, MissionStep, Scenario};
 
-use crate::control::{Controller, RandomController, ScriptedController};
+use crate::control::{Controller, PlannerController, RandomController, ScriptedController};
 use crate::error::TrainError;
 
 /// How the UAVs act.
@@ -17,6 +17,8 @@ pub enum PolicyArg {
     Scripted,
     /// Uniform random accelerations in [-1, 1]^3.
     Random,
+    /// The planner baseline: shortest paths around known mines (`glide_eval::planner`).
+    Planner,
 }
 
 /// Arguments of `glide simulate`.
@@ -85,7 +87,15 @@ fn describe(step: u32, e: &Events, out: &mut String) {
         let _ = writeln!(out, "  t={step:>3}  mine {i} discovered");
     }
     for i in e.uavs_destroyed.iter() {
-        let _ = writeln!(out, "  t={step:>3}  UAV {i} destroyed by a mine");
+        let cause = if e.uavs_depleted.contains(i) {
+            "its battery ran out"
+        } else {
+            "a mine"
+        };
+        let _ = writeln!(out, "  t={step:>3}  UAV {i} destroyed by {cause}");
+    }
+    for i in e.uavs_landed.iter() {
+        let _ = writeln!(out, "  t={step:>3}  UAV {i} landed in the base");
     }
     for i in e.mines_destroyed.iter() {
         let _ = writeln!(out, "  t={step:>3}  mine {i} triggered");
@@ -102,6 +112,7 @@ pub fn run(args: &Args) -> Result<(), TrainError> {
     let mut controller: Box<dyn Controller> = match args.policy {
         PolicyArg::Scripted => Box::new(ScriptedController::default()),
         PolicyArg::Random => Box::new(RandomController::default()),
+        PolicyArg::Planner => Box::new(PlannerController::default()),
     };
     controller.reset(mission.world(), args.seed);
     let mut actions = vec![0.0f32; mission.world().action_dim()];

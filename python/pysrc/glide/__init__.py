@@ -73,7 +73,7 @@ class Policy:
 
 
 def evaluate(policy, episodes=100, seed=1_000_000, **scenario):
-    """``glide eval``: ``policy`` (a policy file's path, ``"scripted"`` or
+    """``glide eval``: ``policy`` (a policy file's path, ``"scripted"``, ``"planner"`` or
     ``"random"``) over ``episodes`` episodes on the layouts seeded ``seed``,
     ``seed + 1``, ...; returns each metric's mean and 95% confidence interval
     (the JSON of ``glide eval --json``). ``scenario``: ``preset``, ``uavs``,

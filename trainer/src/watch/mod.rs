@@ -8,7 +8,9 @@ pub mod render;
 use glide_kernel::{Mission, MissionStep, Scenario, UavStatus};
 use serde::Serialize;
 
-use crate::control::{Controller, PolicyController, RandomController, ScriptedController};
+use crate::control::{
+    Controller, PlannerController, PolicyController, RandomController, ScriptedController,
+};
 use crate::error::{Result, TrainError};
 
 /// The arena and the sensing radii, metres.
@@ -111,12 +113,13 @@ pub struct Recording {
 }
 
 /// Flies one episode of `scenario` on the layout of `seed` with `policy` (a
-/// policy file's path, `scripted` or `random`) and records it.
+/// policy file's path, `scripted`, `planner` or `random`) and records it.
 pub fn record(policy: &str, scenario: Scenario, seed: u64) -> Result<Recording> {
     let bytes;
     let mut controller: Box<dyn Controller> = match policy {
         "scripted" => Box::new(ScriptedController::default()),
         "random" => Box::new(RandomController::default()),
+        "planner" => Box::new(PlannerController::default()),
         path => {
             bytes = std::fs::read(path).map_err(|e| TrainError::io(path, e))?;
             let c = PolicyController::new(glide_policy_runtime::Policy::parse(&bytes)?);

@@ -1,0 +1,390 @@
+//! The planner baseline: what a user would fly instead of learning.
+//!
+//! Each UAV acts on its own D-GLIDE local view (what its learned actor would
+//! see), with no learning:
+//! - **Goal**: the scripted pilot's target (the same greedy assignment, so the
+//!   fleet deconflicts without talking); once every target is known down, the
+//!   base box (under return to base); otherwise hover.
+//! - **Path**: the shortest path at cruise altitude on a grid over the arena
+//!   (64 cells along the longer side, 8-connected, A* with the octile
+//!   heuristic, replanned every step). A cell whose centre lies within a known
+//!   live mine's reach at cruise altitude, plus a margin, costs 100 times its
+//!   length, so paths go around known threats and a UAV caught inside one
+//!   leaves it the shortest way. A target is reached from any cell within 80%
+//!   of the destruction range of it (horizontally); home is any cell of the base
+//!   box's footprint.
+//! - **Exploration rule**: never outrun the sensor. Unknown mines can be
+//!   anywhere, and a UAV at height `h` above the ground sees mines within
+//!   `sqrt((detection + body)^2 - h^2)` horizontally; its horizontal speed is
+//!   capped so that one step plus braking (`v dt + v^2 / 2a`) stays inside
+//!   that horizon less the keep-out. At the scripted pilot's cruise altitude
+//!   (which it holds) the cap is above the speed limit; higher up, as at take-off
+//!   from the base, it slows the UAV until it has descended.
+//! - **Control**: towards the farthest path cell in clear line of sight (no
+//!   known threat on the straight line: where the path turns, or its end), at
+//!   the speed that can still brake there (`sqrt(a d)`, capped), altitude held
+//!   by a proportional command, each axis's change of velocity commanded with a
+//!   bounded acceleration in [-1, 1].
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use glide_kernel::comm::{KnownMine, LocalView};
+use glide_kernel::scripted::ScriptedPilot;
+use glide_kernel::{Geometry, Homecoming, Scenario, ThreatModel, Vec3};
+
+/// Cells along the arena's longer side.
+const GRID: usize = 64;
+/// Cost factor of a cell inside a known threat.
+const THREAT_COST: f32 = 100.0;
+
+/// `sqrt(x^2 + y^2)`, correctly rounded on every platform (unlike `hypot`).
+fn len2(x: f32, y: f32) -> f32 {
+    (x * x + y * y).sqrt()
+}
+
+/// The planner's parameters, derived from a scenario.
+#[derive(Clone, Debug)]
+pub struct Planner {
+    pilot: ScriptedPilot,
+    origin: [f32; 2],
+    cell: f32,
+    nx: usize,
+    ny: usize,
+    cruise_z: f32,
+    /// Horizontal radius around a known live mine that paths avoid, metres.
+    keep_out: f32,
+    /// Horizontal distance from a target's centre from which it is destroyed, metres.
+    goal_radius: f32,
+    /// Height of the ground, metres.
+    ground_z: f32,
+    /// `detection_range + body_radius`, metres: how far a UAV sees mines.
+    sees: f32,
+    /// The base box's footprint (x0, y0, x1, y1), when UAVs must come home.
+    home: Option<[f32; 4]>,
+    max_speed: f32,
+    max_accel: f32,
+    dt: f32,
+}
+
+/// Where a UAV is going.
+#[derive(Clone, Copy, Debug)]
+enum Goal {
+    Target(Vec3),
+    Home([f32; 4]),
+}
+
+impl Planner {
+    /// A planner for `scenario` (valid).
+    pub fn new(scenario: &Scenario) -> Self {
+        let g = Geometry::new(scenario);
+        let pilot = ScriptedPilot::for_scenario(scenario);
+        let cruise_z = pilot.cruise_altitude();
+        let reach = scenario.mine_radar_range_m + scenario.body_radius_m;
+        let above = cruise_z - g.ground_z;
+        let reach_at_cruise = match scenario.rules.threat {
+            ThreatModel::Cylinder => reach,
+            ThreatModel::Sphere => (reach * reach - above * above).max(0.0).sqrt(),
+        };
+        let size = g.hi - g.lo;
+        let cell = size.x.max(size.y) / GRID as f32;
+        // The scripted pilot's margin, and half a step of travel for momentum.
+        let margin = scenario.body_radius_m
+            + 0.1 * scenario.mine_radar_range_m
+            + 0.5 * scenario.max_speed_mps * scenario.dt_s;
+        let home = (scenario.rules.homecoming == Homecoming::ReturnToBase).then_some([
+            g.base_lo.x,
+            g.base_lo.y,
+            g.base_hi.x,
+            g.base_hi.y,
+        ]);
+        Self {
+            pilot,
+            origin: [g.lo.x, g.lo.y],
+            cell,
+            nx: (size.x / cell).ceil().max(1.0) as usize,
+            ny: (size.y / cell).ceil().max(1.0) as usize,
+            cruise_z,
+            keep_out: if reach_at_cruise > 0.0 {
+                reach_at_cruise + margin + 0.5 * cell
+            } else {
+                0.0
+            },
+            goal_radius: 0.8 * scenario.destruction_range_m,
+            ground_z: g.ground_z,
+            sees: scenario.detection_range_m + scenario.body_radius_m,
+            home,
+            max_speed: scenario.max_speed_mps,
+            max_accel: scenario.max_accel_mps2,
+            dt: scenario.dt_s,
+        }
+    }
+
+    fn centre(&self, c: usize) -> [f32; 2] {
+        let (ix, iy) = (c % self.nx, c / self.nx);
+        [
+            self.origin[0] + (ix as f32 + 0.5) * self.cell,
+            self.origin[1] + (iy as f32 + 0.5) * self.cell,
+        ]
+    }
+
+    fn cell_of(&self, x: f32, y: f32) -> usize {
+        let ix = ((x - self.origin[0]) / self.cell)
+            .floor()
+            .clamp(0.0, (self.nx - 1) as f32);
+        let iy = ((y - self.origin[1]) / self.cell)
+            .floor()
+            .clamp(0.0, (self.ny - 1) as f32);
+        iy as usize * self.nx + ix as usize
+    }
+
+    fn is_goal(&self, c: usize, goal: Goal) -> bool {
+        let [x, y] = self.centre(c);
+        match goal {
+            Goal::Target(t) => {
+                let (dx, dy) = (x - t.x, y - t.y);
+                dx * dx + dy * dy <= self.goal_radius * self.goal_radius
+            }
+            Goal::Home([x0, y0, x1, y1]) => x >= x0 && x <= x1 && y >= y0 && y <= y1,
+        }
+    }
+
+    /// Each cell's cost factor: 1, or [`THREAT_COST`] inside a known live mine's keep-out.
+    fn costs(&self, view: &LocalView) -> Vec<f32> {
+        let mut cost = vec![1.0f32; self.nx * self.ny];
+        if self.keep_out <= 0.0 {
+            return cost;
+        }
+        for m in view.mines() {
+            if let KnownMine::Found([mx, my]) = *m {
+                for (c, k) in cost.iter_mut().enumerate() {
+                    let [x, y] = self.centre(c);
+                    let (dx, dy) = (x - mx, y - my);
+                    if dx * dx + dy * dy <= self.keep_out * self.keep_out {
+                        *k = THREAT_COST;
+                    }
+                }
+            }
+        }
+        cost
+    }
+
+    /// The cells from `start` to the nearest goal cell (A*), start included.
+    fn path(&self, start: usize, goal: Goal, cost: &[f32]) -> Vec<usize> {
+        let n = self.nx * self.ny;
+        let goals: Vec<usize> = (0..n).filter(|&c| self.is_goal(c, goal)).collect();
+        if goals.is_empty() {
+            return vec![start];
+        }
+        let h = |c: usize| {
+            let (cx, cy) = ((c % self.nx) as f32, (c / self.nx) as f32);
+            goals
+                .iter()
+                .map(|&g| {
+                    let dx = (cx - (g % self.nx) as f32).abs();
+                    let dy = (cy - (g / self.nx) as f32).abs();
+                    dx.max(dy) + (std::f32::consts::SQRT_2 - 1.0) * dx.min(dy)
+                })
+                .fold(f32::INFINITY, f32::min)
+        };
+        let mut best = vec![f32::INFINITY; n];
+        let mut parent = vec![usize::MAX; n];
+        let mut open = BinaryHeap::new();
+        best[start] = 0.0;
+        // Non-negative f32s order as their bits do.
+        open.push(Reverse((h(start).to_bits(), start)));
+        let mut reached = None;
+        while let Some(Reverse((_, c))) = open.pop() {
+            if self.is_goal(c, goal) {
+                reached = Some(c);
+                break;
+            }
+            let (cx, cy) = ((c % self.nx) as isize, (c / self.nx) as isize);
+            for (dx, dy) in [
+                (-1, -1),
+                (0, -1),
+                (1, -1),
+                (-1, 0),
+                (1, 0),
+                (-1, 1),
+                (0, 1),
+                (1, 1),
+            ] {
+                let (x, y) = (cx + dx, cy + dy);
+                if x < 0 || y < 0 || x >= self.nx as isize || y >= self.ny as isize {
+                    continue;
+                }
+                let next = y as usize * self.nx + x as usize;
+                let step = if dx != 0 && dy != 0 {
+                    std::f32::consts::SQRT_2
+                } else {
+                    1.0
+                };
+                let g = best[c] + step * cost[next];
+                if g < best[next] {
+                    best[next] = g;
+                    parent[next] = c;
+                    open.push(Reverse(((g + h(next)).to_bits(), next)));
+                }
+            }
+        }
+        let Some(mut c) = reached else {
+            return vec![start];
+        };
+        let mut path = vec![c];
+        while c != start {
+            c = parent[c];
+            path.push(c);
+        }
+        path.reverse();
+        path
+    }
+
+    /// The exploration rule's speed cap at altitude `z`, m/s: one step and
+    /// braking stay inside the detection horizon less the keep-out.
+    fn exploration_speed(&self, z: f32) -> f32 {
+        if self.keep_out <= 0.0 {
+            return f32::INFINITY;
+        }
+        let h = z - self.ground_z;
+        let horizon = (self.sees * self.sees - h * h).max(0.0).sqrt();
+        let room = (horizon - self.keep_out).max(0.0);
+        // v dt + v^2 / 2a = room.
+        let (a, dt) = (self.max_accel, self.dt);
+        a * ((dt * dt + 2.0 * room / a).sqrt() - dt)
+    }
+
+    /// Whether the straight line from `p` to `a` stays out of every known threat.
+    fn clear(&self, p: Vec3, a: [f32; 2], cost: &[f32]) -> bool {
+        let (dx, dy) = (a[0] - p.x, a[1] - p.y);
+        let samples = (len2(dx, dy) / (0.25 * self.cell)).ceil() as usize;
+        (0..=samples).all(|k| {
+            let t = k as f32 / samples.max(1) as f32;
+            cost[self.cell_of(p.x + t * dx, p.y + t * dy)] == 1.0
+        })
+    }
+
+    fn goal(&self, view: &LocalView) -> Option<Goal> {
+        match self.pilot.choose_target(view) {
+            Some(k) => Some(Goal::Target(view.target_centres()[k])),
+            None => self.home.map(Goal::Home),
+        }
+    }
+
+    /// Normalized acceleration command in [-1, 1]^3 for this view's UAV.
+    pub fn act(&self, view: &LocalView) -> [f32; 3] {
+        let own = view.own();
+        if !own.is_flying() {
+            return [0.0; 3];
+        }
+        let (p, v) = (own.position, own.velocity);
+        let mut desired = Vec3::new(0.0, 0.0, 0.0);
+        if let Some(goal) = self.goal(view) {
+            let cost = self.costs(view);
+            let path = self.path(self.cell_of(p.x, p.y), goal, &cost);
+            // String pulling: the farthest path cell in clear line of sight,
+            // braking to arrive there (where the path turns, or ends).
+            let mut aim = self.centre(path[1.min(path.len() - 1)]);
+            for &c in &path[1..] {
+                let a = self.centre(c);
+                if !self.clear(p, a, &cost) {
+                    break;
+                }
+                aim = a;
+            }
+            let d = Vec3::new(aim[0] - p.x, aim[1] - p.y, 0.0);
+            let dist = d.length();
+            if dist > 1e-3 {
+                let speed = (self.max_accel * dist)
+                    .sqrt()
+                    .min(self.max_speed)
+                    .min(self.exploration_speed(p.z));
+                desired = d * (speed / dist);
+            }
+        }
+        desired.z =
+            ((self.cruise_z - p.z) / (2.0 * self.dt)).clamp(-self.max_speed, self.max_speed);
+        let mut cmd = [0.0; 3];
+        for (axis, c) in cmd.iter_mut().enumerate() {
+            let dv = desired[axis].clamp(-self.max_speed, self.max_speed) - v[axis];
+            *c = (dv / (self.max_accel * self.dt)).clamp(-1.0, 1.0);
+        }
+        cmd
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glide_kernel::{Layout, Mission, MissionRules};
+
+    /// A known mine on the straight line to the target: the path goes around
+    /// its keep-out, the straight one would not.
+    #[test]
+    fn paths_go_around_known_mines() {
+        let s = Scenario::paper_mission().with_counts(1, 1, 1);
+        let planner = Planner::new(&s);
+        let layout = Layout::from_points(&[[-400.0, 400.0]], &[[0.0, 0.0]]).unwrap();
+        let mut m = Mission::new(s, &layout).unwrap();
+        // Let UAV 0 find the mine: fly it over, then back.
+        let _ = m.step(&[0.0f32; 3]);
+        let mut view = m.view(0).clone();
+        let bytes = {
+            let mut r = glide_kernel::comm::make_report(m.world(), 0, &Default::default());
+            r.mines
+                .push(glide_kernel::comm::MineSighting {
+                    index: 0,
+                    position: [0.0, 0.0],
+                    destroyed: false,
+                })
+                .unwrap();
+            r
+        };
+        view.sense(&bytes);
+        let cost = planner.costs(&view);
+        let p = view.own().position;
+        let goal = Goal::Target(view.target_centres()[0]);
+        let path = planner.path(planner.cell_of(p.x, p.y), goal, &cost);
+        assert!(planner.is_goal(*path.last().unwrap(), goal));
+        for &c in &path {
+            let [x, y] = planner.centre(c);
+            assert!(
+                len2(x, y) > planner.keep_out,
+                "({x}, {y}) inside the keep-out"
+            );
+            assert_eq!(cost[c], 1.0);
+        }
+        // Without the mine, the straight line would cross it.
+        let open = planner.path(planner.cell_of(p.x, p.y), goal, &vec![1.0; cost.len()]);
+        assert!(open.iter().any(|&c| {
+            let [x, y] = planner.centre(c);
+            len2(x, y) <= planner.keep_out
+        }));
+        assert!(path.len() > open.len());
+    }
+
+    #[test]
+    fn the_planner_completes_missions() {
+        let s = Scenario::paper_mission();
+        let planner = Planner::new(&s);
+        let mut complete = 0;
+        for seed in 0..10 {
+            let mut m = Mission::seeded(s, seed).unwrap();
+            let mut a = [0.0f32; 12];
+            while !m.is_done() {
+                for i in 0..4 {
+                    a[3 * i..3 * i + 3].copy_from_slice(&planner.act(m.view(i)));
+                }
+                m.step(&a).unwrap();
+            }
+            complete += m.world().stats().mission_success() as u32;
+        }
+        assert!(complete >= 9, "{complete} of 10");
+        // Without return to base it hovers after the last target.
+        let s = Scenario::paper_mission().with_rules(MissionRules {
+            homecoming: Homecoming::EndAtLastTarget,
+            ..MissionRules::PAPER_MISSION
+        });
+        assert!(Planner::new(&s).home.is_none());
+    }
+}
