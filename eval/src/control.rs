@@ -3,7 +3,7 @@
 //! exported policy.
 
 use glide_kernel::scripted::ScriptedPilot;
-use glide_kernel::{Mission, World};
+use glide_kernel::{LinkedMission, World};
 use glide_policy_runtime::InferenceError;
 
 use crate::EvalError;
@@ -19,7 +19,7 @@ pub trait Controller {
     /// many UAVs flew the [`FALLBACK_ACTION`] because their controller had
     /// no finite action this step. An error means it cannot act at all (a
     /// policy that does not fit the scenario).
-    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, InferenceError>;
+    fn act(&mut self, mission: &LinkedMission, actions: &mut [f32]) -> Result<u32, InferenceError>;
 }
 
 pub use glide_pilot::FALLBACK_ACTION;
@@ -43,7 +43,11 @@ impl Controller for RandomController {
         self.rng = Xoshiro256PlusPlus::seed_from_u64(episode_seed ^ 0x9e37_79b9_7f4a_7c15);
     }
 
-    fn act(&mut self, _mission: &Mission, actions: &mut [f32]) -> Result<u32, InferenceError> {
+    fn act(
+        &mut self,
+        _mission: &LinkedMission,
+        actions: &mut [f32],
+    ) -> Result<u32, InferenceError> {
         for a in actions {
             *a = (self.rng.next_u64() >> 40) as f32 / 8_388_608.0 - 1.0;
         }
@@ -62,7 +66,7 @@ impl Controller for ScriptedController {
         self.pilot = Some(ScriptedPilot::for_scenario(world.scenario()));
     }
 
-    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, InferenceError> {
+    fn act(&mut self, mission: &LinkedMission, actions: &mut [f32]) -> Result<u32, InferenceError> {
         let pilot = *self
             .pilot
             .get_or_insert_with(|| ScriptedPilot::for_scenario(mission.world().scenario()));
@@ -84,7 +88,7 @@ impl Controller for PlannerController {
         self.planner = Some(Planner::new(world.scenario()));
     }
 
-    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, InferenceError> {
+    fn act(&mut self, mission: &LinkedMission, actions: &mut [f32]) -> Result<u32, InferenceError> {
         let planner = self
             .planner
             .get_or_insert_with(|| Planner::new(mission.world().scenario()));
@@ -151,7 +155,7 @@ impl Controller for PolicyController<'_> {
         self.pilot = None; // looked up again for this episode's UAVs
     }
 
-    fn act(&mut self, mission: &Mission, actions: &mut [f32]) -> Result<u32, InferenceError> {
+    fn act(&mut self, mission: &LinkedMission, actions: &mut [f32]) -> Result<u32, InferenceError> {
         let n = mission.world().uavs().len();
         let pilot = match self.pilot {
             Some(p) => p,

@@ -3,7 +3,8 @@
 
 use std::path::PathBuf;
 
-use glide_kernel::{Mission, Scenario, World, WorldError};
+use glide_kernel::comm::{LinkError, Links};
+use glide_kernel::{LinkedMission, MissionError, Scenario, World, WorldError};
 use glide_policy_runtime::{FormatError, InferenceError};
 
 use crate::Report;
@@ -120,11 +121,12 @@ impl Summary {
 pub fn evaluate_named(
     policy: &str,
     scenario: Scenario,
+    links: Links,
     episodes: u32,
     seed: u64,
 ) -> Result<Report, EvalError> {
     Ok(Report::of(&episodes_named(
-        policy, scenario, episodes, seed,
+        policy, scenario, links, episodes, seed,
     )?))
 }
 
@@ -132,6 +134,7 @@ pub fn evaluate_named(
 pub fn episodes_named(
     policy: &str,
     scenario: Scenario,
+    links: Links,
     episodes: u32,
     seed: u64,
 ) -> Result<Vec<EpisodeMetrics>, EvalError> {
@@ -139,9 +142,27 @@ pub fn episodes_named(
         PlannerController, PolicyController, RandomController, ScriptedController,
     };
     match policy {
-        "random" => evaluate(scenario, episodes, seed, &mut RandomController::default()),
-        "scripted" => evaluate(scenario, episodes, seed, &mut ScriptedController::default()),
-        "planner" => evaluate(scenario, episodes, seed, &mut PlannerController::default()),
+        "random" => evaluate(
+            scenario,
+            links,
+            episodes,
+            seed,
+            &mut RandomController::default(),
+        ),
+        "scripted" => evaluate(
+            scenario,
+            links,
+            episodes,
+            seed,
+            &mut ScriptedController::default(),
+        ),
+        "planner" => evaluate(
+            scenario,
+            links,
+            episodes,
+            seed,
+            &mut PlannerController::default(),
+        ),
         path => {
             let bytes = std::fs::read(path).map_err(|source| EvalError::Io {
                 path: path.into(),
@@ -150,7 +171,7 @@ pub fn episodes_named(
             let parsed = glide_policy_runtime::Policy::parse(&bytes).map_err(EvalError::Policy)?;
             let controller = PolicyController::new(parsed);
             controller.check(&World::seeded(scenario, seed).map_err(EvalError::World)?)?;
-            evaluate(scenario, episodes, seed, &mut { controller })
+            evaluate(scenario, links, episodes, seed, &mut { controller })
         }
     }
 }
@@ -256,6 +277,8 @@ pub enum EvalError {
     Control(InferenceError),
     /// A policy made for another scenario, in words.
     Mismatch(String),
+    /// A link model that cannot be (which link, why).
+    Link(&'static str, LinkError),
     /// A policy file that cannot be read.
     Io {
         /// The file.
@@ -275,6 +298,7 @@ impl std::fmt::Display for EvalError {
             Self::Mismatch(e) => write!(f, "the controller cannot act: {e}"),
             Self::Io { path, source } => write!(f, "{}: {source}", path.display()),
             Self::Policy(e) => write!(f, "policy file: {e}"),
+            Self::Link(which, e) => write!(f, "the {which} link: {e}"),
         }
     }
 }
@@ -282,13 +306,19 @@ impl std::fmt::Display for EvalError {
 impl std::error::Error for EvalError {}
 
 /// Runs one episode on the layout drawn from `seed`, the controller acting
-/// on a perfect-link D-GLIDE mission.
+/// on a D-GLIDE mission whose links follow `links` (their streams seeded from
+/// `seed`, `Links::seeds`).
 pub fn run_episode(
     scenario: Scenario,
+    links: Links,
     seed: u64,
     controller: &mut dyn Controller,
 ) -> Result<EpisodeMetrics, EvalError> {
-    let mut mission = Mission::seeded(scenario, seed).map_err(EvalError::World)?;
+    let mut mission =
+        LinkedMission::with_link_models(scenario, links, seed).map_err(|e| match e {
+            MissionError::World(e) => EvalError::World(e),
+            MissionError::Link(which, e) => EvalError::Link(which, e),
+        })?;
     controller.reset(mission.world(), seed);
     let mut actions = vec![0.0f32; mission.world().action_dim()];
     let mut fallbacks = 0;
@@ -307,11 +337,12 @@ pub fn run_episode(
 /// after `u64::MAX`; `glide eval` refuses seeds that would wrap).
 pub fn evaluate(
     scenario: Scenario,
+    links: Links,
     episodes: u32,
     seed: u64,
     controller: &mut dyn Controller,
 ) -> Result<Vec<EpisodeMetrics>, EvalError> {
     (0..episodes as u64)
-        .map(|e| run_episode(scenario, seed.wrapping_add(e), controller))
+        .map(|e| run_episode(scenario, links, seed.wrapping_add(e), controller))
         .collect()
 }

@@ -316,7 +316,7 @@ impl Planner {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glide_kernel::{Layout, Mission, MissionRules};
+    use glide_kernel::{Layout, MissionRules};
 
     /// A known mine on the straight line to the target: the path goes around
     /// its keep-out, the straight one would not.
@@ -325,7 +325,7 @@ mod tests {
         let s = Scenario::paper_mission().with_counts(1, 1, 1);
         let planner = Planner::new(&s);
         let layout = Layout::from_points(&[[-400.0, 400.0]], &[[0.0, 0.0]]).unwrap();
-        let mut m = Mission::new(s, &layout).unwrap();
+        let mut m = glide_kernel::Mission::new(s, &layout).unwrap();
         // Let UAV 0 find the mine: fly it over, then back.
         let _ = m.step(&[0.0f32; 3]);
         let mut view = m.view(0).clone();
@@ -369,7 +369,7 @@ mod tests {
         let planner = Planner::new(&s);
         let mut complete = 0;
         for seed in 0..10 {
-            let mut m = Mission::seeded(s, seed).unwrap();
+            let mut m = glide_kernel::Mission::seeded(s, seed).unwrap();
             let mut a = [0.0f32; 12];
             while !m.is_done() {
                 for i in 0..4 {

@@ -7,7 +7,7 @@
 //! view; both are always up to date, so one type serves both.
 
 use crate::comm::{CommStats, LocalView, Network, StepComms};
-use crate::comm::{Link, PerfectLink};
+use crate::comm::{Link, LinkError, Links, LossyLink, PerfectLink};
 use crate::observe::ObservationError;
 use crate::scenario::Scenario;
 use crate::scenario::layout::{Layout, LayoutError};
@@ -53,7 +53,64 @@ impl Mission {
     }
 }
 
+/// A mission whose links follow [`Links`] models (seeded drops and delays).
+pub type LinkedMission = Mission<LossyLink, LossyLink>;
+
+impl LinkedMission {
+    /// A mission of `scenario` over links of `links`, on the episode of
+    /// `seed` ([`Mission::reset_episode`]).
+    #[inline(always)] // lets the ~200 KB network be built in place, not copied
+    pub fn with_link_models(
+        scenario: Scenario,
+        links: Links,
+        seed: u64,
+    ) -> Result<Self, MissionError> {
+        let (up, down) = Links::seeds(seed);
+        let uplink = links
+            .reports
+            .link(up)
+            .map_err(|e| MissionError::Link("reports", e))?;
+        let downlink = links
+            .broadcasts
+            .link(down)
+            .map_err(|e| MissionError::Link("broadcasts", e))?;
+        let world = World::seeded(scenario, seed).map_err(MissionError::World)?;
+        Ok(Self::with_links(world, uplink, downlink))
+    }
+}
+
+/// A mission that cannot be built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MissionError {
+    /// The scenario or its layout.
+    World(WorldError),
+    /// A link model, named (`reports` or `broadcasts`).
+    Link(&'static str, LinkError),
+}
+
+impl core::fmt::Display for MissionError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::World(e) => e.fmt(f),
+            Self::Link(which, e) => write!(f, "the {which} link: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for MissionError {}
+
 impl<U: Link, D: Link> Mission<U, D> {
+    /// Starts the episode of `seed`: the layout drawn from it, and link
+    /// streams derived from it ([`Links::seeds`]), so that each episode loses
+    /// its own messages. On error nothing changes.
+    pub fn reset_episode(&mut self, seed: u64) -> Result<(), LayoutError> {
+        self.world.reset_seeded(seed)?;
+        let (up, down) = Links::seeds(seed);
+        self.network.reseed_links(up, down);
+        self.network.reset(&self.world);
+        Ok(())
+    }
+
     /// A mission around `world` (as it is now: the communication starts from
     /// its state), reports going over `uplink`, broadcasts over `downlink`.
     #[inline(always)] // lets the ~200 KB network be built in place, not copied
@@ -203,5 +260,93 @@ mod tests {
         };
         assert_eq!(by_hand, through_mission);
         assert!(by_hand.1.reports_dropped > 0, "the links dropped something");
+    }
+
+    /// Runs episodes `seeds` through `m` (reset_episode each), hashing
+    /// everything and counting the messages dropped.
+    fn episodes<U: Link, D: Link>(m: &mut Mission<U, D>, seeds: &[u64]) -> (u64, u32) {
+        let mut h = Fnv1a::new();
+        let mut dropped = 0;
+        let mut obs = [0.0f32; 128];
+        for &seed in seeds {
+            m.reset_episode(seed).unwrap();
+            while !m.is_done() {
+                let a: [f32; 12] = core::array::from_fn(|k| action(m.world().steps(), k));
+                let out = m.step(&a).unwrap();
+                h.write_f32(out.outcome.reward);
+                m.world().hash_state(&mut h);
+                let dim = m.view(0).obs_dim();
+                for i in 0..4 {
+                    m.write_local_observation(i, &mut obs[..dim]).unwrap();
+                    obs[..dim].iter().for_each(|v| h.write_f32(*v));
+                }
+            }
+            let st = m.comm_stats();
+            dropped += st.reports_dropped + st.broadcasts_dropped;
+        }
+        (h.finish(), dropped)
+    }
+
+    /// Perfect link models fly exactly the perfect links' missions; lossy
+    /// ones lose other messages in other episodes, the same ones in the same.
+    #[test]
+    fn link_models_reseed_per_episode() {
+        // Five missions of about 200 KB each, unoptimized: a roomy stack.
+        std::thread::Builder::new()
+            .stack_size(64 << 20)
+            .spawn(link_models_reseed_per_episode_body)
+            .unwrap()
+            .join()
+            .unwrap();
+    }
+
+    fn link_models_reseed_per_episode_body() {
+        let s = Scenario::paper();
+        let seeds = [5, 6, 7];
+        let mut perfect = Mission::seeded(s, 5).unwrap();
+        let mut modelled = LinkedMission::with_link_models(s, Links::PERFECT, 5).unwrap();
+        assert_eq!(
+            episodes(&mut perfect, &seeds),
+            episodes(&mut modelled, &seeds)
+        );
+        assert_eq!(episodes(&mut modelled, &seeds).1, 0);
+
+        let lossy = Links {
+            reports: crate::comm::LinkModel {
+                drop_probability: 0.3,
+                delay_steps: 0,
+            },
+            broadcasts: crate::comm::LinkModel {
+                drop_probability: 0.1,
+                delay_steps: 2,
+            },
+        };
+        let mut m = LinkedMission::with_link_models(s, lossy, 5).unwrap();
+        let (a, dropped) = episodes(&mut m, &[5]);
+        assert!(dropped > 0);
+        assert_eq!(
+            episodes(&mut m, &[5]),
+            (a, dropped),
+            "the same episode twice"
+        );
+        let mut other = LinkedMission::with_link_models(s, lossy, 5).unwrap();
+        assert_eq!(episodes(&mut other, &[5]), (a, dropped), "a fresh mission");
+        let (b, _) = episodes(&mut m, &[6]);
+        let (b2, _) = episodes(&mut Mission::seeded(s, 6).unwrap(), &[6]);
+        assert_ne!(b, b2, "losses change the episode");
+        assert!(matches!(
+            LinkedMission::with_link_models(
+                s,
+                Links {
+                    reports: crate::comm::LinkModel {
+                        drop_probability: 1.5,
+                        delay_steps: 0
+                    },
+                    ..Links::PERFECT
+                },
+                1
+            ),
+            Err(MissionError::Link("reports", LinkError::DropProbability(_)))
+        ));
     }
 }

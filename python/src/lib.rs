@@ -567,7 +567,15 @@ fn evaluate_json(
     }
     let policy = policy.to_string();
     let report = py
-        .detach(|| glide_eval::evaluate_named(&policy, s, episodes, seed))
+        .detach(|| {
+            glide_eval::evaluate_named(
+                &policy,
+                s,
+                glide_kernel::comm::Links::PERFECT,
+                episodes,
+                seed,
+            )
+        })
         .map_err(value_error)?;
     Ok(report.to_json(&policy, seed))
 }

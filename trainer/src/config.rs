@@ -6,6 +6,7 @@
 
 use std::fmt;
 
+use glide_kernel::comm::{LinkModel, Links, MAX_LINK_DELAY_STEPS};
 use glide_kernel::{Battery, Fidelity, Homecoming, MissionRules, Scenario, ThreatModel};
 pub use glide_policy_runtime::Architecture;
 use serde::{Deserialize, Serialize};
@@ -127,6 +128,14 @@ pub struct ScenarioConfig {
     pub battery_capacity_j: Option<f32>,
     /// Power drawn while hovering, watts (default: the preset's battery, 150).
     pub hover_power_w: Option<f32>,
+    /// Probability that a UAV's report is lost (default 0).
+    pub report_drop_probability: Option<f32>,
+    /// Steps a report takes (default 0; at most 4).
+    pub report_delay_steps: Option<u32>,
+    /// Probability that a broadcast is lost, per receiving UAV (default 0).
+    pub broadcast_drop_probability: Option<f32>,
+    /// Steps a broadcast takes (default 0; at most 4).
+    pub broadcast_delay_steps: Option<u32>,
 }
 
 impl Default for ScenarioConfig {
@@ -144,6 +153,10 @@ impl Default for ScenarioConfig {
             battery: None,
             battery_capacity_j: None,
             hover_power_w: None,
+            report_drop_probability: None,
+            report_delay_steps: None,
+            broadcast_drop_probability: None,
+            broadcast_delay_steps: None,
         }
     }
 }
@@ -173,6 +186,56 @@ impl ScenarioConfig {
 }
 
 impl ScenarioConfig {
+    /// The D-GLIDE links' models (perfect unless set).
+    pub fn links(&self) -> Links {
+        Links {
+            reports: LinkModel {
+                drop_probability: self.report_drop_probability.unwrap_or(0.0),
+                delay_steps: self.report_delay_steps.unwrap_or(0),
+            },
+            broadcasts: LinkModel {
+                drop_probability: self.broadcast_drop_probability.unwrap_or(0.0),
+                delay_steps: self.broadcast_delay_steps.unwrap_or(0),
+            },
+        }
+    }
+
+    /// The link fields out of range, by name.
+    fn validate_links(&self) -> Result<(), ConfigError> {
+        let probabilities = [
+            ("report_drop_probability", self.report_drop_probability),
+            (
+                "broadcast_drop_probability",
+                self.broadcast_drop_probability,
+            ),
+        ];
+        for (field, p) in probabilities {
+            if let Some(p) = p
+                && !(0.0..=1.0).contains(&p)
+            {
+                return Err(bad(
+                    &format!("scenario.{field}"),
+                    format!("a probability in [0, 1], got {p}"),
+                ));
+            }
+        }
+        let delays = [
+            ("report_delay_steps", self.report_delay_steps),
+            ("broadcast_delay_steps", self.broadcast_delay_steps),
+        ];
+        for (field, d) in delays {
+            if let Some(d) = d
+                && d > MAX_LINK_DELAY_STEPS
+            {
+                return Err(bad(
+                    &format!("scenario.{field}"),
+                    format!("at most {MAX_LINK_DELAY_STEPS} steps, got {d}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Sets the mission rules this file overrides.
     fn apply_rules(&self, r: &mut MissionRules) {
         if let Some(home) = self.return_to_base {
@@ -497,6 +560,7 @@ impl TrainConfig {
     }
 
     fn validate_scenario(&self) -> Result<(), ConfigError> {
+        self.scenario.validate_links()?;
         if let Some(field) = self.scenario.battery_fields_without_battery() {
             return Err(bad(
                 &format!("scenario.{field}"),
@@ -621,6 +685,59 @@ impl TrainConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The mission and link fields: read from TOML, applied to the preset,
+    /// and refused by name when out of range.
+    #[test]
+    fn mission_and_link_fields() {
+        let c = TrainConfig::from_toml(
+            "[scenario]\npreset = \"paper-mission\"\nthreat = \"sphere\"\nhover_power_w = 200.0\n\
+             report_drop_probability = 0.1\nbroadcast_delay_steps = 2\n",
+        )
+        .unwrap();
+        c.validate().unwrap();
+        let s = c.scenario.scenario();
+        assert_eq!(s.rules.homecoming, Homecoming::ReturnToBase);
+        assert_eq!(s.rules.threat, ThreatModel::Sphere);
+        assert_eq!(s.rules.battery.unwrap().hover_power_w, 200.0);
+        let links = c.scenario.links();
+        assert_eq!(links.reports.drop_probability, 0.1);
+        assert_eq!(links.broadcasts.delay_steps, 2);
+        assert_eq!(TrainConfig::default().scenario.links(), Links::PERFECT);
+        assert_eq!(
+            TrainConfig::default().scenario.scenario(),
+            Scenario::paper()
+        );
+        let with_battery = TrainConfig::from_toml("[scenario]\nbattery = true\n").unwrap();
+        assert_eq!(
+            with_battery.scenario.scenario().rules.battery,
+            Some(Battery::SMALL_QUADROTOR)
+        );
+        for (toml, field) in [
+            (
+                "report_drop_probability = 1.5",
+                "scenario.report_drop_probability",
+            ),
+            (
+                "broadcast_drop_probability = -0.1",
+                "scenario.broadcast_drop_probability",
+            ),
+            ("report_delay_steps = 5", "scenario.report_delay_steps"),
+            (
+                "broadcast_delay_steps = 9",
+                "scenario.broadcast_delay_steps",
+            ),
+            ("hover_power_w = 100.0", "scenario.hover_power_w"),
+            (
+                "battery = true\nbattery_capacity_j = 0.0",
+                "scenario.battery_capacity_j",
+            ),
+        ] {
+            let c = TrainConfig::from_toml(&format!("[scenario]\n{toml}\n")).unwrap();
+            let err = c.validate().unwrap_err();
+            assert_eq!(err.field, field, "{toml}: {err}");
+        }
+    }
 
     #[test]
     fn architectures_are_written_by_name_and_old_fields_explained() {

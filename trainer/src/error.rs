@@ -125,6 +125,15 @@ impl From<ConfigError> for TrainError {
     }
 }
 
+impl From<glide_kernel::MissionError> for TrainError {
+    fn from(e: glide_kernel::MissionError) -> Self {
+        match e {
+            glide_kernel::MissionError::World(e) => Self::World(e),
+            glide_kernel::MissionError::Link(..) => Self::Other(e.to_string()),
+        }
+    }
+}
+
 impl From<WorldError> for TrainError {
     fn from(e: WorldError) -> Self {
         Self::World(e)
@@ -173,6 +182,7 @@ impl From<crate::eval::EvalError> for TrainError {
                 source: std::io::Error::other(source),
             },
             EvalError::Policy(e) => Self::Policy(e),
+            e @ EvalError::Link(..) => Self::Other(e.to_string()),
         }
     }
 }

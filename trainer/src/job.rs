@@ -79,7 +79,13 @@ fn evaluate_against_baselines(cfg: &TrainConfig, run: &RunDir, episodes: u32) ->
     ];
     let mut reports = Vec::new();
     for (name, c) in controllers {
-        let metrics = evaluate(cfg.scenario.scenario(), episodes, EVAL_SEED, c)?;
+        let metrics = evaluate(
+            cfg.scenario.scenario(),
+            cfg.scenario.links(),
+            episodes,
+            EVAL_SEED,
+            c,
+        )?;
         reports.push((name, Report::of(&metrics)));
     }
     let rows: Vec<(&str, &Report)> = reports.iter().map(|(n, r)| (*n, r)).collect();

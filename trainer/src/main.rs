@@ -92,7 +92,7 @@ fn record(a: &WatchArgs) -> Result<glide_trainer::watch::Recording, TrainError> 
     scenario
         .validate()
         .map_err(|e| TrainError::World(e.into()))?;
-    glide_trainer::watch::record(&a.policy, scenario, a.seed)
+    glide_trainer::watch::record(&a.policy, scenario, cfg.scenario.links(), a.seed)
 }
 
 fn cmd_render(a: WatchArgs) -> Result<(), TrainError> {
@@ -223,6 +223,18 @@ struct ScenarioOverrides {
     /// UAVs fly on batteries (true/false).
     #[arg(long)]
     battery: Option<bool>,
+    /// Probability that a UAV's report to the base is lost.
+    #[arg(long)]
+    report_drop: Option<f32>,
+    /// Steps a report takes to arrive (at most 4).
+    #[arg(long)]
+    report_delay: Option<u32>,
+    /// Probability that a broadcast is lost, per receiving UAV.
+    #[arg(long)]
+    broadcast_drop: Option<f32>,
+    /// Steps a broadcast takes to arrive (at most 4).
+    #[arg(long)]
+    broadcast_delay: Option<u32>,
 }
 
 impl ScenarioOverrides {
@@ -230,6 +242,11 @@ impl ScenarioOverrides {
         c.scenario.return_to_base = self.return_to_base.or(c.scenario.return_to_base);
         c.scenario.threat = self.threat.or(c.scenario.threat);
         c.scenario.battery = self.battery.or(c.scenario.battery);
+        let sc = &mut c.scenario;
+        sc.report_drop_probability = self.report_drop.or(sc.report_drop_probability);
+        sc.report_delay_steps = self.report_delay.or(sc.report_delay_steps);
+        sc.broadcast_drop_probability = self.broadcast_drop.or(sc.broadcast_drop_probability);
+        sc.broadcast_delay_steps = self.broadcast_delay.or(sc.broadcast_delay_steps);
         if let Some(v) = self.preset {
             c.scenario.preset = v;
         }
@@ -426,7 +443,13 @@ fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
     let last_seed = a.seed.checked_add(u64::from(a.episodes)).ok_or_else(|| {
         TrainError::Other("--seed: the layout seeds seed..seed+episodes overflow a u64".into())
     })?;
-    let report = evaluate_named(&a.policy, scenario, a.episodes, a.seed)?;
+    let report = evaluate_named(
+        &a.policy,
+        scenario,
+        cfg.scenario.links(),
+        a.episodes,
+        a.seed,
+    )?;
     println!(
         "{} episodes, layouts seeded {}..{last_seed}; each metric: mean ±half-width of its 95% confidence interval",
         a.episodes, a.seed,

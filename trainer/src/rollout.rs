@@ -3,7 +3,8 @@
 //! counter-based randomness (so results do not depend on the thread count),
 //! episodes auto-reset with fresh seeded layouts.
 
-use glide_kernel::{EndReason, Mission, Scenario};
+use glide_kernel::comm::Links;
+use glide_kernel::{EndReason, LinkedMission, Scenario};
 use glide_policy_runtime::{Actor, ObsLayout, Policy};
 
 use crate::error::{Result, TrainError};
@@ -65,16 +66,17 @@ pub struct Env {
     pub episode: u64,
     /// Steps taken by this environment since the run began.
     pub steps: u64,
-    /// The world and its D-GLIDE communication.
-    pub mission: Mission,
+    /// The world and its D-GLIDE communication, over the configured links.
+    pub mission: LinkedMission,
     /// Actions of the current episode (replayed to rebuild it from a checkpoint).
     pub episode_actions: Vec<f32>,
 }
 
 impl Env {
     /// Environment `index` at the start of the run.
-    pub fn new(scenario: Scenario, run_seed: u64, index: usize) -> Result<Self> {
-        let mission = Mission::seeded(scenario, layout_seed(run_seed, index, 0))?;
+    pub fn new(scenario: Scenario, links: Links, run_seed: u64, index: usize) -> Result<Self> {
+        let mission =
+            LinkedMission::with_link_models(scenario, links, layout_seed(run_seed, index, 0))?;
         Ok(Self {
             index,
             episode: 0,
@@ -87,13 +89,18 @@ impl Env {
     /// Rebuilds an environment mid-episode by replaying its episode's actions.
     pub fn restore(
         scenario: Scenario,
+        links: Links,
         run_seed: u64,
         index: usize,
         episode: u64,
         steps: u64,
         actions: &[f32],
     ) -> Result<Self> {
-        let mission = Mission::seeded(scenario, layout_seed(run_seed, index, episode))?;
+        let mission = LinkedMission::with_link_models(
+            scenario,
+            links,
+            layout_seed(run_seed, index, episode),
+        )?;
         let mut env = Self {
             index,
             episode,
@@ -349,7 +356,7 @@ fn step_env(
             }
             env.episode += 1;
             let seed = layout_seed(run_seed, env.index, env.episode);
-            env.mission.reset_seeded(seed)?;
+            env.mission.reset_episode(seed)?;
             env.episode_actions.clear();
         }
     }

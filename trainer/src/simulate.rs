@@ -4,7 +4,8 @@ use std::fmt::Write as _;
 
 use crate::config::{FidelityChoice, Preset, ScenarioConfig};
 use clap::{Args as ClapArgs, ValueEnum};
-use glide_kernel::{EndReason, Events, Mission, MissionStep, Scenario};
+use glide_kernel::comm::Links;
+use glide_kernel::{EndReason, Events, LinkedMission, MissionStep, Scenario};
 
 use crate::control::{Controller, PlannerController, RandomController, ScriptedController};
 use crate::error::TrainError;
@@ -108,7 +109,7 @@ fn describe(step: u32, e: &Events, out: &mut String) {
 /// Runs one episode and prints its events and statistics.
 pub fn run(args: &Args) -> Result<(), TrainError> {
     let s = scenario(args);
-    let mut mission = Mission::seeded(s, args.seed)?;
+    let mut mission = LinkedMission::with_link_models(s, Links::PERFECT, args.seed)?;
     let mut controller: Box<dyn Controller> = match args.policy {
         PolicyArg::Scripted => Box::new(ScriptedController::default()),
         PolicyArg::Random => Box::new(RandomController::default()),
@@ -149,7 +150,7 @@ pub fn run(args: &Args) -> Result<(), TrainError> {
 }
 
 /// The episode's statistics and messages, as `glide simulate` ends with them.
-fn print_summary(mission: &Mission, end: EndReason) {
+fn print_summary(mission: &LinkedMission, end: EndReason) {
     let world = mission.world();
     let (s, st) = (world.scenario(), world.stats());
     println!("episode over after {} steps: {}", st.steps, end);

@@ -140,7 +140,7 @@ impl Trainer {
         }
         let params = layout.init(cfg.seed, cfg.ppo.init_log_std as f32);
         let envs = (0..cfg.ppo.num_envs)
-            .map(|e| Env::new(scenario, cfg.seed, e))
+            .map(|e| Env::new(scenario, cfg.scenario.links(), cfg.seed, e))
             .collect::<Result<_>>()?;
         let threads = match cfg.threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -208,6 +208,7 @@ impl Trainer {
             .map(|(i, e)| {
                 Env::restore(
                     t.scenario,
+                    t.cfg.scenario.links(),
                     t.cfg.seed,
                     i,
                     e.episode,

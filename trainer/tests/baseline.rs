@@ -9,9 +9,26 @@ use glide_trainer::eval::{Summary, evaluate};
 #[test]
 fn scripted_baseline_beats_random_play_over_100_episodes() {
     let s = Scenario::paper();
-    let random = Summary::of(&evaluate(s, 100, 1000, &mut RandomController::default()).unwrap());
-    let scripted =
-        Summary::of(&evaluate(s, 100, 1000, &mut ScriptedController::default()).unwrap());
+    let random = Summary::of(
+        &evaluate(
+            s,
+            glide_kernel::comm::Links::PERFECT,
+            100,
+            1000,
+            &mut RandomController::default(),
+        )
+        .unwrap(),
+    );
+    let scripted = Summary::of(
+        &evaluate(
+            s,
+            glide_kernel::comm::Links::PERFECT,
+            100,
+            1000,
+            &mut ScriptedController::default(),
+        )
+        .unwrap(),
+    );
     println!("policy    targets  mines_triggered  mines_found  live_uavs  length  return");
     for (name, m) in [("random", random), ("scripted", scripted)] {
         println!(

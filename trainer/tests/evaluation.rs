@@ -55,6 +55,7 @@ fn actions_that_are_not_finite_are_counted_never_hidden() {
     let policy = Policy::parse(&bytes).expect("finite weights parse");
     let episodes = evaluate(
         cfg.scenario.scenario(),
+        cfg.scenario.links(),
         2,
         1_000_000,
         &mut PolicyController::new(policy),

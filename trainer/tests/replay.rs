@@ -32,7 +32,8 @@ fn glide(args: &[&str]) -> String {
 }
 
 fn scripted() -> Recording {
-    record("scripted", TrainConfig::default().scenario.scenario(), SEED).unwrap()
+    let s = TrainConfig::default().scenario;
+    record("scripted", s.scenario(), s.links(), SEED).unwrap()
 }
 
 fn chromium() -> &'static str {

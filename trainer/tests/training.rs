@@ -418,3 +418,37 @@ fn glide_export_writes_int8_files_beside_the_f32_ones() {
     assert_eq!(bad.status.code(), Some(2), "a usage error, not a panic");
     let _ = std::fs::remove_dir_all(&runs);
 }
+
+/// The link model reaches the rollouts: a D-GLIDE run over lossy, delayed
+/// links trains other bits than over perfect ones, the same bits twice, and a
+/// paper-mission run trains on the mission block (its policy reads layout 4).
+#[test]
+fn links_and_mission_rules_reach_training() {
+    let train = |cfg: TrainConfig| {
+        let mut t = Trainer::new(cfg).unwrap();
+        while !t.finished() {
+            t.update().unwrap();
+        }
+        t.policy_bytes(None)
+    };
+    let perfect = small(Architecture::Shared);
+    let mut lossy = perfect.clone();
+    lossy.scenario.report_drop_probability = Some(0.3);
+    lossy.scenario.broadcast_delay_steps = Some(2);
+    let (a, b) = (train(perfect.clone()), train(lossy.clone()));
+    assert_ne!(fnv1a(&a), fnv1a(&b));
+    assert_eq!(fnv1a(&b), fnv1a(&train(lossy)));
+
+    let mut mission = perfect;
+    mission.scenario.preset = glide_trainer::config::Preset::PaperMission;
+    let bytes = train(mission);
+    let p = glide_policy_runtime::Policy::parse(&bytes).unwrap();
+    assert_eq!(
+        p.obs_layout(),
+        glide_policy_runtime::ObsLayout::LocalViewMission
+    );
+    assert_eq!(
+        p.obs_dim(),
+        glide_kernel::comm::local_obs_dim(2, 2, 2) + 5 * 2 + 1
+    );
+}

@@ -21,6 +21,69 @@ pub trait Link {
     fn offer(&mut self) -> Delivery;
     /// Puts the link back in its initial state (a new episode).
     fn reset(&mut self) {}
+    /// Gives the link a new seed for its random stream, from the next
+    /// [`Link::reset`] on (a no-op for links that draw nothing).
+    fn reseed(&mut self, _seed: u64) {}
+}
+
+/// A link's model: how often a message is lost and how late the others arrive.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkModel {
+    /// Probability that a message (per receiver) is lost, in [0, 1].
+    pub drop_probability: f32,
+    /// Steps a delivered message takes, 0..=[`MAX_LINK_DELAY_STEPS`].
+    pub delay_steps: u32,
+}
+
+impl LinkModel {
+    /// Nothing lost, nothing late.
+    pub const PERFECT: Self = Self {
+        drop_probability: 0.0,
+        delay_steps: 0,
+    };
+
+    /// The seeded link of this model. With [`LinkModel::PERFECT`] it delivers
+    /// exactly what [`PerfectLink`] does.
+    pub fn link(&self, seed: u64) -> Result<LossyLink, LinkError> {
+        LossyLink::new(PerfectLink, self.drop_probability, self.delay_steps, seed)
+    }
+}
+
+impl Default for LinkModel {
+    fn default() -> Self {
+        Self::PERFECT
+    }
+}
+
+/// The two links of a mission: reports (UAVs to base) and broadcasts (base to UAVs).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Links {
+    /// The uplink's model.
+    pub reports: LinkModel,
+    /// The downlink's model.
+    pub broadcasts: LinkModel,
+}
+
+impl Links {
+    /// Both links perfect.
+    pub const PERFECT: Self = Self {
+        reports: LinkModel::PERFECT,
+        broadcasts: LinkModel::PERFECT,
+    };
+
+    /// The seeds of the uplink's and the downlink's streams for the episode
+    /// whose layout seed is `episode_seed` (a fixed mix, so that every episode
+    /// loses other messages and an episode loses the same ones every time).
+    pub fn seeds(episode_seed: u64) -> (u64, u64) {
+        let mix = |salt: u64| {
+            // splitmix64's finalizer.
+            let mut z = episode_seed ^ salt;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        };
+        (mix(0x7570_6c69_6e6b), mix(0x646f_776e_6c69_6e6b)) // "uplink", "downlink"
+    }
 }
 
 /// Delivers everything, at once.
@@ -105,6 +168,12 @@ impl<L: Link> Link for LossyLink<L> {
     fn reset(&mut self) {
         self.inner.reset();
         self.rng = Xoshiro128PlusPlus::seed_from_u64(self.seed);
+    }
+
+    fn reseed(&mut self, seed: u64) {
+        self.inner.reseed(seed);
+        self.seed = seed;
+        self.rng = Xoshiro128PlusPlus::seed_from_u64(seed);
     }
 }
 

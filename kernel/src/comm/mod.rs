@@ -26,7 +26,7 @@ pub(crate) mod view;
 pub(crate) mod wire;
 
 pub use base::Base;
-pub use link::{Delivery, Link, LinkError, LossyLink, PerfectLink};
+pub use link::{Delivery, Link, LinkError, LinkModel, Links, LossyLink, PerfectLink};
 pub use message::{Broadcast, KnownMine, MineSighting, Report, UavRecord};
 pub use network::{CommStats, Network, StepComms, make_report};
 pub use view::{LocalView, NormalizedRecords, local_obs_dim};

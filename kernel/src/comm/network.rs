@@ -92,6 +92,12 @@ impl<U: Link, D: Link> Network<U, D> {
 
     /// The communication phase after a world step that produced `events`,
     /// in the order of docs/communication.md.
+    /// New seeds for the two links' streams, from the next reset on.
+    pub(crate) fn reseed_links(&mut self, uplink: u64, downlink: u64) {
+        self.uplink.reseed(uplink);
+        self.downlink.reseed(downlink);
+    }
+
     pub(crate) fn after_step(&mut self, world: &World, events: &Events) -> StepComms {
         let now = world.steps();
         let mut news = self.send_reports(world, events);

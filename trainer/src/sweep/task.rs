@@ -66,6 +66,7 @@ fn run_one(dir: &SweepDir, spec: &SweepSpec, run: &SweepRun) -> Result<TaskOutco
     let episodes = episodes_named(
         &policy.to_string_lossy(),
         run.config.scenario.scenario(),
+        run.config.scenario.links(),
         spec.eval_episodes,
         spec.eval_seed,
     )?;

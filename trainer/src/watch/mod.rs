@@ -5,7 +5,8 @@
 pub mod html;
 pub mod render;
 
-use glide_kernel::{Mission, MissionStep, Scenario, UavStatus};
+use glide_kernel::comm::Links;
+use glide_kernel::{LinkedMission, MissionStep, Scenario, UavStatus};
 use serde::Serialize;
 
 use crate::control::{
@@ -113,8 +114,9 @@ pub struct Recording {
 }
 
 /// Flies one episode of `scenario` on the layout of `seed` with `policy` (a
-/// policy file's path, `scripted`, `planner` or `random`) and records it.
-pub fn record(policy: &str, scenario: Scenario, seed: u64) -> Result<Recording> {
+/// policy file's path, `scripted`, `planner` or `random`) over links of
+/// `links` and records it.
+pub fn record(policy: &str, scenario: Scenario, links: Links, seed: u64) -> Result<Recording> {
     let bytes;
     let mut controller: Box<dyn Controller> = match policy {
         "scripted" => Box::new(ScriptedController::default()),
@@ -127,7 +129,7 @@ pub fn record(policy: &str, scenario: Scenario, seed: u64) -> Result<Recording> 
             Box::new(c)
         }
     };
-    let mut mission = Mission::seeded(scenario, seed)?;
+    let mut mission = LinkedMission::with_link_models(scenario, links, seed)?;
     controller.reset(mission.world(), seed);
     let world = mission.world();
     let g = world.geometry();
