@@ -87,7 +87,7 @@ cargo fmt --all --check
 
 step "cargo clippy (warnings are errors)"
 cargo clippy --workspace --all-targets --release -- -D warnings
-(cd tests/onboard && GLIDE_ONBOARD_POLICY=/dev/null cargo clippy --release -- -D warnings)
+(cd tests/onboard && GLIDE_ONBOARD_POLICY=/dev/null GLIDE_ONBOARD_MISSION_POLICY=/dev/null cargo clippy --release -- -D warnings)
 
 step "cargo test --workspace --release"
 cargo test --workspace --release

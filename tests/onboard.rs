@@ -55,6 +55,32 @@ fn dglide_policy(precision: Precision) -> Vec<u8> {
     encode(base, &weights, &uavs)
 }
 
+/// A paper-mission policy: one actor per UAV over its local view with the
+/// mission block (layout 4), seeded weights as [`dglide_policy`]'s, f32.
+fn mission_policy() -> Vec<u8> {
+    let s = episode::mission_scenario();
+    let obs_dim = s.local_obs_dim();
+    let dims = [obs_dim, 256, 256, 3];
+    let mut state = 43;
+    let weights: Vec<Weights> = (0..s.num_uavs)
+        .map(|_| random_weights(&dims, 3f32.sqrt(), 0.05, &mut state))
+        .collect();
+    let uavs: Vec<u8> = (0..s.num_uavs as u8).collect();
+    let base = PolicySpec {
+        precision: Precision::F32,
+        architecture: Architecture::PerUav,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::LocalViewMission,
+        obs_dim,
+        num_uavs: s.num_uavs,
+        hidden: &[256, 256],
+        action_scale: s.max_accel_mps2,
+        normalization: None,
+        actors: &[],
+    };
+    encode(base, &weights, &uavs)
+}
+
 fn require(tool: &str, args: &[&str], help: &str) {
     let ok = Command::new(tool)
         .args(args)
@@ -65,13 +91,14 @@ fn require(tool: &str, args: &[&str], help: &str) {
     assert!(ok, "`{tool}` is not available: {help}");
 }
 
-fn build_firmware(policy: &Path) -> PathBuf {
+fn build_firmware(policy: &Path, mission_policy: &Path) -> PathBuf {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/onboard");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let status = Command::new(cargo)
         .current_dir(&dir)
         .args(["build", "--release", "--quiet"])
         .env("GLIDE_ONBOARD_POLICY", policy)
+        .env("GLIDE_ONBOARD_MISSION_POLICY", mission_policy)
         // The host build's settings must not leak into the firmware build.
         .env_remove("RUSTFLAGS")
         .env_remove("CARGO_ENCODED_RUSTFLAGS")
@@ -169,11 +196,24 @@ fn fly_on_host_and_board(precision: Precision) -> (u64, u64) {
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     std::fs::write(&path, &policy).unwrap();
 
+    let mission = mission_policy();
+    let mission_path =
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("onboard-mission-policy.glpf");
+    std::fs::write(&mission_path, &mission).unwrap();
+
     let mut host = String::new();
     episode::run(&Policy::parse(&policy).unwrap(), &mut host).unwrap();
+    episode::run_missions(&Policy::parse(&mission).unwrap(), &mut host).unwrap();
     print!("host:\n{host}");
+    // The missions ran: the policy's and the scripted pilot's, which comes home.
+    assert!(host.contains("mission episode steps"), "{host}");
+    assert!(host.contains("scripted episode steps"), "{host}");
+    assert!(
+        host.contains("scripted end Some(MissionComplete)"),
+        "{host}"
+    );
 
-    let elf = build_firmware(&path);
+    let elf = build_firmware(&path, &mission_path);
     let firmware = run_qemu(&elf);
     print!("firmware:\n{firmware}");
 
@@ -186,7 +226,12 @@ fn fly_on_host_and_board(precision: Precision) -> (u64, u64) {
         host_lines.iter().any(|l| l.starts_with("trajectory")),
         "{host}"
     );
-    assert!(!host_lines.iter().any(|l| l.starts_with("error")), "{host}");
+    assert!(
+        !host_lines
+            .iter()
+            .any(|l| l.split_whitespace().any(|w| w == "error")),
+        "{host}"
+    );
     assert_eq!(episode_lines, host_lines, "host and firmware disagree");
     assert!(
         firmware.lines().any(|l| l.starts_with("footprint")),

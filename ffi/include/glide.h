@@ -77,7 +77,8 @@ typedef int32_t GlideStatus;
  */
 typedef struct {
   /**
-   * 0: the paper's Table 3 in metres; 1: the reference code's units.
+   * 0: the paper's Table 3 in metres; 1: the reference code's units; 2:
+   * the paper mission (return to base, batteries, cylinder threat).
    */
   uint8_t preset;
   /**

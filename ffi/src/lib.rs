@@ -48,7 +48,8 @@ pub enum GlideStatus {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct GlideScenario {
-    /// 0: the paper's Table 3 in metres; 1: the reference code's units.
+    /// 0: the paper's Table 3 in metres; 1: the reference code's units; 2:
+    /// the paper mission (return to base, batteries, cylinder threat).
     pub preset: u8,
     /// 0: the reference simulator's fidelity; 1: the paper's model.
     pub fidelity: u8,
@@ -67,6 +68,7 @@ impl GlideScenario {
         let base = match self.preset {
             0 => Scenario::paper(),
             1 => Scenario::reference(),
+            2 => Scenario::paper_mission(),
             _ => return None,
         };
         let mut s = base.with_counts(

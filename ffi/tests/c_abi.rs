@@ -3,16 +3,17 @@
 //! bad pointer, length and message is a status, never a crash.
 
 use glide_ffi::*;
-use glide_kernel::comm::{MAX_BROADCAST_LEN, MAX_REPORT_LEN, local_obs_dim, make_report};
+use glide_kernel::comm::{MAX_BROADCAST_LEN, MAX_REPORT_LEN, make_report};
 use glide_kernel::{Mission, Scenario};
 use glide_pilot::Pilot;
 use glide_policy_runtime::{
     Activation, ActorSpec, Architecture, LayerSpec, ObsLayout, Policy, PolicySpec,
 };
 
-/// A per-UAV policy for the paper's 4/4/4 scenario with fixed pseudo-random weights.
+/// A per-UAV policy for a 4/4/4 scenario with fixed pseudo-random weights
+/// (over the mission block where the scenario's rules have one).
 fn policy_bytes(s: &Scenario) -> Vec<u8> {
-    let dim = local_obs_dim(s.num_uavs, s.num_mines, s.num_targets);
+    let dim = s.local_obs_dim();
     let mut k = 0u32;
     let mut next = |n: usize, scale: f32| -> Vec<f32> {
         (0..n)
@@ -59,7 +60,7 @@ fn policy_bytes(s: &Scenario) -> Vec<u8> {
         precision: glide_policy_runtime::Precision::F32,
         architecture: Architecture::PerUav,
         activation: Activation::Relu,
-        obs_layout: ObsLayout::LocalView,
+        obs_layout: ObsLayout::LocalView.with_mission(s.rules.extends_observation()),
         obs_dim: dim,
         num_uavs: s.num_uavs,
         hidden: &[16],
@@ -88,12 +89,28 @@ const PAPER: GlideScenario = GlideScenario {
     broadcast_period_steps: 0,
 };
 
+const PAPER_MISSION: GlideScenario = GlideScenario { preset: 2, ..PAPER };
+
 #[test]
 fn a_uav_in_c_storage_flies_as_the_host_mission_does() {
-    let s = Scenario::paper();
+    fly_as_the_host(Scenario::paper(), &PAPER);
+}
+
+/// The paper mission too: batteries drain, the report carries status and
+/// energy, and the UAV goes home on its own view's phase.
+#[test]
+fn a_uav_in_c_storage_flies_the_paper_mission_as_the_host_does() {
+    let steps = fly_as_the_host(Scenario::paper_mission(), &PAPER_MISSION);
+    assert!(steps.iter().all(|&n| n > 10), "{steps:?}");
+}
+
+/// Flies UAV 2 of two episodes through the C ABI beside the host's mission;
+/// returns each episode's steps.
+fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<u32> {
     let bytes = policy_bytes(&s);
     let policy = Policy::parse(&bytes).unwrap();
     assert_eq!(glide_self_test(), GlideStatus::Ok);
+    let mut episodes = Vec::new();
     for seed in [2u64, 9] {
         let mut mission = Mission::seeded(s, seed).unwrap();
         let targets: Vec<f32> = mission
@@ -111,7 +128,7 @@ fn a_uav_in_c_storage_flies_as_the_host_mission_does() {
                 size,
                 bytes.as_ptr(),
                 bytes.len(),
-                &PAPER,
+                c_scenario,
                 targets.as_ptr(),
                 4,
                 2,
@@ -186,7 +203,9 @@ fn a_uav_in_c_storage_flies_as_the_host_mission_does() {
             steps += 1;
         }
         assert!(steps > 10, "{steps}");
+        episodes.push(steps);
     }
+    episodes
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! Puts memory.x where the linker finds it, and rebuilds when the embedded
+//! Puts memory.x where the linker finds it, and rebuilds when an embedded
 //! policy file changes.
 use std::{env, fs, path::PathBuf};
 
@@ -7,12 +7,14 @@ fn main() {
     fs::copy("memory.x", out.join("memory.x")).expect("memory.x is readable");
     println!("cargo:rustc-link-search={}", out.display());
     println!("cargo:rerun-if-changed=memory.x");
-    println!("cargo:rerun-if-env-changed=GLIDE_ONBOARD_POLICY");
-    match env::var("GLIDE_ONBOARD_POLICY") {
-        Ok(path) => println!("cargo:rerun-if-changed={path}"),
-        Err(_) => panic!(
-            "set GLIDE_ONBOARD_POLICY to the policy file to embed; \
-             `cargo test --release --test onboard` in the repository root does it for you"
-        ),
+    for var in ["GLIDE_ONBOARD_POLICY", "GLIDE_ONBOARD_MISSION_POLICY"] {
+        println!("cargo:rerun-if-env-changed={var}");
+        match env::var(var) {
+            Ok(path) => println!("cargo:rerun-if-changed={path}"),
+            Err(_) => panic!(
+                "set {var} to the policy file to embed; \
+                 `cargo test --release --test onboard` in the repository root does it for you"
+            ),
+        }
     }
 }

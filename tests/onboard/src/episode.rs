@@ -1,10 +1,13 @@
-//! The D-GLIDE episode the firmware runs, shared word for word with the host
+//! The D-GLIDE episodes the firmware runs, shared word for word with the host
 //! test (`tests/onboard.rs` includes this file): the paper's 4/4/4 scenario,
-//! a fixed layout seed, every UAV flying its own actor on its own local view.
+//! a fixed layout seed, every UAV flying its own actor on its own local view;
+//! then two paper missions (return to base, batteries, cylinder threat): one
+//! flown by a mission policy's actors, one by the scripted pilot (which lands).
 //! Both sides print the same lines; the host test requires them identical.
 
 use core::fmt::{self, Write};
 
+use glide_kernel::scripted::ScriptedPilot;
 use glide_kernel::{Fnv1a, MAX_UAVS, Mission, Scenario};
 use glide_pilot::Pilot;
 use glide_policy_runtime::Policy;
@@ -21,17 +24,40 @@ pub fn scenario() -> Scenario {
     Scenario::paper()
 }
 
+/// The mission episodes' scenario: the paper mission (4/4/4).
+pub fn mission_scenario() -> Scenario {
+    Scenario::paper_mission()
+}
+
 /// Runs the episode, writing one line per reported step and a summary to `out`.
 pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> {
-    let s = scenario();
+    fly(scenario(), Some(policy), "", out)
+}
+
+/// Runs the paper mission twice: with `policy`'s actors (lines prefixed
+/// `mission`), then with the scripted pilot (prefixed `scripted`).
+pub fn run_missions(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> {
+    fly(mission_scenario(), Some(policy), "mission ", out)?;
+    fly(mission_scenario(), None, "scripted ", out)
+}
+
+/// One episode of `s`, flown by `policy`'s actors or (`None`) the scripted pilot.
+/// Every line it writes starts with `tag`.
+fn fly(
+    s: Scenario,
+    policy: Option<&Policy<'_>>,
+    tag: &str,
+    out: &mut impl Write,
+) -> Result<(), fmt::Error> {
     let mut mission = match Mission::seeded(s, LAYOUT_SEED) {
         Ok(m) => m,
-        Err(e) => return writeln!(out, "error {e}"),
+        Err(e) => return writeln!(out, "{tag}error {e}"),
     };
-    let pilot = match Pilot::new(policy, s.num_uavs) {
+    let pilot = match policy.map(|p| Pilot::new(p, s.num_uavs)).transpose() {
         Ok(p) => p,
-        Err(e) => return writeln!(out, "error {e}"),
+        Err(e) => return writeln!(out, "{tag}error {e}"),
     };
+    let scripted = ScriptedPilot::for_scenario(&s);
     let n = s.num_uavs;
     let mut actions = [0.0f32; 3 * MAX_UAVS];
     let mut trajectory = Fnv1a::new();
@@ -40,19 +66,26 @@ pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> 
     // had no finite action: counted and printed, never hidden.
     let mut fallbacks = 0u32;
     while !mission.is_done() {
-        match pilot.act(&mission, &mut actions[..3 * n]) {
-            Ok(f) => fallbacks += f,
-            Err(e) => return writeln!(out, "error {e}"),
+        match &pilot {
+            Some(pilot) => match pilot.act(&mission, &mut actions[..3 * n]) {
+                Ok(f) => fallbacks += f,
+                Err(e) => return writeln!(out, "{tag}error {e}"),
+            },
+            None => {
+                for (i, a) in actions[..3 * n].chunks_exact_mut(3).enumerate() {
+                    a.copy_from_slice(&scripted.act(mission.view(i)));
+                }
+            }
         }
         let outcome = match mission.step(&actions[..3 * n]) {
             Ok(step) => step.outcome,
-            Err(e) => return writeln!(out, "error {e}"),
+            Err(e) => return writeln!(out, "{tag}error {e}"),
         };
         mission.world().hash_state(&mut trajectory);
         trajectory.write_f32(outcome.reward);
         let now = mission.world().steps();
         if REPORTED_STEPS.contains(&now) {
-            write!(out, "step {now:3} actions")?;
+            write!(out, "{tag}step {now:3} actions")?;
             for a in &actions[..3 * n] {
                 write!(out, " {:08x}", a.to_bits())?;
             }
@@ -62,7 +95,7 @@ pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> 
     let st = mission.world().stats();
     writeln!(
         out,
-        "episode steps {} targets {} mines_found {} mines_triggered {} live {} return {:08x} fallbacks {fallbacks}",
+        "{tag}episode steps {} targets {} mines_found {} mines_triggered {} live {} return {:08x} fallbacks {fallbacks}",
         st.steps,
         st.targets_destroyed,
         st.mines_found,
@@ -70,5 +103,15 @@ pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> 
         st.uavs_live,
         st.episode_return.to_bits()
     )?;
-    writeln!(out, "trajectory {:016x}", trajectory.finish())
+    if s.rules.extends_observation() {
+        writeln!(
+            out,
+            "{tag}end {:?} home {} out_of_energy {} energy_used {:08x}",
+            st.end,
+            st.uavs_home,
+            st.uavs_depleted,
+            st.energy_used_j.to_bits()
+        )?;
+    }
+    writeln!(out, "{tag}trajectory {:016x}", trajectory.finish())
 }

@@ -26,6 +26,12 @@ static POLICY_ALIGNED: &Aligned<[u8]> = &Aligned(*include_bytes!(env!("GLIDE_ONB
 /// The policy file, chosen at build time by `GLIDE_ONBOARD_POLICY`.
 static POLICY: &[u8] = &POLICY_ALIGNED.0;
 
+/// The mission policy (the paper mission's local views, with the mission block).
+static MISSION_POLICY_ALIGNED: &Aligned<[u8]> =
+    &Aligned(*include_bytes!(env!("GLIDE_ONBOARD_MISSION_POLICY")));
+
+static MISSION_POLICY: &[u8] = &MISSION_POLICY_ALIGNED.0;
+
 const PAINT: u32 = 0xC0DE_CAFE;
 
 unsafe extern "C" {
@@ -181,7 +187,12 @@ fn report(out: &mut Semihosting) -> fmt::Result {
         inference_stack,
         2 * SPIN,
         spin_ticks
-    )
+    )?;
+    // After every measurement, so that they are the first episode's alone.
+    match Policy::parse(MISSION_POLICY) {
+        Ok(p) => episode::run_missions(&p, out),
+        Err(e) => writeln!(out, "error mission policy: {e}"),
+    }
 }
 
 #[entry]
