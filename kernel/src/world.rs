@@ -259,6 +259,10 @@ impl World {
         let mut terms = self.reward(&sums);
         if returning {
             terms.home = self.home_term();
+            // Discovery has done its work; paid on the way home it would pay a
+            // learner to stay out (the other terms are then all <= 0, with
+            // targets_destroyed = 1 against time = -1).
+            terms.mines_found = 0.0;
         }
         let reward = terms.total(&self.scenario.reward_weights);
         let rule = EndRule {

@@ -73,8 +73,8 @@ fn golden_trajectory_hashes() {
             "paper mission 4/4/4",
             Scenario::paper_mission(),
             7,
-            0xf98b5f8a8f9a3686,
-            131,
+            0x59d8b0db239fadc2,
+            900,
         ),
     ];
     let mut failures = Vec::new();

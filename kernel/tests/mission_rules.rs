@@ -37,15 +37,23 @@ fn destroy_the_target(w: &mut World) -> glide_kernel::StepOutcome {
 
 #[test]
 fn the_last_target_ends_the_episode_only_without_return() {
-    let mut w = one_target(MissionRules::REFERENCE, &[]);
+    // A mine UAV 0 finds from over the target, 150 m aside.
+    let mine = [[-150.0, 300.0]];
+    let mut w = one_target(MissionRules::REFERENCE, &mine);
     let out = destroy_the_target(&mut w);
     assert_eq!(out.end, Some(EndReason::AllTargetsDestroyed));
     assert_eq!(out.terms.home, 0.0);
+    assert_eq!(out.terms.mines_found, 1.0);
 
     let r = rules(Homecoming::ReturnToBase, None, ThreatModel::Sphere);
-    let mut w = one_target(r, &[]);
+    let mut w = one_target(r, &mine);
     let out = destroy_the_target(&mut w);
     assert_eq!(out.end, None, "UAV 0 is far from the base");
+    assert_eq!(out.events.mines_found.bits(), 1);
+    assert_eq!(
+        out.terms.mines_found, 0.0,
+        "discovery pays nothing on the way home"
+    );
     // UAVs 1-3 never left the base box: they land in the step the target falls.
     assert_eq!(out.events.uavs_landed.bits(), 0b1110);
     assert_eq!(w.stats().uavs_home, 3);
@@ -72,11 +80,11 @@ fn the_last_target_ends_the_episode_only_without_return() {
 }
 
 #[test]
-fn a_lost_fleet_ends_the_mission_only_with_return() {
+fn a_lost_fleet_does_not_end_the_episode_nor_complete_the_mission() {
     // A cylinder threat, each UAV high over its own mine: everyone dies in
     // the first step.
     for (homecoming, end) in [
-        (Homecoming::ReturnToBase, Some(EndReason::FleetLost)),
+        (Homecoming::ReturnToBase, None),
         (Homecoming::EndAtLastTarget, None),
     ] {
         let r = rules(homecoming, None, ThreatModel::Cylinder);
@@ -330,5 +338,5 @@ fn a_scripted_paper_mission_is_pinned() {
         landed > 0 && ends.iter().all(|e| e.0 == Some(EndReason::MissionComplete)),
         "{ends:?}"
     );
-    assert_eq!(h.finish(), 0x0e7c_d60d_2430_b307);
+    assert_eq!(h.finish(), 0x5d19_f84a_2695_0b81);
 }

@@ -13,11 +13,8 @@ pub enum EndReason {
     /// Every target has been destroyed and every live UAV has landed in the
     /// base box ([`Homecoming::ReturnToBase`]).
     MissionComplete,
-    /// No UAV is left alive ([`Homecoming::ReturnToBase`] only; under
-    /// [`Homecoming::EndAtLastTarget`] a dead fleet flies on to the step limit,
-    /// as in the reference).
-    FleetLost,
-    /// The step limit was reached.
+    /// The step limit was reached (all UAVs dead does not end an episode: an
+    /// end there would pay a learner to lose its fleet early).
     TimeLimit,
 }
 
@@ -26,7 +23,6 @@ impl fmt::Display for EndReason {
         f.write_str(match self {
             Self::AllTargetsDestroyed => "all targets destroyed",
             Self::MissionComplete => "all targets destroyed and every live UAV home",
-            Self::FleetLost => "no UAV left alive",
             Self::TimeLimit => "step limit reached",
         })
     }
@@ -111,7 +107,6 @@ impl EpisodeStats {
                 self.mission_complete_at = Some(self.steps);
                 Some(EndReason::MissionComplete)
             }
-            Homecoming::ReturnToBase if self.uavs_live == 0 => Some(EndReason::FleetLost),
             _ if self.steps >= rule.max_steps => Some(EndReason::TimeLimit),
             _ => None,
         };

@@ -30,7 +30,8 @@ pub struct RewardTerms {
     pub mine_proximity: f32,
     /// `(targets destroyed so far) / T`: every destroyed target pays every step.
     pub targets_destroyed: f32,
-    /// `(mines currently found, not destroyed) / M`, 0 without mines.
+    /// `(mines currently found, not destroyed) / M`, 0 without mines, and 0
+    /// on the way home ([`crate::Homecoming::ReturnToBase`], every target down).
     pub mines_found: f32,
     /// `-1`: the time penalty.
     pub time: f32,
