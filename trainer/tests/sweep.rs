@@ -253,6 +253,10 @@ fn a_killed_local_sweep_completes_with_the_bits_of_an_uninterrupted_one() {
     // Once done, the same command does nothing more.
     let said = local_sweep(&spec, &killed);
     assert!(said.contains("4 already done, 0 completed"), "{said}");
+    // The same sweep with another comment is the same sweep.
+    std::fs::write(&spec, format!("# a comment\n{SWEEP}")).unwrap();
+    let said = local_sweep(&spec, &killed);
+    assert!(said.contains("4 already done, 0 completed"), "{said}");
     // Another sweep file in the same directory is refused.
     std::fs::write(&spec, SWEEP.replace("seeds = [3]", "seeds = [4]")).unwrap();
     let out = glide(&["sweep", "run", spec.to_str().unwrap(), "--out"])

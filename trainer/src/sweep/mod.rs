@@ -50,6 +50,11 @@ pub struct Axes {
     pub targets: Vec<usize>,
 }
 
+/// Whether two sweep files describe the same sweep (comments and layout aside).
+fn same_sweep(a: &str, b: &str) -> bool {
+    matches!((SweepSpec::from_toml(a), SweepSpec::from_toml(b)), (Ok(x), Ok(y)) if x == y)
+}
+
 /// A sweep file.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -318,15 +323,16 @@ impl SweepDir {
 
     /// Makes `dir` the directory of the sweep file `text` (its runs `runs`):
     /// writes `sweep.toml`, `manifest.tsv`, `runs/` and `logs/`. A directory
-    /// that already holds this sweep is kept as it is (its runs resume); one
-    /// that holds another sweep is an error.
+    /// that already holds this sweep is kept as it is (its runs resume; a file
+    /// that differs only in comments or layout is the same sweep, and its text
+    /// replaces the old); one that holds another sweep is an error.
     pub fn create(&self, text: &str, runs: &[SweepRun]) -> Result<()> {
         let problem = |p: String| TrainError::Run {
             dir: self.dir.clone(),
             problem: p,
         };
         match std::fs::read_to_string(self.spec_path()) {
-            Ok(existing) if existing == text => {}
+            Ok(existing) if existing == text || same_sweep(&existing, text) => {}
             Ok(_) => {
                 return Err(problem(
                     "it holds another sweep (its sweep.toml differs): give another --out, or delete it".into(),
