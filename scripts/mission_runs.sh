@@ -5,7 +5,8 @@
 # 2 steps of delay on both), seeds 1-2; every policy and the baselines evaluated
 # over 500 episodes on layouts disjoint from training, and the D-GLIDE policies
 # also at report and broadcast drop rates 0, 10%, 30% and delays 0, 2 steps.
-# Resumable: rerun after a crash or Ctrl-C. Two runs train side by side.
+# Resumable: rerun after a crash or Ctrl-C. Two runs train side by side, in the
+# order of RUNLIST (config:seed; default all six, seed 1 of each first).
 #   scripts/mission_runs.sh            then: python3 scripts/mission_table.py runs/mission
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,8 +18,10 @@ glide=$(glide_binary)
 mkdir -p "$RUNS"
 export -f train_and_eval
 export glide RUNS
-for a in dglide cglide dglide-lossy; do
-  for seed in $SEEDS; do echo "mission-$a-s$seed configs/mission/$a.toml $seed"; done
+RUNLIST=${RUNLIST:-dglide:1 dglide:2 cglide:1 dglide-lossy:1 cglide:2 dglide-lossy:2}
+for run in $RUNLIST; do
+  a=${run%%:*} seed=${run##*:}
+  echo "mission-$a-s$seed configs/mission/$a.toml $seed"
 done | xargs -P "$JOBS" -L 1 bash -c 'train_and_eval "$0" "$1" "$2"'
 
 # The baselines, on the same layouts (written last, atomically).
@@ -32,6 +35,7 @@ done
 for a in dglide dglide-lossy; do
   for seed in $SEEDS; do
     dir="$RUNS/mission-$a-s$seed"
+    [ -f "$dir/eval.json" ] || continue
     for drop in 0 0.1 0.3; do
       for delay in 0 2; do
         out="$dir/eval-drop$drop-delay$delay.json"
@@ -45,6 +49,8 @@ for a in dglide dglide-lossy; do
   done
 done
 runs=()
-for a in dglide cglide dglide-lossy; do for seed in $SEEDS; do runs+=("$RUNS/mission-$a-s$seed"); done; done
+for a in dglide cglide dglide-lossy; do
+  for seed in $SEEDS; do [ -f "$RUNS/mission-$a-s$seed/eval.json" ] && runs+=("$RUNS/mission-$a-s$seed"); done
+done
 "$glide" plot "${runs[@]}" --by-seed --out "$RUNS/learning-mission.png"
 echo "all mission runs evaluated; python3 scripts/mission_table.py $RUNS"

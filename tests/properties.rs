@@ -158,7 +158,10 @@ proptest! {
             prop_assert!((-1.0..=0.0).contains(&t.target_proximity));
             prop_assert!((-1.0..=0.0).contains(&t.mine_proximity));
             prop_assert!((-1.0..=0.0).contains(&t.home));
-            if scenario.rules.homecoming == Homecoming::EndAtLastTarget {
+            // The home term pays only on the way home: under return to base, once every target is down.
+            if scenario.rules.homecoming == Homecoming::EndAtLastTarget
+                || world.targets().iter().any(|t| t.is_operational())
+            {
                 prop_assert_eq!(t.home, 0.0);
             }
             let st = world.stats();

@@ -12,12 +12,16 @@
 //!   length, so paths go around known threats and a UAV caught inside one
 //!   leaves it the shortest way. A target is reached from any cell within 80%
 //!   of the destruction range of it (horizontally); home is any cell of the base
-//!   box's footprint.
+//!   box's footprint. The keep-out is the mine's reach at cruise altitude plus
+//!   the scripted pilot's margin, half a step of travel and half a cell; where no
+//!   mine reaches cruise altitude (a sphere threat below it, as in `paper`) every
+//!   cell costs 1.
 //! - **Exploration rule**: never outrun the sensor. Unknown mines can be
 //!   anywhere, and a UAV at height `h` above the ground sees mines within
 //!   `sqrt((detection + body)^2 - h^2)` horizontally; its horizontal speed is
 //!   capped so that one step plus braking (`v dt + v^2 / 2a`) stays inside
-//!   that horizon less the keep-out. At the scripted pilot's cruise altitude
+//!   that horizon less the keep-out (only where mines reach cruise altitude;
+//!   elsewhere no unknown mine can hit it). At the scripted pilot's cruise altitude
 //!   (which it holds) the cap is above the speed limit; higher up, as at take-off
 //!   from the base, it slows the UAV until it has descended.
 //! - **Control**: towards the farthest path cell in clear line of sight (no

@@ -96,17 +96,23 @@ fn a_uav_in_c_storage_flies_as_the_host_mission_does() {
     fly_as_the_host(Scenario::paper(), &PAPER);
 }
 
-/// The paper mission too: batteries drain, the report carries status and
-/// energy, and the UAV goes home on its own view's phase.
+/// The paper mission too: the reports carry the UAV's status and its
+/// battery's energy, which drains (and is infinite on the paper scenario).
 #[test]
 fn a_uav_in_c_storage_flies_the_paper_mission_as_the_host_does() {
-    let steps = fly_as_the_host(Scenario::paper_mission(), &PAPER_MISSION);
-    assert!(steps.iter().all(|&n| n > 10), "{steps:?}");
+    let episodes = fly_as_the_host(Scenario::paper_mission(), &PAPER_MISSION);
+    let capacity = glide_kernel::Battery::SMALL_QUADROTOR.capacity_j;
+    for (steps, energy) in episodes {
+        assert!(steps > 10, "{steps}");
+        assert!(energy < capacity && energy >= 0.0, "energy {energy}");
+    }
+    let plain = fly_as_the_host(Scenario::paper(), &PAPER);
+    assert!(plain.iter().all(|&(_, e)| e == f32::INFINITY));
 }
 
 /// Flies UAV 2 of two episodes through the C ABI beside the host's mission;
-/// returns each episode's steps.
-fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<u32> {
+/// returns each episode's steps and UAV 2's energy in its last report.
+fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<(u32, f32)> {
     let bytes = policy_bytes(&s);
     let policy = Policy::parse(&bytes).unwrap();
     assert_eq!(glide_self_test(), GlideStatus::Ok);
@@ -138,6 +144,7 @@ fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<u32> {
         let pilot = Pilot::new(&policy, 4).unwrap();
         let mut actions = [0.0f32; 12];
         let mut steps = 0;
+        let mut last_energy = f32::NAN;
         while !mission.is_done() {
             pilot.act(&mission, &mut actions).unwrap();
             let mut mine = [0.0f32; 3];
@@ -153,6 +160,7 @@ fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<u32> {
             let mut wire = [0u8; MAX_BROADCAST_LEN];
             const { assert!(MAX_BROADCAST_LEN >= MAX_REPORT_LEN) };
             let report = make_report(mission.world(), 2, &step.outcome.events);
+            last_energy = report.energy_j;
             let n = report.encode(&mut wire).unwrap();
             if seed == 2 {
                 // The report's bytes as they would arrive.
@@ -203,7 +211,7 @@ fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<u32> {
             steps += 1;
         }
         assert!(steps > 10, "{steps}");
-        episodes.push(steps);
+        episodes.push((steps, last_energy));
     }
     episodes
 }

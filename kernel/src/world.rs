@@ -94,6 +94,11 @@ pub enum PlacementError {
         /// Index given.
         index: usize,
     },
+    /// The UAV has landed in the base; landed UAVs stay there.
+    Landed {
+        /// Index given.
+        index: usize,
+    },
     /// The position is non-finite or outside the arena box.
     PositionOutsideArena,
     /// The velocity is non-finite or exceeds the speed bound on some axis.
@@ -105,6 +110,7 @@ impl fmt::Display for PlacementError {
         match self {
             Self::NoSuchUav { index } => write!(f, "there is no UAV {index}"),
             Self::Destroyed { index } => write!(f, "UAV {index} is destroyed and cannot be moved"),
+            Self::Landed { index } => write!(f, "UAV {index} has landed and cannot be moved"),
             Self::PositionOutsideArena => f.write_str("the position is not inside the arena box"),
             Self::VelocityOutOfBounds => {
                 f.write_str("the velocity exceeds max_speed_mps on some axis, or is not finite")
@@ -443,8 +449,10 @@ impl World {
             .uavs
             .get(index)
             .ok_or(PlacementError::NoSuchUav { index })?;
-        if !uav.is_flying() {
-            return Err(PlacementError::Destroyed { index });
+        match uav.status {
+            UavStatus::Operational => {}
+            UavStatus::Destroyed => return Err(PlacementError::Destroyed { index }),
+            UavStatus::Landed => return Err(PlacementError::Landed { index }),
         }
         let l = &self.limits;
         let inside =

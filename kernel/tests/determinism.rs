@@ -77,6 +77,20 @@ fn golden_trajectory_hashes() {
             900,
         ),
     ];
+    // The paper mission's actions empty batteries: its pin covers the depletion rule.
+    let mut mission = World::seeded(Scenario::paper_mission(), 7).unwrap();
+    let mut depleted = 0;
+    for e in 0..3 {
+        mission.reset_seeded(7 + e).unwrap();
+        while !mission.is_done() {
+            let a: Vec<f32> = (0..12)
+                .map(|i| action(mission.steps(), i / 3, i % 3))
+                .collect();
+            mission.step(&a).unwrap();
+        }
+        depleted += mission.stats().uavs_depleted;
+    }
+    assert!(depleted > 0, "no battery ran out");
     let mut failures = Vec::new();
     let mut events = (0, 0, 0);
     for (name, scenario, seed, want_hash, want_steps) in cases {

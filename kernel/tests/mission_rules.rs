@@ -79,6 +79,61 @@ fn the_last_target_ends_the_episode_only_without_return() {
     assert_eq!((st.uavs_home, st.uavs_live), (4, 4));
 }
 
+/// Landed UAVs are out of play: no energy drawn, nothing sensed, nothing
+/// hits them, and they cannot be moved.
+#[test]
+fn landed_uavs_draw_no_energy_sense_nothing_and_stay() {
+    let r = rules(
+        Homecoming::ReturnToBase,
+        Some(Battery::SMALL_QUADROTOR),
+        ThreatModel::Sphere,
+    );
+    // A mine 260 m from UAV 3's slot (in its detection sphere, were it flying), 90 m outside the base.
+    let s = Scenario::paper().with_counts(4, 1, 1).with_rules(r);
+    let g = Geometry::new(&s);
+    let slot = g.start_slots[3];
+    let mine = [slot.x - 100.0, slot.y];
+    assert!((Vec3::new(mine[0], mine[1], g.ground_z) - slot).length() < s.detection_range_m);
+    let mut w = World::new(
+        s,
+        &Layout::from_points(&[[-300.0, 300.0]], &[mine]).unwrap(),
+    )
+    .unwrap();
+    let out = destroy_the_target(&mut w);
+    assert_eq!(out.events.uavs_landed.bits(), 0b1110);
+    // Still flying in that step's sensing phase, UAV 3 saw the mine.
+    assert!(w.sensed_by(3).mines.contains(0));
+    let before: Vec<_> = w.uavs().to_vec();
+    for _ in 0..5 {
+        // UAV 0 hovers far away; the landed ones are commanded to move.
+        let mut a = [1.0f32; 12];
+        a[..3].fill(0.0);
+        w.step(&a).unwrap();
+        assert!(
+            w.sensed_by(3).mines.is_empty(),
+            "a landed UAV sensed a mine"
+        );
+    }
+    for (i, was) in before.iter().enumerate().skip(1) {
+        assert_eq!(w.uavs()[i], *was, "UAV {i} moved or drew energy");
+        assert_eq!(
+            w.place_uav(i, g.base_centre, Vec3::ZERO),
+            Err(glide_kernel::PlacementError::Landed { index: i })
+        );
+    }
+    assert!(
+        w.uavs()[0].energy_j < before[0].energy_j,
+        "the flying UAV draws energy"
+    );
+    // UAV 0 flown onto landed UAV 3: no contact; UAV 0 lands beside it.
+    w.place_uav(0, slot, Vec3::ZERO).unwrap();
+    let out = w.step(&HOLD).unwrap();
+    assert_eq!(out.events.contacts, 0);
+    assert!(out.events.uavs_pushed.is_empty());
+    assert_eq!(w.uavs()[3], before[3]);
+    assert_eq!(out.end, Some(EndReason::MissionComplete));
+}
+
 #[test]
 fn a_lost_fleet_does_not_end_the_episode_nor_complete_the_mission() {
     // A cylinder threat, each UAV high over its own mine: everyone dies in

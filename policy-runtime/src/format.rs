@@ -6,7 +6,8 @@
 //! 4       2         format version (1)
 //! 6       1         architecture: 1 joint, 2 per-UAV, 3 shared
 //! 7       1         activation of the hidden layers: 1 ReLU, 2 tanh
-//! 8       2         observation layout id: 1 global state, 2 D-GLIDE local view
+//! 8       2         observation layout id: 1 global state, 2 D-GLIDE local view,
+//!                   3 and 4 the same with the kernel's mission block
 //! 10      2         observation dimension
 //! 12      1         number of UAVs N of the scenario
 //! 13      1         number of actors A in this file

@@ -130,3 +130,48 @@ fn layout_seeds_that_would_overflow_are_refused() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--seed"));
 }
+
+/// A policy reads the observation it was trained on: one without the mission
+/// block is refused on a mission scenario, and the other way round, by the
+/// evaluation and by a UAV on board.
+#[test]
+fn policies_with_and_without_the_mission_block_are_refused_on_the_other() {
+    let plain = small();
+    let mut mission = small();
+    mission.scenario.preset = glide_trainer::config::Preset::PaperMission;
+    let bytes = |cfg: &TrainConfig| {
+        let l = NetLayout::of(cfg);
+        policy_bytes(
+            &l,
+            &l.init(1, 0.0),
+            50.0,
+            None,
+            glide_policy_runtime::Precision::F32,
+        )
+        .unwrap()
+    };
+    for (trained, flown) in [(&plain, &mission), (&mission, &plain)] {
+        let b = bytes(trained);
+        let policy = Policy::parse(&b).unwrap();
+        let s = flown.scenario.scenario();
+        let world = glide_kernel::World::seeded(s, 1).unwrap();
+        let err = PolicyController::new(policy).check(&world).unwrap_err();
+        assert!(err.to_string().contains("mission block"), "{err}");
+        let targets: Vec<[f32; 2]> = world
+            .targets()
+            .iter()
+            .map(|t| [t.centre.x, t.centre.y])
+            .collect();
+        assert!(matches!(
+            glide_pilot::OnboardUav::new(&Policy::parse(&b).unwrap(), &s, &targets, 0),
+            Err(glide_pilot::StartError::Policy(
+                glide_policy_runtime::InferenceError::WrongObsLayout { .. }
+            ))
+        ));
+        // On its own scenario it flies.
+        let own = glide_kernel::World::seeded(trained.scenario.scenario(), 1).unwrap();
+        PolicyController::new(Policy::parse(&b).unwrap())
+            .check(&own)
+            .unwrap();
+    }
+}

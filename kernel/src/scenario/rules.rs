@@ -16,8 +16,8 @@ pub enum Homecoming {
     /// The episode ends when the last target falls, wherever the UAVs are (the reference).
     EndAtLastTarget,
     /// After the last target falls, the episode goes on until every live UAV
-    /// has landed in the base box (mission complete), or the step limit; it
-    /// also ends when no UAV is left alive.
+    /// has landed in the base box (mission complete), or the step limit (a
+    /// dead fleet does not end it).
     ReturnToBase,
 }
 
