@@ -202,8 +202,9 @@ fn fly_on_host_and_board(precision: Precision) -> (u64, u64) {
     std::fs::write(&mission_path, &mission).unwrap();
 
     let mut host = String::new();
-    episode::run(&Policy::parse(&policy).unwrap(), &mut host).unwrap();
-    episode::run_missions(&Policy::parse(&mission).unwrap(), &mut host).unwrap();
+    let mut slot = Box::new(glide::kernel::MissionSlot::new());
+    episode::run(&Policy::parse(&policy).unwrap(), &mut slot, &mut host).unwrap();
+    episode::run_missions(&Policy::parse(&mission).unwrap(), &mut slot, &mut host).unwrap();
     print!("host:\n{host}");
     // The missions ran: the policy's and the scripted pilot's, which comes home.
     assert!(host.contains("mission episode steps"), "{host}");
@@ -252,6 +253,29 @@ fn fly_on_host_and_board(precision: Precision) -> (u64, u64) {
         .lines()
         .find(|l| l.starts_with("inference over 1000"))
         .expect("the random-observation report");
+    // The mission lives in a static slot, built in place: neither it nor a
+    // copy of it is on the stack, and it takes no flash (all-zero, in .bss).
+    let footprint = firmware
+        .lines()
+        .find(|l| l.starts_with("footprint text"))
+        .unwrap();
+    let sizes = firmware
+        .lines()
+        .find(|l| l.starts_with("footprint sizes"))
+        .unwrap();
+    let (stack, mission, data) = (
+        field(footprint, "peak_stack"),
+        field(sizes, "mission"),
+        field(footprint, "data"),
+    );
+    assert!(
+        stack < mission / 4,
+        "peak stack {stack} bytes for a {mission}-byte mission"
+    );
+    assert!(
+        data < 1024,
+        ".data holds {data} bytes: the mission slot left .bss"
+    );
     let macs = field(timed, "multiply_adds");
     let worst = field(random, "max");
     println!(

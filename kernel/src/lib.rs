@@ -43,7 +43,7 @@ mod step;
 mod world;
 
 pub use hash::Fnv1a;
-pub use mission::{LinkedMission, Mission, MissionError, MissionStep};
+pub use mission::{LinkedMission, Mission, MissionError, MissionSlot, MissionStep};
 pub use observe::{ObservationError, global_obs_dim, mission_block_dim};
 pub use scenario::fidelity::{ContactResponse, Fidelity, MineProximity, StartSlots, TargetTest};
 pub use scenario::geometry::Geometry;

@@ -53,6 +53,62 @@ impl Mission {
     }
 }
 
+/// Room for one perfect-link [`Mission`] that can be a `static`: a firmware
+/// keeps its mission (about 220 KB) there, built in place by
+/// [`MissionSlot::init`], instead of on the stack, where building it and
+/// moving it into place took twice its size.
+///
+/// ```ignore
+/// static mut SLOT: MissionSlot = MissionSlot::new();
+/// let slot = unsafe { &mut *core::ptr::addr_of_mut!(SLOT) }; // once, in main
+/// let mission: &mut Mission = slot.init_seeded(Scenario::paper(), 7)?;
+/// ```
+#[derive(Clone, Debug)]
+pub struct MissionSlot {
+    mission: Mission,
+}
+
+impl MissionSlot {
+    /// An empty slot.
+    pub const fn new() -> Self {
+        Self {
+            mission: Mission {
+                world: World::unset(),
+                network: Network::unset(PerfectLink, PerfectLink),
+            },
+        }
+    }
+
+    /// The slot's mission, made one of `scenario` on `layout`, in place (no
+    /// mission-sized value on the stack). On error the slot keeps what it held.
+    pub fn init(
+        &mut self,
+        scenario: Scenario,
+        layout: &Layout,
+    ) -> Result<&mut Mission, WorldError> {
+        self.mission.world.reconfigure(scenario, layout)?;
+        self.mission.network.reset(&self.mission.world);
+        Ok(&mut self.mission)
+    }
+
+    /// [`MissionSlot::init`] on the layout drawn from `seed`.
+    pub fn init_seeded(
+        &mut self,
+        scenario: Scenario,
+        seed: u64,
+    ) -> Result<&mut Mission, WorldError> {
+        scenario.validate()?;
+        let layout = Layout::seeded(&scenario, seed)?;
+        self.init(scenario, &layout)
+    }
+}
+
+impl Default for MissionSlot {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// A mission whose links follow [`Links`] models (seeded drops and delays).
 pub type LinkedMission = Mission<LossyLink, LossyLink>;
 
@@ -348,5 +404,40 @@ mod tests {
             ),
             Err(MissionError::Link("reports", LinkError::DropProbability(_)))
         ));
+    }
+
+    /// A slot's mission is the mission `Mission::seeded` builds, bit for bit,
+    /// for one scenario and then another; a bad scenario leaves it as it was.
+    #[test]
+    fn a_slot_builds_the_same_missions_in_place() {
+        std::thread::Builder::new()
+            .stack_size(64 << 20)
+            .spawn(|| {
+                let mut slot = Box::new(MissionSlot::new());
+                for (s, seed) in [
+                    (Scenario::paper(), 5),
+                    (Scenario::paper_mission().with_counts(4, 2, 5), 8),
+                    (Scenario::reference(), 2),
+                ] {
+                    let mut fresh = Mission::seeded(s, seed).unwrap();
+                    let m = slot.init_seeded(s, seed).unwrap();
+                    // As built, before any reset:
+                    assert_eq!(m.world().state_hash(), fresh.world().state_hash());
+                    assert_eq!(m.world().geometry(), fresh.world().geometry());
+                    assert_eq!(m.views(), fresh.views());
+                    assert_eq!(m.network().base(), fresh.network().base());
+                    let a = episodes(&mut fresh, &[seed]);
+                    assert_eq!(episodes(m, &[seed]), a);
+                }
+                let mut bad = Scenario::paper();
+                bad.max_speed_mps = -1.0;
+                let before = slot.mission.world().state_hash();
+                assert!(slot.init_seeded(bad, 1).is_err());
+                assert_eq!(slot.mission.world().state_hash(), before);
+                assert_eq!(slot.mission.world().scenario(), &Scenario::reference());
+            })
+            .unwrap()
+            .join()
+            .unwrap();
     }
 }

@@ -173,6 +173,49 @@ impl World {
         Ok(world)
     }
 
+    /// A world with nothing in it, for a [`crate::MissionSlot`] only (a
+    /// constant, so that a slot can be a `static`); never handed out before
+    /// [`World::reconfigure`] makes it a valid, reset world.
+    pub(crate) const fn unset() -> Self {
+        Self {
+            scenario: Scenario::UNSET,
+            geometry: Geometry::UNSET,
+            limits: Limits {
+                lo: Vec3::ZERO,
+                hi: Vec3::ZERO,
+                max_speed: 0.0,
+                dt: 0.0,
+            },
+            uavs: Vec::new(),
+            targets: Vec::new(),
+            mines: Vec::new(),
+            stats: EpisodeStats::ZERO,
+            sensed: Vec::new(),
+        }
+    }
+
+    /// Makes this world, in place, one of `scenario` reset to `layout`. On
+    /// error it is unchanged.
+    pub(crate) fn reconfigure(
+        &mut self,
+        scenario: Scenario,
+        layout: &Layout,
+    ) -> Result<(), WorldError> {
+        scenario.validate()?;
+        let geometry = Geometry::new(&scenario);
+        layout.check(&scenario, &geometry)?;
+        self.limits = Limits {
+            lo: geometry.lo,
+            hi: geometry.hi,
+            max_speed: scenario.max_speed_mps,
+            dt: scenario.dt_s,
+        };
+        self.scenario = scenario;
+        self.geometry = geometry;
+        self.reset(layout)?;
+        Ok(())
+    }
+
     /// A world of `scenario`, reset to the layout drawn from `seed`.
     pub fn seeded(scenario: Scenario, seed: u64) -> Result<Self, WorldError> {
         scenario.validate()?;

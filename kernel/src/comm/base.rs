@@ -21,6 +21,19 @@ pub struct Base {
 }
 
 impl Base {
+    /// A base that has heard nothing, of no mission yet (a constant, for a
+    /// [`crate::MissionSlot`]).
+    pub(crate) const fn unset() -> Self {
+        Self {
+            uavs: Vec::new(),
+            num_targets: 0,
+            targets_destroyed: EntitySet::EMPTY,
+            mines: Vec::new(),
+            period_steps: 0,
+            news_pending: false,
+        }
+    }
+
     /// The base of a freshly reset world: it knows the start positions and the
     /// targets, no mine. `period_steps` (>= 1) is the broadcast period K.
     pub fn new(world: &World, period_steps: u32) -> Self {

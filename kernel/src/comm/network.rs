@@ -75,6 +75,26 @@ impl<U: Link, D: Link> Network<U, D> {
         fleet
     }
 
+    /// A network of no mission yet (a constant, for a [`crate::MissionSlot`]).
+    pub(crate) const fn unset(uplink: U, downlink: D) -> Self {
+        Self {
+            base: Base::unset(),
+            views: Vec::new(),
+            uplink,
+            downlink,
+            reports_in_flight: Vec::new(),
+            broadcasts_in_flight: Vec::new(),
+            stats: CommStats {
+                reports_sent: 0,
+                reports_delivered: 0,
+                reports_dropped: 0,
+                broadcasts_sent: 0,
+                broadcasts_delivered: 0,
+                broadcasts_dropped: 0,
+            },
+        }
+    }
+
     /// Starts a new episode: everyone knows the start state and the targets.
     pub(crate) fn reset(&mut self, world: &World) {
         let k = world.scenario().broadcast_period_steps;

@@ -65,6 +65,28 @@ pub struct Geometry {
 }
 
 impl Geometry {
+    /// Nothing derived yet: the geometry of a world that a [`crate::MissionSlot`]
+    /// holds before its first mission.
+    pub(crate) const UNSET: Self = Self {
+        lo: Vec3::ZERO,
+        hi: Vec3::ZERO,
+        ground_z: 0.0,
+        target_centre_z: 0.0,
+        half_extent: Vec3::ZERO,
+        start_slots: Vec::new(),
+        mine_hit_d2: 0.0,
+        contact_d2: 0.0,
+        detect_d2: 0.0,
+        destroy_r2: 0.0,
+        target_bound_d2: 0.0,
+        target_half_footprint: 0.0,
+        target_half_height: 0.0,
+        base_lo: Vec3::ZERO,
+        base_hi: Vec3::ZERO,
+        base_centre: Vec3::ZERO,
+        diagonal_m: 0.0,
+    };
+
     /// Derives the geometry. The scenario must be valid ([`Scenario::validate`]).
     pub fn new(s: &Scenario) -> Self {
         let (l, b, h) = (s.length_m as f64, s.breadth_m as f64, s.height_m as f64);

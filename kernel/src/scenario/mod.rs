@@ -160,6 +160,36 @@ impl Scenario {
         self
     }
 
+    /// All zero, and invalid: the scenario of a world that a
+    /// [`crate::MissionSlot`] holds before its first mission, never observed.
+    /// All-zero bits let a slot `static` go to `.bss`, not flash.
+    pub(crate) const UNSET: Self = Self {
+        length_m: 0.0,
+        breadth_m: 0.0,
+        height_m: 0.0,
+        num_uavs: 0,
+        num_targets: 0,
+        num_mines: 0,
+        uavs_per_plane: 0,
+        detection_range_m: 0.0,
+        destruction_range_m: 0.0,
+        mine_radar_range_m: 0.0,
+        target_height_m: 0.0,
+        target_footprint_m: 0.0,
+        target_clearance_m: 0.0,
+        body_radius_m: 0.0,
+        contact_push_m: 0.0,
+        max_speed_mps: 0.0,
+        max_accel_mps2: 0.0,
+        dt_s: 0.0,
+        max_steps: 0,
+        fidelity: Fidelity::REFERENCE,
+        reward_weights: RewardWeights::ZERO,
+        layout_attempts_per_mine: 0,
+        broadcast_period_steps: 0,
+        rules: MissionRules::REFERENCE,
+    };
+
     /// The same scenario with other entity counts.
     pub const fn with_counts(mut self, uavs: usize, mines: usize, targets: usize) -> Self {
         self.num_uavs = uavs;

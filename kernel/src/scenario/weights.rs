@@ -23,6 +23,18 @@ pub struct RewardWeights {
 }
 
 impl RewardWeights {
+    /// Every weight 0 (a [`crate::MissionSlot`]'s placeholder).
+    pub(crate) const ZERO: Self = Self {
+        uav_destroyed: 0.0,
+        target_proximity: 0.0,
+        mine_proximity: 0.0,
+        targets_destroyed: 0.0,
+        mines_found: 0.0,
+        time: 0.0,
+        live_uavs: 0.0,
+        home: 0.0,
+    };
+
     /// Every weight 1: the reference's reward.
     pub const UNIT: Self = Self {
         uav_destroyed: 1.0,

@@ -9,7 +9,9 @@ use crate::scenario::rules::Homecoming;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EndReason {
     /// Every target has been destroyed ([`Homecoming::EndAtLastTarget`]).
-    AllTargetsDestroyed,
+    // From 1, so that `None` of an `Option<EndReason>` is 0: a `MissionSlot`
+    // static is then all zero bits, in `.bss` rather than in flash.
+    AllTargetsDestroyed = 1,
     /// Every target has been destroyed and every live UAV has landed in the
     /// base box ([`Homecoming::ReturnToBase`]).
     MissionComplete,
@@ -60,6 +62,23 @@ pub struct EpisodeStats {
 }
 
 impl EpisodeStats {
+    /// Nothing counted: `Default`, as a constant.
+    pub(crate) const ZERO: Self = Self {
+        steps: 0,
+        episode_return: 0.0,
+        targets_destroyed: 0,
+        mines_found: 0,
+        mines_destroyed: 0,
+        uavs_live: 0,
+        uavs_home: 0,
+        uavs_depleted: 0,
+        energy_used_j: 0.0,
+        contacts: 0,
+        all_targets_destroyed_at: None,
+        mission_complete_at: None,
+        end: None,
+    };
+
     /// The paper's task time, seconds: time until every target fell, or the
     /// whole episode when some survive.
     pub fn task_time_s(&self, dt_s: f32) -> f32 {

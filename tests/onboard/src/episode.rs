@@ -8,7 +8,7 @@
 use core::fmt::{self, Write};
 
 use glide_kernel::scripted::ScriptedPilot;
-use glide_kernel::{Fnv1a, MAX_UAVS, Mission, Scenario};
+use glide_kernel::{Fnv1a, MAX_UAVS, MissionSlot, Scenario};
 use glide_pilot::Pilot;
 use glide_policy_runtime::Policy;
 
@@ -29,16 +29,26 @@ pub fn mission_scenario() -> Scenario {
     Scenario::paper_mission()
 }
 
-/// Runs the episode, writing one line per reported step and a summary to `out`.
-pub fn run(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> {
-    fly(scenario(), Some(policy), "", out)
+/// Runs the episode in `slot` (the firmware's is a static: the mission is
+/// built in place, not on the stack), writing one line per reported step and
+/// a summary to `out`.
+pub fn run(
+    policy: &Policy<'_>,
+    slot: &mut MissionSlot,
+    out: &mut impl Write,
+) -> Result<(), fmt::Error> {
+    fly(scenario(), Some(policy), slot, "", out)
 }
 
 /// Runs the paper mission twice: with `policy`'s actors (lines prefixed
 /// `mission`), then with the scripted pilot (prefixed `scripted`).
-pub fn run_missions(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt::Error> {
-    fly(mission_scenario(), Some(policy), "mission ", out)?;
-    fly(mission_scenario(), None, "scripted ", out)
+pub fn run_missions(
+    policy: &Policy<'_>,
+    slot: &mut MissionSlot,
+    out: &mut impl Write,
+) -> Result<(), fmt::Error> {
+    fly(mission_scenario(), Some(policy), slot, "mission ", out)?;
+    fly(mission_scenario(), None, slot, "scripted ", out)
 }
 
 /// One episode of `s`, flown by `policy`'s actors or (`None`) the scripted pilot.
@@ -46,10 +56,11 @@ pub fn run_missions(policy: &Policy<'_>, out: &mut impl Write) -> Result<(), fmt
 fn fly(
     s: Scenario,
     policy: Option<&Policy<'_>>,
+    slot: &mut MissionSlot,
     tag: &str,
     out: &mut impl Write,
 ) -> Result<(), fmt::Error> {
-    let mut mission = match Mission::seeded(s, LAYOUT_SEED) {
+    let mission = match slot.init_seeded(s, LAYOUT_SEED) {
         Ok(m) => m,
         Err(e) => return writeln!(out, "{tag}error {e}"),
     };
@@ -67,7 +78,7 @@ fn fly(
     let mut fallbacks = 0u32;
     while !mission.is_done() {
         match &pilot {
-            Some(pilot) => match pilot.act(&mission, &mut actions[..3 * n]) {
+            Some(pilot) => match pilot.act(mission, &mut actions[..3 * n]) {
                 Ok(f) => fallbacks += f,
                 Err(e) => return writeln!(out, "{tag}error {e}"),
             },

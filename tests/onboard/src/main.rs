@@ -34,6 +34,9 @@ static MISSION_POLICY: &[u8] = &MISSION_POLICY_ALIGNED.0;
 
 const PAINT: u32 = 0xC0DE_CAFE;
 
+/// The mission, built in place in `.bss` (`MissionSlot::init`), not on the stack.
+static mut SLOT: glide_kernel::MissionSlot = glide_kernel::MissionSlot::new();
+
 unsafe extern "C" {
     static __stext: u8;
     static __etext: u8;
@@ -101,12 +104,14 @@ fn spin(iterations: u32) {
 }
 
 fn report(out: &mut Semihosting) -> fmt::Result {
+    // SAFETY: the one reference to SLOT, taken once, on the only thread.
+    let slot = unsafe { &mut *core::ptr::addr_of_mut!(SLOT) };
     let (bottom, top) = paint_stack();
     let policy = match Policy::parse(POLICY) {
         Ok(p) => p,
         Err(e) => return writeln!(out, "error {e}"),
     };
-    episode::run(&policy, out)?;
+    episode::run(&policy, slot, out)?;
     let stack = peak_stack(bottom, top);
 
     let mut cp = cortex_m::Peripherals::take().ok_or(fmt::Error)?;
@@ -190,7 +195,7 @@ fn report(out: &mut Semihosting) -> fmt::Result {
     )?;
     // After every measurement, so that they are the first episode's alone.
     match Policy::parse(MISSION_POLICY) {
-        Ok(p) => episode::run_missions(&p, out),
+        Ok(p) => episode::run_missions(&p, slot, out),
         Err(e) => writeln!(out, "error mission policy: {e}"),
     }
 }
