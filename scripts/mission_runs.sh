@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# The mission runs of docs/mission.md: D-GLIDE (shared actor) and C-GLIDE on the
-# paper mission (configs/mission/*.toml: return to base, batteries, cylinder
-# threat, 4/4/4, 3M steps), D-GLIDE also trained over lossy links (30% drops,
-# 2 steps of delay on both), seeds 1-2; every policy and the baselines evaluated
+# The mission runs of docs/mission.md: D-GLIDE (shared actor) on the paper
+# mission with the default exploration noise (configs/mission/dglide.toml), then
+# D-GLIDE and C-GLIDE with quiet exploration (*-quiet.toml: return to base,
+# batteries, cylinder threat, 4/4/4, 3M steps), D-GLIDE also trained over lossy
+# links (30% drops, 2 steps of delay on both), seeds 1-2; every policy and the baselines evaluated
 # over 500 episodes on layouts disjoint from training, and the D-GLIDE policies
 # also at report and broadcast drop rates 0, 10%, 30% and delays 0, 2 steps.
 # Resumable: rerun after a crash or Ctrl-C. Two runs train side by side, in the
@@ -18,7 +19,7 @@ glide=$(glide_binary)
 mkdir -p "$RUNS"
 export -f train_and_eval
 export glide RUNS
-RUNLIST=${RUNLIST:-dglide:1 dglide:2 cglide:1 dglide-lossy:1 cglide:2 dglide-lossy:2}
+RUNLIST=${RUNLIST:-dglide:1 dglide:2 dglide-quiet:1 cglide-quiet:1 dglide-lossy-quiet:1 dglide-quiet:2 cglide-quiet:2 dglide-lossy-quiet:2}
 for run in $RUNLIST; do
   a=${run%%:*} seed=${run##*:}
   echo "mission-$a-s$seed configs/mission/$a.toml $seed"
@@ -32,7 +33,7 @@ for p in planner scripted random; do
 done
 
 # The link grid: each D-GLIDE policy at drops 0/10/30% and delays 0/2 (both links).
-for a in dglide dglide-lossy; do
+for a in dglide dglide-quiet dglide-lossy-quiet; do
   for seed in $SEEDS; do
     dir="$RUNS/mission-$a-s$seed"
     [ -f "$dir/eval.json" ] || continue
@@ -49,7 +50,7 @@ for a in dglide dglide-lossy; do
   done
 done
 runs=()
-for a in dglide cglide dglide-lossy; do
+for a in dglide dglide-quiet cglide-quiet dglide-lossy-quiet; do
   for seed in $SEEDS; do [ -f "$RUNS/mission-$a-s$seed/eval.json" ] && runs+=("$RUNS/mission-$a-s$seed"); done
 done
 "$glide" plot "${runs[@]}" --by-seed --out "$RUNS/learning-mission.png"

@@ -46,12 +46,13 @@ for p in ["planner", "scripted", "random"]:
     f = runs / f"baseline-{p}.json"
     if f.is_file():
         rows.append(row(p, json.load(open(f))))
-names = {"dglide": "D-GLIDE", "cglide": "C-GLIDE", "dglide-lossy": "D-GLIDE, trained lossy"}
+names = {"dglide": "D-GLIDE, exploration std 1", "dglide-quiet": "D-GLIDE",
+         "cglide-quiet": "C-GLIDE", "dglide-lossy-quiet": "D-GLIDE, trained lossy"}
 for a, label in names.items():
     for d in sorted(runs.glob(f"mission-{a}-s*")):
         if not d.name[len(f"mission-{a}-s"):].isdigit():
             continue
-        f = d / "eval-drop0-delay0.json" if a == "dglide-lossy" else d / "eval.json"
+        f = d / "eval-drop0-delay0.json" if "lossy" in a else d / "eval.json"
         if f.is_file():
             rows.append(row(f"{label} s{d.name.rsplit('-s', 1)[1]}", json.load(open(f))))
 print(table(header, rows))
@@ -60,7 +61,7 @@ print()
 grid = [("0", "0"), ("0", "2"), ("0.1", "0"), ("0.1", "2"), ("0.3", "0"), ("0.3", "2")]
 header = ["trained on", "seed"] + [f"drop {float(d):.0%}, delay {t}" for d, t in grid]
 rows = []
-for a, label in [("dglide", "perfect links"), ("dglide-lossy", "30% drops, delay 2")]:
+for a, label in [("dglide-quiet", "perfect links"), ("dglide-lossy-quiet", "30% drops, delay 2")]:
     for d in sorted(runs.glob(f"mission-{a}-s*")):
         if not d.name[len(f"mission-{a}-s"):].isdigit():
             continue

@@ -14,6 +14,10 @@ def test_gymnasium_env_checker_passes_without_warnings():
     env = glide.JointEnv()
     check_env(env, skip_render_check=True)
     check_env(glide.JointEnv(preset="reference", uavs=2, mines=1, targets=3), skip_render_check=True)
+    # The paper mission: its observations carry the mission block, within the space's bounds.
+    mission = glide.JointEnv(preset="paper-mission")
+    check_env(mission, skip_render_check=True)
+    assert mission.observation_space.shape == (3 * 4 + 3 * 4 + 12 * 4 + 1,)
 
 
 def test_invalid_arguments_raise_value_errors_naming_them():

@@ -9,6 +9,7 @@ from glide.pettingzoo import ParallelEnv
 def test_parallel_api_test_passes():
     parallel_api_test(ParallelEnv(), num_cycles=1000)
     parallel_api_test(ParallelEnv(uavs=3, mines=6, targets=2, max_steps=60), num_cycles=500)
+    parallel_api_test(ParallelEnv(preset="paper-mission"), num_cycles=300)
 
 
 def test_parallel_seed_test_passes():
