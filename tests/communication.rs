@@ -9,7 +9,7 @@ use glide::kernel::comm::{
     PerfectLink, Report, UavRecord, local_obs_dim,
 };
 use glide::kernel::{
-    EntitySet, Layout, MineStatus, Mission, Scenario, Vec3, World, global_obs_dim,
+    EntitySet, Layout, MineStatus, Mission, Scenario, UavStatus, Vec3, World, global_obs_dim,
 };
 use proptest::prelude::*;
 
@@ -208,8 +208,12 @@ fn sample_broadcast() -> Broadcast {
         b.uavs
             .push(UavRecord {
                 heard_step: 40 + i,
-                live: i != 2,
-                home: i == 3,
+                status: [
+                    UavStatus::Operational,
+                    UavStatus::Operational,
+                    UavStatus::Destroyed,
+                    UavStatus::Landed,
+                ][i as usize],
                 energy_j: if i == 1 {
                     f32::INFINITY
                 } else {
@@ -272,8 +276,7 @@ fn sample_report_bytes() -> Vec<u8> {
     let r = Report {
         uav: 2,
         step: 9,
-        live: true,
-        home: false,
+        status: UavStatus::Operational,
         energy_j: 500.0,
         position: Vec3::new(1.0, 2.0, 3.0),
         velocity: Vec3::new(-1.0, 0.0, 1.0),
@@ -483,8 +486,8 @@ prop_compose! {
         for (index, x, y, destroyed) in sightings {
             mines.push(MineSighting { index, position: [x, y], destroyed }).unwrap();
         }
-        let (live, home) = (status > 0, status == 2);
-        Report { uav, step, live, home, energy_j, position, velocity, mines, targets_destroyed: EntitySet::from_bits(targets) }
+        let status = glide::kernel::comm::status_from_code(status).unwrap();
+        Report { uav, step, status, energy_j, position, velocity, mines, targets_destroyed: EntitySet::from_bits(targets) }
     }
 }
 

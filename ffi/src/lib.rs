@@ -464,20 +464,14 @@ impl ReadingsReport for OnboardUav<'_> {
                 })
                 .ok()?;
         }
-        let (live, home) = match r.status {
-            0 => (false, false),
-            1 => (true, false),
-            2 => (true, true),
-            _ => return None,
-        };
+        let status = glide_kernel::comm::status_from_code(r.status)?;
         if r.energy_j.is_nan() || r.energy_j < 0.0 {
             return None;
         }
         Some(Report {
             uav: self.view().uav() as u8,
             step: r.step,
-            live,
-            home,
+            status,
             energy_j: r.energy_j,
             position: Vec3::from_array(r.position),
             velocity: Vec3::from_array(r.velocity),

@@ -180,11 +180,7 @@ fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<(u32, f32)> {
                     .collect();
                 let readings = GlideReadings {
                     step: report.step,
-                    status: match report.status() {
-                        glide_kernel::UavStatus::Destroyed => 0,
-                        glide_kernel::UavStatus::Operational => 1,
-                        glide_kernel::UavStatus::Landed => 2,
-                    },
+                    status: glide_kernel::comm::status_code(report.status),
                     energy_j: report.energy_j,
                     position: report.position.to_array(),
                     velocity: report.velocity.to_array(),

@@ -109,8 +109,7 @@ impl ScriptedPilot {
             if j == me {
                 view.own().is_flying()
             } else {
-                let r = view.teammates()[j];
-                r.live && !r.home
+                view.teammates()[j].status == crate::UavStatus::Operational
             }
         };
         let n = view.teammates().len();

@@ -57,8 +57,7 @@ impl Base {
         {
             *record = UavRecord {
                 heard_step: report.step,
-                live: report.live,
-                home: report.home,
+                status: report.status,
                 energy_j: report.energy_j,
                 position: report.position,
                 velocity: report.velocity,

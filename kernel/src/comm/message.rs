@@ -3,6 +3,7 @@
 use glam::Vec3;
 use heapless::Vec;
 
+use crate::state::UavStatus;
 use crate::step::events::EntitySet;
 use crate::{MAX_MINES, MAX_UAVS};
 
@@ -24,10 +25,9 @@ pub struct Report {
     pub uav: u8,
     /// World step after which the report was made.
     pub step: u32,
-    /// `false` when the sender was destroyed in this step (its last report).
-    pub live: bool,
-    /// `true` when the sender landed in the base box in this step (its last report).
-    pub home: bool,
+    /// The sender's status after the step: `Destroyed` or `Landed` in its
+    /// last report, `Operational` in the others.
+    pub status: UavStatus,
     /// Energy left in the sender's battery, joules; infinite without batteries.
     pub energy_j: f32,
     /// Sender's position, metres.
@@ -40,30 +40,13 @@ pub struct Report {
     pub targets_destroyed: EntitySet,
 }
 
-impl Report {
-    /// The sender's status after the step: destroyed, landed or flying.
-    pub fn status(&self) -> crate::UavStatus {
-        status_of(self.live, self.home)
-    }
-}
-
-fn status_of(live: bool, home: bool) -> crate::UavStatus {
-    match (live, home) {
-        (false, _) => crate::UavStatus::Destroyed,
-        (true, true) => crate::UavStatus::Landed,
-        (true, false) => crate::UavStatus::Operational,
-    }
-}
-
 /// The base's last word on one UAV.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UavRecord {
     /// Step of the report it comes from (0: the start position).
     pub heard_step: u32,
-    /// Alive (flying or landed) as last heard.
-    pub live: bool,
-    /// Landed in the base box as last heard.
-    pub home: bool,
+    /// Flying, landed or destroyed, as last heard.
+    pub status: UavStatus,
     /// Energy left as last heard, joules; infinite without batteries.
     pub energy_j: f32,
     /// Position as last heard, metres.
@@ -73,11 +56,6 @@ pub struct UavRecord {
 }
 
 impl UavRecord {
-    /// The status this record says: destroyed, landed or flying.
-    pub fn status(&self) -> crate::UavStatus {
-        status_of(self.live, self.home)
-    }
-
     /// Every UAV of `world` as it is now, heard at the current step.
     pub fn all_of(world: &crate::World) -> Vec<UavRecord, MAX_UAVS> {
         world
@@ -85,8 +63,7 @@ impl UavRecord {
             .iter()
             .map(|u| UavRecord {
                 heard_step: world.steps(),
-                live: u.is_alive(),
-                home: u.status == crate::UavStatus::Landed,
+                status: u.status,
                 energy_j: u.energy_j,
                 position: u.position,
                 velocity: u.velocity,

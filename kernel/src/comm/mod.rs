@@ -30,7 +30,9 @@ pub use link::{Delivery, Link, LinkError, LinkModel, Links, LossyLink, PerfectLi
 pub use message::{Broadcast, KnownMine, MineSighting, Report, UavRecord};
 pub use network::{CommStats, Network, StepComms, make_report};
 pub use view::{LocalView, NormalizedRecords, local_obs_dim};
-pub use wire::{DecodeError, EncodeError, MAX_BROADCAST_LEN, MAX_REPORT_LEN};
+pub use wire::{
+    DecodeError, EncodeError, MAX_BROADCAST_LEN, MAX_REPORT_LEN, status_code, status_from_code,
+};
 
 /// Longest link delay, in steps, that the in-flight queues hold.
 pub const MAX_LINK_DELAY_STEPS: u32 = 4;

@@ -8,10 +8,10 @@ use super::base::Base;
 use super::link::{Delivery, Link, PerfectLink};
 use super::message::{Broadcast, MineSighting, Report};
 use super::view::LocalView;
+use crate::MAX_UAVS;
 use crate::observe::ObservationError;
 use crate::step::events::{EntitySet, Events};
 use crate::world::World;
-use crate::{MAX_UAVS, UavStatus};
 
 const QUEUE: usize = MAX_UAVS * (MAX_LINK_DELAY_STEPS as usize + 1);
 const BROADCAST_QUEUE: usize = (MAX_LINK_DELAY_STEPS as usize + 1) * MAX_LINK_DELAY_STEPS as usize;
@@ -281,8 +281,7 @@ pub fn make_report(world: &World, i: usize, events: &Events) -> Report {
     Report {
         uav: i as u8,
         step: world.steps(),
-        live: u.is_alive(),
-        home: u.status == UavStatus::Landed,
+        status: u.status,
         energy_j: u.energy_j,
         position: u.position,
         velocity: u.velocity,

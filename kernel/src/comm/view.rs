@@ -122,8 +122,7 @@ impl LocalView {
                 .iter()
                 .map(|&position| UavRecord {
                     heard_step: 0,
-                    live: true,
-                    home: false,
+                    status: UavStatus::Operational,
                     energy_j: scenario
                         .rules
                         .battery
@@ -153,7 +152,7 @@ impl LocalView {
             own: Uav {
                 position: r.position,
                 velocity: r.velocity,
-                status: r.status(),
+                status: r.status,
                 energy_j: r.energy_j,
             },
             step: start.step,
@@ -198,7 +197,8 @@ impl LocalView {
 
     fn write_teammate(&mut self, j: usize) {
         let r = self.teammates[j];
-        let values = observe::uav(r.live, r.position, r.velocity, &self.scale);
+        let live = r.status != UavStatus::Destroyed;
+        let values = observe::uav(live, r.position, r.velocity, &self.scale);
         self.put_teammate(j, &values);
     }
 
@@ -218,7 +218,8 @@ impl LocalView {
     pub fn normalize_records(&self, b: &Broadcast) -> NormalizedRecords {
         let mut values = [[0.0; PER_UAV]; MAX_UAVS];
         for (v, r) in values.iter_mut().zip(&b.uavs) {
-            *v = observe::uav(r.live, r.position, r.velocity, &self.scale);
+            let live = r.status != UavStatus::Destroyed;
+            *v = observe::uav(live, r.position, r.velocity, &self.scale);
         }
         NormalizedRecords { values }
     }
@@ -250,7 +251,7 @@ impl LocalView {
         self.own = Uav {
             position: own.position,
             velocity: own.velocity,
-            status: own.status(),
+            status: own.status,
             energy_j: own.energy_j,
         };
         for s in &own.mines {
@@ -369,7 +370,8 @@ impl LocalView {
             .enumerate()
             .filter(|&(j, _)| j != self.uav);
         for (o, (_, r)) in mates.chunks_exact_mut(PER_UAV_MISSION).zip(others) {
-            o.copy_from_slice(&observe::uav_mission(r.position, r.energy_j, r.home, h, m));
+            let home = r.status == UavStatus::Landed;
+            o.copy_from_slice(&observe::uav_mission(r.position, r.energy_j, home, h, m));
         }
         let all_down = self.targets_destroyed.len() == self.target_centres.len();
         phase[0] = if all_down { 1.0 } else { 0.0 };

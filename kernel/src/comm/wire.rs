@@ -29,6 +29,7 @@ use glam::Vec3;
 use heapless::Vec;
 
 use super::message::{Broadcast, KnownMine, MineSighting, Report, UavRecord};
+use crate::state::UavStatus;
 use crate::step::events::EntitySet;
 use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
 
@@ -242,14 +243,8 @@ impl<'a> Reader<'a> {
             Err(DecodeError::BadValue { field })
         }
     }
-    /// A UAV's status byte as (live, home).
-    fn status(&mut self, field: &'static str) -> Result<(bool, bool), DecodeError> {
-        match self.u8()? {
-            0 => Ok((false, false)),
-            1 => Ok((true, false)),
-            2 => Ok((true, true)),
-            _ => Err(DecodeError::BadValue { field }),
-        }
+    fn status(&mut self, field: &'static str) -> Result<UavStatus, DecodeError> {
+        status_from_code(self.u8()?).ok_or(DecodeError::BadValue { field })
     }
     fn count(&mut self, field: &'static str, capacity: usize) -> Result<usize, DecodeError> {
         let value = self.u8()?;
@@ -349,12 +344,22 @@ fn close(r: Reader<'_>) -> Result<(), DecodeError> {
     }
 }
 
-/// 0 destroyed, 1 flying, 2 landed. A destroyed UAV is never home.
-fn status_byte(live: bool, home: bool) -> u8 {
-    match (live, home) {
-        (false, _) => 0,
-        (true, false) => 1,
-        (true, true) => 2,
+/// A UAV status's code on the wire (and in the C ABI): 0 destroyed, 1 flying, 2 landed.
+pub const fn status_code(s: UavStatus) -> u8 {
+    match s {
+        UavStatus::Destroyed => 0,
+        UavStatus::Operational => 1,
+        UavStatus::Landed => 2,
+    }
+}
+
+/// The status of a wire code, if it is one ([`status_code`]).
+pub const fn status_from_code(code: u8) -> Option<UavStatus> {
+    match code {
+        0 => Some(UavStatus::Destroyed),
+        1 => Some(UavStatus::Operational),
+        2 => Some(UavStatus::Landed),
+        _ => None,
     }
 }
 
@@ -376,7 +381,7 @@ impl Report {
         let mut w = start(buf, self.encoded_len(), KIND_REPORT)?;
         w.u8(self.uav);
         w.u32(self.step);
-        w.u8(status_byte(self.live, self.home));
+        w.u8(status_code(self.status));
         w.vec3(self.position);
         w.vec3(self.velocity);
         w.f32(self.energy_j);
@@ -399,7 +404,7 @@ impl Report {
             return Err(DecodeError::BadValue { field: "uav" });
         }
         let step = r.u32()?;
-        let (live, home) = r.status("status")?;
+        let status = r.status("status")?;
         let position = r.vec3("position")?;
         let velocity = r.vec3("velocity")?;
         let energy_j = r.energy("energy")?;
@@ -433,8 +438,7 @@ impl Report {
         Ok(Self {
             uav,
             step,
-            live,
-            home,
+            status,
             energy_j,
             position,
             velocity,
@@ -461,7 +465,7 @@ impl Broadcast {
         w.u8(self.uavs.len() as u8);
         for u in &self.uavs {
             w.u32(u.heard_step);
-            w.u8(status_byte(u.live, u.home));
+            w.u8(status_code(u.status));
             w.vec3(u.position);
             w.vec3(u.velocity);
             w.f32(u.energy_j);
@@ -490,14 +494,13 @@ impl Broadcast {
         let mut uavs = Vec::new();
         for _ in 0..n {
             let heard_step = r.u32()?;
-            let (live, home) = r.status("uav.status")?;
+            let status = r.status("uav.status")?;
             let position = r.vec3("uav.position")?;
             let velocity = r.vec3("uav.velocity")?;
             let energy_j = r.energy("uav.energy")?;
             let _ = uavs.push(UavRecord {
                 heard_step,
-                live,
-                home,
+                status,
                 energy_j,
                 position,
                 velocity,
@@ -553,8 +556,7 @@ mod tests {
         Report {
             uav: 2,
             step: 17,
-            live: true,
-            home: true,
+            status: UavStatus::Landed,
             energy_j: 1234.5,
             position: Vec3::new(1.0, 2.0, 3.0),
             velocity: Vec3::new(-9.0, 0.5, 0.0),
@@ -576,7 +578,7 @@ mod tests {
         assert_eq!(&buf[34..38], &1234.5f32.to_le_bytes());
         assert_eq!(Report::decode(&buf[..n]), Ok(r.clone()));
         let mut flying = r.clone();
-        flying.home = false;
+        flying.status = UavStatus::Operational;
         flying.energy_j = f32::INFINITY;
         let n = flying.encode(&mut buf).unwrap();
         assert_eq!(buf[9], 1);
