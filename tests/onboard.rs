@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use glide::kernel::comm::local_obs_dim;
+use glide::kernel::Scenario;
 use glide::runtime::{Activation, Architecture, ObsLayout, Policy, PolicySpec, Precision};
 
 #[path = "onboard/src/episode.rs"]
@@ -28,14 +28,14 @@ mod episode;
 
 const QEMU_TIMEOUT: Duration = Duration::from_secs(300);
 
-/// A D-GLIDE policy file: one actor per UAV over its local view, seeded
-/// uniform weights scaled by sqrt(3 / fan_in) (unit variance per layer),
-/// stored at `precision`.
-fn dglide_policy(precision: Precision) -> Vec<u8> {
-    let s = episode::scenario();
-    let obs_dim = local_obs_dim(s.num_uavs, s.num_mines, s.num_targets);
+/// A D-GLIDE policy file for scenario `s`: one actor per UAV over its local
+/// view (with the mission block where the scenario has one), seeded uniform
+/// weights scaled by sqrt(3 / fan_in) (unit variance per layer), stored at
+/// `precision`.
+fn dglide_policy(s: &Scenario, precision: Precision, seed: u64) -> Vec<u8> {
+    let obs_dim = s.local_obs_dim();
     let dims = [obs_dim, 256, 256, 3];
-    let mut state = 42;
+    let mut state = seed;
     let weights: Vec<Weights> = (0..s.num_uavs)
         .map(|_| random_weights(&dims, 3f32.sqrt(), 0.05, &mut state))
         .collect();
@@ -44,33 +44,7 @@ fn dglide_policy(precision: Precision) -> Vec<u8> {
         precision,
         architecture: Architecture::PerUav,
         activation: Activation::Relu,
-        obs_layout: ObsLayout::LocalView,
-        obs_dim,
-        num_uavs: s.num_uavs,
-        hidden: &[256, 256],
-        action_scale: s.max_accel_mps2,
-        normalization: None,
-        actors: &[],
-    };
-    encode(base, &weights, &uavs)
-}
-
-/// A paper-mission policy: one actor per UAV over its local view with the
-/// mission block (layout 4), seeded weights as [`dglide_policy`]'s, f32.
-fn mission_policy() -> Vec<u8> {
-    let s = episode::mission_scenario();
-    let obs_dim = s.local_obs_dim();
-    let dims = [obs_dim, 256, 256, 3];
-    let mut state = 43;
-    let weights: Vec<Weights> = (0..s.num_uavs)
-        .map(|_| random_weights(&dims, 3f32.sqrt(), 0.05, &mut state))
-        .collect();
-    let uavs: Vec<u8> = (0..s.num_uavs as u8).collect();
-    let base = PolicySpec {
-        precision: Precision::F32,
-        architecture: Architecture::PerUav,
-        activation: Activation::Relu,
-        obs_layout: ObsLayout::LocalViewMission,
+        obs_layout: ObsLayout::LocalView.with_mission(s.rules.extends_observation()),
         obs_dim,
         num_uavs: s.num_uavs,
         hidden: &[256, 256],
@@ -191,12 +165,12 @@ fn fly_on_host_and_board(precision: Precision) -> (u64, u64) {
         &["--version"],
         "install it (Debian: apt-get install qemu-system-arm) or run ./scripts/test.sh",
     );
-    let policy = dglide_policy(precision);
+    let policy = dglide_policy(&episode::scenario(), precision, 42);
     let name = format!("onboard-policy-{precision:?}.glpf").to_lowercase();
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     std::fs::write(&path, &policy).unwrap();
 
-    let mission = mission_policy();
+    let mission = dglide_policy(&episode::mission_scenario(), Precision::F32, 43);
     let mission_path =
         PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("onboard-mission-policy.glpf");
     std::fs::write(&mission_path, &mission).unwrap();

@@ -79,20 +79,33 @@ struct WatchArgs {
 }
 
 fn record(a: &WatchArgs) -> Result<glide_trainer::watch::Recording, TrainError> {
-    let mut cfg = match &a.run {
+    let (scenario, links) = evaluation_scenario(a.run.as_deref(), &a.scenario, a.seed, 1)?;
+    glide_trainer::watch::record(&a.policy, scenario, links, a.seed)
+}
+
+/// The scenario and links to evaluate on: a run's configuration (`run`; its
+/// training layouts checked disjoint from the `episodes` layouts from `seed`)
+/// or the defaults, with the command line's overrides; validated.
+fn evaluation_scenario(
+    run: Option<&std::path::Path>,
+    overrides: &ScenarioOverrides,
+    seed: u64,
+    episodes: u32,
+) -> Result<(glide_kernel::Scenario, glide_kernel::comm::Links), TrainError> {
+    let mut cfg = match run {
         Some(dir) => {
             let cfg = RunDir::at(dir).load_config()?;
-            glide_trainer::rollout::check_evaluation_layouts(&cfg, a.seed, 1)?;
+            glide_trainer::rollout::check_evaluation_layouts(&cfg, seed, episodes)?;
             cfg
         }
         None => TrainConfig::default(),
     };
-    a.scenario.apply(&mut cfg);
+    overrides.apply(&mut cfg);
     let scenario = cfg.scenario.scenario();
     scenario
         .validate()
         .map_err(|e| TrainError::World(e.into()))?;
-    glide_trainer::watch::record(&a.policy, scenario, cfg.scenario.links(), a.seed)
+    Ok((scenario, cfg.scenario.links()))
 }
 
 fn cmd_render(a: WatchArgs) -> Result<(), TrainError> {
@@ -427,29 +440,11 @@ fn cmd_export(a: ExportArgs) -> Result<(), TrainError> {
 }
 
 fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
-    let mut cfg = match &a.run {
-        Some(dir) => {
-            let cfg = RunDir::at(dir).load_config()?;
-            glide_trainer::rollout::check_evaluation_layouts(&cfg, a.seed, a.episodes)?;
-            cfg
-        }
-        None => TrainConfig::default(),
-    };
-    a.scenario.apply(&mut cfg);
-    let scenario = cfg.scenario.scenario();
-    scenario
-        .validate()
-        .map_err(|e| TrainError::World(e.into()))?;
+    let (scenario, links) = evaluation_scenario(a.run.as_deref(), &a.scenario, a.seed, a.episodes)?;
     let last_seed = a.seed.checked_add(u64::from(a.episodes)).ok_or_else(|| {
         TrainError::Other("--seed: the layout seeds seed..seed+episodes overflow a u64".into())
     })?;
-    let report = evaluate_named(
-        &a.policy,
-        scenario,
-        cfg.scenario.links(),
-        a.episodes,
-        a.seed,
-    )?;
+    let report = evaluate_named(&a.policy, scenario, links, a.episodes, a.seed)?;
     println!(
         "{} episodes, layouts seeded {}..{last_seed}; each metric: mean ±half-width of its 95% confidence interval",
         a.episodes, a.seed,
