@@ -151,25 +151,8 @@ pub struct World {
 impl World {
     /// A world of `scenario`, reset to `layout`.
     pub fn new(scenario: Scenario, layout: &Layout) -> Result<Self, WorldError> {
-        scenario.validate()?;
-        let geometry = Geometry::new(&scenario);
-        let limits = Limits {
-            lo: geometry.lo,
-            hi: geometry.hi,
-            max_speed: scenario.max_speed_mps,
-            dt: scenario.dt_s,
-        };
-        let mut world = Self {
-            scenario,
-            geometry,
-            limits,
-            uavs: Vec::new(),
-            targets: Vec::new(),
-            mines: Vec::new(),
-            stats: EpisodeStats::default(),
-            sensed: Vec::new(),
-        };
-        world.reset(layout)?;
+        let mut world = Self::unset();
+        world.reconfigure(scenario, layout)?;
         Ok(world)
     }
 
