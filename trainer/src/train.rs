@@ -107,9 +107,22 @@ pub struct Trainer {
     value_rms: RunningMeanStd,
     updates: u64,
     threads: usize,
+    /// Buffers of the update, kept between updates: allocating them afresh
+    /// faulted in zeroed pages every update (5-10% of an update, measured).
+    scratch: Scratch,
+}
+
+/// The update's reusable buffers (their contents never outlive one update).
+#[derive(Default)]
+struct Scratch {
+    rollout: Rollout,
+    full: Batch,
+    minibatch: Batch,
+    grad: Vec<f32>,
 }
 
 /// The rollout of all environments, flattened environment-major (sample `e * T + t`).
+#[derive(Default)]
 struct Rollout {
     samples: usize,
     global: Vec<f32>,
@@ -165,6 +178,7 @@ impl Trainer {
             value_rms: RunningMeanStd::default(),
             updates: 0,
             threads,
+            scratch: Scratch::default(),
             cfg,
         })
     }
@@ -290,16 +304,14 @@ impl Trainer {
         )
     }
 
-    fn flatten(&self, outs: &[EnvRollout]) -> Rollout {
-        let l = self.layout();
-        let n = l.num_uavs;
-        let mut r = Rollout {
-            samples: 0,
-            global: Vec::new(),
-            local: Vec::new(),
-            actions: Vec::new(),
-            mask: Vec::new(),
-        };
+    /// Flattens the environments' rollouts into `r` (its buffers reused).
+    fn flatten(&self, outs: &[EnvRollout], r: &mut Rollout) {
+        let n = self.layout().num_uavs;
+        r.samples = 0;
+        r.global.clear();
+        r.local.clear();
+        r.actions.clear();
+        r.mask.clear();
         for o in outs {
             r.samples += o.reward.len();
             r.global.extend_from_slice(&o.global);
@@ -311,7 +323,6 @@ impl Trainer {
                 }
             }
         }
-        r
     }
 
     /// Gathers samples `idx` of the rollout into `b` (its buffers reused).
@@ -398,9 +409,11 @@ impl Trainer {
     /// rollout, GAE, then minibatch epochs.
     fn learn(&mut self, outs: &[EnvRollout]) -> UpdateRow {
         let mut rewards = self.scale_rewards(outs);
-        let r = self.flatten(outs);
-        let t = self.rollout_targets(outs, &r, &mut rewards);
-        let (sum, grad_norm, minibatches) = self.optimize(&r, &t);
+        let mut scratch = std::mem::take(&mut self.scratch);
+        self.flatten(outs, &mut scratch.rollout);
+        let t = self.rollout_targets(outs, &mut scratch, &mut rewards);
+        let (sum, grad_norm, minibatches) = self.optimize(&t, &mut scratch);
+        self.scratch = scratch;
         let m = minibatches.max(1) as f64;
         self.updates += 1;
         UpdateRow {
@@ -450,15 +463,15 @@ impl Trainer {
     fn rollout_targets(
         &mut self,
         outs: &[EnvRollout],
-        r: &Rollout,
+        scratch: &mut Scratch,
         rewards: &mut [Vec<f32>],
     ) -> RolloutTargets {
         let p = self.cfg.ppo.clone();
         let (steps, gamma) = (p.num_steps, p.gamma as f32);
+        let r = &scratch.rollout;
         let all: Vec<usize> = (0..r.samples).collect();
-        let mut full = Batch::default();
-        self.gather(r, &all, &mut full);
-        let (raw_values, per_uav_log_prob) = self.engine.evaluate(&self.params, &full);
+        self.gather(r, &all, &mut scratch.full);
+        let (raw_values, per_uav_log_prob) = self.engine.evaluate(&self.params, &scratch.full);
         let old_log_prob = match p.ratio {
             RatioScope::PerUav => per_uav_log_prob,
             RatioScope::Joint => loss::joint(&per_uav_log_prob, self.layout().num_uavs),
@@ -547,7 +560,7 @@ impl Trainer {
 
     /// The epochs of minibatch steps: loss and gradient, clip, Adam. Returns
     /// the summed statistics, the summed gradient norms and the minibatches.
-    fn optimize(&mut self, r: &Rollout, t: &RolloutTargets) -> (LossStats, f64, usize) {
+    fn optimize(&mut self, t: &RolloutTargets, scratch: &mut Scratch) -> (LossStats, f64, usize) {
         let p = self.cfg.ppo.clone();
         let networks = self.layout().networks();
         let loss_cfg = LossConfig {
@@ -559,26 +572,30 @@ impl Trainer {
         };
         let lr = self.learning_rate();
         let mut sum = LossStats::default();
-        let mut batch = Batch::default();
-        let mut grad = vec![0.0f32; self.layout().len];
+        let Scratch {
+            rollout: r,
+            minibatch: batch,
+            grad,
+            ..
+        } = scratch;
+        // Every value is overwritten by the engine before it is read.
+        grad.resize(self.layout().len, 0.0);
         let (mut grad_norm, mut minibatches) = (0.0f64, 0);
         for epoch in 0..p.update_epochs {
             let key = rng::key(self.cfg.seed, &[30, self.updates, epoch as u64]);
             let order = rng::permutation(r.samples, key);
             for idx in order.chunks(p.minibatch_size) {
-                self.gather(r, idx, &mut batch);
+                self.gather(r, idx, batch);
                 let targets = t.minibatch(idx, p.norm_adv);
                 let stats =
                     self.engine
-                        .loss_and_grad(&self.params, &batch, &targets, &loss_cfg, &mut grad);
+                        .loss_and_grad(&self.params, batch, &targets, &loss_cfg, grad);
                 let max = p.max_grad_norm as f32;
                 grad_norm += match p.grad_clip {
-                    ClipScope::Global => ppo::clip_grad_norm(&mut grad, max),
-                    ClipScope::PerNetwork => {
-                        ppo::clip_grad_norm_per_group(&mut grad, &networks, max)
-                    }
+                    ClipScope::Global => ppo::clip_grad_norm(grad, max),
+                    ClipScope::PerNetwork => ppo::clip_grad_norm_per_group(grad, &networks, max),
                 } as f64;
-                self.adam.step(&mut self.params, &grad, lr);
+                self.adam.step(&mut self.params, grad, lr);
                 sum.policy_loss += stats.policy_loss;
                 sum.value_loss += stats.value_loss;
                 sum.entropy += stats.entropy;

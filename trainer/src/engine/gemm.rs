@@ -253,6 +253,9 @@ impl APanel<'_> {
 /// Sums of one `MR x NR` tile: `acc[i][j] += a[i][p] * b[p][j]` for p in
 /// order, one fused multiply-add per term, for the columns `j < cols` (the
 /// kernels round `cols` up to 16 or `NR`); `b`: rows of `NR` values, `ldb` apart.
+/// With `zero`, the sums start from +0 instead of `acc` (the SIMD kernels
+/// then never load `acc`: a load of values just written by a `memset` stalls
+/// on store forwarding, measured at 6% of an update).
 #[inline(always)]
 fn tile_portable(
     k: usize,
@@ -261,7 +264,11 @@ fn tile_portable(
     ldb: usize,
     acc: &mut [f32; MR * NR],
     cols: usize,
+    zero: bool,
 ) {
+    if zero {
+        acc.fill(0.0);
+    }
     for p in 0..k {
         let bp = &b[p * ldb..p * ldb + cols];
         for i in 0..MR {
@@ -293,14 +300,17 @@ mod x86 {
         b: &[f32],
         ldb: usize,
         acc: &mut [f32; MR * NR],
+        zero: bool,
     ) {
         let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
         // SAFETY (every block below): in bounds by the function's contract;
         // `acc` holds MR * NR values.
         let mut c = [[unsafe { _mm512_setzero_ps() }; NV]; MR];
-        for (i, ci) in c.iter_mut().enumerate() {
-            for (v, cv) in ci.iter_mut().enumerate() {
-                *cv = unsafe { _mm512_loadu_ps(out.add(i * NR + 16 * v)) };
+        if !zero {
+            for (i, ci) in c.iter_mut().enumerate() {
+                for (v, cv) in ci.iter_mut().enumerate() {
+                    *cv = unsafe { _mm512_loadu_ps(out.add(i * NR + 16 * v)) };
+                }
             }
         }
         for p in 0..k {
@@ -337,8 +347,9 @@ mod x86 {
         b: &[f32],
         ldb: usize,
         acc: &mut [f32; MR * NR],
+        zero: bool,
     ) {
-        unsafe { body_avx512::<2>(k, a, (1, MR), b, ldb, acc) }
+        unsafe { body_avx512::<2>(k, a, (1, MR), b, ldb, acc, zero) }
     }
 
     /// A packed panel, the first 16 columns (a narrow output layer).
@@ -352,8 +363,9 @@ mod x86 {
         b: &[f32],
         ldb: usize,
         acc: &mut [f32; MR * NR],
+        zero: bool,
     ) {
-        unsafe { body_avx512::<1>(k, a, (1, MR), b, ldb, acc) }
+        unsafe { body_avx512::<1>(k, a, (1, MR), b, ldb, acc, zero) }
     }
 
     /// A in place, all `NR` columns or the first 16.
@@ -365,15 +377,15 @@ mod x86 {
         k: usize,
         a: &[f32],
         strides: (usize, usize),
-        b: &[f32],
-        ldb: usize,
+        (b, ldb): (&[f32], usize),
         acc: &mut [f32; MR * NR],
         cols: usize,
+        zero: bool,
     ) {
         if cols <= 16 {
-            unsafe { body_avx512::<1>(k, a, strides, b, ldb, acc) }
+            unsafe { body_avx512::<1>(k, a, strides, b, ldb, acc, zero) }
         } else {
-            unsafe { body_avx512::<2>(k, a, strides, b, ldb, acc) }
+            unsafe { body_avx512::<2>(k, a, strides, b, ldb, acc, zero) }
         }
     }
 
@@ -387,10 +399,10 @@ mod x86 {
         k: usize,
         a: &[f32],
         (rs, ks): (usize, usize),
-        b: &[f32],
-        ldb: usize,
+        (b, ldb): (&[f32], usize),
         acc: &mut [f32; MR * NR],
         cols: usize,
+        zero: bool,
     ) {
         const H: usize = MR / 2;
         let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
@@ -399,7 +411,7 @@ mod x86 {
                 // SAFETY (every block below): in bounds by the function's
                 // contract; `acc` holds MR * NR values.
                 let mut c = [[_mm256_setzero_ps(); 2]; H];
-                for (i, ci) in c.iter_mut().enumerate() {
+                for (i, ci) in c.iter_mut().enumerate().filter(|_| !zero) {
                     unsafe {
                         let o = out.add((ih * H + i) * NR + jh * 16);
                         ci[0] = _mm256_loadu_ps(o);
@@ -436,10 +448,10 @@ fn tile(
     isa: Isa,
     k: usize,
     a: APanel<'_>,
-    b: &[f32],
-    ldb: usize,
+    (b, ldb): (&[f32], usize),
     acc: &mut [f32; MR * NR],
     cols: usize,
+    zero: bool,
 ) {
     assert!(cols <= NR && (k == 0 || a.data.len() > (MR - 1) * a.rs + (k - 1) * a.ks));
     assert!(k == 0 || b.len() >= (k - 1) * ldb + NR);
@@ -451,18 +463,24 @@ fn tile(
             // SAFETY (each arm): `run` checked `isa.available()`; bounds
             // asserted above.
             Isa::Avx512 if packed && cols <= 16 => {
-                return unsafe { x86::tile_avx512_narrow(k, a.data, b, ldb, acc) };
+                return unsafe { x86::tile_avx512_narrow(k, a.data, b, ldb, acc, zero) };
             }
-            Isa::Avx512 if packed => return unsafe { x86::tile_avx512(k, a.data, b, ldb, acc) },
+            Isa::Avx512 if packed => {
+                return unsafe { x86::tile_avx512(k, a.data, b, ldb, acc, zero) };
+            }
             Isa::Avx512 => {
-                return unsafe { x86::tile_avx512_strided(k, a.data, strides, b, ldb, acc, cols) };
+                return unsafe {
+                    x86::tile_avx512_strided(k, a.data, strides, (b, ldb), acc, cols, zero)
+                };
             }
-            Isa::Avx2 => return unsafe { x86::tile_avx2(k, a.data, strides, b, ldb, acc, cols) },
+            Isa::Avx2 => {
+                return unsafe { x86::tile_avx2(k, a.data, strides, (b, ldb), acc, cols, zero) };
+            }
             Isa::Portable => {}
         }
     }
     let _ = isa;
-    tile_portable(k, a, b, ldb, acc, cols);
+    tile_portable(k, a, b, ldb, acc, cols, zero);
 }
 
 /// One work item: output rows `r0..r0 + rows` of one product.
@@ -542,15 +560,13 @@ impl Item<'_, '_> {
                         Some(ld) => (&self.b[k0 * ld + q * NR..], ld),
                         None => (&self.b[q * k * NR + k0 * NR..(q + 1) * k * NR], NR),
                     };
-                    if kb == 0 {
-                        acc.fill(0.0);
-                    } else {
+                    if kb > 0 {
                         for i in 0..rows {
                             let at = (p * MR + i) * n + q * NR;
                             acc[i * NR..i * NR + cols].copy_from_slice(&self.c[at..at + cols]);
                         }
                     }
-                    tile(isa, kn, panel, bq, ldb, &mut acc, cols);
+                    tile(isa, kn, panel, (bq, ldb), &mut acc, cols, kb == 0);
                     for i in 0..rows {
                         let r = p * MR + i; // row within the item
                         let at = r * n + q * NR;
@@ -721,6 +737,9 @@ mod tests {
             (50, 64, 3),
             (97, 5, 70),
             (48, 40, 64),
+            // Longer than KC: partial sums parked in C and reloaded.
+            (29, 600, 70),
+            (13, 2 * KC + 1, 3),
         ];
         for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
             if !isa.available() {
