@@ -10,12 +10,14 @@
 //! output rows, never inside a sum, so the thread count changes only who
 //! computes a block.
 //!
-//! Layout: a tile is `MR` rows of A by `NR` columns of B. Each A panel is
-//! packed k-major (`[k][MR]`, zero-padded) and stays in L1 while B streams
-//! past from L2: B is read in place where row-major and a whole number of
-//! `NR` columns wide, else packed into zero-padded panels `[k][NR]` (a
-//! transposed weight matrix, a narrow output layer). Buffers are reused,
-//! never freed between products.
+//! Layout: a tile is `MR` rows of A by `NR` columns of B. B is packed into
+//! zero-padded panels `[k][NR]` (a panel's `KC` terms stay in L1 while the
+//! work item's A panels stream past), each A panel k-major (`[k][MR]`,
+//! zero-padded). A full tile's sums go from registers straight to C with
+//! the epilogue applied there; edge tiles pass through a stack buffer. Sums
+//! longer than `KC` terms park in C between blocks, the epilogue applied after
+//! the last (parking an f32 and reloading it changes no bit). Buffers are
+//! reused, never freed between products.
 //!
 //! This module holds the trainer's only `unsafe`: SIMD loads and stores
 //! within bounds checked by the callers of the kernels, and calling the
@@ -185,11 +187,6 @@ fn aligned(buf: &mut Vec<f32>, len: usize) -> &mut [f32] {
 
 const LANES: usize = 64 / std::mem::size_of::<f32>();
 
-/// Whether B is read in place: row-major, whole panels wide.
-fn in_place(b: &MatRef<'_>) -> bool {
-    b.cs == 1 && b.rs == b.cols && b.cols.is_multiple_of(NR)
-}
-
 /// Values to skip from `buf`'s start to a 64-byte boundary.
 fn align_offset(buf: &[f32]) -> usize {
     let misalign = (buf.as_ptr() as usize % 64) / std::mem::size_of::<f32>();
@@ -201,9 +198,11 @@ fn align_offset(buf: &[f32]) -> usize {
 /// every A value at a constant offset, with no address arithmetic beside
 /// their FMAs.
 #[inline(always)]
-fn pack_a(a: &MatRef<'_>, r0: usize, rows: usize, k0: usize, kn: usize, out: &mut Vec<f32>) {
-    out.clear();
-    out.resize(kn * MR, 0.0);
+fn pack_a(a: &MatRef<'_>, r0: usize, rows: usize, k0: usize, kn: usize, out: &mut [f32]) {
+    debug_assert_eq!(out.len(), kn * MR);
+    if rows < MR {
+        out.fill(0.0);
+    }
     if a.rs == 1 {
         // Transposed row-major data: the panel's rows lie side by side.
         for (p, d) in out.chunks_exact_mut(MR).enumerate() {
@@ -285,13 +284,53 @@ mod x86 {
     use super::{MR, NR};
     use core::arch::x86_64::*;
 
+    /// Where a SIMD tile's sums start and where they go, with the epilogue
+    /// applied on the way out (in registers: no round trip through a stack
+    /// buffer, which cost 10% of a product).
+    #[derive(Clone, Copy)]
+    pub(super) struct TileIo {
+        /// Partial sums to continue, row `i` at `src + i * ld`; else +0.
+        pub src: Option<(*const f32, usize)>,
+        /// Row `i` of the results at `dst + i * ld`.
+        pub dst: (*mut f32, usize),
+        /// What happens to the sums on the way out.
+        pub epilogue: SimdEpilogue,
+    }
+
+    /// [`super::Epilogue`] as pointers for one tile.
+    #[derive(Clone, Copy)]
+    pub(super) enum SimdEpilogue {
+        /// The sums as they are.
+        Store,
+        /// `sums + bias[j]`, then `max(., +0)` if `relu`: the same bits as
+        /// `v > 0 ? v : 0` (`vmaxps` returns its second operand for NaN and
+        /// for equal zeros).
+        Bias { bias: *const f32, relu: bool },
+        /// `gate[i][j] > 0 ? sums : 0`, row `i` of the gate at `gate + i * ld`.
+        Gate { gate: *const f32, ld: usize },
+    }
+
+    impl TileIo {
+        /// A tile in the `MR x NR` stack buffer `acc`, stored as it is.
+        fn buffer(acc: &mut [f32; MR * NR], zero: bool) -> Self {
+            let p = acc.as_mut_ptr();
+            Self {
+                src: (!zero).then_some((p as *const f32, NR)),
+                dst: (p, NR),
+                epilogue: SimdEpilogue::Store,
+            }
+        }
+    }
+
     /// [`super::tile_portable`] with `NV` zmm vectors per row (1 or 2): up to
     /// 24 accumulators. Inlined into wrappers that fix the strides, so a
     /// packed panel's broadcasts are constant offsets.
     ///
     /// # Safety
     /// The CPU has AVX-512F; `a` holds rows `0..MR` and terms `0..k` at
-    /// `i * rs + p * ks`; `b` holds rows `0..k` of `16 * NV` values, `ldb` apart.
+    /// `i * rs + p * ks`; `b` holds rows `0..k` of `16 * NV` values, `ldb`
+    /// apart; every row `i < MR` of `io`'s pointers holds `16 * NV` values
+    /// (the bias: `16 * NV`).
     #[inline(always)]
     unsafe fn body_avx512<const NV: usize>(
         k: usize,
@@ -299,17 +338,15 @@ mod x86 {
         (rs, ks): (usize, usize),
         b: &[f32],
         ldb: usize,
-        acc: &mut [f32; MR * NR],
-        zero: bool,
+        io: TileIo,
     ) {
-        let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
-        // SAFETY (every block below): in bounds by the function's contract;
-        // `acc` holds MR * NR values.
+        let (ap, bp) = (a.as_ptr(), b.as_ptr());
+        // SAFETY (every block below): in bounds by the function's contract.
         let mut c = [[unsafe { _mm512_setzero_ps() }; NV]; MR];
-        if !zero {
+        if let Some((src, ld)) = io.src {
             for (i, ci) in c.iter_mut().enumerate() {
                 for (v, cv) in ci.iter_mut().enumerate() {
-                    *cv = unsafe { _mm512_loadu_ps(out.add(i * NR + 16 * v)) };
+                    *cv = unsafe { _mm512_loadu_ps(src.add(i * ld + 16 * v)) };
                 }
             }
         }
@@ -329,10 +366,70 @@ mod x86 {
                 }
             }
         }
-        for (i, ci) in c.iter().enumerate() {
-            for (v, cv) in ci.iter().enumerate() {
-                unsafe { _mm512_storeu_ps(out.add(i * NR + 16 * v), *cv) };
+        // One loop per epilogue (not a match per value): small bodies are
+        // unrolled, so the sums stay in registers through the k loop.
+        let (dst, ld) = io.dst;
+        // SAFETY (every block below): in bounds by the function's contract.
+        let zero = unsafe { _mm512_setzero_ps() };
+        let out = |i: usize, v: usize, y: __m512| unsafe {
+            _mm512_storeu_ps(dst.add(i * ld + 16 * v), y)
+        };
+        match io.epilogue {
+            SimdEpilogue::Store => {
+                for (i, ci) in c.iter().enumerate() {
+                    for (v, &x) in ci.iter().enumerate() {
+                        out(i, v, x);
+                    }
+                }
             }
+            SimdEpilogue::Bias { bias, relu } => {
+                let bias: [__m512; NV] =
+                    core::array::from_fn(|v| unsafe { _mm512_loadu_ps(bias.add(16 * v)) });
+                for (i, ci) in c.iter().enumerate() {
+                    for (v, &x) in ci.iter().enumerate() {
+                        let t = unsafe { _mm512_add_ps(x, bias[v]) };
+                        out(
+                            i,
+                            v,
+                            if relu {
+                                unsafe { _mm512_max_ps(t, zero) }
+                            } else {
+                                t
+                            },
+                        );
+                    }
+                }
+            }
+            SimdEpilogue::Gate { gate, ld: lg } => {
+                for (i, ci) in c.iter().enumerate() {
+                    for (v, &x) in ci.iter().enumerate() {
+                        unsafe {
+                            let g = _mm512_loadu_ps(gate.add(i * lg + 16 * v));
+                            let live = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(g, zero);
+                            out(i, v, _mm512_maskz_mov_ps(live, x));
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// A full `MR x NR` tile straight to its destination.
+    ///
+    /// # Safety
+    /// As [`body_avx512`] with `NV = 2`.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn tile_avx512_direct(
+        k: usize,
+        a: &[f32],
+        strides: (usize, usize),
+        (b, ldb): (&[f32], usize),
+        io: TileIo,
+    ) {
+        if strides == (1, MR) {
+            unsafe { body_avx512::<2>(k, a, (1, MR), b, ldb, io) }
+        } else {
+            unsafe { body_avx512::<2>(k, a, strides, b, ldb, io) }
         }
     }
 
@@ -349,7 +446,7 @@ mod x86 {
         acc: &mut [f32; MR * NR],
         zero: bool,
     ) {
-        unsafe { body_avx512::<2>(k, a, (1, MR), b, ldb, acc, zero) }
+        unsafe { body_avx512::<2>(k, a, (1, MR), b, ldb, TileIo::buffer(acc, zero)) }
     }
 
     /// A packed panel, the first 16 columns (a narrow output layer).
@@ -365,7 +462,7 @@ mod x86 {
         acc: &mut [f32; MR * NR],
         zero: bool,
     ) {
-        unsafe { body_avx512::<1>(k, a, (1, MR), b, ldb, acc, zero) }
+        unsafe { body_avx512::<1>(k, a, (1, MR), b, ldb, TileIo::buffer(acc, zero)) }
     }
 
     /// A in place, all `NR` columns or the first 16.
@@ -383,9 +480,9 @@ mod x86 {
         zero: bool,
     ) {
         if cols <= 16 {
-            unsafe { body_avx512::<1>(k, a, strides, b, ldb, acc, zero) }
+            unsafe { body_avx512::<1>(k, a, strides, b, ldb, TileIo::buffer(acc, zero)) }
         } else {
-            unsafe { body_avx512::<2>(k, a, strides, b, ldb, acc, zero) }
+            unsafe { body_avx512::<2>(k, a, strides, b, ldb, TileIo::buffer(acc, zero)) }
         }
     }
 
@@ -486,9 +583,8 @@ fn tile(
 /// One work item: output rows `r0..r0 + rows` of one product.
 struct Item<'s, 'a> {
     a: MatRef<'a>,
-    /// B's packed panels, or B itself (row-major, `ldb` apart) where `ldb` is set.
+    /// B's packed panels.
     b: &'s [f32],
-    ldb: Option<usize>,
     k: usize,
     n: usize,
     r0: usize,
@@ -529,37 +625,58 @@ impl Item<'_, '_> {
         let (k, n, a) = (self.k, self.n, self.a);
         let mut acc = [0.0f32; MR * NR];
         // Long sums (a weight gradient's k is the minibatch) run in blocks of
-        // KC terms, the partial sums parked in C: an A panel's KC columns
-        // stay in L1. Parking an f32 sum and reloading it changes no bit.
-        // Only plain stores can park in C, so other epilogues take k whole.
-        let kc = if matches!(self.epilogue, Epilogue::Store) {
-            KC
-        } else {
-            k.max(1)
-        };
-        for kb in 0..k.div_ceil(kc).max(1) {
+        // KC terms (see the module's doc).
+        let kc = KC;
+        let blocks = k.div_ceil(kc).max(1);
+        let panels = self.rows.div_ceil(MR);
+        for kb in 0..blocks {
             let (k0, kn) = (kb * kc, kc.min(k - kb * kc));
-            // A panel (MR rows, L1-resident) outer, B panels (streamed from L2) inner.
-            for p in 0..self.rows.div_ceil(MR) {
-                let rows = MR.min(self.rows - p * MR);
-                let first = self.r0 + p * MR;
-                // One column panel: each A value is used once, read it in place.
-                let panel = if n <= NR && rows == MR {
-                    APanel {
-                        data: &a.data[first * a.rs + k0 * a.cs..],
-                        rs: a.rs,
-                        ks: a.cs,
-                    }
-                } else {
-                    pack_a(&a, first, rows, k0, kn, packed);
-                    APanel::packed(packed)
-                };
-                for q in 0..n.div_ceil(NR) {
-                    let cols = NR.min(n - q * NR);
-                    let (bq, ldb) = match self.ldb {
-                        Some(ld) => (&self.b[k0 * ld + q * NR..], ld),
-                        None => (&self.b[q * k * NR + k0 * NR..(q + 1) * k * NR], NR),
+            // Partial sums are parked in C as they are; the epilogue comes last.
+            let epilogue = if kb + 1 == blocks {
+                self.epilogue
+            } else {
+                Epilogue::Store
+            };
+            // One column panel: each A value is used once, read it in place;
+            // else the item's A panels are packed side by side.
+            let in_place_a = n <= NR && self.rows.is_multiple_of(MR);
+            if !in_place_a {
+                packed.resize(panels * kn * MR, 0.0);
+                for (p, dst) in packed.chunks_exact_mut(kn * MR).take(panels).enumerate() {
+                    let rows = MR.min(self.rows - p * MR);
+                    pack_a(&a, self.r0 + p * MR, rows, k0, kn, dst);
+                }
+            }
+            // B panel outer (it stays in L1 across the item's A panels),
+            // A panels (streamed from L2, sequential) inner.
+            for q in 0..n.div_ceil(NR) {
+                let cols = NR.min(n - q * NR);
+                let (bq, ldb) = (&self.b[q * k * NR + k0 * NR..(q + 1) * k * NR], NR);
+                for p in 0..panels {
+                    let rows = MR.min(self.rows - p * MR);
+                    let first = self.r0 + p * MR;
+                    let panel = if in_place_a {
+                        APanel {
+                            data: &a.data[first * a.rs + k0 * a.cs..],
+                            rs: a.rs,
+                            ks: a.cs,
+                        }
+                    } else {
+                        APanel::packed(&packed[p * kn * MR..(p + 1) * kn * MR])
                     };
+                    if rows == MR && cols == NR {
+                        let at = p * MR * n + q * NR;
+                        let tile = DirectTile {
+                            c: &mut self.c[at..],
+                            ldc: n,
+                            gate_at: (self.r0 + p * MR) * n + q * NR,
+                            col: q * NR,
+                            resume: kb > 0,
+                        };
+                        if tile.run(isa, kn, panel, (bq, ldb), epilogue) {
+                            continue;
+                        }
+                    }
                     if kb > 0 {
                         for i in 0..rows {
                             let at = (p * MR + i) * n + q * NR;
@@ -570,7 +687,7 @@ impl Item<'_, '_> {
                     for i in 0..rows {
                         let r = p * MR + i; // row within the item
                         let at = r * n + q * NR;
-                        self.epilogue.apply(
+                        epilogue.apply(
                             &acc[i * NR..i * NR + cols],
                             &mut self.c[at..at + cols],
                             (self.r0 + r) * n + q * NR,
@@ -580,6 +697,65 @@ impl Item<'_, '_> {
                 }
             }
         }
+    }
+}
+
+/// A full `MR x NR` tile of C: `c` from its first value, rows `ldc` apart.
+struct DirectTile<'c> {
+    c: &'c mut [f32],
+    ldc: usize,
+    /// Index of the tile's first value in the whole of C (where a gate is read).
+    gate_at: usize,
+    /// The tile's first column (where a bias is read).
+    col: usize,
+    /// Continue the partial sums parked in the tile.
+    resume: bool,
+}
+
+impl DirectTile<'_> {
+    /// Runs the tile with the SIMD kernel that writes C itself, the
+    /// epilogue applied in registers; false (nothing done) where `isa` has no
+    /// such kernel.
+    #[inline(always)]
+    fn run(
+        self,
+        isa: Isa,
+        k: usize,
+        a: APanel<'_>,
+        b: (&[f32], usize),
+        epilogue: Epilogue<'_>,
+    ) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if isa == Isa::Avx512 {
+            use x86::{SimdEpilogue, TileIo};
+            let (ld, span) = (self.ldc, (MR - 1) * self.ldc + NR);
+            assert!(self.c.len() >= span);
+            assert!(k == 0 || a.data.len() > (MR - 1) * a.rs + (k - 1) * a.ks);
+            assert!(k == 0 || b.0.len() >= (k - 1) * b.1 + NR);
+            let epilogue = match epilogue {
+                Epilogue::Store => SimdEpilogue::Store,
+                Epilogue::Bias { bias, relu } => SimdEpilogue::Bias {
+                    bias: bias[self.col..self.col + NR].as_ptr(),
+                    relu,
+                },
+                Epilogue::ReluGate { gate } => SimdEpilogue::Gate {
+                    gate: gate[self.gate_at..self.gate_at + span].as_ptr(),
+                    ld,
+                },
+            };
+            let dst = self.c.as_mut_ptr();
+            let io = TileIo {
+                src: self.resume.then_some((dst as *const f32, ld)),
+                dst: (dst, ld),
+                epilogue,
+            };
+            // SAFETY: `run` (the module's) checked `isa.available()`; every
+            // pointer's `MR` rows are in bounds by the asserts above.
+            unsafe { x86::tile_avx512_direct(k, a.data, (a.rs, a.ks), b, io) };
+            return true;
+        }
+        let _ = (isa, k, a, b, epilogue, self);
+        false
     }
 }
 
@@ -646,9 +822,6 @@ pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
         if k * n == 0 {
             continue;
         }
-        if in_place(&g.b) {
-            continue;
-        }
         let dst = aligned(buf, n.div_ceil(NR) * k * NR);
         panels.extend(dst.chunks_mut(k * NR).enumerate().map(|(q, d)| (g.b, q, d)));
     }
@@ -662,17 +835,12 @@ pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
         if m * n == 0 {
             continue;
         }
-        let (b, ldb) = if in_place(&g.b) {
-            (g.b.data, Some(n))
-        } else {
-            let off = align_offset(buf);
-            (&buf[off..off + n.div_ceil(NR) * k * NR], None)
-        };
+        let off = align_offset(buf);
+        let b = &buf[off..off + n.div_ceil(NR) * k * NR];
         for (blk, c) in g.c[..m * n].chunks_mut(ROW_BLOCK * n).enumerate() {
             items.push(Item {
                 a: g.a,
                 b,
-                ldb,
                 k,
                 n,
                 r0: blk * ROW_BLOCK,
@@ -773,42 +941,64 @@ mod tests {
         }
     }
 
+    /// Bias, ReLU and gate give the scalar definitions' bits on every
+    /// kernel: full tiles (the epilogue in registers, after parked partial
+    /// sums when k > KC) and edge tiles; NaN sums, zero and NaN gates included.
     #[test]
     fn epilogues() {
-        let (m, k, n) = (5, 3, 4);
-        let ad = pseudo(m * k, 3);
-        let bd = pseudo(k * n, 4);
-        let bias = pseudo(n, 5);
-        let gate = pseudo(m * n, 6);
-        let (a, b) = (MatRef::new(&ad, m, k), MatRef::new(&bd, k, n));
-        let plain = naive(&a, &b);
-        let mut c1 = vec![0.0; m * n];
-        let mut c2 = vec![0.0; m * n];
-        run(
-            Isa::detect(),
-            vec![
-                Gemm {
-                    a,
-                    b,
-                    c: &mut c1,
-                    epilogue: Epilogue::Bias {
-                        bias: &bias,
-                        relu: true,
-                    },
-                },
-                Gemm {
-                    a,
-                    b,
-                    c: &mut c2,
-                    epilogue: Epilogue::ReluGate { gate: &gate },
-                },
-            ],
-        );
-        for i in 0..m * n {
-            let v = plain[i] + bias[i % n];
-            assert_eq!(c1[i], if v > 0.0 { v } else { 0.0 });
-            assert_eq!(c2[i], if gate[i] > 0.0 { plain[i] } else { 0.0 });
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
+            if !isa.available() {
+                continue;
+            }
+            for &(m, k, n) in &[(5, 3, 4), (50, 300, 70), (24, 40, 64)] {
+                let mut ad = pseudo(m * k, 3);
+                ad[0] = f32::NAN; // row 0's sums are NaN
+                let bd = pseudo(k * n, 4);
+                let bias = pseudo(n, 5);
+                let mut gate = pseudo(m * n, 6);
+                gate[1] = 0.0;
+                gate[2] = -0.0;
+                gate[3] = f32::NAN;
+                let (a, b) = (MatRef::new(&ad, m, k), MatRef::new(&bd, k, n));
+                let plain = naive(&a, &b);
+                for relu in [true, false] {
+                    let mut c1 = vec![f32::NAN; m * n];
+                    let mut c2 = vec![f32::NAN; m * n];
+                    run(
+                        isa,
+                        vec![
+                            Gemm {
+                                a,
+                                b,
+                                c: &mut c1,
+                                epilogue: Epilogue::Bias { bias: &bias, relu },
+                            },
+                            Gemm {
+                                a,
+                                b,
+                                c: &mut c2,
+                                epilogue: Epilogue::ReluGate { gate: &gate },
+                            },
+                        ],
+                    );
+                    let want1: Vec<f32> = (0..m * n)
+                        .map(|i| {
+                            let v = plain[i] + bias[i % n];
+                            if !relu || v > 0.0 { v } else { 0.0 }
+                        })
+                        .collect();
+                    let want2: Vec<f32> = (0..m * n)
+                        .map(|i| if gate[i] > 0.0 { plain[i] } else { 0.0 })
+                        .collect();
+                    let case = format!("{isa:?} {m}x{k}x{n} relu={relu}");
+                    assert_eq!(bits(&c1), bits(&want1), "bias: {case}");
+                    assert_eq!(bits(&c2), bits(&want2), "gate: {case}");
+                }
+            }
         }
+        let (m, n) = (5, 4);
+        let plain = pseudo(m * n, 7);
         let mut sums = vec![0.0; n];
         column_sums(&plain, m, n, &mut sums);
         let want: f32 = (0..m).map(|i| plain[i * n + 1]).sum();
