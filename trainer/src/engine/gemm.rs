@@ -163,7 +163,10 @@ fn pack_b_panel(b: &MatRef<'_>, q: usize, dst: &mut [f32]) {
     } else {
         for (kk, d) in dst.chunks_exact_mut(NR).enumerate() {
             let at = kk * b.rs + q * NR * b.cs;
-            if b.cs == 1 {
+            if b.cs == 1 && live == NR {
+                // A constant length: inline moves, not a memcpy call per row.
+                d.copy_from_slice(&b.data[at..at + NR]);
+            } else if b.cs == 1 {
                 d[..live].copy_from_slice(&b.data[at..at + live]);
             } else {
                 for (j, x) in d[..live].iter_mut().enumerate() {
@@ -207,7 +210,12 @@ fn pack_a(a: &MatRef<'_>, r0: usize, rows: usize, k0: usize, kn: usize, out: &mu
         // Transposed row-major data: the panel's rows lie side by side.
         for (p, d) in out.chunks_exact_mut(MR).enumerate() {
             let at = (k0 + p) * a.cs + r0;
-            d[..rows].copy_from_slice(&a.data[at..at + rows]);
+            if rows == MR {
+                // A constant length: inline moves, not a memcpy call per term.
+                d.copy_from_slice(&a.data[at..at + MR]);
+            } else {
+                d[..rows].copy_from_slice(&a.data[at..at + rows]);
+            }
         }
     } else if a.cs == 1 {
         // Row-major data: gather one term of every row per panel column.
