@@ -348,6 +348,13 @@ pub struct PpoConfig {
     pub hidden: Vec<usize>,
     /// Initial log standard deviation of the action noise.
     pub init_log_std: f64,
+    /// Upper bound of the log standard deviations, kept by projecting them
+    /// onto it after every Adam step (none: unbounded, the reference code's
+    /// way). Actions are clipped to [-1, 1], so past a std of about 1 more
+    /// noise costs the policy little and the entropy bonus can grow it
+    /// without end (docs/training.md, the 25M-step runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_log_std: Option<f64>,
 }
 
 impl Default for PpoConfig {
@@ -374,6 +381,7 @@ impl Default for PpoConfig {
             normalize_reward: true,
             hidden: vec![256, 256],
             init_log_std: 0.0,
+            max_log_std: None,
         }
     }
 }
@@ -673,6 +681,20 @@ impl TrainConfig {
                 "must be in [-20, 5] (a noise std from 2e-9 to 148)",
             ));
         }
+        if let Some(max) = p.max_log_std {
+            if !(-20.0..=5.0).contains(&max) {
+                return Err(bad(
+                    "ppo.max_log_std",
+                    "must be in [-20, 5] (a noise std from 2e-9 to 148)",
+                ));
+            }
+            if p.init_log_std > max {
+                return Err(bad(
+                    "ppo.max_log_std",
+                    "must be at least ppo.init_log_std (the bound would move the initial std)",
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -685,6 +707,27 @@ impl TrainConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `max_log_std`: absent from a saved default configuration (so saved
+    /// runs read back unchanged), read from TOML, and refused by name out of
+    /// range or below the initial log std.
+    #[test]
+    fn max_log_std_field() {
+        let saved = TrainConfig::default().to_toml();
+        assert!(!saved.contains("max_log_std"), "{saved}");
+        let c = TrainConfig::from_toml("[ppo]\nmax_log_std = 0.0\n").unwrap();
+        c.validate().unwrap();
+        assert_eq!(c.ppo.max_log_std, Some(0.0));
+        for toml in [
+            "max_log_std = -0.5",
+            "max_log_std = 9.0",
+            "max_log_std = nan",
+        ] {
+            let c = TrainConfig::from_toml(&format!("[ppo]\n{toml}\n")).unwrap();
+            let err = c.validate().unwrap_err();
+            assert_eq!(err.field, "ppo.max_log_std", "{toml}: {err}");
+        }
+    }
 
     /// The mission and link fields: read from TOML, applied to the preset,
     /// and refused by name when out of range.

@@ -596,6 +596,13 @@ impl Trainer {
                     ClipScope::PerNetwork => ppo::clip_grad_norm_per_group(grad, &networks, max),
                 } as f64;
                 self.adam.step(&mut self.params, grad, lr);
+                if let Some(max) = p.max_log_std {
+                    let at = self.layout().log_std;
+                    let n3 = 3 * self.layout().num_uavs;
+                    for x in &mut self.params[at..at + n3] {
+                        *x = x.min(max as f32);
+                    }
+                }
                 sum.policy_loss += stats.policy_loss;
                 sum.value_loss += stats.value_loss;
                 sum.entropy += stats.entropy;

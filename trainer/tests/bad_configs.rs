@@ -56,6 +56,7 @@ const FLOAT_FIELDS: &[&str] = &[
     "ppo.vf_coef",
     "ppo.max_grad_norm",
     "ppo.init_log_std",
+    "ppo.max_log_std",
 ];
 const OTHER_FIELDS: &[(&str, &[&str])] = &[
     (

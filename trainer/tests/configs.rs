@@ -77,6 +77,12 @@ fn the_named_configs_are_the_defaults() {
         };
         assert_eq!(r, want, "{file}");
     }
+    // The bounded-noise runs: the 25M-step D-GLIDE runs but for max_log_std.
+    let mut cap = load(&configs().join("dglide-25m-std-cap.toml"));
+    assert_eq!(cap.ppo.max_log_std, Some(0.0));
+    cap.ppo.max_log_std = None;
+    cap.name = "dglide-25m".into();
+    assert_eq!(cap, load(&configs().join("dglide-25m.toml")));
     // The reference code's settings: the defaults but an actor per UAV and
     // a constant learning rate.
     let mut reference = load(&configs().join("dglide-reference.toml"));

@@ -293,6 +293,29 @@ fn a_short_run_learns() {
     }
 }
 
+/// `max_log_std` bounds the action noise: with an entropy bonus large
+/// enough to push every std up, the log stds end above the bound without it
+/// and at most at the bound (some exactly on it) with it.
+#[test]
+fn max_log_std_bounds_the_noise() {
+    let log_stds = |max_log_std| {
+        let mut cfg = small(Architecture::Shared);
+        cfg.ppo.ent_coef = 1.0;
+        cfg.ppo.max_log_std = max_log_std;
+        let mut t = Trainer::new(cfg).unwrap();
+        while !t.finished() {
+            t.update().unwrap();
+        }
+        let l = t.layout();
+        t.params()[l.log_std..l.log_std + 3 * l.num_uavs].to_vec()
+    };
+    let free = log_stds(None);
+    assert!(free.iter().all(|&x| x > 0.0), "unbounded: {free:?}");
+    let bounded = log_stds(Some(0.0));
+    assert!(bounded.iter().all(|&x| x <= 0.0), "bounded: {bounded:?}");
+    assert!(bounded.contains(&0.0), "bounded: {bounded:?}");
+}
+
 /// FNV-1a over bytes.
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
@@ -322,6 +345,7 @@ fn fused_training_runs_have_pinned_bits() {
         cfg.ppo.ratio = glide_trainer::config::RatioScope::PerUav;
         cfg.ppo.normalize_value = true;
         cfg.ppo.anneal_lr = false;
+        cfg.ppo.max_log_std = None;
         for (isa, threads) in [(Isa::Avx512, 2), (Isa::Avx2, 1), (Isa::Portable, 3)] {
             if !isa.available() {
                 println!("{isa:?} is not available on this CPU: not compared");
