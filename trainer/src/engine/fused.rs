@@ -35,6 +35,8 @@ pub struct Fused {
     acts: Vec<Vec<Vec<f32>>>,
     /// Gradients of the activations, shaped like `acts`.
     grads: Vec<Vec<Vec<f32>>>,
+    /// Per network, a first layer's weight gradient transposed (see `backward`).
+    wgrad_t: Vec<Vec<f32>>,
 }
 
 /// Which networks a pass runs.
@@ -84,6 +86,7 @@ impl Fused {
         Self {
             acts: shape(&nets),
             grads: shape(&nets),
+            wgrad_t: vec![Vec::new(); nets.len()],
             nets,
             layout,
             isa: if isa.available() { isa } else { Isa::Portable },
@@ -146,6 +149,12 @@ impl Fused {
 
     /// Backpropagates the output gradients already in `grads[..][last]`
     /// through every network into `grad`.
+    ///
+    /// A first layer's weight gradient `X^T dY` has as few rows as the
+    /// observation has values (about 50) over a sum as long as the batch:
+    /// too few row blocks to keep both cores busy. It is computed as
+    /// `(dY^T X)^T` instead (256 rows), the same multiply-adds in the same
+    /// order (the product inside an FMA commutes), then transposed.
     fn backward(&mut self, params: &[f32], inputs: &[Option<(&[f32], usize)>], grad: &mut [f32]) {
         let depth = self.nets[0].len();
         for l in (0..depth).rev() {
@@ -160,12 +169,15 @@ impl Fused {
             let mut slices = carve(grad, &ranges).into_iter();
             let mut products = Vec::new();
             let mut bias_sums = Vec::new();
-            for (((layers, acts), grads), input) in self
+            let mut transposes = Vec::new();
+            for (net, ((((layers, acts), grads), input), wgrad_t)) in self
                 .nets
                 .iter()
                 .zip(&self.acts)
                 .zip(&mut self.grads)
                 .zip(inputs)
+                .zip(&mut self.wgrad_t)
+                .enumerate()
             {
                 let (dw, db) = (
                     slices.next().expect("carved"),
@@ -176,12 +188,23 @@ impl Fused {
                 let x = if l == 0 { x0 } else { &acts[l - 1][..] };
                 let (below, here) = grads.split_at_mut(l);
                 let dy = &here[0][..rows * d.d_out];
-                products.push(Gemm {
-                    a: MatRef::new(x, rows, d.d_in).t(),
-                    b: MatRef::new(dy, rows, d.d_out),
-                    c: dw,
-                    epilogue: Epilogue::Store,
-                });
+                if l == 0 && d.d_in < d.d_out {
+                    wgrad_t.resize(d.d_out * d.d_in, 0.0);
+                    products.push(Gemm {
+                        a: MatRef::new(dy, rows, d.d_out).t(),
+                        b: MatRef::new(x, rows, d.d_in),
+                        c: wgrad_t,
+                        epilogue: Epilogue::Store,
+                    });
+                    transposes.push((net, dw, d.d_in, d.d_out));
+                } else {
+                    products.push(Gemm {
+                        a: MatRef::new(x, rows, d.d_in).t(),
+                        b: MatRef::new(dy, rows, d.d_out),
+                        c: dw,
+                        epilogue: Epilogue::Store,
+                    });
+                }
                 bias_sums.push((dy, rows, d.d_out, db));
                 if l > 0 {
                     let dx = &mut below[l - 1];
@@ -203,6 +226,14 @@ impl Fused {
                         .for_each(|(dy, rows, cols, db)| gemm::column_sums(dy, rows, cols, db));
                 },
             );
+            for (net, dw, d_in, d_out) in transposes {
+                let t = &self.wgrad_t[net];
+                for (j, row) in t.chunks_exact(d_in).enumerate() {
+                    for (i, &v) in row.iter().enumerate() {
+                        dw[i * d_out + j] = v;
+                    }
+                }
+            }
         }
     }
 
