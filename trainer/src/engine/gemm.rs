@@ -867,14 +867,47 @@ pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
 }
 
 /// `out[j] = sum_i m[i][j]` for a row-major `rows x cols` matrix, rows added
-/// in order.
+/// in order from +0: blocks of columns in parallel (the current rayon pool),
+/// each vectorized across its columns, so neither changes a bit.
 pub fn column_sums(m: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
-    out[..cols].fill(0.0);
-    for row in m[..rows * cols].chunks_exact(cols.max(1)) {
+    const BLOCK: usize = 64;
+    let isa = Isa::detect();
+    out[..cols]
+        .par_chunks_mut(BLOCK)
+        .enumerate()
+        .for_each(|(b, out)| {
+            #[cfg(target_arch = "x86_64")]
+            if isa == Isa::Avx512 {
+                // SAFETY: the CPU has AVX-512F (`Isa::detect`).
+                return unsafe { column_block_sums_avx512(m, rows, cols, b * BLOCK, out) };
+            }
+            let _ = isa;
+            column_block_sums(m, rows, cols, b * BLOCK, out);
+        });
+}
+
+/// [`column_sums`] of columns `c0..c0 + out.len()`.
+#[inline(always)]
+fn column_block_sums(m: &[f32], rows: usize, cols: usize, c0: usize, out: &mut [f32]) {
+    out.fill(0.0);
+    for r in 0..rows {
+        let row = &m[r * cols + c0..r * cols + c0 + out.len()];
         for (o, &x) in out.iter_mut().zip(row) {
             *o += x;
         }
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn column_block_sums_avx512(
+    m: &[f32],
+    rows: usize,
+    cols: usize,
+    c0: usize,
+    out: &mut [f32],
+) {
+    column_block_sums(m, rows, cols, c0, out)
 }
 
 #[cfg(test)]
@@ -1005,12 +1038,15 @@ mod tests {
                 }
             }
         }
-        let (m, n) = (5, 4);
-        let plain = pseudo(m * n, 7);
-        let mut sums = vec![0.0; n];
-        column_sums(&plain, m, n, &mut sums);
-        let want: f32 = (0..m).map(|i| plain[i * n + 1]).sum();
-        assert_eq!(sums[1], want);
+        for (m, n) in [(5, 4), (777, 200)] {
+            let plain = pseudo(m * n, 7);
+            let mut sums = vec![f32::NAN; n];
+            column_sums(&plain, m, n, &mut sums);
+            for (j, s) in sums.iter().enumerate() {
+                let want: f32 = (0..m).fold(0.0, |acc, i| acc + plain[i * n + j]);
+                assert_eq!(s.to_bits(), want.to_bits(), "{m}x{n} column {j}");
+            }
+        }
     }
 
     #[test]
