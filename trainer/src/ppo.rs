@@ -135,12 +135,16 @@ impl Adam {
             .zip(self.m.par_chunks_mut(CHUNK))
             .zip(self.v.par_chunks_mut(CHUNK))
             .for_each(|(((p, g), m), v)| {
-                for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m).zip(v) {
-                    *m = B1 * *m + (1.0 - B1) * g;
-                    *v = B2 * *v + (1.0 - B2) * g * g;
-                    let denom = v.sqrt() / bc2_sqrt + eps;
-                    *p -= step * *m / denom;
-                }
+                // Separately rounded multiplies, adds, square roots and
+                // divisions: the same bits at every vector width.
+                crate::engine::gemm::widest(|| {
+                    for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m).zip(v) {
+                        *m = B1 * *m + (1.0 - B1) * g;
+                        *v = B2 * *v + (1.0 - B2) * g * g;
+                        let denom = v.sqrt() / bc2_sqrt + eps;
+                        *p -= step * *m / denom;
+                    }
+                })
             });
     }
 }

@@ -325,43 +325,57 @@ impl Trainer {
         }
     }
 
-    /// Gathers samples `idx` of the rollout into `b` (its buffers reused).
+    /// Gathers samples `idx` of the rollout into `b` (its buffers reused),
+    /// rows copied in parallel.
     fn gather(&self, r: &Rollout, idx: &[usize], b: &mut Batch) {
+        use rayon::prelude::*;
+        /// Rows `idx` of `src` (rows of `width` values) into `dst`, in order.
+        fn rows_of(src: &[f32], width: usize, idx: &[usize], dst: &mut Vec<f32>) {
+            dst.resize(idx.len() * width, 0.0);
+            dst.par_chunks_mut(width)
+                .zip(idx)
+                .with_min_len(64)
+                .for_each(|(d, &s)| d.copy_from_slice(&src[s * width..(s + 1) * width]));
+        }
         let l = self.layout();
         let (n, dg, dl) = (l.num_uavs, l.global_dim, l.local_dim);
         b.rows = idx.len();
-        b.global_obs.clear();
-        b.actions.clear();
-        b.mask.clear();
-        b.actor_obs.clear();
-        for &s in idx {
-            b.global_obs
-                .extend_from_slice(&r.global[s * dg..(s + 1) * dg]);
-            b.actions
-                .extend_from_slice(&r.actions[s * 3 * n..(s + 1) * 3 * n]);
-            b.mask
-                .extend_from_slice(&r.mask[s * 3 * n..(s + 1) * 3 * n]);
-        }
+        rows_of(&r.global, dg, idx, &mut b.global_obs);
+        rows_of(&r.actions, 3 * n, idx, &mut b.actions);
+        rows_of(&r.mask, 3 * n, idx, &mut b.mask);
         match l.architecture {
-            Architecture::Joint => b.actor_obs.extend_from_slice(&b.global_obs),
+            Architecture::Joint => {
+                b.actor_obs.clear();
+                b.actor_obs.extend_from_slice(&b.global_obs);
+            }
             Architecture::PerUav => {
-                for i in 0..n {
-                    for &s in idx {
-                        let at = (s * n + i) * dl;
-                        b.actor_obs.extend_from_slice(&r.local[at..at + dl]);
-                    }
-                }
+                // UAV-major: each actor's rows side by side.
+                b.actor_obs.resize(n * idx.len() * dl, 0.0);
+                b.actor_obs
+                    .par_chunks_mut(idx.len() * dl)
+                    .enumerate()
+                    .for_each(|(i, block)| {
+                        for (d, &s) in block.chunks_exact_mut(dl).zip(idx) {
+                            let at = (s * n + i) * dl;
+                            d.copy_from_slice(&r.local[at..at + dl]);
+                        }
+                    });
             }
             Architecture::Shared => {
-                for &s in idx {
-                    for i in 0..n {
-                        let at = (s * n + i) * dl;
-                        b.actor_obs.extend_from_slice(&r.local[at..at + dl]);
-                        b.actor_obs.extend(std::iter::repeat_n(0.0, n));
-                        let at = b.actor_obs.len() - n;
-                        Architecture::write_agent_id(i, &mut b.actor_obs[at..]);
-                    }
-                }
+                // Sample-major: every UAV's view, then its one-hot id.
+                let width = dl + n;
+                b.actor_obs.resize(idx.len() * n * width, 0.0);
+                b.actor_obs
+                    .par_chunks_mut(n * width)
+                    .zip(idx)
+                    .with_min_len(64)
+                    .for_each(|(d, &s)| {
+                        for (i, row) in d.chunks_exact_mut(width).enumerate() {
+                            let at = (s * n + i) * dl;
+                            row[..dl].copy_from_slice(&r.local[at..at + dl]);
+                            Architecture::write_agent_id(i, &mut row[dl..]);
+                        }
+                    });
             }
         }
     }

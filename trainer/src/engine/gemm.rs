@@ -866,24 +866,32 @@ pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
     }
 }
 
+/// Runs `f` compiled for AVX-512 where the CPU has it (the closure is
+/// inlined into a function with the feature enabled), else as it is: for
+/// element-wise loops, whose bits the vector width does not change.
+#[inline(always)]
+pub fn widest<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if Isa::Avx512.available() {
+        #[target_feature(enable = "avx512f")]
+        unsafe fn avx512<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        // SAFETY: the CPU has AVX-512F.
+        return unsafe { avx512(f) };
+    }
+    f()
+}
+
 /// `out[j] = sum_i m[i][j]` for a row-major `rows x cols` matrix, rows added
 /// in order from +0: blocks of columns in parallel (the current rayon pool),
 /// each vectorized across its columns, so neither changes a bit.
 pub fn column_sums(m: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
     const BLOCK: usize = 64;
-    let isa = Isa::detect();
     out[..cols]
         .par_chunks_mut(BLOCK)
         .enumerate()
-        .for_each(|(b, out)| {
-            #[cfg(target_arch = "x86_64")]
-            if isa == Isa::Avx512 {
-                // SAFETY: the CPU has AVX-512F (`Isa::detect`).
-                return unsafe { column_block_sums_avx512(m, rows, cols, b * BLOCK, out) };
-            }
-            let _ = isa;
-            column_block_sums(m, rows, cols, b * BLOCK, out);
-        });
+        .for_each(|(b, out)| widest(|| column_block_sums(m, rows, cols, b * BLOCK, out)));
 }
 
 /// [`column_sums`] of columns `c0..c0 + out.len()`.
@@ -896,18 +904,6 @@ fn column_block_sums(m: &[f32], rows: usize, cols: usize, c0: usize, out: &mut [
             *o += x;
         }
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn column_block_sums_avx512(
-    m: &[f32],
-    rows: usize,
-    cols: usize,
-    c0: usize,
-    out: &mut [f32],
-) {
-    column_block_sums(m, rows, cols, c0, out)
 }
 
 #[cfg(test)]
