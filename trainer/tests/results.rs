@@ -11,7 +11,7 @@ use glide_trainer::control::PolicyController;
 #[test]
 fn published_policies_load_and_fit_their_scenario() {
     let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results");
-    for run in ["cglide-5m", "dglide-5m"] {
+    for run in ["cglide-5m", "dglide-5m", "dglide-25m-s1", "dglide-25m-s2"] {
         let dir = results.join(run);
         let cfg =
             TrainConfig::from_toml(&std::fs::read_to_string(dir.join("config.toml")).unwrap())
@@ -27,4 +27,37 @@ fn published_policies_load_and_fit_their_scenario() {
         assert_eq!(policy.num_actors(), 1);
         assert!(policy.actor_for_uav(uav).is_ok());
     }
+}
+
+/// The published 25M-step evaluations are what `glide eval` computes from the
+/// published policies now: every metric and interval, number for number.
+#[test]
+fn published_25m_evaluations_reproduce() {
+    let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results");
+    let out_dir = std::env::temp_dir().join(format!("glide-results-{}", std::process::id()));
+    std::fs::create_dir_all(&out_dir).unwrap();
+    for run in ["dglide-25m-s1", "dglide-25m-s2"] {
+        let dir = results.join(run);
+        let out = out_dir.join(format!("{run}.json"));
+        let status = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
+            .arg("eval")
+            .arg("--policy")
+            .arg(dir.join("policy.glpf"))
+            .arg("--run")
+            .arg(&dir)
+            .args(["--episodes", "500", "--json"])
+            .arg(&out)
+            .stdout(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success(), "{run}: glide eval failed");
+        let parse = |p: &Path| -> serde_json::Value {
+            let mut v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+            v.as_object_mut().unwrap().remove("policy"); // the path it was given
+            v
+        };
+        assert_eq!(parse(&out), parse(&dir.join("eval.json")), "{run}");
+    }
+    let _ = std::fs::remove_dir_all(&out_dir);
 }
