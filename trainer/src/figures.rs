@@ -283,6 +283,8 @@ fn fig5(ctx: &Context, out: &Path) -> Result<()> {
                     targets: Vec::new(),
                     mines: Vec::new(),
                     live: Vec::new(),
+                    task_time: Vec::new(),
+                    entropy: Vec::new(),
                 })
                 .collect();
             if runs.is_empty() {

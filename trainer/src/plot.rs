@@ -21,6 +21,10 @@ pub struct Curves {
     pub mines: Vec<(f64, f64)>,
     /// (env steps, live UAVs).
     pub live: Vec<(f64, f64)>,
+    /// (env steps, task time, seconds).
+    pub task_time: Vec<(f64, f64)>,
+    /// (env steps, the policy's mean joint entropy over live UAVs, nats).
+    pub entropy: Vec<(f64, f64)>,
 }
 
 /// Reads a run's `metrics.csv`.
@@ -46,12 +50,15 @@ pub fn read(metrics: &Path, label: &str) -> Result<Curves, TrainError> {
         col(metrics::MINES_DESTROYED.key)?,
         col(metrics::LIVE_UAVS.key)?,
     );
+    let (tt, ent) = (col(metrics::TASK_TIME.key)?, col("entropy")?);
     let mut c = Curves {
         label: label.into(),
         ret: Vec::new(),
         targets: Vec::new(),
         mines: Vec::new(),
         live: Vec::new(),
+        task_time: Vec::new(),
+        entropy: Vec::new(),
     };
     for line in lines {
         let f: Vec<&str> = line.split(',').collect();
@@ -63,6 +70,8 @@ pub fn read(metrics: &Path, label: &str) -> Result<Curves, TrainError> {
         c.targets.push((x, get(tg).unwrap_or(f64::NAN)));
         c.mines.push((x, get(mi).unwrap_or(f64::NAN)));
         c.live.push((x, get(lv).unwrap_or(f64::NAN)));
+        c.task_time.push((x, get(tt).unwrap_or(f64::NAN)));
+        c.entropy.push((x, get(ent).unwrap_or(f64::NAN)));
     }
     Ok(c)
 }
@@ -167,7 +176,8 @@ pub fn plot_runs(dirs: &[std::path::PathBuf], out: &Path, by_seed: bool) -> Resu
     draw_with(&curves, out, by_seed)
 }
 
-/// Draws four panels (return, targets destroyed, mines triggered, live UAVs) for every run.
+/// Draws six panels (return, targets destroyed, mines triggered, live UAVs,
+/// task time, the policy's entropy) for every run.
 pub fn draw(runs: &[Curves], out: &Path) -> Result<(), TrainError> {
     draw_with(runs, out, false)
 }
@@ -212,10 +222,10 @@ fn plot_error(e: &dyn std::fmt::Display) -> TrainError {
 fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError> {
     let _ =
         plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
-    let root = BitMapBackend::new(out, (1400, 900)).into_drawing_area();
+    let root = BitMapBackend::new(out, (1400, 1300)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_error(&e))?;
-    let panels = root.split_evenly((2, 2));
-    let panels_of: [(String, Metric); 4] = [
+    let panels = root.split_evenly((3, 2));
+    let panels_of: [(String, Metric); 6] = [
         (format!("mean episode {}", metrics::RETURN.label), |c| {
             &c.ret
         }),
@@ -230,6 +240,11 @@ fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError
         (
             format!("{} at episode end", metrics::LIVE_UAVS.label),
             |c| &c.live,
+        ),
+        (metrics::TASK_TIME.label.to_string(), |c| &c.task_time),
+        (
+            "policy entropy (nats, joint over live UAVs)".to_string(),
+            |c| &c.entropy,
         ),
     ];
     let x_max = runs
@@ -344,6 +359,8 @@ mod tests {
             targets: Vec::new(),
             mines: Vec::new(),
             live: Vec::new(),
+            task_time: Vec::new(),
+            entropy: Vec::new(),
         };
         let runs = [run("a-s1", 1.0), run("a-s2", 3.0), run("b-s1", 0.0)];
         let bands = seed_bands(&runs, |c| &c.ret, 100.0);
