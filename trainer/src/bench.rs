@@ -37,15 +37,19 @@ pub fn bench_train(mut cfg: TrainConfig, updates: u64) -> Result<BenchReport> {
     let n = updates.max(1) as f64;
     let steps = cfg.ppo.batch_size();
     let (actor, critic) = t.layout().multiply_adds_per_sample();
-    // Forward + backward ~ 3 forward passes, 2 FLOPs per multiply-add, per
-    // sample and epoch, plus the rollout-wide evaluation pass.
-    let passes = 3.0 * cfg.ppo.update_epochs as f64 + 1.0;
+    let (actor0, critic0) = t.layout().first_layer_multiply_adds_per_sample();
+    // Per sample and epoch: the forward pass, the weight gradients (as many
+    // multiply-adds) and the input gradients (as many, but for the first
+    // layers, which need none); plus the rollout-wide evaluation pass; 2
+    // FLOPs per multiply-add.
+    let (all, first) = ((actor + critic) as f64, (actor0 + critic0) as f64);
+    let per_sample = cfg.ppo.update_epochs as f64 * (3.0 * all - first) + all;
     Ok(BenchReport {
         steps,
         warm_up_s: warm.rollout_s + warm.update_s,
         rollout_s: rollout / n,
         update_s: update / n,
-        update_flops: 2.0 * (actor + critic) as f64 * steps as f64 * passes,
+        update_flops: 2.0 * per_sample * steps as f64,
     })
 }
 

@@ -173,14 +173,25 @@ impl NetLayout {
 
     /// Multiply-adds of one actor pass over one sample (all stacks) and one critic pass.
     pub fn multiply_adds_per_sample(&self) -> (usize, usize) {
-        let actor = self.actor.iter().map(|d| d.d_in * d.d_out).sum::<usize>()
-            * if self.architecture == Architecture::Shared {
-                self.num_uavs
-            } else {
-                self.stacks
-            };
-        let critic = self.critic.iter().map(|d| d.d_in * d.d_out).sum();
-        (actor, critic)
+        self.multiply_adds_of(usize::MAX)
+    }
+
+    /// [`Self::multiply_adds_per_sample`] of the first layers alone (whose
+    /// input gradient a backward pass skips).
+    pub fn first_layer_multiply_adds_per_sample(&self) -> (usize, usize) {
+        self.multiply_adds_of(1)
+    }
+
+    /// Multiply-adds per sample of each network's first `layers` layers.
+    fn multiply_adds_of(&self, layers: usize) -> (usize, usize) {
+        let sum =
+            |net: &[Dense]| -> usize { net.iter().take(layers).map(|d| d.d_in * d.d_out).sum() };
+        let passes = if self.architecture == Architecture::Shared {
+            self.num_uavs
+        } else {
+            self.stacks
+        };
+        (sum(&self.actor) * passes, sum(&self.critic))
     }
 
     /// Initial parameters: orthogonal weights (gain sqrt 2 for hidden layers,
@@ -260,6 +271,27 @@ fn orthogonal(rows: usize, cols: usize, gain: f64, key: u64) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The paper's 4/4/4 networks, counted by hand: the shared actor sees 53
+    /// local values and a 4-value id, the critic 52 global values.
+    #[test]
+    fn multiply_adds_of_the_paper_networks() {
+        let s = Scenario::paper();
+        let shared = NetLayout::new(&s, Architecture::Shared, &[256, 256]);
+        let actor = 4 * (57 * 256 + 256 * 256 + 256 * 3);
+        let critic = 52 * 256 + 256 * 256 + 256;
+        assert_eq!(shared.multiply_adds_per_sample(), (actor, critic));
+        assert_eq!(
+            shared.first_layer_multiply_adds_per_sample(),
+            (4 * 57 * 256, 52 * 256)
+        );
+        let per_uav = NetLayout::new(&s, Architecture::PerUav, &[256, 256]);
+        let actor = 4 * (53 * 256 + 256 * 256 + 256 * 3);
+        assert_eq!(per_uav.multiply_adds_per_sample(), (actor, critic));
+        let joint = NetLayout::new(&s, Architecture::Joint, &[256, 256]);
+        let actor = 52 * 256 + 256 * 256 + 256 * 12;
+        assert_eq!(joint.multiply_adds_per_sample(), (actor, critic));
+    }
 
     #[test]
     fn layouts_tile_the_vector() {
