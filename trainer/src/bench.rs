@@ -4,11 +4,12 @@
 use std::fmt;
 
 use crate::config::{MAX_TOTAL_STEPS, TrainConfig};
+use crate::engine::profile;
 use crate::error::Result;
 use crate::train::Trainer;
 
 /// Mean timings of the timed updates (after one warm-up update).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct BenchReport {
     /// Environment steps per update.
     pub steps: usize,
@@ -18,22 +19,33 @@ pub struct BenchReport {
     pub rollout_s: f64,
     /// PPO update per update, seconds.
     pub update_s: f64,
-    /// Floating-point operations of one PPO update (an estimate, below).
+    /// Floating-point operations of one PPO update (counted below).
     pub update_flops: f64,
+    /// With `profile`: the timed updates' matrix-product regions, slowest first.
+    pub regions: Vec<profile::Row>,
+    /// Timed updates.
+    pub updates: u64,
 }
 
 /// Trains `cfg` (its `total_steps` ignored) for one warm-up update and then
-/// `updates` timed ones, writing nothing.
-pub fn bench_train(mut cfg: TrainConfig, updates: u64) -> Result<BenchReport> {
+/// `updates` timed ones, writing nothing; with `profile`, the fused engine's
+/// matrix-product regions of the timed updates are timed too.
+pub fn bench_train(mut cfg: TrainConfig, updates: u64, profile: bool) -> Result<BenchReport> {
     cfg.total_steps = MAX_TOTAL_STEPS;
     let mut t = Trainer::new(cfg.clone())?;
     let warm = t.update()?;
+    if profile {
+        profile::start();
+    }
     let (mut rollout, mut update) = (0.0, 0.0);
-    for _ in 0..updates {
+    let timed = (0..updates).try_for_each(|_| {
         let r = t.update()?;
         rollout += r.rollout_s;
         update += r.update_s;
-    }
+        Ok::<_, crate::error::TrainError>(())
+    });
+    let regions = if profile { profile::stop() } else { Vec::new() };
+    timed?;
     let n = updates.max(1) as f64;
     let steps = cfg.ppo.batch_size();
     let (actor, critic) = t.layout().multiply_adds_per_sample();
@@ -50,6 +62,8 @@ pub fn bench_train(mut cfg: TrainConfig, updates: u64) -> Result<BenchReport> {
         rollout_s: rollout / n,
         update_s: update / n,
         update_flops: 2.0 * per_sample * steps as f64,
+        regions,
+        updates,
     })
 }
 
@@ -71,6 +85,37 @@ impl fmt::Display for BenchReport {
             "training throughput {:.0} env steps/s; update {:.1} GFLOP/s",
             steps / (self.rollout_s + self.update_s),
             self.update_flops / self.update_s / 1e9
+        )?;
+        if self.regions.is_empty() {
+            return Ok(());
+        }
+        let n = self.updates.max(1) as f64;
+        writeln!(
+            f,
+            "matrix-product regions per update: time, rate, regions run, and each product's m x k x n and epilogue:"
+        )?;
+        let mut total = 0.0;
+        for r in &self.regions {
+            total += r.seconds;
+            let shapes: Vec<String> = r
+                .shapes
+                .iter()
+                .map(|s| format!("{}x{}x{} {}", s.m, s.k, s.n, s.epilogue))
+                .collect();
+            writeln!(
+                f,
+                "  {:>7.1} ms {:>6.1} GFLOP/s {:>5}x  {}",
+                r.seconds / n * 1e3,
+                r.flops() / r.seconds / 1e9,
+                r.calls as f64 / n,
+                shapes.join(", ")
+            )?;
+        }
+        writeln!(
+            f,
+            "  {:>7.1} ms in matrix products, {:.1} ms elsewhere in the update",
+            total / n * 1e3,
+            (self.update_s - total / n).max(0.0) * 1e3
         )
     }
 }

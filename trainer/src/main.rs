@@ -362,6 +362,9 @@ struct BenchArgs {
     /// Updates to time (after one warm-up update).
     #[arg(long, default_value_t = 3)]
     updates: u64,
+    /// Also time the fused engine's matrix-product regions: where an update's time goes
+    #[arg(long)]
+    profile: bool,
     #[command(flatten)]
     overrides: Overrides,
 }
@@ -472,7 +475,10 @@ fn cmd_bench(a: BenchArgs) -> Result<(), TrainError> {
         "{} on {}/{}/{}",
         cfg.architecture, s.num_uavs, s.num_mines, s.num_targets
     );
-    print!("{}", glide_trainer::bench::bench_train(cfg, a.updates)?);
+    print!(
+        "{}",
+        glide_trainer::bench::bench_train(cfg, a.updates, a.profile)?
+    );
     Ok(())
 }
 

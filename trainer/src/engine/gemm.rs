@@ -801,12 +801,40 @@ static PACKED_B: std::sync::Mutex<Vec<Vec<f32>>> = std::sync::Mutex::new(Vec::ne
 
 /// Runs independent products in one parallel region (the current rayon
 /// pool), as blocks of output rows. Falls back to [`Isa::Portable`] where the
-/// CPU lacks `isa`. Same bits for every `isa` and thread count.
+/// CPU lacks `isa`. Same bits for every `isa` and thread count. Timed by
+/// [`super::profile`] when it is on.
+pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
+    let timed = super::profile::enabled().then(|| {
+        let shapes = products.iter().map(|g| g.shape()).collect::<Vec<_>>();
+        (shapes, std::time::Instant::now())
+    });
+    run_products(isa, products);
+    if let Some((shapes, start)) = timed {
+        super::profile::record(shapes, start.elapsed().as_secs_f64());
+    }
+}
+
+impl Gemm<'_> {
+    fn shape(&self) -> super::profile::Shape {
+        super::profile::Shape {
+            m: self.a.rows,
+            k: self.a.cols,
+            n: self.b.cols,
+            epilogue: match self.epilogue {
+                Epilogue::Store => "store",
+                Epilogue::Bias { .. } => "bias",
+                Epilogue::ReluGate { .. } => "gate",
+            },
+        }
+    }
+}
+
+/// [`run`], untimed.
 ///
 /// Longer than most functions on purpose: packing, splitting into items and
 /// the one parallel region are the scheduling of every product, and reading
 /// them in one place is what shows that threads split by output rows only.
-pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
+fn run_products(isa: Isa, products: Vec<Gemm<'_>>) {
     let isa = if isa.available() { isa } else { Isa::Portable };
     let spare = || {
         PACKED_B

@@ -15,6 +15,7 @@ pub mod burn;
 pub mod fused;
 pub mod gemm;
 pub mod loss;
+pub mod profile;
 
 use serde::{Deserialize, Serialize};
 
