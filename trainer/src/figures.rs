@@ -641,7 +641,7 @@ fn fig9(ctx: &Context, out: &Path) -> Result<()> {
 /// confidence interval, per metric.
 fn summary_md(ctx: &Context) -> String {
     let mut s = format!(
-        "# Sweep `{}`: evaluation per run\n\n{}. Each cell: mean ±half-width of its 95% confidence interval.\n\n",
+        "# Sweep `{}`: evaluation per run\n\n{}. Each cell: mean ±half-width of its 95% confidence interval (for the success rate, the larger side of its Wilson interval).\n\n",
         ctx.spec.name, ctx.caption
     );
     s += "| run | algorithm | UAVs | mines | targets | success rate | targets destroyed | mines triggered | mines discovered | live UAVs | task time (s) | return |\n";

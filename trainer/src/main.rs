@@ -449,7 +449,7 @@ fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
     })?;
     let report = evaluate_named(&a.policy, scenario, links, a.episodes, a.seed)?;
     println!(
-        "{} episodes, layouts seeded {}..{last_seed}; each metric: mean ±half-width of its 95% confidence interval",
+        "{} episodes, layouts seeded {}..{last_seed}; each metric: mean ±half-width of its 95% confidence interval (the larger side of the success rate's Wilson interval)",
         a.episodes, a.seed,
     );
     print!("{}", table(&[(a.policy.as_str(), &report)]));
