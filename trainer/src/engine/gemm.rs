@@ -320,7 +320,7 @@ mod x86 {
 
     impl TileIo {
         /// A tile in the `MR x NR` stack buffer `acc`, stored as it is.
-        fn buffer(acc: &mut [f32; MR * NR], zero: bool) -> Self {
+        pub(super) fn buffer(acc: &mut [f32; MR * NR], zero: bool) -> Self {
             let p = acc.as_mut_ptr();
             Self {
                 src: (!zero).then_some((p as *const f32, NR)),
@@ -422,75 +422,28 @@ mod x86 {
         }
     }
 
-    /// A full `MR x NR` tile straight to its destination.
+    /// One tile through `io`: all `NR` columns (`wide`) or the first 16 (a
+    /// narrow output layer). A packed panel's strides `(1, MR)` are made
+    /// constants, so its broadcasts are constant offsets.
     ///
     /// # Safety
-    /// As [`body_avx512`] with `NV = 2`.
+    /// As [`body_avx512`] with `NV = 2` (`wide`) or `NV = 1`.
     #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn tile_avx512_direct(
+    pub(super) unsafe fn tile_avx512(
         k: usize,
         a: &[f32],
         strides: (usize, usize),
         (b, ldb): (&[f32], usize),
         io: TileIo,
+        wide: bool,
     ) {
-        if strides == (1, MR) {
-            unsafe { body_avx512::<2>(k, a, (1, MR), b, ldb, io) }
-        } else {
-            unsafe { body_avx512::<2>(k, a, strides, b, ldb, io) }
-        }
-    }
-
-    /// A packed panel, all `NR` columns.
-    ///
-    /// # Safety
-    /// As [`body_avx512`] with `rs = 1, ks = MR`.
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn tile_avx512(
-        k: usize,
-        a: &[f32],
-        b: &[f32],
-        ldb: usize,
-        acc: &mut [f32; MR * NR],
-        zero: bool,
-    ) {
-        unsafe { body_avx512::<2>(k, a, (1, MR), b, ldb, TileIo::buffer(acc, zero)) }
-    }
-
-    /// A packed panel, the first 16 columns (a narrow output layer).
-    ///
-    /// # Safety
-    /// As [`body_avx512`] with `rs = 1, ks = MR`.
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn tile_avx512_narrow(
-        k: usize,
-        a: &[f32],
-        b: &[f32],
-        ldb: usize,
-        acc: &mut [f32; MR * NR],
-        zero: bool,
-    ) {
-        unsafe { body_avx512::<1>(k, a, (1, MR), b, ldb, TileIo::buffer(acc, zero)) }
-    }
-
-    /// A in place, all `NR` columns or the first 16.
-    ///
-    /// # Safety
-    /// As [`body_avx512`].
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn tile_avx512_strided(
-        k: usize,
-        a: &[f32],
-        strides: (usize, usize),
-        (b, ldb): (&[f32], usize),
-        acc: &mut [f32; MR * NR],
-        cols: usize,
-        zero: bool,
-    ) {
-        if cols <= 16 {
-            unsafe { body_avx512::<1>(k, a, strides, b, ldb, TileIo::buffer(acc, zero)) }
-        } else {
-            unsafe { body_avx512::<2>(k, a, strides, b, ldb, TileIo::buffer(acc, zero)) }
+        let packed = strides == (1, MR);
+        // SAFETY (each arm): the function's contract.
+        match (packed, wide) {
+            (true, true) => unsafe { body_avx512::<2>(k, a, (1, MR), b, ldb, io) },
+            (true, false) => unsafe { body_avx512::<1>(k, a, (1, MR), b, ldb, io) },
+            (false, true) => unsafe { body_avx512::<2>(k, a, strides, b, ldb, io) },
+            (false, false) => unsafe { body_avx512::<1>(k, a, strides, b, ldb, io) },
         }
     }
 
@@ -562,21 +515,13 @@ fn tile(
     assert!(k == 0 || b.len() >= (k - 1) * ldb + NR);
     #[cfg(target_arch = "x86_64")]
     {
-        let packed = a.rs == 1 && a.ks == MR;
         let strides = (a.rs, a.ks);
         match isa {
             // SAFETY (each arm): `run` checked `isa.available()`; bounds
             // asserted above.
-            Isa::Avx512 if packed && cols <= 16 => {
-                return unsafe { x86::tile_avx512_narrow(k, a.data, b, ldb, acc, zero) };
-            }
-            Isa::Avx512 if packed => {
-                return unsafe { x86::tile_avx512(k, a.data, b, ldb, acc, zero) };
-            }
             Isa::Avx512 => {
-                return unsafe {
-                    x86::tile_avx512_strided(k, a.data, strides, (b, ldb), acc, cols, zero)
-                };
+                let io = x86::TileIo::buffer(acc, zero);
+                return unsafe { x86::tile_avx512(k, a.data, strides, (b, ldb), io, cols > 16) };
             }
             Isa::Avx2 => {
                 return unsafe { x86::tile_avx2(k, a.data, strides, (b, ldb), acc, cols, zero) };
@@ -634,11 +579,10 @@ impl Item<'_, '_> {
         let mut acc = [0.0f32; MR * NR];
         // Long sums (a weight gradient's k is the minibatch) run in blocks of
         // KC terms (see the module's doc).
-        let kc = KC;
-        let blocks = k.div_ceil(kc).max(1);
+        let blocks = k.div_ceil(KC).max(1);
         let panels = self.rows.div_ceil(MR);
         for kb in 0..blocks {
-            let (k0, kn) = (kb * kc, kc.min(k - kb * kc));
+            let (k0, kn) = (kb * KC, KC.min(k - kb * KC));
             // Partial sums are parked in C as they are; the epilogue comes last.
             let epilogue = if kb + 1 == blocks {
                 self.epilogue
@@ -759,7 +703,7 @@ impl DirectTile<'_> {
             };
             // SAFETY: `run` (the module's) checked `isa.available()`; every
             // pointer's `MR` rows are in bounds by the asserts above.
-            unsafe { x86::tile_avx512_direct(k, a.data, (a.rs, a.ks), b, io) };
+            unsafe { x86::tile_avx512(k, a.data, (a.rs, a.ks), b, io, true) };
             return true;
         }
         let _ = (isa, k, a, b, epilogue, self);
