@@ -171,6 +171,11 @@ impl NetLayout {
         Self::new(&cfg.scenario.scenario(), cfg.architecture, &cfg.ppo.hidden)
     }
 
+    /// Where the log standard deviations of the action noise lie (3 per UAV).
+    pub fn log_std_range(&self) -> std::ops::Range<usize> {
+        self.log_std..self.log_std + 3 * self.num_uavs
+    }
+
     /// Multiply-adds of one actor pass over one sample (all stacks) and one critic pass.
     pub fn multiply_adds_per_sample(&self) -> (usize, usize) {
         self.multiply_adds_of(usize::MAX)
@@ -217,7 +222,8 @@ impl NetLayout {
                 p[at..at + m.len()].copy_from_slice(&m);
             }
         }
-        p[self.log_std..self.log_std + 3 * self.num_uavs].fill(init_log_std);
+        let log_std = self.log_std_range();
+        p[log_std].fill(init_log_std);
         let last = self.critic.len() - 1;
         for (l, d) in self.critic.iter().enumerate() {
             let gain = if l == last {

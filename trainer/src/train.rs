@@ -387,8 +387,7 @@ impl Trainer {
         let l = self.layout().clone();
         let bytes = self.policy_bytes(None);
         let policy = Policy::parse(&bytes)?;
-        let n3 = 3 * l.num_uavs;
-        let log_std = self.params[l.log_std..l.log_std + n3].to_vec();
+        let log_std = self.params[l.log_std_range()].to_vec();
         let outs = rollout::collect(
             &mut self.envs,
             &l,
@@ -611,9 +610,8 @@ impl Trainer {
                 } as f64;
                 self.adam.step(&mut self.params, grad, lr);
                 if let Some(max) = p.max_log_std {
-                    let at = self.layout().log_std;
-                    let n3 = 3 * self.layout().num_uavs;
-                    for x in &mut self.params[at..at + n3] {
+                    let log_std = self.layout().log_std_range();
+                    for x in &mut self.params[log_std] {
                         *x = x.min(max as f32);
                     }
                 }

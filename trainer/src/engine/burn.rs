@@ -73,11 +73,7 @@ impl Model {
             })
             .collect();
         let n3 = 3 * l.num_uavs;
-        let log_std = g2(tensor(
-            &flat[l.log_std..l.log_std + n3],
-            [1, n3],
-            &self.device,
-        ));
+        let log_std = g2(tensor(&flat[l.log_std_range()], [1, n3], &self.device));
         let critic = l
             .critic
             .iter()

@@ -311,7 +311,7 @@ impl Engine for Fused {
         let inputs = self.inputs(batch, Nets::All);
         self.forward(params, &inputs);
         let l = &self.layout;
-        let log_std = &params[l.log_std..l.log_std + 3 * l.num_uavs];
+        let log_std = &params[l.log_std_range()];
         let per_uav = loss::log_probs(&self.means(batch.rows), log_std, batch);
         (self.values(), per_uav)
     }
@@ -347,8 +347,7 @@ impl Engine for Fused {
         let inputs = self.inputs(batch, Nets::All);
         self.forward(params, &inputs);
         let l = self.layout.clone();
-        let n3 = 3 * l.num_uavs;
-        let log_std = &params[l.log_std..l.log_std + n3];
+        let log_std = &params[l.log_std_range()];
         let (g, stats) = loss::ppo_loss(
             &self.means(batch.rows),
             &self.values(),
@@ -359,7 +358,7 @@ impl Engine for Fused {
         );
         self.seed_output_grads(&g, batch.rows);
         // Every other parameter's gradient is written by `backward`.
-        grad[l.log_std..l.log_std + n3].copy_from_slice(&g.log_std);
+        grad[l.log_std_range()].copy_from_slice(&g.log_std);
         self.backward(params, &inputs, grad);
         stats
     }
