@@ -349,12 +349,14 @@ pub struct PpoConfig {
     /// Initial log standard deviation of the action noise.
     pub init_log_std: f64,
     /// Upper bound of the log standard deviations, kept by projecting them
-    /// onto it after every Adam step (none: unbounded, the reference code's
-    /// way). Actions are clipped to [-1, 1], so past a std of about 1 more
-    /// noise costs the policy little and the entropy bonus can grow it
-    /// without end (docs/training.md, the 25M-step runs).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub max_log_std: Option<f64>,
+    /// onto it after every Adam step; `inf` leaves them unbounded, the
+    /// reference code's way. Actions are clipped to [-1, 1], so past a std of
+    /// about 1 more noise costs the policy little and the entropy bonus can
+    /// grow it without end (docs/training.md, the 25M-step runs); the default,
+    /// 0, keeps every std at most 1. Configurations glide saved before this
+    /// field existed trained unbounded and are read as `inf`
+    /// ([`TrainConfig::from_saved_toml`]).
+    pub max_log_std: f64,
 }
 
 impl Default for PpoConfig {
@@ -381,7 +383,7 @@ impl Default for PpoConfig {
             normalize_reward: true,
             hidden: vec![256, 256],
             init_log_std: 0.0,
-            max_log_std: None,
+            max_log_std: 0.0,
         }
     }
 }
@@ -391,6 +393,17 @@ impl PpoConfig {
     pub fn batch_size(&self) -> usize {
         self.num_envs * self.num_steps
     }
+}
+
+/// One field where two configurations differ ([`TrainConfig::differences`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FieldDifference {
+    /// The field's TOML path, e.g. `ppo.max_log_std`.
+    pub field: String,
+    /// Its value in the first configuration, as TOML.
+    pub this: Option<String>,
+    /// Its value in the second configuration, as TOML.
+    pub other: Option<String>,
 }
 
 /// Everything a training run needs.
@@ -497,31 +510,77 @@ impl TrainConfig {
         })
     }
 
-    /// Parses the configuration a checkpoint saved. Checkpoints written before
-    /// `architecture` replaced `algorithm` and `shared_actor` are read as the
-    /// architecture they trained (`cglide`; `dglide`, or `dglide-shared` with
-    /// `shared_actor = true`), so that old runs still resume and export;
-    /// configuration files the user writes get the error instead.
+    /// Parses the configuration a checkpoint or a run directory saved, older
+    /// formats included, so that old runs still resume, export and evaluate
+    /// as they trained; configuration files the user writes get the error
+    /// (or the current default) instead:
+    /// - written before `architecture` replaced `algorithm` and
+    ///   `shared_actor`: read as the architecture they trained (`cglide`;
+    ///   `dglide`, or `dglide-shared` with `shared_actor = true`);
+    /// - written before `ppo.max_log_std` existed (glide has saved it since,
+    ///   `inf` included): those runs trained with unbounded log stds, so they
+    ///   are read with `max_log_std = inf`, not with the bounded default.
     pub fn from_saved_toml(text: &str) -> Result<Self, String> {
-        let strict = Self::from_toml(text);
         let Ok(mut table) = text.parse::<toml::Table>() else {
-            return strict;
+            return Self::from_toml(text);
         };
-        let Some(algorithm) = table.remove("algorithm") else {
-            return strict;
-        };
-        let shared = table.remove("shared_actor");
-        let architecture = match (
-            algorithm.as_str(),
-            shared.as_ref().and_then(|v| v.as_bool()),
-        ) {
-            (Some("cglide"), None | Some(false)) => "cglide",
-            (Some("dglide"), None | Some(false)) => "dglide",
-            (Some("dglide"), Some(true)) => "dglide-shared",
-            _ => return strict,
-        };
-        table.insert("architecture".into(), architecture.into());
+        if let Some(algorithm) = table.remove("algorithm") {
+            let shared = table.remove("shared_actor");
+            let architecture = match (
+                algorithm.as_str(),
+                shared.as_ref().and_then(|v| v.as_bool()),
+            ) {
+                (Some("cglide"), None | Some(false)) => "cglide",
+                (Some("dglide"), None | Some(false)) => "dglide",
+                (Some("dglide"), Some(true)) => "dglide-shared",
+                _ => return Self::from_toml(text),
+            };
+            table.insert("architecture".into(), architecture.into());
+        }
+        let ppo = table
+            .entry("ppo")
+            .or_insert_with(|| toml::Table::new().into());
+        if let Some(ppo) = ppo.as_table_mut() {
+            ppo.entry("max_log_std").or_insert(f64::INFINITY.into());
+        }
         Self::from_toml(&table.to_string())
+    }
+
+    /// The fields whose values differ from `other`'s, by TOML path
+    /// (`ppo.max_log_std`), in name order, each with both values as TOML
+    /// (`None` where a side lacks the field).
+    pub fn differences(&self, other: &TrainConfig) -> Vec<FieldDifference> {
+        fn walk(
+            at: &str,
+            a: Option<&toml::Value>,
+            b: Option<&toml::Value>,
+            out: &mut Vec<FieldDifference>,
+        ) {
+            if let (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) = (a, b) {
+                let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+                keys.sort();
+                keys.dedup();
+                for k in keys {
+                    let path = if at.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{at}.{k}")
+                    };
+                    walk(&path, x.get(k), y.get(k), out);
+                }
+            } else if a != b {
+                out.push(FieldDifference {
+                    field: at.to_string(),
+                    this: a.map(|v| v.to_string()),
+                    other: b.map(|v| v.to_string()),
+                });
+            }
+        }
+        let value =
+            |c: &TrainConfig| toml::Value::try_from(c).expect("the configuration serializes");
+        let mut out = Vec::new();
+        walk("", Some(&value(self)), Some(&value(other)), &mut out);
+        out
     }
 
     /// The configuration as TOML.
@@ -681,19 +740,18 @@ impl TrainConfig {
                 "must be in [-20, 5] (a noise std from 2e-9 to 148)",
             ));
         }
-        if let Some(max) = p.max_log_std {
-            if !(-20.0..=5.0).contains(&max) {
-                return Err(bad(
-                    "ppo.max_log_std",
-                    "must be in [-20, 5] (a noise std from 2e-9 to 148)",
-                ));
-            }
-            if p.init_log_std > max {
-                return Err(bad(
-                    "ppo.max_log_std",
-                    "must be at least ppo.init_log_std (the bound would move the initial std)",
-                ));
-            }
+        let max = p.max_log_std;
+        if !((-20.0..=5.0).contains(&max) || max == f64::INFINITY) {
+            return Err(bad(
+                "ppo.max_log_std",
+                "must be in [-20, 5] (a noise std from 2e-9 to 148) or inf (unbounded)",
+            ));
+        }
+        if p.init_log_std > max {
+            return Err(bad(
+                "ppo.max_log_std",
+                "must be at least ppo.init_log_std (the bound would move the initial std)",
+            ));
         }
         Ok(())
     }
@@ -708,20 +766,34 @@ impl TrainConfig {
 mod tests {
     use super::*;
 
-    /// `max_log_std`: absent from a saved default configuration (so saved
-    /// runs read back unchanged), read from TOML, and refused by name out of
-    /// range or below the initial log std.
+    /// `max_log_std`: bounded at 0 by default and saved, `inf` saved and
+    /// read back as unbounded, absent from a saved configuration (one written
+    /// before the field existed) read as unbounded, and refused by name out
+    /// of range or below the initial log std.
     #[test]
     fn max_log_std_field() {
-        let saved = TrainConfig::default().to_toml();
-        assert!(!saved.contains("max_log_std"), "{saved}");
-        let c = TrainConfig::from_toml("[ppo]\nmax_log_std = 0.0\n").unwrap();
+        let d = TrainConfig::default();
+        assert_eq!(d.ppo.max_log_std, 0.0);
+        assert!(d.to_toml().contains("max_log_std = 0.0"), "{}", d.to_toml());
+        let mut free = d.clone();
+        free.ppo.max_log_std = f64::INFINITY;
+        let saved = free.to_toml();
+        assert!(saved.contains("max_log_std = inf"), "{saved}");
+        assert_eq!(TrainConfig::from_toml(&saved).unwrap(), free);
+        free.validate().unwrap();
+        let old = d.to_toml().replace("max_log_std = 0.0\n", "");
+        assert!(!old.contains("max_log_std"), "{old}");
+        assert_eq!(TrainConfig::from_saved_toml(&old).unwrap(), free);
+        assert_eq!(TrainConfig::from_toml(&old).unwrap(), d);
+        assert_eq!(TrainConfig::from_saved_toml(&d.to_toml()).unwrap(), d);
+        let c = TrainConfig::from_toml("[ppo]\nmax_log_std = -0.5\ninit_log_std = -1.0\n").unwrap();
         c.validate().unwrap();
-        assert_eq!(c.ppo.max_log_std, Some(0.0));
+        assert_eq!(c.ppo.max_log_std, -0.5);
         for toml in [
             "max_log_std = -0.5",
             "max_log_std = 9.0",
             "max_log_std = nan",
+            "max_log_std = -inf",
         ] {
             let c = TrainConfig::from_toml(&format!("[ppo]\n{toml}\n")).unwrap();
             let err = c.validate().unwrap_err();

@@ -31,7 +31,15 @@ pub fn main_job(runs_dir: &Path, total_steps: u64, episodes: u32) -> Result<()> 
     };
     let run = RunDir::new(runs_dir, &cfg.name);
     let resume = run.checkpoint().exists();
-    let done = resume && Checkpoint::load(&run.checkpoint())?.updates >= cfg.num_updates();
+    let saved = if resume {
+        Some(Checkpoint::load(&run.checkpoint())?)
+    } else {
+        None
+    };
+    if let Some(ckpt) = &saved {
+        refuse_other_settings(&cfg, &run, ckpt)?;
+    }
+    let done = saved.is_some_and(|c| c.updates >= cfg.num_updates());
     if done {
         println!("{} is already trained; evaluating it", run.dir.display());
     } else {
@@ -63,6 +71,35 @@ pub fn main_job(runs_dir: &Path, total_steps: u64, episodes: u32) -> Result<()> 
     );
     print_published();
     Ok(())
+}
+
+/// A run of the main job that an earlier glide trained with other defaults
+/// cannot be continued with these: say so, by field, and what to do.
+fn refuse_other_settings(cfg: &TrainConfig, run: &RunDir, ckpt: &Checkpoint) -> Result<()> {
+    let Ok(saved) = TrainConfig::from_saved_toml(&ckpt.config_toml) else {
+        return Ok(()); // resuming reports the unreadable configuration
+    };
+    let comparable = |c: &TrainConfig| TrainConfig {
+        total_steps: 0,
+        threads: 0,
+        ..c.clone()
+    };
+    let fields: Vec<String> = comparable(&saved)
+        .differences(&comparable(cfg))
+        .into_iter()
+        .map(|d| d.field)
+        .collect();
+    if fields.is_empty() {
+        return Ok(());
+    }
+    Err(TrainError::Run {
+        dir: run.dir.clone(),
+        problem: format!(
+            "holds a run trained with other settings than this glide's defaults ({}), \
+             perhaps by an earlier glide; move it away or pass --runs-dir to train afresh",
+            fields.join(", ")
+        ),
+    })
 }
 
 /// The trained policy, the scripted pilot, the planner and random play on the same layouts.

@@ -379,8 +379,8 @@ fn cmd_train(a: TrainArgs) -> Result<(), TrainError> {
             .name
             .clone()
             .unwrap_or_else(|| TrainConfig::default().name);
-        let path = RunDir::new(&a.runs_dir, &name).config();
-        load_config(Some(&path))?
+        // Saved by glide, perhaps an older one: read as it trained.
+        config::load_saved(&RunDir::new(&a.runs_dir, &name).config())?
     } else {
         load_config(a.config.as_ref())?
     };

@@ -197,11 +197,24 @@ impl Trainer {
             threads: 0,
             ..c.clone()
         };
-        if comparable(&saved) != comparable(&cfg) {
-            return Err(bad(
-                "the configuration differs from the checkpoint's (only total_steps and threads may change on resume)"
-                    .into(),
-            ));
+        let differences = comparable(&saved).differences(&comparable(&cfg));
+        if !differences.is_empty() {
+            let show = |v: &Option<String>| v.clone().unwrap_or_else(|| "absent".into());
+            let fields: Vec<String> = differences
+                .iter()
+                .map(|d| {
+                    format!(
+                        "{} ({} in the checkpoint, {} here)",
+                        d.field,
+                        show(&d.this),
+                        show(&d.other)
+                    )
+                })
+                .collect();
+            return Err(bad(format!(
+                "the configuration differs from the checkpoint's in {}; only total_steps and threads may change on resume",
+                fields.join(", ")
+            )));
         }
         let mut t = Self::new(cfg)?;
         if ckpt.params.len() != t.params.len() || ckpt.envs.len() != t.envs.len() {
@@ -609,7 +622,8 @@ impl Trainer {
                     ClipScope::PerNetwork => ppo::clip_grad_norm_per_group(grad, &networks, max),
                 } as f64;
                 self.adam.step(&mut self.params, grad, lr);
-                if let Some(max) = p.max_log_std {
+                if p.max_log_std < f64::INFINITY {
+                    let max = p.max_log_std;
                     let log_std = self.layout().log_std_range();
                     for x in &mut self.params[log_std] {
                         *x = x.min(max as f32);

@@ -77,16 +77,19 @@ fn the_named_configs_are_the_defaults() {
         };
         assert_eq!(r, want, "{file}");
     }
-    // The bounded-noise runs: the 25M-step D-GLIDE runs but for max_log_std.
-    let mut cap = load(&configs().join("dglide-25m-std-cap.toml"));
-    assert_eq!(cap.ppo.max_log_std, Some(0.0));
-    cap.ppo.max_log_std = None;
-    cap.name = "dglide-25m".into();
-    assert_eq!(cap, load(&configs().join("dglide-25m.toml")));
-    // The reference code's settings: the defaults but an actor per UAV and
-    // a constant learning rate.
+    // The first 25M-step D-GLIDE runs: the defaults but with unbounded
+    // log stds.
+    let mut free = load(&configs().join("dglide-25m-unbounded.toml"));
+    assert_eq!(free.ppo.max_log_std, f64::INFINITY);
+    free.ppo.max_log_std = d.ppo.max_log_std;
+    free.name = "dglide-25m".into();
+    assert_eq!(free, load(&configs().join("dglide-25m.toml")));
+    // The reference code's settings: the defaults but an actor per UAV, a
+    // constant learning rate and unbounded log stds.
     let mut reference = load(&configs().join("dglide-reference.toml"));
     assert!(!reference.ppo.anneal_lr);
+    assert_eq!(reference.ppo.max_log_std, f64::INFINITY);
+    reference.ppo.max_log_std = d.ppo.max_log_std;
     assert_eq!(reference.architecture, Architecture::PerUav);
     reference.ppo.anneal_lr = d.ppo.anneal_lr;
     reference.architecture = d.architecture;
@@ -112,33 +115,13 @@ fn each_ablation_changes_one_thing_from_its_baseline() {
         let name = path.file_stem().unwrap().to_string_lossy().into_owned();
         let cfg = load(&path);
         assert_eq!(cfg.name, format!("abl-{name}"));
-        let a = toml::Value::try_from(TrainConfig {
+        let diff = TrainConfig {
             name: base.name.clone(),
             ..cfg
-        })
-        .unwrap();
-        let b = toml::Value::try_from(&base).unwrap();
-        let diff = differences("", &a, &b);
+        }
+        .differences(&base);
         let want = if name == "baseline" { 0 } else { 1 };
         assert_eq!(diff.len(), want, "{name}: {diff:?}");
-    }
-}
-
-fn differences(at: &str, a: &toml::Value, b: &toml::Value) -> Vec<String> {
-    match (a, b) {
-        (toml::Value::Table(x), toml::Value::Table(y)) => {
-            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
-            keys.sort();
-            keys.dedup();
-            keys.into_iter()
-                .flat_map(|k| match (x.get(k), y.get(k)) {
-                    (Some(p), Some(q)) => differences(&format!("{at}.{k}"), p, q),
-                    _ => vec![format!("{at}.{k}")],
-                })
-                .collect()
-        }
-        _ if a == b => Vec::new(),
-        _ => vec![at.to_string()],
     }
 }
 
@@ -157,7 +140,8 @@ fn the_documented_defaults_are_the_defaults() {
 }
 
 /// The sweep files are the paper's sweep: 16 settings (1-6 of each count,
-/// the others at 4) for C-GLIDE and D-GLIDE, and differ only in name and budget.
+/// the others at 4) for C-GLIDE and D-GLIDE, and differ only in name, budget
+/// and the 1M sweep's unbounded log stds (it ran before they were bounded).
 #[test]
 fn the_sweep_files_are_the_papers_32_runs() {
     use glide_trainer::sweep::SweepSpec;
@@ -190,5 +174,7 @@ fn the_sweep_files_are_the_papers_32_runs() {
     let mut same = reduced.clone();
     same.name = full.name.clone();
     same.total_steps = full.total_steps;
+    assert_eq!(same.base.ppo.max_log_std, f64::INFINITY);
+    same.base.ppo.max_log_std = full.base.ppo.max_log_std;
     assert_eq!(same, full);
 }

@@ -11,7 +11,12 @@ use glide_trainer::control::PolicyController;
 #[test]
 fn published_policies_load_and_fit_their_scenario() {
     let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results");
-    for run in ["cglide-5m", "dglide-5m", "dglide-25m-s1", "dglide-25m-s2"] {
+    for run in [
+        "cglide-5m",
+        "dglide-5m",
+        "dglide-25m-unbounded-s1",
+        "dglide-25m-unbounded-s2",
+    ] {
         let dir = results.join(run);
         let cfg =
             TrainConfig::from_toml(&std::fs::read_to_string(dir.join("config.toml")).unwrap())
@@ -36,7 +41,7 @@ fn published_25m_evaluations_reproduce() {
     let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results");
     let out_dir = std::env::temp_dir().join(format!("glide-results-{}", std::process::id()));
     std::fs::create_dir_all(&out_dir).unwrap();
-    for run in ["dglide-25m-s1", "dglide-25m-s2"] {
+    for run in ["dglide-25m-unbounded-s1", "dglide-25m-unbounded-s2"] {
         let dir = results.join(run);
         let out = out_dir.join(format!("{run}.json"));
         let status = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))

@@ -265,6 +265,119 @@ fn a_run_with_the_former_metrics_header_resumes() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A run saved before `ppo.max_log_std` existed (its configuration, in
+/// `config.toml` and in the checkpoint, without the field) trained unbounded
+/// and resumes unbounded with `glide train --resume`, bit for bit like an
+/// uninterrupted unbounded run; resuming it with a configuration that bounds
+/// the noise is refused, naming the field.
+#[test]
+fn a_run_saved_before_max_log_std_resumes_unbounded() {
+    let dir = std::env::temp_dir().join(format!("glide-old-std-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut cfg = small(Architecture::Shared);
+    cfg.ppo.max_log_std = f64::INFINITY;
+    let opts = |resume, max| TrainOptions {
+        resume,
+        progress: false,
+        max_updates: max,
+    };
+    let whole = dir.join("whole");
+    run::train(cfg.clone(), &whole, opts(false, None)).unwrap();
+    let old = dir.join("old");
+    run::train(cfg.clone(), &old, opts(false, Some(2))).unwrap();
+    let run = RunDir::new(&old, &cfg.name);
+    let strip = |text: &str| {
+        let stripped = text.replace("max_log_std = inf\n", "");
+        assert_ne!(stripped, text);
+        stripped
+    };
+    let mut ckpt = Checkpoint::load(&run.checkpoint()).unwrap();
+    ckpt.config_toml = strip(&ckpt.config_toml);
+    ckpt.save(&run.checkpoint()).unwrap();
+    let text = std::fs::read_to_string(run.config()).unwrap();
+    std::fs::write(run.config(), strip(&text)).unwrap();
+
+    let glide = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
+            .args([
+                "train",
+                "--name",
+                &cfg.name,
+                "--resume",
+                "--quiet",
+                "--runs-dir",
+            ])
+            .arg(&old)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let bounded = dir.join("bounded.toml");
+    let mut c = cfg.clone();
+    c.ppo.max_log_std = 0.0;
+    std::fs::write(&bounded, c.to_toml()).unwrap();
+    let refused = glide(&["--config", bounded.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("ppo.max_log_std (inf in the checkpoint, 0.0 here)"),
+        "{stderr}"
+    );
+    let resumed = glide(&[]);
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let whole = RunDir::new(&whole, &cfg.name);
+    assert_eq!(
+        std::fs::read(run.policy()).unwrap(),
+        std::fs::read(whole.policy()).unwrap()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The main job does not continue a run that an earlier glide trained with
+/// other defaults (here, the unbounded log stds): it names the field and
+/// says what to do, and leaves the run as it was.
+#[test]
+fn the_main_job_refuses_a_run_of_other_defaults() {
+    let dir = std::env::temp_dir().join(format!("glide-old-main-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut cfg = TrainConfig {
+        total_steps: 3072,
+        ..TrainConfig::default()
+    };
+    cfg.ppo.max_log_std = f64::INFINITY;
+    let opts = TrainOptions {
+        resume: false,
+        progress: false,
+        max_updates: None,
+    };
+    run::train(cfg.clone(), &dir, opts).unwrap();
+    let checkpoint = RunDir::new(&dir, &cfg.name).checkpoint();
+    let before = std::fs::read(&checkpoint).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
+        .args([
+            "run",
+            "--total-steps",
+            "3072",
+            "--episodes",
+            "1",
+            "--runs-dir",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("other settings"), "{stderr}");
+    assert!(stderr.contains("(ppo.max_log_std)"), "{stderr}");
+    assert!(stderr.contains("--runs-dir"), "{stderr}");
+    assert_eq!(std::fs::read(&checkpoint).unwrap(), before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn a_short_run_learns() {
     for architecture in Architecture::ALL {
@@ -309,9 +422,9 @@ fn max_log_std_bounds_the_noise() {
         let l = t.layout();
         t.params()[l.log_std..l.log_std + 3 * l.num_uavs].to_vec()
     };
-    let free = log_stds(None);
+    let free = log_stds(f64::INFINITY);
     assert!(free.iter().all(|&x| x > 0.0), "unbounded: {free:?}");
-    let bounded = log_stds(Some(0.0));
+    let bounded = log_stds(0.0);
     assert!(bounded.iter().all(|&x| x <= 0.0), "bounded: {bounded:?}");
     assert!(bounded.contains(&0.0), "bounded: {bounded:?}");
 }
@@ -345,7 +458,7 @@ fn fused_training_runs_have_pinned_bits() {
         cfg.ppo.ratio = glide_trainer::config::RatioScope::PerUav;
         cfg.ppo.normalize_value = true;
         cfg.ppo.anneal_lr = false;
-        cfg.ppo.max_log_std = None;
+        cfg.ppo.max_log_std = f64::INFINITY;
         for (isa, threads) in [(Isa::Avx512, 2), (Isa::Avx2, 1), (Isa::Portable, 3)] {
             if !isa.available() {
                 println!("{isa:?} is not available on this CPU: not compared");
