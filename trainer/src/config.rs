@@ -517,9 +517,10 @@ impl TrainConfig {
     /// - written before `architecture` replaced `algorithm` and
     ///   `shared_actor`: read as the architecture they trained (`cglide`;
     ///   `dglide`, or `dglide-shared` with `shared_actor = true`);
-    /// - written before `ppo.max_log_std` existed (glide has saved it since,
-    ///   `inf` included): those runs trained with unbounded log stds, so they
-    ///   are read with `max_log_std = inf`, not with the bounded default.
+    /// - without `ppo.max_log_std` (glide saves it now, `inf` included; before,
+    ///   it did not exist or was left out when unbounded): those runs trained
+    ///   with unbounded log stds, so they are read with `max_log_std = inf`,
+    ///   not with the bounded default.
     pub fn from_saved_toml(text: &str) -> Result<Self, String> {
         let Ok(mut table) = text.parse::<toml::Table>() else {
             return Self::from_toml(text);

@@ -19,7 +19,11 @@ fn load(path: &Path) -> TrainConfig {
 #[test]
 fn every_config_file_parses_and_validates() {
     let mut n = 0;
-    for dir in [configs(), configs().join("ablations")] {
+    for dir in [
+        configs(),
+        configs().join("ablations"),
+        configs().join("mission"),
+    ] {
         for entry in std::fs::read_dir(dir).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "toml") {
@@ -32,7 +36,10 @@ fn every_config_file_parses_and_validates() {
 }
 
 /// Every published result's `config.toml` still loads, so that its command
-/// in docs/ reproduces it.
+/// in docs/ reproduces it, and says everything it trained with: read as a
+/// file the user wrote (today's defaults where a field is absent) it is what
+/// it is read as saved (the defaults of its time), so that `glide train
+/// --config` of it trains what it trained.
 #[test]
 fn every_published_config_parses_and_validates() {
     fn walk(dir: &Path, n: &mut usize) {
@@ -41,7 +48,10 @@ fn every_published_config_parses_and_validates() {
             if path.is_dir() {
                 walk(&path, n);
             } else if path.file_name().is_some_and(|f| f == "config.toml") {
-                load(&path);
+                let written = load(&path);
+                let text = std::fs::read_to_string(&path).unwrap();
+                let saved = TrainConfig::from_saved_toml(&text).unwrap();
+                assert_eq!(written, saved, "{}", path.display());
                 *n += 1;
             }
         }
@@ -137,6 +147,25 @@ fn the_documented_defaults_are_the_defaults() {
         TrainConfig::from_toml(block).unwrap(),
         TrainConfig::default()
     );
+    // Every field is written out, not left to its default.
+    fn keys(at: &str, t: &toml::Table, out: &mut Vec<String>) {
+        for (k, v) in t {
+            let path = format!("{at}{k}");
+            match v {
+                toml::Value::Table(t) => keys(&format!("{path}."), t, out),
+                _ => out.push(path),
+            }
+        }
+    }
+    let (mut documented, mut all) = (Vec::new(), Vec::new());
+    keys("", &block.parse().unwrap(), &mut documented);
+    keys(
+        "",
+        &TrainConfig::default().to_toml().parse().unwrap(),
+        &mut all,
+    );
+    let missing: Vec<_> = all.iter().filter(|k| !documented.contains(k)).collect();
+    assert!(missing.is_empty(), "not in docs/training.md: {missing:?}");
 }
 
 /// The sweep files are the paper's sweep: 16 settings (1-6 of each count,

@@ -406,6 +406,22 @@ fn a_short_run_learns() {
     }
 }
 
+/// A run's name names its directory and nothing else: two runs that differ
+/// only in it train the same parameters, bit for bit.
+#[test]
+fn the_run_name_does_not_enter_training() {
+    let params = |name: &str| {
+        let cfg = TrainConfig {
+            name: name.into(),
+            ..small(Architecture::Shared)
+        };
+        let mut t = Trainer::new(cfg).unwrap();
+        t.update().unwrap();
+        t.params().iter().map(|x| x.to_bits()).collect::<Vec<u32>>()
+    };
+    assert_eq!(params("dglide-25m-cap-s1"), params("dglide-25m-s1"));
+}
+
 /// `max_log_std` bounds the action noise: with an entropy bonus large
 /// enough to push every std up, the log stds end above the bound without it
 /// and at most at the bound (some exactly on it) with it.

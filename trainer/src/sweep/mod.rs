@@ -6,6 +6,8 @@
 //! interrupted one, so any executor may start a task again after a crash.
 //!
 //! A sweep directory holds `sweep.toml` (the sweep file, as given),
+//! `base.toml` (its base configuration as resolved when the sweep began, so
+//! that a later glide with other defaults continues the sweep as it began),
 //! `manifest.tsv` (one line per run, its index first), `runs/<name>/` (each
 //! an ordinary run directory, with `episodes.csv` and `eval.json` once
 //! evaluated) and `logs/`.
@@ -48,11 +50,6 @@ pub struct Axes {
     pub mines: Vec<usize>,
     /// Targets.
     pub targets: Vec<usize>,
-}
-
-/// Whether two sweep files describe the same sweep (comments and layout aside).
-fn same_sweep(a: &str, b: &str) -> bool {
-    matches!((SweepSpec::from_toml(a), SweepSpec::from_toml(b)), (Ok(x), Ok(y)) if x == y)
 }
 
 /// A sweep file.
@@ -131,6 +128,22 @@ impl SweepSpec {
     /// Parses a sweep file; unknown keys are errors.
     pub fn from_toml(text: &str) -> std::result::Result<Self, SweepError> {
         toml::from_str(text).map_err(|e| SweepError(e.to_string()))
+    }
+
+    /// The base configuration of a sweep file that glide saved in a sweep
+    /// directory before `base.toml` existed, read as such a sweep trained
+    /// ([`TrainConfig::from_saved_toml`]: unbounded log stds where the file
+    /// leaves `max_log_std` out).
+    pub fn saved_base(text: &str) -> std::result::Result<TrainConfig, SweepError> {
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| SweepError(e.to_string()))?;
+        let base = match table.remove("base") {
+            Some(toml::Value::Table(base)) => base,
+            _ => toml::Table::new(),
+        };
+        TrainConfig::from_saved_toml(&base.to_string())
+            .map_err(|e| SweepError(format!("base: {e}")))
     }
 
     /// Reads and parses the sweep file `path`.
@@ -281,6 +294,10 @@ impl SweepDir {
     pub fn spec_path(&self) -> PathBuf {
         self.dir.join("sweep.toml")
     }
+    /// `base.toml`: the base configuration as resolved when the sweep began.
+    pub fn base_path(&self) -> PathBuf {
+        self.dir.join("base.toml")
+    }
     /// `manifest.tsv`: index, name, architecture, uavs, mines, targets, seed.
     pub fn manifest(&self) -> PathBuf {
         self.dir.join("manifest.tsv")
@@ -311,9 +328,21 @@ impl SweepDir {
         self.eval_json(run).exists() && self.episodes_csv(run).exists()
     }
 
-    /// The sweep this directory holds.
+    /// The sweep this directory holds, with the base configuration it began
+    /// with (`base.toml`; in a directory an older glide made, the sweep
+    /// file's base read as saved, [`SweepSpec::saved_base`]).
     pub fn load(&self) -> Result<(SweepSpec, Vec<SweepRun>)> {
-        let spec = SweepSpec::load(&self.spec_path())?;
+        let mut spec = SweepSpec::load(&self.spec_path())?;
+        spec.base = if self.base_path().exists() {
+            crate::config::load_saved(&self.base_path())?
+        } else {
+            let path = self.spec_path();
+            let text = std::fs::read_to_string(&path).map_err(|e| TrainError::io(&path, e))?;
+            SweepSpec::saved_base(&text).map_err(|e| TrainError::ConfigFile {
+                path: Some(path),
+                message: e.0,
+            })?
+        };
         let runs = spec.runs().map_err(|e| TrainError::ConfigFile {
             path: Some(self.spec_path()),
             message: e.0,
@@ -322,39 +351,86 @@ impl SweepDir {
     }
 
     /// Makes `dir` the directory of the sweep file `text` (its runs `runs`):
-    /// writes `sweep.toml`, `manifest.tsv`, `runs/` and `logs/`. A directory
-    /// that already holds this sweep is kept as it is (its runs resume; a file
-    /// that differs only in comments or layout is the same sweep, and its text
-    /// replaces the old); one that holds another sweep is an error.
+    /// writes `sweep.toml`, `base.toml`, `manifest.tsv`, `runs/` and `logs/`.
+    /// A directory that already holds this sweep is kept as it is: its runs
+    /// resume with the base configuration they began with, even where glide's
+    /// defaults have changed since; a file of the same text, or one that
+    /// differs only in comments, layout or defaults written out, is the same
+    /// sweep, and its text replaces the old. One that holds another sweep is
+    /// an error naming what differs.
     pub fn create(&self, text: &str, runs: &[SweepRun]) -> Result<()> {
         let problem = |p: String| TrainError::Run {
             dir: self.dir.clone(),
             problem: p,
         };
-        match std::fs::read_to_string(self.spec_path()) {
-            Ok(existing) if existing == text || same_sweep(&existing, text) => {}
-            Ok(_) => {
-                return Err(problem(
-                    "it holds another sweep (its sweep.toml differs): give another --out, or delete it".into(),
-                ));
+        let given =
+            SweepSpec::from_toml(text).map_err(|e| problem(format!("the sweep file: {e}")))?;
+        let base = match std::fs::read_to_string(self.spec_path()) {
+            Ok(existing) => {
+                let (held, _) = self.load()?;
+                if existing != text && held != given {
+                    let fields: Vec<String> = held
+                        .base
+                        .differences(&given.base)
+                        .into_iter()
+                        .map(|d| format!("base.{}", d.field))
+                        .collect();
+                    let what = if fields.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" in {}", fields.join(", "))
+                    };
+                    return Err(problem(format!(
+                        "it holds another sweep (its sweep differs{what}): give another --out, or delete it"
+                    )));
+                }
+                held.base
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                if self.dir.exists() && self.dir.read_dir().is_ok_and(|mut d| d.next().is_some()) {
+                if !self.is_empty_or_an_interrupted_start() {
                     return Err(problem(
                         "it exists and holds no sweep.toml: give an empty or new directory".into(),
                     ));
                 }
+                let _ = std::fs::remove_file(self.base_path());
+                given.base
             }
             Err(e) => return Err(TrainError::io(self.spec_path(), e)),
-        }
+        };
         for d in [self.runs_dir(), self.logs_dir()] {
             std::fs::create_dir_all(&d).map_err(|e| TrainError::io(&d, e))?;
+        }
+        // base.toml before sweep.toml: a directory with sweep.toml and no
+        // base.toml is one an older glide made.
+        if !self.base_path().exists() {
+            write_atomic(&self.base_path(), base.to_toml().as_bytes())
+                .map_err(|e| TrainError::io(self.base_path(), e))?;
         }
         write_atomic(&self.spec_path(), text.as_bytes())
             .map_err(|e| TrainError::io(self.spec_path(), e))?;
         write_atomic(&self.manifest(), manifest(runs).as_bytes())
             .map_err(|e| TrainError::io(self.manifest(), e))?;
         Ok(())
+    }
+}
+
+impl SweepDir {
+    /// Whether the directory is absent, empty, or holds only what a `create`
+    /// interrupted before it wrote `sweep.toml` leaves: empty `runs/` and
+    /// `logs/`, and `base.toml`.
+    fn is_empty_or_an_interrupted_start(&self) -> bool {
+        let Ok(entries) = self.dir.read_dir() else {
+            return !self.dir.exists();
+        };
+        let empty = |p: &Path| p.read_dir().is_ok_and(|mut d| d.next().is_none());
+        entries.flatten().all(|e| {
+            let path = e.path();
+            match e.file_name().to_str() {
+                Some("runs" | "logs") => empty(&path),
+                Some("base.toml") => path.is_file(),
+                _ => false,
+            }
+        })
     }
 }
 
@@ -386,6 +462,70 @@ mod tests {
             "name = \"t\"\narchitectures = [\"cglide\", \"dglide\"]\nseeds = [1, 2]\ntotal_steps = 1000\n{extra}"
         ))
         .unwrap()
+    }
+
+    /// A sweep directory keeps the base configuration it began with: one an
+    /// older glide made (`sweep.toml` without `max_log_std`, no `base.toml`)
+    /// trained unbounded and continues so, also from the same file with the
+    /// field written out; a fresh one records today's defaults; a file whose
+    /// base differs is another sweep, and the error names the field; a start
+    /// interrupted before `sweep.toml` starts again.
+    #[test]
+    fn a_sweep_directory_keeps_the_base_it_began_with() {
+        let root = std::env::temp_dir().join(format!("glide-sweep-base-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let text = "name = \"t\"\narchitectures = [\"cglide\"]\nseeds = [1]\ntotal_steps = 1000\n";
+        let runs = SweepSpec::from_toml(text).unwrap().runs().unwrap();
+        let max_log_std = |dir: &SweepDir| {
+            let (spec, runs) = dir.load().unwrap();
+            assert!(
+                runs.iter()
+                    .all(|r| r.config.ppo.max_log_std == spec.base.ppo.max_log_std)
+            );
+            spec.base.ppo.max_log_std
+        };
+
+        let fresh = SweepDir::at(root.join("fresh"));
+        fresh.create(text, &runs).unwrap();
+        assert_eq!(max_log_std(&fresh), 0.0);
+        let base = std::fs::read_to_string(fresh.base_path()).unwrap();
+        assert!(base.contains("max_log_std = 0.0"), "{base}");
+
+        let old = SweepDir::at(root.join("old"));
+        std::fs::create_dir_all(old.runs_dir()).unwrap();
+        std::fs::write(old.spec_path(), text).unwrap();
+        assert_eq!(max_log_std(&old), f64::INFINITY);
+        old.create(text, &runs).unwrap();
+        let base = std::fs::read_to_string(old.base_path()).unwrap();
+        assert!(base.contains("max_log_std = inf"), "{base}");
+        assert_eq!(max_log_std(&old), f64::INFINITY);
+        old.create(&format!("{text}[base.ppo]\nmax_log_std = inf\n"), &runs)
+            .unwrap();
+        let err = old
+            .create(&format!("{text}[base.ppo]\nmax_log_std = 0.0\n"), &runs)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("another sweep") && err.contains("base.ppo.max_log_std"),
+            "{err}"
+        );
+        assert_eq!(max_log_std(&old), f64::INFINITY);
+
+        let cut = SweepDir::at(root.join("cut"));
+        std::fs::create_dir_all(cut.runs_dir()).unwrap();
+        std::fs::create_dir_all(cut.logs_dir()).unwrap();
+        std::fs::write(cut.base_path(), "not a configuration").unwrap();
+        cut.create(text, &runs).unwrap();
+        assert_eq!(max_log_std(&cut), 0.0);
+        std::fs::write(cut.logs_dir().join("x.log"), "").unwrap();
+        std::fs::remove_file(cut.spec_path()).unwrap();
+        assert!(
+            cut.create(text, &runs)
+                .unwrap_err()
+                .to_string()
+                .contains("holds no sweep.toml")
+        );
+        let _ = std::fs::remove_dir_all(&root);
     }
 
     #[test]
