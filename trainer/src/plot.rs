@@ -258,6 +258,21 @@ fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError
     Ok(())
 }
 
+/// The right-hand corner the curves leave free: the legend goes above them
+/// where their last values lie in the lower half of the panel, else below.
+fn legend_corner(runs: &[Curves], pick: Metric, lo: f64, hi: f64) -> SeriesLabelPosition {
+    let last: Vec<f64> = runs
+        .iter()
+        .filter_map(|c| pick(c).last().map(|p| p.1))
+        .collect();
+    let mean = last.iter().sum::<f64>() / last.len().max(1) as f64;
+    if mean < (lo + hi) / 2.0 {
+        SeriesLabelPosition::UpperRight
+    } else {
+        SeriesLabelPosition::LowerRight
+    }
+}
+
 /// The range of one metric over every run, padded by 5%.
 fn y_range(runs: &[Curves], pick: Metric) -> (f64, f64) {
     let (lo, hi) = runs
@@ -339,7 +354,7 @@ fn draw_panel(
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .label_font(("sans-serif", 16))
-        .position(SeriesLabelPosition::LowerRight)
+        .position(legend_corner(runs, pick, lo, hi))
         .draw()
         .map_err(|e| err(&e))
 }

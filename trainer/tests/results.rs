@@ -8,16 +8,28 @@ use glide_policy_runtime::Policy;
 use glide_trainer::config::TrainConfig;
 use glide_trainer::control::PolicyController;
 
+/// The runs published at the top of docs/results (a policy and its
+/// configuration) whose names `keep`, in name order.
+fn published(keep: impl Fn(&str) -> bool) -> Vec<String> {
+    let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results");
+    let mut runs: Vec<String> = std::fs::read_dir(results)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|d| d.join("policy.glpf").is_file() && d.join("config.toml").is_file())
+        .map(|d| d.file_name().unwrap().to_string_lossy().into_owned())
+        .filter(|name| keep(name))
+        .collect();
+    runs.sort();
+    runs
+}
+
 #[test]
 fn published_policies_load_and_fit_their_scenario() {
     let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results");
-    for run in [
-        "cglide-5m",
-        "dglide-5m",
-        "dglide-25m-unbounded-s1",
-        "dglide-25m-unbounded-s2",
-    ] {
-        let dir = results.join(run);
+    let runs = published(|_| true);
+    assert!(runs.len() >= 6, "{runs:?}");
+    for run in runs {
+        let dir = results.join(&run);
         let cfg =
             TrainConfig::from_toml(&std::fs::read_to_string(dir.join("config.toml")).unwrap())
                 .unwrap();
@@ -41,8 +53,10 @@ fn published_25m_evaluations_reproduce() {
     let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results");
     let out_dir = std::env::temp_dir().join(format!("glide-results-{}", std::process::id()));
     std::fs::create_dir_all(&out_dir).unwrap();
-    for run in ["dglide-25m-unbounded-s1", "dglide-25m-unbounded-s2"] {
-        let dir = results.join(run);
+    let runs = published(|name| name.contains("-25m-"));
+    assert!(runs.len() >= 4, "{runs:?}");
+    for run in runs {
+        let dir = results.join(&run);
         let out = out_dir.join(format!("{run}.json"));
         let status = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
             .arg("eval")
