@@ -1,7 +1,8 @@
 //! The policies in docs/results still load and fit the scenario they were
 //! trained on: a format change must come with regenerated results.
 
-use std::path::Path;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
 
 use glide_kernel::World;
 use glide_policy_runtime::Policy;
@@ -46,37 +47,138 @@ fn published_policies_load_and_fit_their_scenario() {
     }
 }
 
-/// The published 25M-step evaluations are what `glide eval` computes from the
-/// published policies now: every metric and interval, number for number.
+/// How one published evaluation was made: the `glide eval` arguments but
+/// `--episodes`, `--seed` and `--json`, which the file itself gives; `None`
+/// for a file this does not know.
+fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
+    let dir = json.parent()?;
+    let name = json.file_name()?.to_str()?;
+    let with = |v: &[&str]| v.iter().map(OsString::from).collect::<Vec<_>>();
+    if dir.join("policy.glpf").is_file() && dir.join("config.toml").is_file() {
+        let mut args: Vec<OsString> = vec![
+            "--run".into(),
+            dir.into(),
+            "--policy".into(),
+            dir.join("policy.glpf").into(),
+        ];
+        if name == "eval.json" {
+            return Some(args);
+        }
+        // eval-drop<p>-delay<k>.json: both links at drop probability p and k steps of delay.
+        let link = name.strip_prefix("eval-drop")?.strip_suffix(".json")?;
+        let (drop, delay) = link.split_once("-delay")?;
+        args.extend(with(&[
+            "--report-drop",
+            drop,
+            "--broadcast-drop",
+            drop,
+            "--report-delay",
+            delay,
+            "--broadcast-delay",
+            delay,
+        ]));
+        return Some(args);
+    }
+    for p in ["scripted", "planner", "random"] {
+        if dir == results
+            && [format!("{p}-eval.json"), format!("{p}-eval-100.json")].contains(&name.to_string())
+        {
+            let mut args = with(&["--policy", p, "--run"]);
+            args.push(results.join("dglide-25m-s1").into());
+            return Some(args);
+        }
+        if dir == results.join("mission") && name == format!("baseline-{p}.json") {
+            return Some(with(&["--policy", p, "--preset", "paper-mission"]));
+        }
+    }
+    None
+}
+
+fn json_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            json_files(&path, out);
+        } else if path.extension().is_some_and(|e| e == "json") {
+            out.push(path);
+        }
+    }
+}
+
+/// Every published evaluation whose policy is published too is what `glide
+/// eval` computes from it now, every metric and interval number for number
+/// (but the `policy` path it was given): the runs' (C-GLIDE and D-GLIDE at
+/// 5M and 25M steps, the mission runs over perfect and lossy links) and the
+/// baselines'. The others are the ablations', the sweep's and the int8
+/// comparison's, whose policies are not committed.
 #[test]
-fn published_25m_evaluations_reproduce() {
-    let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results");
+fn published_evaluations_reproduce() {
+    let results = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../docs/results")
+        .canonicalize()
+        .unwrap();
+    let mut files = Vec::new();
+    json_files(&results, &mut files);
+    files.sort();
+    let without_policies = ["ablations", "sweep-paper-1m", "int8"].map(|d| results.join(d));
+    let mut cases = Vec::new();
+    for json in files {
+        match eval_args(&results, &json) {
+            Some(args) => cases.push((json, args)),
+            None => assert!(
+                without_policies.iter().any(|d| json.starts_with(d)),
+                "{}: a published evaluation this test cannot rerun; say in eval_args how it was made",
+                json.display()
+            ),
+        }
+    }
+    assert!(cases.len() >= 58, "only {} evaluations", cases.len());
     let out_dir = std::env::temp_dir().join(format!("glide-results-{}", std::process::id()));
     std::fs::create_dir_all(&out_dir).unwrap();
-    let runs = published(|name| name.contains("-25m-"));
-    assert!(runs.len() >= 4, "{runs:?}");
-    for run in runs {
-        let dir = results.join(&run);
-        let out = out_dir.join(format!("{run}.json"));
+    let parse = |p: &Path| -> serde_json::Value {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        v.as_object_mut().unwrap().remove("policy"); // the path it was given
+        v
+    };
+    let rerun = |i: usize, (json, args): &(PathBuf, Vec<OsString>)| -> Option<String> {
+        let published = parse(json);
+        let out = out_dir.join(format!("{i}.json"));
         let status = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
             .arg("eval")
-            .arg("--policy")
-            .arg(dir.join("policy.glpf"))
-            .arg("--run")
-            .arg(&dir)
-            .args(["--episodes", "500", "--json"])
+            .args(args)
+            .arg("--episodes")
+            .arg(published["episodes"].to_string())
+            .arg("--seed")
+            .arg(published["seed"].to_string())
+            .arg("--json")
             .arg(&out)
             .stdout(std::process::Stdio::null())
             .status()
             .unwrap();
-        assert!(status.success(), "{run}: glide eval failed");
-        let parse = |p: &Path| -> serde_json::Value {
-            let mut v: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
-            v.as_object_mut().unwrap().remove("policy"); // the path it was given
-            v
-        };
-        assert_eq!(parse(&out), parse(&dir.join("eval.json")), "{run}");
-    }
+        if !status.success() {
+            return Some(format!("{}: glide eval {args:?} failed", json.display()));
+        }
+        (parse(&out) != published).then(|| format!("{}: differs", json.display()))
+    };
+    // Two at a time: each evaluation runs on one core.
+    let wrong: Vec<String> = std::thread::scope(|s| {
+        let workers: Vec<_> = (0..2)
+            .map(|w| {
+                let (cases, rerun) = (&cases, &rerun);
+                s.spawn(move || {
+                    (w..cases.len())
+                        .step_by(2)
+                        .filter_map(|i| rerun(i, &cases[i]))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap())
+            .collect()
+    });
     let _ = std::fs::remove_dir_all(&out_dir);
+    assert!(wrong.is_empty(), "{wrong:#?}");
 }
