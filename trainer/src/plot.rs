@@ -156,7 +156,11 @@ pub(crate) fn seed_bands(runs: &[Curves], pick: Metric, x_max: f64) -> Vec<Band>
                     Some(((i as f64 + 0.5) * x_max / BINS as f64, mean, lo, hi))
                 })
                 .collect();
-            (format!("{name} ({} seeds)", seeds.len()), pts)
+            let n = seeds.len();
+            (
+                format!("{name} ({n} seed{})", if n == 1 { "" } else { "s" }),
+                pts,
+            )
         })
         .collect()
 }
@@ -381,6 +385,7 @@ mod tests {
         let bands = seed_bands(&runs, |c| &c.ret, 100.0);
         assert_eq!(bands.len(), 2);
         assert_eq!(bands[0].0, "a (2 seeds)");
+        assert_eq!(bands[1].0, "b (1 seed)");
         let first = bands[0].1[0];
         assert_eq!((first.1, first.2, first.3), (2.0, 1.0, 3.0));
         assert_eq!(bands[0].1.len(), 2, "bins without every seed are left out");
