@@ -547,6 +547,18 @@ impl TrainConfig {
         Self::from_toml(&table.to_string())
     }
 
+    /// The differences ([`Self::differences`]) that forbid resuming a run
+    /// of this configuration with `other`: all but `total_steps` and
+    /// `threads`, which may change on resume.
+    pub fn resume_differences(&self, other: &TrainConfig) -> Vec<FieldDifference> {
+        let comparable = |c: &TrainConfig| TrainConfig {
+            total_steps: 0,
+            threads: 0,
+            ..c.clone()
+        };
+        comparable(self).differences(&comparable(other))
+    }
+
     /// The fields whose values differ from `other`'s, by TOML path
     /// (`ppo.max_log_std`), in name order, each with both values as TOML
     /// (`None` where a side lacks the field).

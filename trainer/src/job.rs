@@ -79,13 +79,8 @@ fn refuse_other_settings(cfg: &TrainConfig, run: &RunDir, ckpt: &Checkpoint) -> 
     let Ok(saved) = TrainConfig::from_saved_toml(&ckpt.config_toml) else {
         return Ok(()); // resuming reports the unreadable configuration
     };
-    let comparable = |c: &TrainConfig| TrainConfig {
-        total_steps: 0,
-        threads: 0,
-        ..c.clone()
-    };
-    let fields: Vec<String> = comparable(&saved)
-        .differences(&comparable(cfg))
+    let fields: Vec<String> = saved
+        .resume_differences(cfg)
         .into_iter()
         .map(|d| d.field)
         .collect();

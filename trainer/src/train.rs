@@ -192,12 +192,7 @@ impl Trainer {
         };
         let saved = TrainConfig::from_saved_toml(&ckpt.config_toml)
             .map_err(|e| bad(format!("its configuration does not parse: {e}")))?;
-        let comparable = |c: &TrainConfig| TrainConfig {
-            total_steps: 0,
-            threads: 0,
-            ..c.clone()
-        };
-        let differences = comparable(&saved).differences(&comparable(&cfg));
+        let differences = saved.resume_differences(&cfg);
         if !differences.is_empty() {
             let show = |v: &Option<String>| v.clone().unwrap_or_else(|| "absent".into());
             let fields: Vec<String> = differences
