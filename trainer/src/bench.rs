@@ -21,6 +21,9 @@ pub struct BenchReport {
     pub update_s: f64,
     /// Floating-point operations of one PPO update (counted below).
     pub update_flops: f64,
+    /// The share of UAV-steps in which the UAV was live: D-GLIDE's actors
+    /// run on those rows alone (1 for C-GLIDE, whose rows hold every UAV).
+    pub actor_row_share: f64,
     /// With `profile`: the timed updates' matrix-product regions, slowest first.
     pub regions: Vec<profile::Row>,
     /// Timed updates.
@@ -37,24 +40,33 @@ pub fn bench_train(mut cfg: TrainConfig, updates: u64, profile: bool) -> Result<
     if profile {
         profile::start();
     }
-    let (mut rollout, mut update) = (0.0, 0.0);
+    let (mut rollout, mut update, mut live) = (0.0, 0.0, 0.0);
     let timed = (0..updates).try_for_each(|_| {
         let r = t.update()?;
         rollout += r.rollout_s;
         update += r.update_s;
+        live += r.live_uav_steps as f64;
         Ok::<_, crate::error::TrainError>(())
     });
     let regions = if profile { profile::stop() } else { Vec::new() };
     timed?;
     let n = updates.max(1) as f64;
     let steps = cfg.ppo.batch_size();
-    let (actor, critic) = t.layout().multiply_adds_per_sample();
-    let (actor0, critic0) = t.layout().first_layer_multiply_adds_per_sample();
+    let l = t.layout();
+    let (actor, critic) = l.multiply_adds_per_sample();
+    let (actor0, critic0) = l.first_layer_multiply_adds_per_sample();
+    // D-GLIDE's actors run on the live UAVs' rows alone (engine::fused).
+    let actor_row_share = if l.architecture.is_decentralized() {
+        live / n / (steps * l.num_uavs) as f64
+    } else {
+        1.0
+    };
     // Per sample and epoch: the forward pass, the weight gradients (as many
     // multiply-adds) and the input gradients (as many, but for the first
     // layers, which need none); plus the rollout-wide evaluation pass; 2
     // FLOPs per multiply-add.
-    let (all, first) = ((actor + critic) as f64, (actor0 + critic0) as f64);
+    let all = actor as f64 * actor_row_share + critic as f64;
+    let first = actor0 as f64 * actor_row_share + critic0 as f64;
     let per_sample = cfg.ppo.update_epochs as f64 * (3.0 * all - first) + all;
     Ok(BenchReport {
         steps,
@@ -62,6 +74,7 @@ pub fn bench_train(mut cfg: TrainConfig, updates: u64, profile: bool) -> Result<
         rollout_s: rollout / n,
         update_s: update / n,
         update_flops: 2.0 * per_sample * steps as f64,
+        actor_row_share,
         regions,
         updates,
     })
@@ -86,6 +99,13 @@ impl fmt::Display for BenchReport {
             steps / (self.rollout_s + self.update_s),
             self.update_flops / self.update_s / 1e9
         )?;
+        if self.actor_row_share < 1.0 {
+            writeln!(
+                f,
+                "(the actors ran on the live UAVs' rows: {:.1}% of the UAV-steps)",
+                100.0 * self.actor_row_share
+            )?;
+        }
         if self.regions.is_empty() {
             return Ok(());
         }

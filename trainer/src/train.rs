@@ -49,6 +49,9 @@ pub struct UpdateRow {
     pub explained_variance: f64,
     /// Mean gradient norm before clipping.
     pub grad_norm: f64,
+    /// UAV-steps of the rollout in which the UAV was live (not a metrics
+    /// column: `glide bench-train` counts the arithmetic with it).
+    pub live_uav_steps: u64,
 }
 
 impl UpdateRow {
@@ -414,9 +417,14 @@ impl Trainer {
         let episodes: Vec<EpisodeMetrics> = outs.iter().flat_map(|o| o.episodes.clone()).collect();
         let env_steps = self.envs.iter().map(|e| e.steps).sum();
         let samples = p.batch_size();
+        let live_uav_steps = outs
+            .iter()
+            .map(|o| o.live.iter().filter(|&&x| x > 0.0).count() as u64)
+            .sum();
         Ok(UpdateRow {
             update: self.updates,
             env_steps,
+            live_uav_steps,
             steps_per_s: samples as f64 / start.elapsed().as_secs_f64(),
             rollout_s,
             update_s,

@@ -222,3 +222,71 @@ fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
         println!("{architecture}: identical bits on {ran:?}, 1-3 threads");
     }
 }
+
+/// D-GLIDE's actors run on the live UAVs' rows alone (`engine::fused`): the
+/// same bits as the pass over every row, for values, log-probabilities, the
+/// loss statistics and every gradient, with UAVs dead in some samples, one
+/// dead in every sample (an actor per UAV with no row at all), all dead, and
+/// none.
+#[test]
+fn leaving_out_dead_uavs_rows_changes_no_bit() {
+    type Dead = fn(usize, usize, usize) -> bool;
+    let cases: [(&str, Dead); 4] = [
+        ("some", |r, u, n| (r * n + u) % 7 == 3),
+        ("UAV 1 in every sample", |r, u, _| u == 1 || r % 5 == 2),
+        ("every", |_, _, _| true),
+        ("no", |_, _, _| false),
+    ];
+    let stats = |s: &LossStats| {
+        [
+            s.policy_loss,
+            s.value_loss,
+            s.entropy,
+            s.approx_kl,
+            s.clip_fraction,
+        ]
+        .map(f64::to_bits)
+    };
+    for architecture in Architecture::ALL {
+        let l = layout(architecture);
+        let p = params(&l);
+        let n = l.num_uavs;
+        for (what, dead) in cases {
+            let b = common::batch(&l, 41, |r, u| dead(r, u, n));
+            let dead_rows = b.mask.iter().filter(|&&m| m == 0.0).count() / 3;
+            let mut reference = Fused::new(l.clone()).with_dead_rows_skipped(false);
+            let mut skipping = Fused::new(l.clone());
+            let (v0, lp0) = reference.evaluate(&p, &b);
+            let (v1, lp1) = skipping.evaluate(&p, &b);
+            assert_eq!(
+                (bits(&v0), bits(&lp0)),
+                (bits(&v1), bits(&lp1)),
+                "{architecture}, {what} dead UAVs: evaluation"
+            );
+            for per_uav_ratio in [false, true] {
+                let t = targets(&mut reference, &p, &b, per_uav_ratio);
+                let cfg = LossConfig {
+                    per_uav_ratio,
+                    ..LOSS
+                };
+                let (mut g0, mut g1) = (vec![f32::NAN; l.len], vec![f32::NAN; l.len]);
+                let s0 = reference.loss_and_grad(&p, &b, &t, &cfg, &mut g0);
+                let s1 = skipping.loss_and_grad(&p, &b, &t, &cfg, &mut g1);
+                assert_eq!(
+                    stats(&s0),
+                    stats(&s1),
+                    "{architecture}, {what} dead UAVs, per-UAV ratio {per_uav_ratio}: statistics"
+                );
+                let differ = g0
+                    .iter()
+                    .zip(&g1)
+                    .filter(|(a, b)| a.to_bits() != b.to_bits())
+                    .count();
+                assert_eq!(
+                    differ, 0,
+                    "{architecture}, {what} dead UAVs ({dead_rows} UAV rows), per-UAV ratio {per_uav_ratio}: {differ} gradient values differ"
+                );
+            }
+        }
+    }
+}

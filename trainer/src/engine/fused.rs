@@ -8,6 +8,10 @@
 //! (skipped for the first layer). Every value is a fixed sequence of rounded
 //! operations ([`gemm`], [`loss`]), so the gradient has the same bits on
 //! every x86_64 CPU and for every thread count.
+//!
+//! D-GLIDE's actors run on the live UAVs' rows only ([`LiveRows`]): a dead
+//! UAV's action is masked out of the loss, so its row would contribute only
+//! zero products to every gradient, and leaving it out changes no bit.
 
 use rayon::prelude::*;
 
@@ -37,6 +41,30 @@ pub struct Fused {
     grads: Vec<Vec<Vec<f32>>>,
     /// Per network, a first layer's weight gradient transposed (see `backward`).
     wgrad_t: Vec<Vec<f32>>,
+    /// Run D-GLIDE's actors on the live UAVs' rows only (see [`LiveRows`]).
+    skip_dead: bool,
+    /// The live rows' buffers, kept between passes.
+    live: LiveRows,
+}
+
+/// The rows of a D-GLIDE batch whose UAV was live, per actor network, and
+/// their inputs side by side: the rows a loss pass computes.
+///
+/// Why leaving the others out changes no bit: a dead UAV's mask is 0, so its
+/// log-probability is `+0` whatever its means (three `0 * finite` terms
+/// added to `+0`), and its means' gradients are `±0`. Every sum its row would
+/// join (the weight gradients' fused multiply-adds, the bias sums, the
+/// log-std gradients) starts at `+0` and so never holds `-0` (a rounded sum
+/// is `-0` only when both terms are); adding `±0` to anything but `-0`
+/// returns it unchanged. The dead rows' own outputs are not used. This holds
+/// while the left-out means would be finite: where they overflow, the full
+/// pass gives NaN gradients and this one does not.
+#[derive(Default)]
+struct LiveRows {
+    /// Per actor network, its live rows (indices into its full rows), ascending.
+    rows: Vec<Vec<usize>>,
+    /// Per actor network, those rows' inputs, `[live rows, actor_in]`.
+    obs: Vec<Vec<f32>>,
 }
 
 /// Which networks a pass runs.
@@ -87,6 +115,8 @@ impl Fused {
             acts: shape(&nets),
             grads: shape(&nets),
             wgrad_t: vec![Vec::new(); nets.len()],
+            skip_dead: true,
+            live: LiveRows::default(),
             nets,
             layout,
             isa: if isa.available() { isa } else { Isa::Portable },
@@ -98,12 +128,67 @@ impl Fused {
         self.isa
     }
 
+    /// Whether D-GLIDE's actors run on the live UAVs' rows only (the
+    /// default), or on every row: the reference a test compares the two
+    /// against, bit for bit.
+    pub fn with_dead_rows_skipped(mut self, skip: bool) -> Self {
+        self.skip_dead = skip;
+        self
+    }
+
+    /// The sample and UAV of row `r` of actor network `net`: the shared
+    /// actor's rows are sample-major (`sample * N + uav`), an actor per UAV
+    /// has one row per sample.
+    fn sample_and_uav(&self, net: usize, r: usize) -> (usize, usize) {
+        let n = self.layout.num_uavs;
+        if self.layout.stacks == 1 {
+            (r / n, r % n)
+        } else {
+            (r, net)
+        }
+    }
+
+    /// The live rows of `batch` (taken out of `self.live`, to be put back),
+    /// or None where every row runs: C-GLIDE (a row holds every UAV) or
+    /// `skip_dead` off.
+    fn take_live_rows(&mut self, batch: &Batch) -> Option<LiveRows> {
+        let l = &self.layout;
+        if !self.skip_dead || !l.architecture.is_decentralized() {
+            return None;
+        }
+        let (n3, din, stacks) = (3 * l.num_uavs, l.actor_in, l.stacks);
+        let actor_rows = batch.actor_obs.len() / (stacks * din).max(1);
+        let mut live = std::mem::take(&mut self.live);
+        live.rows.resize_with(stacks, Vec::new);
+        live.obs.resize_with(stacks, Vec::new);
+        for net in 0..stacks {
+            let (rows, obs) = (&mut live.rows[net], &mut live.obs[net]);
+            rows.clear();
+            obs.clear();
+            let block = &batch.actor_obs[net * actor_rows * din..(net + 1) * actor_rows * din];
+            for (r, x) in block.chunks_exact(din).enumerate() {
+                let (i, k) = self.sample_and_uav(net, r);
+                if batch.mask[i * n3 + 3 * k] > 0.0 {
+                    rows.push(r);
+                    obs.extend_from_slice(x);
+                }
+            }
+        }
+        Some(live)
+    }
+
     fn critic(&self) -> usize {
         self.nets.len() - 1
     }
 
-    /// Each network's input and row count for `batch`.
-    fn inputs<'b>(&self, batch: &'b Batch, which: Nets) -> Vec<Option<(&'b [f32], usize)>> {
+    /// Each network's input and row count for `batch`: the actors' live
+    /// rows alone where `live` is given.
+    fn inputs<'b>(
+        &self,
+        batch: &'b Batch,
+        which: Nets,
+        live: Option<&'b LiveRows>,
+    ) -> Vec<Option<(&'b [f32], usize)>> {
         let s = self.layout.stacks;
         let din = self.layout.actor_in;
         let actor_rows = batch.actor_obs.len() / (s * din).max(1);
@@ -111,6 +196,8 @@ impl Fused {
             .map(|net| {
                 if net == self.critic() {
                     Some((&batch.global_obs[..], batch.rows))
+                } else if let (Some(live), Nets::All) = (live, which) {
+                    Some((&live.obs[net][..], live.rows[net].len()))
                 } else if which == Nets::All {
                     let len = actor_rows * din;
                     Some((&batch.actor_obs[net * len..(net + 1) * len], actor_rows))
@@ -185,6 +272,13 @@ impl Fused {
                 );
                 let Some((x0, rows)) = *input else { continue };
                 let d = layers[l];
+                if rows == 0 {
+                    // An actor whose UAV was dead in every sample: sums of
+                    // nothing, +0 (what its zero rows would have given).
+                    dw.fill(0.0);
+                    db.fill(0.0);
+                    continue;
+                }
                 let x = if l == 0 { x0 } else { &acts[l - 1][..] };
                 let (below, here) = grads.split_at_mut(l);
                 let dy = &here[0][..rows * d.d_out];
@@ -237,10 +331,23 @@ impl Fused {
         }
     }
 
-    /// Actor means `[rows, 3N]` from the last forward pass.
-    fn means(&self, rows: usize) -> Vec<f32> {
+    /// Actor means `[rows, 3N]` from the last forward pass; with `live`,
+    /// 0 for the dead UAVs, whose rows did not run.
+    fn means(&self, rows: usize, live: Option<&LiveRows>) -> Vec<f32> {
         let l = &self.layout;
         let n3 = 3 * l.num_uavs;
+        if let Some(live) = live {
+            let mut means = vec![0.0f32; rows * n3];
+            for (net, live_rows) in live.rows.iter().enumerate() {
+                let out = self.acts[net].last().expect("layers");
+                for (c, &r) in live_rows.iter().enumerate() {
+                    let (i, k) = self.sample_and_uav(net, r);
+                    let at = i * n3 + 3 * k;
+                    means[at..at + 3].copy_from_slice(&out[c * 3..c * 3 + 3]);
+                }
+            }
+            return means;
+        }
         if l.stacks == 1 {
             return self.acts[0].last().expect("layers")[..rows * n3].to_vec();
         }
@@ -254,16 +361,33 @@ impl Fused {
         means
     }
 
-    /// Writes the loss's gradients into the networks' output gradients.
-    fn seed_output_grads(&mut self, g: &LossGrad, rows: usize) {
+    /// Writes the loss's gradients into the networks' output gradients (of
+    /// the `live` rows alone where given).
+    fn seed_output_grads(&mut self, g: &LossGrad, rows: usize, live: Option<&LiveRows>) {
         let l = &self.layout;
         let n3 = 3 * l.num_uavs;
         let critic = self.critic();
+        let at_of: Vec<Vec<usize>> = live.map_or_else(Vec::new, |live| {
+            (0..live.rows.len())
+                .map(|net| {
+                    let to_at = |&r: &usize| {
+                        let (i, k) = self.sample_and_uav(net, r);
+                        i * n3 + 3 * k
+                    };
+                    live.rows[net].iter().map(to_at).collect()
+                })
+                .collect()
+        });
         for (net, grads) in self.grads.iter_mut().enumerate() {
             let out = grads.last_mut().expect("layers");
             if net == critic {
                 out.clear();
                 out.extend_from_slice(&g.values);
+            } else if let Some(ats) = at_of.get(net) {
+                out.clear();
+                for &at in ats {
+                    out.extend_from_slice(&g.means[at..at + 3]);
+                }
             } else if l.stacks == 1 {
                 out.clear();
                 out.extend_from_slice(&g.means);
@@ -308,11 +432,14 @@ impl Engine for Fused {
     }
 
     fn evaluate(&mut self, params: &[f32], batch: &Batch) -> (Vec<f32>, Vec<f32>) {
-        let inputs = self.inputs(batch, Nets::All);
+        let live = self.take_live_rows(batch);
+        let inputs = self.inputs(batch, Nets::All, live.as_ref());
         self.forward(params, &inputs);
         let l = &self.layout;
         let log_std = &params[l.log_std_range()];
-        let per_uav = loss::log_probs(&self.means(batch.rows), log_std, batch);
+        let means = self.means(batch.rows, live.as_ref());
+        let per_uav = loss::log_probs(&means, log_std, batch);
+        self.live = live.unwrap_or_default();
         (self.values(), per_uav)
     }
 
@@ -325,15 +452,16 @@ impl Engine for Fused {
         if batch.rows == 0 {
             return Vec::new();
         }
-        let inputs = self.inputs(&batch, Nets::Critic);
+        let inputs = self.inputs(&batch, Nets::Critic, None);
         self.forward(params, &inputs);
         self.values()
     }
 
     fn means_of(&mut self, params: &[f32], batch: &Batch) -> Vec<f32> {
-        let inputs = self.inputs(batch, Nets::All);
+        // Every row: the means of dead UAVs too.
+        let inputs = self.inputs(batch, Nets::All, None);
         self.forward(params, &inputs);
-        self.means(batch.rows)
+        self.means(batch.rows, None)
     }
 
     fn loss_and_grad(
@@ -344,22 +472,24 @@ impl Engine for Fused {
         cfg: &LossConfig,
         grad: &mut [f32],
     ) -> LossStats {
-        let inputs = self.inputs(batch, Nets::All);
+        let live = self.take_live_rows(batch);
+        let inputs = self.inputs(batch, Nets::All, live.as_ref());
         self.forward(params, &inputs);
         let l = self.layout.clone();
         let log_std = &params[l.log_std_range()];
         let (g, stats) = loss::ppo_loss(
-            &self.means(batch.rows),
+            &self.means(batch.rows, live.as_ref()),
             &self.values(),
             log_std,
             batch,
             targets,
             cfg,
         );
-        self.seed_output_grads(&g, batch.rows);
+        self.seed_output_grads(&g, batch.rows, live.as_ref());
         // Every other parameter's gradient is written by `backward`.
         grad[l.log_std_range()].copy_from_slice(&g.log_std);
         self.backward(params, &inputs, grad);
+        self.live = live.unwrap_or_default();
         stats
     }
 }
