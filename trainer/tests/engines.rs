@@ -227,7 +227,8 @@ fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
 /// same bits as the pass over every row, for values, log-probabilities, the
 /// loss statistics and every gradient, with UAVs dead in some samples, one
 /// dead in every sample (an actor per UAV with no row at all), all dead, and
-/// none.
+/// none; sums longer than the products' blocks of 256 terms (300 samples);
+/// one engine through every case, so its row buffers are reused.
 #[test]
 fn leaving_out_dead_uavs_rows_changes_no_bit() {
     type Dead = fn(usize, usize, usize) -> bool;
@@ -251,11 +252,11 @@ fn leaving_out_dead_uavs_rows_changes_no_bit() {
         let l = layout(architecture);
         let p = params(&l);
         let n = l.num_uavs;
+        let mut reference = Fused::new(l.clone()).with_dead_rows_skipped(false);
+        let mut skipping = Fused::new(l.clone());
         for (what, dead) in cases {
-            let b = common::batch(&l, 41, |r, u| dead(r, u, n));
+            let b = common::batch(&l, 300, |r, u| dead(r, u, n));
             let dead_rows = b.mask.iter().filter(|&&m| m == 0.0).count() / 3;
-            let mut reference = Fused::new(l.clone()).with_dead_rows_skipped(false);
-            let mut skipping = Fused::new(l.clone());
             let (v0, lp0) = reference.evaluate(&p, &b);
             let (v1, lp1) = skipping.evaluate(&p, &b);
             assert_eq!(

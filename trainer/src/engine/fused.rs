@@ -50,15 +50,18 @@ pub struct Fused {
 /// The rows of a D-GLIDE batch whose UAV was live, per actor network, and
 /// their inputs side by side: the rows a loss pass computes.
 ///
-/// Why leaving the others out changes no bit: a dead UAV's mask is 0, so its
-/// log-probability is `+0` whatever its means (three `0 * finite` terms
-/// added to `+0`), and its means' gradients are `±0`. Every sum its row would
-/// join (the weight gradients' fused multiply-adds, the bias sums, the
-/// log-std gradients) starts at `+0` and so never holds `-0` (a rounded sum
-/// is `-0` only when both terms are); adding `±0` to anything but `-0`
-/// returns it unchanged. The dead rows' own outputs are not used. This holds
-/// while the left-out means would be finite: where they overflow, the full
-/// pass gives NaN gradients and this one does not.
+/// Why leaving the others out changes no value: a dead UAV's mask is 0, so
+/// its log-probability is `+0` whatever its means (three `0 * finite` terms
+/// added to `+0`), and its means' gradients are `±0`. So its row adds only
+/// `±0` terms to every sum it would join (the weight gradients' fused
+/// multiply-adds, the bias sums, the log-std gradients), and adding `±0`
+/// returns a sum unchanged unless the sum is `-0`. The plain sums start at
+/// `+0` and never hold `-0` (a rounded sum is `-0` only when both terms
+/// are); a fused multiply-add's sum can be `-0` only where a product below
+/// about 1e-45 underflowed, and then at most the sign of that zero differs.
+/// The dead rows' own outputs are not used. Where the dead rows' pass or
+/// their loss terms would overflow (an infinite activation, mean, `z²` or
+/// ratio), the every-row pass gives NaN gradients and this one need not.
 #[derive(Default)]
 struct LiveRows {
     /// Per actor network, its live rows (indices into its full rows), ascending.
