@@ -443,8 +443,9 @@ impl Default for TrainConfig {
             // The D-GLIDE ablations (docs/training.md): a shared actor halves
             // the return's gap to the scripted pilot.
             architecture: Architecture::Shared,
-            // About 20 minutes of D-GLIDE on the 2-core development machine.
-            total_steps: 7_000_000,
+            // About 20 minutes of D-GLIDE on the 2-core development machine
+            // (the main job).
+            total_steps: 9_000_000,
             seed: 1,
             threads: 0,
             engine: EngineKind::Fused,

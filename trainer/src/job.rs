@@ -16,8 +16,9 @@ use crate::eval::{Report, evaluate, table};
 use crate::run::{self, RunDir, TrainOptions};
 
 /// D-GLIDE training throughput of the default configuration on the 2-core
-/// development machine (docs/training.md), for the time estimate.
-const STEPS_PER_S: u64 = 6_000;
+/// development machine, for the time estimate: the main job's 9M steps took
+/// 19.5 min there, evaluation included (2026-12-15).
+const STEPS_PER_S: u64 = 7_700;
 
 /// The evaluation layouts' first seed (training draws its layouts from
 /// hashed keys, so these are disjoint from them).

@@ -370,7 +370,7 @@ mod tests {
     #[test]
     fn evaluation_layouts_that_training_flies_are_found() {
         let cfg = crate::config::TrainConfig::default();
-        // The default run (7M steps) never trains on the evaluation layouts.
+        // The default run (9M steps) never trains on the evaluation layouts.
         assert_eq!(training_layout_among(&cfg, 1_000_000, 500), None);
         let seed = layout_seed(cfg.seed, 3, 12_345);
         assert_eq!(

@@ -95,7 +95,7 @@ fn the_named_configs_are_the_defaults() {
     free.name = "dglide-25m".into();
     assert_eq!(free, load(&configs().join("dglide-25m.toml")));
     // The reference code's settings: the defaults but an actor per UAV, a
-    // constant learning rate and unbounded log stds.
+    // constant learning rate, unbounded log stds and the former 7M steps.
     let mut reference = load(&configs().join("dglide-reference.toml"));
     assert!(!reference.ppo.anneal_lr);
     assert_eq!(reference.ppo.max_log_std, f64::INFINITY);
@@ -103,6 +103,8 @@ fn the_named_configs_are_the_defaults() {
     assert_eq!(reference.architecture, Architecture::PerUav);
     reference.ppo.anneal_lr = d.ppo.anneal_lr;
     reference.architecture = d.architecture;
+    assert_eq!(reference.total_steps, 7_000_000);
+    reference.total_steps = d.total_steps;
     reference.name = d.name.clone();
     assert_eq!(reference, d);
 }
