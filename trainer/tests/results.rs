@@ -132,7 +132,7 @@ fn published_evaluations_reproduce() {
             ),
         }
     }
-    assert!(cases.len() >= 58, "only {} evaluations", cases.len());
+    assert!(cases.len() >= 62, "only {} evaluations", cases.len());
     let out_dir = std::env::temp_dir().join(format!("glide-results-{}", std::process::id()));
     std::fs::create_dir_all(&out_dir).unwrap();
     let parse = |p: &Path| -> serde_json::Value {
