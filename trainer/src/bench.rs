@@ -4,7 +4,7 @@
 use std::fmt;
 
 use crate::config::{MAX_TOTAL_STEPS, TrainConfig};
-use crate::engine::profile;
+use crate::engine::{EngineKind, fused, profile};
 use crate::error::Result;
 use crate::train::Trainer;
 
@@ -21,8 +21,9 @@ pub struct BenchReport {
     pub update_s: f64,
     /// Floating-point operations of one PPO update (counted below).
     pub update_flops: f64,
-    /// The share of UAV-steps in which the UAV was live: D-GLIDE's actors
-    /// run on those rows alone (1 for C-GLIDE, whose rows hold every UAV).
+    /// The share of UAV-steps whose actor rows were computed: the fused
+    /// engine runs D-GLIDE's actors on the live UAVs' rows alone (1 for
+    /// C-GLIDE, whose rows hold every UAV, and for the burn engine).
     pub actor_row_share: f64,
     /// With `profile`: the timed updates' matrix-product regions, slowest first.
     pub regions: Vec<profile::Row>,
@@ -55,8 +56,8 @@ pub fn bench_train(mut cfg: TrainConfig, updates: u64, profile: bool) -> Result<
     let l = t.layout();
     let (actor, critic) = l.multiply_adds_per_sample();
     let (actor0, critic0) = l.first_layer_multiply_adds_per_sample();
-    // D-GLIDE's actors run on the live UAVs' rows alone (engine::fused).
-    let actor_row_share = if l.architecture.is_decentralized() {
+    // The fused engine runs D-GLIDE's actors on the live UAVs' rows alone.
+    let actor_row_share = if cfg.engine == EngineKind::Fused && fused::runs_live_rows_only(l) {
         live / n / (steps * l.num_uavs) as f64
     } else {
         1.0

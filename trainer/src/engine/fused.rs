@@ -11,7 +11,7 @@
 //!
 //! D-GLIDE's actors run on the live UAVs' rows only ([`LiveRows`]): a dead
 //! UAV's action is masked out of the loss, so its row would contribute only
-//! zero products to every gradient, and leaving it out changes no bit.
+//! zero products to every gradient, and leaving it out changes no value.
 
 use rayon::prelude::*;
 
@@ -47,6 +47,12 @@ pub struct Fused {
     live: LiveRows,
 }
 
+/// Whether the fused engine runs `layout`'s actors on the live UAVs' rows
+/// only (see [`LiveRows`]): D-GLIDE, whose actor rows hold one UAV each.
+pub fn runs_live_rows_only(layout: &NetLayout) -> bool {
+    layout.architecture.is_decentralized()
+}
+
 /// The rows of a D-GLIDE batch whose UAV was live, per actor network, and
 /// their inputs side by side: the rows a loss pass computes.
 ///
@@ -64,8 +70,9 @@ pub struct Fused {
 /// ratio), the every-row pass gives NaN gradients and this one need not.
 #[derive(Default)]
 struct LiveRows {
-    /// Per actor network, its live rows (indices into its full rows), ascending.
-    rows: Vec<Vec<usize>>,
+    /// Per actor network, where each computed row's 3 action components lie
+    /// in the batch's `[rows, 3N]` actions, means and mask; ascending.
+    actions: Vec<Vec<usize>>,
     /// Per actor network, those rows' inputs, `[live rows, actor_in]`.
     obs: Vec<Vec<f32>>,
 }
@@ -139,40 +146,35 @@ impl Fused {
         self
     }
 
-    /// The sample and UAV of row `r` of actor network `net`: the shared
-    /// actor's rows are sample-major (`sample * N + uav`), an actor per UAV
-    /// has one row per sample.
-    fn sample_and_uav(&self, net: usize, r: usize) -> (usize, usize) {
-        let n = self.layout.num_uavs;
-        if self.layout.stacks == 1 {
-            (r / n, r % n)
-        } else {
-            (r, net)
-        }
-    }
-
     /// The live rows of `batch` (taken out of `self.live`, to be put back),
     /// or None where every row runs: C-GLIDE (a row holds every UAV) or
     /// `skip_dead` off.
     fn take_live_rows(&mut self, batch: &Batch) -> Option<LiveRows> {
         let l = &self.layout;
-        if !self.skip_dead || !l.architecture.is_decentralized() {
+        if !self.skip_dead || !runs_live_rows_only(l) {
             return None;
         }
-        let (n3, din, stacks) = (3 * l.num_uavs, l.actor_in, l.stacks);
+        let (n, din, stacks) = (l.num_uavs, l.actor_in, l.stacks);
         let actor_rows = batch.actor_obs.len() / (stacks * din).max(1);
         let mut live = std::mem::take(&mut self.live);
-        live.rows.resize_with(stacks, Vec::new);
+        live.actions.resize_with(stacks, Vec::new);
         live.obs.resize_with(stacks, Vec::new);
         for net in 0..stacks {
-            let (rows, obs) = (&mut live.rows[net], &mut live.obs[net]);
-            rows.clear();
+            let (actions, obs) = (&mut live.actions[net], &mut live.obs[net]);
+            actions.clear();
             obs.clear();
             let block = &batch.actor_obs[net * actor_rows * din..(net + 1) * actor_rows * din];
             for (r, x) in block.chunks_exact(din).enumerate() {
-                let (i, k) = self.sample_and_uav(net, r);
-                if batch.mask[i * n3 + 3 * k] > 0.0 {
-                    rows.push(r);
+                // The shared actor's rows are sample-major (sample * N + UAV),
+                // an actor per UAV has one row per sample.
+                let (sample, uav) = if stacks == 1 {
+                    (r / n, r % n)
+                } else {
+                    (r, net)
+                };
+                let at = 3 * (sample * n + uav);
+                if batch.mask[at] > 0.0 {
+                    actions.push(at);
                     obs.extend_from_slice(x);
                 }
             }
@@ -200,7 +202,7 @@ impl Fused {
                 if net == self.critic() {
                     Some((&batch.global_obs[..], batch.rows))
                 } else if let (Some(live), Nets::All) = (live, which) {
-                    Some((&live.obs[net][..], live.rows[net].len()))
+                    Some((&live.obs[net][..], live.actions[net].len()))
                 } else if which == Nets::All {
                     let len = actor_rows * din;
                     Some((&batch.actor_obs[net * len..(net + 1) * len], actor_rows))
@@ -341,11 +343,9 @@ impl Fused {
         let n3 = 3 * l.num_uavs;
         if let Some(live) = live {
             let mut means = vec![0.0f32; rows * n3];
-            for (net, live_rows) in live.rows.iter().enumerate() {
+            for (net, actions) in live.actions.iter().enumerate() {
                 let out = self.acts[net].last().expect("layers");
-                for (c, &r) in live_rows.iter().enumerate() {
-                    let (i, k) = self.sample_and_uav(net, r);
-                    let at = i * n3 + 3 * k;
+                for (c, &at) in actions.iter().enumerate() {
                     means[at..at + 3].copy_from_slice(&out[c * 3..c * 3 + 3]);
                 }
             }
@@ -370,25 +370,14 @@ impl Fused {
         let l = &self.layout;
         let n3 = 3 * l.num_uavs;
         let critic = self.critic();
-        let at_of: Vec<Vec<usize>> = live.map_or_else(Vec::new, |live| {
-            (0..live.rows.len())
-                .map(|net| {
-                    let to_at = |&r: &usize| {
-                        let (i, k) = self.sample_and_uav(net, r);
-                        i * n3 + 3 * k
-                    };
-                    live.rows[net].iter().map(to_at).collect()
-                })
-                .collect()
-        });
         for (net, grads) in self.grads.iter_mut().enumerate() {
             let out = grads.last_mut().expect("layers");
             if net == critic {
                 out.clear();
                 out.extend_from_slice(&g.values);
-            } else if let Some(ats) = at_of.get(net) {
+            } else if let Some(actions) = live.map(|live| &live.actions[net]) {
                 out.clear();
-                for &at in ats {
+                for &at in actions {
                     out.extend_from_slice(&g.means[at..at + 3]);
                 }
             } else if l.stacks == 1 {
@@ -442,7 +431,9 @@ impl Engine for Fused {
         let log_std = &params[l.log_std_range()];
         let means = self.means(batch.rows, live.as_ref());
         let per_uav = loss::log_probs(&means, log_std, batch);
-        self.live = live.unwrap_or_default();
+        if let Some(live) = live {
+            self.live = live; // its buffers, for the next pass
+        }
         (self.values(), per_uav)
     }
 
@@ -492,7 +483,9 @@ impl Engine for Fused {
         // Every other parameter's gradient is written by `backward`.
         grad[l.log_std_range()].copy_from_slice(&g.log_std);
         self.backward(params, &inputs, grad);
-        self.live = live.unwrap_or_default();
+        if let Some(live) = live {
+            self.live = live; // its buffers, for the next pass
+        }
         stats
     }
 }
