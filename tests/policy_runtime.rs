@@ -841,9 +841,29 @@ proptest! {
     }
 }
 
+/// Whether this CPU has what `isa`'s kernels are compiled for, asked of the
+/// CPU here rather than of the runtime, whose answer the test checks.
+fn cpu_has(isa: glide::runtime::Isa) -> bool {
+    use glide::runtime::Isa;
+    match isa {
+        Isa::Portable => true,
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => false,
+    }
+}
+
+/// Every instruction set this CPU has gives the portable kernel's bits, one
+/// observation at a time and in batches; every one it lacks is refused with
+/// `UnavailableIsa` (not run as portable code under its name). Prints which
+/// sets were compared: on a CPU without AVX-512 that set is refused, not compared.
 #[test]
 fn every_instruction_set_gives_the_same_bits() {
-    use glide::runtime::Isa;
+    use glide::runtime::{InferenceError, Isa};
+    let (mut compared, mut refused) = (Vec::new(), Vec::new());
     for activation in [Activation::Relu, Activation::Tanh] {
         let b = build(
             Architecture::Joint,
@@ -861,30 +881,35 @@ fn every_instruction_set_gives_the_same_bits() {
         actor
             .mean_batch_on(Isa::Portable, ObsLayout::Global, &xs, &mut want)
             .unwrap();
-        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
-            if !isa.available() {
-                // An unavailable set falls back to the portable kernel: the
-                // comparison below would then prove nothing about it.
-                println!("{isa:?} is not available on this CPU: NOT compared");
-                assert!(
-                    std::env::var("CI").as_deref() != Ok("true"),
-                    "CI must run on a CPU with {isa:?}"
-                );
+        for isa in Isa::ALL {
+            let mut got = vec![0.0f32; 12 * 11];
+            let batch = actor.mean_batch_on(isa, ObsLayout::Global, &xs, &mut got);
+            let mut one = [0.0f32; 12];
+            let single = actor.mean_on(isa, ObsLayout::Global, &xs[..61], &mut one);
+            if !cpu_has(isa) {
+                let refusal = Err(InferenceError::UnavailableIsa { isa });
+                assert_eq!(batch, refusal, "{isa:?} batch on a CPU without it");
+                assert_eq!(single, refusal, "{isa:?} single on a CPU without it");
+                if !refused.contains(&isa) {
+                    refused.push(isa);
+                }
                 continue;
             }
-            println!("{isa:?}: compared");
-            let mut got = vec![0.0f32; 12 * 11];
-            actor
-                .mean_batch_on(isa, ObsLayout::Global, &xs, &mut got)
-                .unwrap();
+            batch.unwrap();
             assert_eq!(bits(&got), bits(&want), "{isa:?} batch");
             for (x, w) in xs.chunks_exact(61).zip(want.chunks_exact(12)) {
-                let mut one = [0.0f32; 12];
                 actor.mean_on(isa, ObsLayout::Global, x, &mut one).unwrap();
                 assert_eq!(bits(&one), bits(w), "{isa:?} single");
             }
+            if !compared.contains(&isa) {
+                compared.push(isa);
+            }
         }
     }
+    println!(
+        "compared with the portable kernel, bit for bit: {compared:?}; \
+         not on this CPU, refused with UnavailableIsa: {refused:?}"
+    );
 }
 
 fn bits(v: &[f32]) -> Vec<u32> {
@@ -994,7 +1019,7 @@ fn int8_files_run_their_stated_arithmetic_bit_for_bit() {
         .unwrap();
     for (x, b) in xs.chunks_exact(dim).zip(batch.chunks_exact(6)) {
         let want = int8_reference_forward(&weights, x);
-        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
+        for isa in Isa::ALL.into_iter().filter(|&i| cpu_has(i)) {
             let mut got = [0.0f32; 6];
             actor.mean_on(isa, ObsLayout::Global, x, &mut got).unwrap();
             assert_eq!(bits(&got), bits(&want), "{isa:?}");

@@ -11,7 +11,7 @@
 //! for an instruction set after checking that the CPU has it.
 #![allow(unsafe_code)]
 
-use crate::policy::Actor;
+use crate::policy::{Actor, InferenceError};
 
 /// An instruction set for the forward pass.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -25,6 +25,10 @@ pub enum Isa {
 }
 
 impl Isa {
+    /// Every instruction set the runtime has kernels for, narrowest first
+    /// (whether or not this CPU or target has them).
+    pub const ALL: [Self; 3] = [Self::Portable, Self::Avx2, Self::Avx512];
+
     /// The widest instruction set this CPU offers (cached by std after the first call).
     pub fn detect() -> Self {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
@@ -51,10 +55,19 @@ impl Isa {
             _ => false,
         }
     }
+
+    /// `Ok` where this CPU can run `self`, else [`InferenceError::UnavailableIsa`].
+    pub(crate) fn check(self) -> Result<(), InferenceError> {
+        if self.available() {
+            Ok(())
+        } else {
+            Err(InferenceError::UnavailableIsa { isa: self })
+        }
+    }
 }
 
-/// One forward pass of `actor` (inputs already checked) on `isa`, or on the
-/// portable baseline where the CPU lacks it.
+/// One forward pass of `actor` on `isa` (inputs and `isa` already checked:
+/// callers go through [`Isa::check`]).
 #[inline(always)]
 pub(crate) fn forward(isa: Isa, actor: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
     #[cfg(all(feature = "std", target_arch = "x86_64"))]
@@ -87,7 +100,7 @@ const PORTABLE_INT8_BLOCK: usize = 12;
 #[cfg(not(target_arch = "arm"))]
 const PORTABLE_INT8_BLOCK: usize = 32;
 
-/// Forward passes of a batch (inputs already checked) on `isa`.
+/// Forward passes of a batch on `isa` (inputs and `isa` already checked).
 #[inline(always)]
 pub(crate) fn forward_batch(isa: Isa, actor: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
     #[cfg(all(feature = "std", target_arch = "x86_64"))]

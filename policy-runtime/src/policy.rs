@@ -48,6 +48,13 @@ pub enum InferenceError {
         /// Its index in the output slice.
         index: usize,
     },
+    /// The instruction set asked for (`Actor::mean_on`, `Actor::mean_batch_on`)
+    /// is not on this CPU, or not compiled for this target; nothing is run,
+    /// rather than the portable kernel in its place.
+    UnavailableIsa {
+        /// The instruction set asked for.
+        isa: Isa,
+    },
 }
 
 impl fmt::Display for InferenceError {
@@ -75,6 +82,10 @@ impl fmt::Display for InferenceError {
                     "the actor's output {index} is not finite (a layer overflowed)"
                 )
             }
+            Self::UnavailableIsa { isa } => write!(
+                f,
+                "the {isa:?} instruction set is not available on this CPU (or not built for this target)"
+            ),
         }
     }
 }
@@ -333,8 +344,9 @@ impl Actor<'_> {
         self.mean_on(Isa::detect(), layout, obs, out)
     }
 
-    /// [`Actor::mean`] on a chosen instruction set (same bits on every one;
-    /// an unavailable one falls back to [`Isa::Portable`]).
+    /// [`Actor::mean`] on a chosen instruction set: the same bits on every
+    /// one. An instruction set this CPU lacks is refused
+    /// ([`InferenceError::UnavailableIsa`]), never replaced by another.
     pub fn mean_on(
         &self,
         isa: Isa,
@@ -342,6 +354,7 @@ impl Actor<'_> {
         obs: &[f32],
         out: &mut [f32],
     ) -> Result<(), InferenceError> {
+        isa.check()?;
         self.check(layout, obs, out, None)?;
         isa::forward(isa, self, obs, out);
         all_finite(out)
@@ -417,7 +430,8 @@ impl Actor<'_> {
         self.mean_batch_on(Isa::detect(), layout, obs, out)
     }
 
-    /// [`Actor::mean_batch`] on a chosen instruction set.
+    /// [`Actor::mean_batch`] on a chosen instruction set; one this CPU
+    /// lacks is refused, as by [`Actor::mean_on`].
     pub fn mean_batch_on(
         &self,
         isa: Isa,
@@ -425,6 +439,7 @@ impl Actor<'_> {
         obs: &[f32],
         out: &mut [f32],
     ) -> Result<(), InferenceError> {
+        isa.check()?;
         let h = &self.header;
         let batch = obs.len() / h.obs_dim;
         self.check(layout, obs, out, Some(batch))?;

@@ -175,7 +175,7 @@ fn fused_run(l: &NetLayout, isa: Isa, threads: usize) -> (Vec<f32>, Vec<f32>, Ve
     pool.install(|| {
         let p = params(l);
         let b = batch(l, 77);
-        let mut e = Fused::with_isa(l.clone(), isa);
+        let mut e = Fused::with_isa(l.clone(), isa).unwrap();
         assert_eq!(e.isa(), isa);
         let (values, log_prob) = e.evaluate(&p, &b);
         let mut grad = vec![f32::NAN; l.len];
@@ -197,17 +197,39 @@ fn bits(v: &[f32]) -> Vec<u32> {
     v.iter().map(|x| x.to_bits()).collect()
 }
 
+/// Whether this CPU has what `isa`'s kernels need, asked of the CPU rather
+/// than of `Isa::available`, whose answer the test checks.
+fn cpu_has(isa: Isa) -> bool {
+    match isa {
+        Isa::Portable => true,
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => is_x86_feature_detected!("avx512f"),
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => false,
+    }
+}
+
+/// Every instruction set this CPU has gives the portable kernel's bits with
+/// 1-3 threads; one it lacks is refused (`Fused::with_isa` errs), never run
+/// as another under its name. Prints which sets were compared.
 #[test]
 fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
-    let ci = std::env::var("CI").is_ok_and(|v| v == "true");
+    use glide_trainer::engine::gemm::UnavailableIsa;
     for architecture in Architecture::ALL {
         let l = layout(architecture);
         let (v, lp, g) = fused_run(&l, Isa::Portable, 1);
-        let mut ran = Vec::new();
-        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
-            if !isa.available() {
-                println!("{isa:?} is not available on this CPU: not compared");
-                assert!(!ci, "CI claims {isa:?} parity but this CPU cannot run it");
+        let (mut ran, mut absent) = (Vec::new(), Vec::new());
+        for isa in Isa::ALL {
+            if !cpu_has(isa) {
+                let refused = Fused::with_isa(l.clone(), isa).map(|_| ());
+                assert_eq!(
+                    refused,
+                    Err(UnavailableIsa(isa)),
+                    "{isa:?} on a CPU without it"
+                );
+                absent.push(isa);
                 continue;
             }
             ran.push(isa);
@@ -219,7 +241,9 @@ fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
                 );
             }
         }
-        println!("{architecture}: identical bits on {ran:?}, 1-3 threads");
+        println!(
+            "{architecture}: identical bits on {ran:?}, 1-3 threads; not on this CPU (refused): {absent:?}"
+        );
     }
 }
 

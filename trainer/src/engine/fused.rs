@@ -15,7 +15,7 @@
 
 use rayon::prelude::*;
 
-use super::gemm::{self, Epilogue, Gemm, Isa, MatRef};
+use super::gemm::{self, Epilogue, Gemm, Isa, MatRef, UnavailableIsa};
 use super::loss::{self, LossGrad};
 use super::{Batch, Engine, LossConfig, LossStats, Targets};
 use crate::nets::NetLayout;
@@ -87,11 +87,17 @@ enum Nets {
 impl Fused {
     /// The engine for `layout` on the widest instruction set this CPU has.
     pub fn new(layout: NetLayout) -> Self {
-        Self::with_isa(layout, Isa::detect())
+        Self::on(layout, Isa::detect())
     }
 
-    /// The engine on a given instruction set (tests compare them).
-    pub fn with_isa(layout: NetLayout, isa: Isa) -> Self {
+    /// The engine on a given instruction set (tests compare them); one this
+    /// CPU lacks is refused, not replaced by another.
+    pub fn with_isa(layout: NetLayout, isa: Isa) -> Result<Self, UnavailableIsa> {
+        Ok(Self::on(layout, isa.check()?))
+    }
+
+    /// The engine on `isa`, which this CPU has.
+    fn on(layout: NetLayout, isa: Isa) -> Self {
         let s = layout.stacks;
         let mut nets: Vec<Vec<Layer>> = (0..s)
             .map(|k| {
@@ -129,7 +135,7 @@ impl Fused {
             live: LiveRows::default(),
             nets,
             layout,
-            isa: if isa.available() { isa } else { Isa::Portable },
+            isa,
         }
     }
 

@@ -48,6 +48,10 @@ pub enum Isa {
 }
 
 impl Isa {
+    /// Every instruction set with kernels here, narrowest first (whether or
+    /// not this CPU has them).
+    pub const ALL: [Self; 3] = [Self::Portable, Self::Avx2, Self::Avx512];
+
     /// The widest instruction set this CPU offers.
     pub fn detect() -> Self {
         [Self::Avx512, Self::Avx2]
@@ -68,7 +72,29 @@ impl Isa {
             _ => false,
         }
     }
+
+    /// `Ok(self)` where this CPU can run it, else an error naming it.
+    pub fn check(self) -> Result<Self, UnavailableIsa> {
+        if self.available() {
+            Ok(self)
+        } else {
+            Err(UnavailableIsa(self))
+        }
+    }
 }
+
+/// An instruction set asked for that this CPU does not have: refused, never
+/// replaced by a narrower one under its name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UnavailableIsa(pub Isa);
+
+impl std::fmt::Display for UnavailableIsa {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "this CPU does not have the {:?} instruction set", self.0)
+    }
+}
+
+impl std::error::Error for UnavailableIsa {}
 
 /// A read-only strided matrix: element (r, c) is `data[r * rs + c * cs]`.
 #[derive(Clone, Copy, Debug)]
@@ -744,9 +770,12 @@ thread_local! {
 static PACKED_B: std::sync::Mutex<Vec<Vec<f32>>> = std::sync::Mutex::new(Vec::new());
 
 /// Runs independent products in one parallel region (the current rayon
-/// pool), as blocks of output rows. Falls back to [`Isa::Portable`] where the
-/// CPU lacks `isa`. Same bits for every `isa` and thread count. Timed by
-/// [`super::profile`] when it is on.
+/// pool), as blocks of output rows. Same bits for every `isa` and thread
+/// count. Timed by [`super::profile`] when it is on.
+///
+/// # Panics
+/// Where this CPU lacks `isa`: callers choose it with [`Isa::detect`] or
+/// [`Isa::check`] (as [`super::fused::Fused::with_isa`] does).
 pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
     let timed = super::profile::enabled().then(|| {
         let shapes = products.iter().map(|g| g.shape()).collect::<Vec<_>>();
@@ -779,7 +808,7 @@ impl Gemm<'_> {
 /// the one parallel region are the scheduling of every product, and reading
 /// them in one place is what shows that threads split by output rows only.
 fn run_products(isa: Isa, products: Vec<Gemm<'_>>) {
-    let isa = if isa.available() { isa } else { Isa::Portable };
+    assert!(isa.available(), "gemm: {}", UnavailableIsa(isa));
     let spare = || {
         PACKED_B
             .lock()
@@ -882,6 +911,48 @@ fn column_block_sums(m: &[f32], rows: usize, cols: usize, c0: usize, out: &mut [
 mod tests {
     use super::*;
 
+    /// The instruction sets this CPU has, asked of the CPU rather than of
+    /// [`Isa::available`]; the others are named as not compared.
+    fn on_this_cpu(test: &str) -> Vec<Isa> {
+        let has = |isa: Isa| match isa {
+            Isa::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        };
+        let (ran, absent): (Vec<Isa>, Vec<Isa>) = Isa::ALL.into_iter().partition(|&i| has(i));
+        for &isa in &absent {
+            assert_eq!(isa.check(), Err(UnavailableIsa(isa)), "{isa:?} not refused");
+        }
+        println!("{test}: compared {ran:?}; not on this CPU, not compared: {absent:?}");
+        ran
+    }
+
+    #[test]
+    fn a_product_on_an_absent_instruction_set_panics_rather_than_runs_another() {
+        let Some(&absent) = Isa::ALL.iter().find(|i| !i.available()) else {
+            println!("this CPU has every instruction set: nothing to refuse");
+            return;
+        };
+        let mut c = [0.0f32; 1];
+        let refused = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            run(
+                absent,
+                vec![Gemm {
+                    a: MatRef::new(&[1.0], 1, 1),
+                    b: MatRef::new(&[1.0], 1, 1),
+                    c: &mut c,
+                    epilogue: Epilogue::Store,
+                }],
+            )
+        }));
+        assert!(refused.is_err(), "{absent:?} ran on a CPU without it");
+        assert_eq!(c, [0.0], "nothing was computed");
+    }
+
     fn pseudo(n: usize, seed: u64) -> Vec<f32> {
         (0..n)
             .map(|i| {
@@ -918,10 +989,7 @@ mod tests {
             (29, 600, 70),
             (13, 2 * KC + 1, 3),
         ];
-        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
-            if !isa.available() {
-                continue;
-            }
+        for isa in on_this_cpu("products") {
             for &(m, k, n) in &shapes {
                 for trans in [false, true] {
                     let ad = pseudo(m * k, 1);
@@ -956,10 +1024,7 @@ mod tests {
     #[test]
     fn epilogues() {
         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
-            if !isa.available() {
-                continue;
-            }
+        for isa in on_this_cpu("epilogues") {
             for &(m, k, n) in &[(5, 3, 4), (50, 300, 70), (24, 40, 64)] {
                 let mut ad = pseudo(m * k, 3);
                 ad[0] = f32::NAN; // row 0's sums are NaN
