@@ -8,7 +8,7 @@
 use glide::kernel::{EndReason, Fnv1a, Mission, Scenario};
 
 /// What both sides pin.
-const PARITY_HASH: u64 = 0x542c_9488_a6b2_d134;
+const PARITY_HASH: u64 = 0x1138_1c1b_7b41_f879;
 
 fn splitmix64(state: &mut u64) -> u64 {
     *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);

@@ -6,7 +6,10 @@
 //! docs/simulator.md claims: statuses, events and done exactly equal;
 //! positions, velocities and observations bit for bit (f32 bits equal, so a
 //! NaN or a signed zero counts) with the reference's observation length;
-//! rewards within 1.5e-7; the end reasons and all six final statistics equal.
+//! each reward within the bound derived in docs/simulator.md ("Reward
+//! arithmetic": half an f32 ulp of the reference's reward, plus a few f64
+//! ulps) and the return within that plus the f32 running sum's roundings;
+//! the end reasons and all six final statistics equal.
 //! Every trace is replayed and reported, a failing one included. Schema:
 //! `../shared/reference/traces/README.md`. Traces use the reference's y-up axes;
 //! glide's (x, y, z) is their (x, z, y).
@@ -19,9 +22,42 @@ use glide::kernel::{
 };
 use serde_json::Value;
 
-/// Largest |reward - reference| allowed per step: the reference sums its
-/// terms in f64, the kernel in f32 (docs/simulator.md).
-const REWARD_TOL: f64 = 1.5e-7;
+/// Half an ulp of `x` in the f32 binade that holds `|x|`: the most that
+/// rounding a real number of magnitude at most `|x|` to f32 moves it.
+fn half_ulp_f32(x: f64) -> f64 {
+    let x = x.abs();
+    // Binade exponent of x (subnormals share the smallest normal's ulp).
+    let e = if x < f64::from(f32::MIN_POSITIVE) {
+        -126
+    } else {
+        x.log2().floor() as i32
+    };
+    // log2 can land one off at an exact power of two: take the larger ulp.
+    let e = if 2f64.powi(e + 1) <= x { e + 1 } else { e };
+    2f64.powi(e - 24)
+}
+
+/// Half an ulp of `x` in f64 (the reference's return is an f64 running sum).
+fn half_ulp_f64(x: f64) -> f64 {
+    x.abs() * f64::EPSILON / 2.0 + f64::MIN_POSITIVE
+}
+
+/// The bound of docs/simulator.md on |kernel reward - reference reward| for
+/// a step whose reference reward is `r` with `n` UAVs: the kernel computes
+/// the reference's f64 operations in its order, except `sqrt` for Python's
+/// `** 0.5` (glibc's `pow`, within 0.52 f64 ulp: the two distances differ by
+/// at most one ulp), which moves the f64 sum by at most `(16 + n) * 2^-51`;
+/// `range_error` adds where a range is not an f32 (the kernel keeps f32
+/// ranges); then the kernel rounds once to f32.
+fn reward_bound(r: f64, n: usize, range_error: f64) -> f64 {
+    let f64_part = (16.0 + n as f64) * 2f64.powi(-51) + range_error;
+    half_ulp_f32(r.abs() + f64_part) + f64_part
+}
+
+/// The relative error of a range kept as f32 (0 for the traces' integers).
+fn f32_rounding(x: f64) -> f64 {
+    ((x as f32) as f64 - x).abs() / x
+}
 
 fn traces_dir() -> PathBuf {
     match std::env::var_os("GLIDE_TRACES_DIR") {
@@ -108,6 +144,11 @@ struct Deviation {
     velocity: f64,
     observation: f64,
     reward: f64,
+    /// Largest |reward - reference| / its derived bound (at most 1 to pass).
+    reward_over_bound: f64,
+    /// Largest |reward - reference| / half an f32 ulp of the reference's
+    /// reward (at most 1 where the f64 sums agree to the bit).
+    reward_over_half_ulp: f64,
     /// Comparisons (vectors, observations) whose f32 bits differ.
     bit_differences: usize,
     mismatches: Vec<String>,
@@ -163,7 +204,7 @@ impl Deviation {
 
     fn passes(&self) -> bool {
         // `<=` is false for NaN: a NaN reward deviation fails.
-        self.mismatches.is_empty() && self.bit_differences == 0 && self.reward <= REWARD_TOL
+        self.mismatches.is_empty() && self.bit_differences == 0 && self.reward_over_bound <= 1.0
     }
 }
 
@@ -215,6 +256,12 @@ fn replay(path: &Path) -> Deviation {
     .expect("layout within capacity");
     let mut world = World::new(scenario, &layout).expect("valid scenario and layout");
     let n = scenario.num_uavs;
+    let config = field(&header, "config");
+    let range_error = f32_rounding(num(field(config, "distruction_range")))
+        + f32_rounding(num(field(config, "mine_radar_range")));
+    // The return's bound: each step's reward bound, plus the roundings of
+    // the kernel's f32 running sum and of the reference's f64 one.
+    let (mut return_bound, mut reference_sum) = (0.0f64, 0.0f64);
     let mut dev = Deviation::default();
     let mut obs = vec![0.0f32; world.global_obs_dim()];
 
@@ -276,11 +323,7 @@ fn replay(path: &Path) -> Deviation {
                     }
                 }
                 let ret = num(field(&line, "episode_return"));
-                let steps = num(field(&line, "steps")).max(1.0);
-                // The kernel's return is an f32 running sum: per step the
-                // reward's tolerance plus half an f32 ulp of the sum's size.
-                let bound = steps * (REWARD_TOL + ret.abs() * f32::EPSILON as f64 / 2.0);
-                let within = (st.episode_return as f64 - ret).abs() <= bound; // false for NaN
+                let within = (st.episode_return as f64 - ret).abs() <= return_bound; // false for NaN
                 if !within {
                     dev.mismatch(st.steps as u64, "episode_return", st.episode_return, ret);
                 }
@@ -314,10 +357,16 @@ fn replay(path: &Path) -> Deviation {
         if done != want_done {
             dev.mismatch(t, "done", done, want_done);
         }
-        dev.reward = worse(
-            dev.reward,
-            (out.reward as f64 - num(field(&line, "reward"))).abs(),
-        );
+        let theirs = num(field(&line, "reward"));
+        let deviation = (out.reward as f64 - theirs).abs();
+        let bound = reward_bound(theirs, n, range_error);
+        dev.reward = worse(dev.reward, deviation);
+        dev.reward_over_bound = worse(dev.reward_over_bound, deviation / bound);
+        dev.reward_over_half_ulp =
+            worse(dev.reward_over_half_ulp, deviation / half_ulp_f32(theirs));
+        reference_sum += theirs;
+        return_bound +=
+            bound + half_ulp_f32(world.stats().episode_return as f64) + half_ulp_f64(reference_sum);
 
         for (u, (p, v)) in world.uavs().iter().zip(
             list(field(&line, "uav_pos"))
@@ -447,11 +496,14 @@ fn replays_every_reference_trace() {
             }
         };
         println!(
-            "{name}: max |dp| {:.3e} m, |dv| {:.3e} m/s, |dobs| {:.3e}, |dr| {:.3e}, bit differences {}, mismatches {}",
+            "{name}: max |dp| {:.3e} m, |dv| {:.3e} m/s, |dobs| {:.3e}, |dr| {:.3e} \
+             ({:.3} of its bound, {:.3} of half an f32 ulp), bit differences {}, mismatches {}",
             d.position,
             d.velocity,
             d.observation,
             d.reward,
+            d.reward_over_bound,
+            d.reward_over_half_ulp,
             d.bit_differences,
             d.mismatches.len()
         );

@@ -36,6 +36,11 @@ impl Fnv1a {
         self.write_u32(v.to_bits());
     }
 
+    /// Feeds an f64's bit pattern, little-endian.
+    pub fn write_f64(&mut self, v: f64) {
+        self.write(&v.to_bits().to_le_bytes());
+    }
+
     /// The hash of everything fed so far.
     pub fn finish(&self) -> u64 {
         self.0

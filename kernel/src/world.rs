@@ -124,7 +124,8 @@ impl core::error::Error for PlacementError {}
 /// What one step produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepOutcome {
-    /// The weighted sum of the terms.
+    /// The weighted sum of the terms ([`RewardTerms::total`], f64) rounded
+    /// once to f32: within half an f32 ulp of the exact f64 sum.
     pub reward: f32,
     /// The eight reward terms, unweighted.
     pub terms: RewardTerms,
@@ -296,7 +297,7 @@ impl World {
             // targets_destroyed = 1 against time = -1).
             terms.mines_found = 0.0;
         }
-        let reward = terms.total(&self.scenario.reward_weights);
+        let reward = terms.total(&self.scenario.reward_weights) as f32;
         let rule = EndRule {
             num_targets: self.targets.len(),
             max_steps: self.scenario.max_steps,
@@ -329,14 +330,15 @@ impl World {
         }
     }
 
-    /// The home term: `-sum over flying UAVs of d_base / D / N`.
-    fn home_term(&self) -> f32 {
+    /// The home term: `-sum over flying UAVs of d_base / D / N`, summed in
+    /// f64 over the f32 distances.
+    fn home_term(&self) -> f64 {
         let g = &self.geometry;
         let mut sum = 0.0;
         for u in self.uavs.iter().filter(|u| u.is_flying()) {
-            sum -= g.distance_to_base(u.position) / g.diagonal_m;
+            sum -= f64::from(g.distance_to_base(u.position)) / f64::from(g.diagonal_m);
         }
-        sum / self.uavs.len() as f32
+        sum / self.uavs.len() as f64
     }
 
     /// Draws the energy of one step at `accel` (m/s^2) from UAV `i`'s battery;

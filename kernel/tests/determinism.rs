@@ -55,17 +55,17 @@ fn golden_trajectory_hashes() {
             "reference 4/4/8",
             Scenario::reference(),
             11,
-            0x70106a8d6c9159d6,
+            0x32f789788a4efb6d,
             900,
         ),
-        ("paper 4/4/4", Scenario::paper(), 5, 0xdb7caa3e555d6fd3, 900),
+        ("paper 4/4/4", Scenario::paper(), 5, 0x759662c71b03c148, 900),
         (
             "paper 16/16/16 corrected",
             Scenario::paper()
                 .with_counts(16, 16, 16)
                 .with_fidelity(Fidelity::CORRECTED),
             99,
-            0x5396b2ee9bc099c0,
+            0x151afbee74f9f176,
             900,
         ),
         (
@@ -73,7 +73,7 @@ fn golden_trajectory_hashes() {
             "paper mission 4/4/4",
             Scenario::paper_mission(),
             7,
-            0x59d8b0db239fadc2,
+            0xd85975b35bcd180f,
             900,
         ),
     ];

@@ -60,7 +60,10 @@ fn the_last_target_ends_the_episode_only_without_return() {
     let g = w.geometry().clone();
     let d = g.distance_to_base(w.uavs()[0].position);
     assert!(d > 0.0);
-    assert_eq!(out.terms.home, -d / g.diagonal_m / 4.0);
+    assert_eq!(
+        out.terms.home,
+        -f64::from(d) / f64::from(g.diagonal_m) / 4.0
+    );
     // Landed UAVs are alive and ignore their actions.
     let landed = w.uavs()[1];
     let out = w.step(&[1.0f32; 12]).unwrap();
@@ -375,7 +378,7 @@ fn a_scripted_paper_mission_is_pinned() {
             }
             let step = mission.step(&actions).unwrap();
             h.write_f32(step.outcome.reward);
-            h.write_f32(step.outcome.terms.home);
+            h.write_f64(step.outcome.terms.home);
             landed += step.outcome.events.uavs_landed.len();
             mission.world().hash_state(&mut h);
             mission.write_global_observation(&mut global).unwrap();
@@ -393,5 +396,5 @@ fn a_scripted_paper_mission_is_pinned() {
         landed > 0 && ends.iter().all(|e| e.0 == Some(EndReason::MissionComplete)),
         "{ends:?}"
     );
-    assert_eq!(h.finish(), 0x5d19_f84a_2695_0b81);
+    assert_eq!(h.finish(), 0x75c2_97de_7787_6dde);
 }

@@ -8,7 +8,7 @@ import numpy as np
 
 import glide
 
-PARITY_HASH = 0x542C9488A6B2D134
+PARITY_HASH = 0x11381C1B7B41F879
 MASK = (1 << 64) - 1
 
 

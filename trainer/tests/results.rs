@@ -133,6 +133,10 @@ fn published_evaluations_reproduce() {
         }
     }
     assert!(cases.len() >= 62, "only {} evaluations", cases.len());
+    // GLIDE_RESULTS_REWRITE=1 writes each differing evaluation back (after a
+    // deliberate change of what evaluation computes; the test still fails,
+    // listing them, and `git diff docs/results` shows what changed).
+    let rewrite = std::env::var_os("GLIDE_RESULTS_REWRITE").is_some_and(|v| v == "1");
     let out_dir = std::env::temp_dir().join(format!("glide-results-{}", std::process::id()));
     std::fs::create_dir_all(&out_dir).unwrap();
     let parse = |p: &Path| -> serde_json::Value {
@@ -159,7 +163,26 @@ fn published_evaluations_reproduce() {
         if !status.success() {
             return Some(format!("{}: glide eval {args:?} failed", json.display()));
         }
-        (parse(&out) != published).then(|| format!("{}: differs", json.display()))
+        let differs = parse(&out) != published;
+        if differs && rewrite {
+            // The fresh evaluation's own text (a parse and print could move a
+            // number by an ulp), with the published `policy` path kept.
+            let text = std::fs::read_to_string(&out).unwrap();
+            let path_of = |t: &str| {
+                let v: serde_json::Value = serde_json::from_str(t).unwrap();
+                format!("\"policy\": {}", v["policy"])
+            };
+            let published_text = std::fs::read_to_string(json).unwrap();
+            let (fresh, kept) = (path_of(&text), path_of(&published_text));
+            assert_eq!(
+                text.matches(&fresh).count(),
+                1,
+                "{}: one policy field",
+                json.display()
+            );
+            std::fs::write(json, text.replace(&fresh, &kept)).unwrap();
+        }
+        differs.then(|| format!("{}: differs", json.display()))
     };
     // Two at a time: each evaluation runs on one core.
     let wrong: Vec<String> = std::thread::scope(|s| {

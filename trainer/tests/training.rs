@@ -462,9 +462,9 @@ fn fused_training_runs_have_pinned_bits() {
     use glide_trainer::engine::gemm::Isa;
     use glide_trainer::nets::NetLayout;
     let pinned = [
-        (Architecture::Joint, 0xa1b9_3376_5d40_89f4),
-        (Architecture::PerUav, 0x6186_2bb5_8dd3_9dcc),
-        (Architecture::Shared, 0x949a_368f_f834_b262),
+        (Architecture::Joint, 0x3d76_ea52_a8ef_ccb9),
+        (Architecture::PerUav, 0x6378_7004_2690_26c5),
+        (Architecture::Shared, 0x1e45_3115_dcac_a2e4),
     ];
     let mut wrong = Vec::new();
     for (architecture, want) in pinned {

@@ -2,6 +2,10 @@
 //! reported separately and summed with configurable weights (all 1 by
 //! default; the eighth is 0 unless UAVs must come home, so the sum is the
 //! reference's).
+//!
+//! Computed as the reference computes it: in f64, on the f32 differences of
+//! positions, with its operations in its order (`docs/simulator.md`, "Reward
+//! arithmetic"). The step's reward is that f64 sum rounded once to f32.
 
 use glam::Vec3;
 
@@ -9,65 +13,82 @@ use crate::scenario::RewardWeights;
 use crate::scenario::fidelity::MineProximity;
 use crate::scenario::rules::ThreatModel;
 use crate::state::{Mine, MineStatus, Target};
-use crate::step::sensing::{distance2, threat_distance2};
 
-/// Closeness `C(d, r)`: 1 within `r`, `r/d` beyond (`d`, `r` in metres).
-pub fn closeness(d: f32, r: f32) -> f32 {
-    if d <= r { 1.0 } else { r / d }
+/// Closeness `C(d, r)` as the reference computes it, `min(1/d, 1/r) * r`:
+/// 1 within `r` (to an f64 rounding), `r/d` beyond (`d`, `r` in metres;
+/// `C(inf, r) = 0`).
+pub fn closeness(d: f64, r: f64) -> f64 {
+    let (inv_d, inv_r) = (1.0 / d, 1.0 / r);
+    (if inv_d < inv_r { inv_d } else { inv_r }) * r
 }
 
-/// The eight terms of one step's reward, unweighted.
+/// Squared distance in f64 from the f32 difference `p - q`, as the reference
+/// measures reward distances: `(dx^2 + dy^2) + dz^2`, the z term left out
+/// where `horizontal`, m^2. The squares of f32 values are exact in f64; the
+/// additions round.
+fn distance2_f64(p: Vec3, q: Vec3, horizontal: bool) -> f64 {
+    let d = p - q;
+    let (x, y, z) = (f64::from(d.x), f64::from(d.y), f64::from(d.z));
+    let ground = x * x + y * y;
+    if horizontal { ground } else { ground + z * z }
+}
+
+/// The eight terms of one step's reward, unweighted, in f64 (the
+/// reference's precision).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RewardTerms {
     /// `-(UAVs destroyed this step) / N`.
-    pub uav_destroyed: f32,
+    pub uav_destroyed: f64,
     /// `sum over surviving UAVs of (C(d_target, R_destruction) - 1) / N`, in [-1, 0];
     /// `d_target` is the distance to the nearest operational target centre.
-    pub target_proximity: f32,
+    pub target_proximity: f64,
     /// `-sum over surviving UAVs of C(d_mine, R_radar) / N`, in [-1, 0];
     /// `d_mine` is the distance to the nearest mine counted by
     /// [`MineProximity`], measured as the [`ThreatModel`] measures reach.
-    pub mine_proximity: f32,
+    pub mine_proximity: f64,
     /// `(targets destroyed so far) / T`: every destroyed target pays every step.
-    pub targets_destroyed: f32,
+    pub targets_destroyed: f64,
     /// `(mines currently found, not destroyed) / M`, 0 without mines, and 0
     /// on the way home ([`crate::Homecoming::ReturnToBase`], every target down).
-    pub mines_found: f32,
+    pub mines_found: f64,
     /// `-1`: the time penalty.
-    pub time: f32,
+    pub time: f64,
     /// `(live UAVs: flying or landed) / N - 1`.
-    pub live_uavs: f32,
+    pub live_uavs: f64,
     /// Getting home, once every target has fallen ([`crate::Homecoming::ReturnToBase`]
     /// only, else 0): `-sum over flying UAVs of d_base / D / N`, in [-1, 0];
     /// `d_base` is the distance to the base box, `D` the arena's diagonal.
-    pub home: f32,
+    pub home: f64,
 }
 
 impl RewardTerms {
-    /// The weighted sum, left to right in field order.
-    pub fn total(&self, w: &RewardWeights) -> f32 {
-        w.uav_destroyed * self.uav_destroyed
-            + w.target_proximity * self.target_proximity
-            + w.mine_proximity * self.mine_proximity
-            + w.targets_destroyed * self.targets_destroyed
-            + w.mines_found * self.mines_found
-            + w.time * self.time
-            + w.live_uavs * self.live_uavs
-            + w.home * self.home
+    /// The weighted sum in f64, left to right in field order. With unit
+    /// weights and no home term it is the reference's sum, operation for
+    /// operation (a product by 1 and a sum with +0 are exact).
+    pub fn total(&self, w: &RewardWeights) -> f64 {
+        let w64 = f64::from;
+        w64(w.uav_destroyed) * self.uav_destroyed
+            + w64(w.target_proximity) * self.target_proximity
+            + w64(w.mine_proximity) * self.mine_proximity
+            + w64(w.targets_destroyed) * self.targets_destroyed
+            + w64(w.mines_found) * self.mines_found
+            + w64(w.time) * self.time
+            + w64(w.live_uavs) * self.live_uavs
+            + w64(w.home) * self.home
     }
 }
 
-/// Sums collected over the per-UAV phase.
+/// Sums collected over the per-UAV phase, in UAV index order.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PerUavSums {
     /// UAVs destroyed this step.
     pub destroyed: u32,
     /// UAVs that survived the phase.
     pub live: u32,
-    /// Sum of `C(d_target) - 1`.
-    pub target_proximity: f32,
-    /// Sum of `-C(d_mine)`.
-    pub mine_proximity: f32,
+    /// Sum of `C(d_target) - 1`, from +0.
+    pub target_proximity: f64,
+    /// Sum of `-C(d_mine)`, from +0.
+    pub mine_proximity: f64,
 }
 
 /// What the proximity terms measure against: the ranges, the mines counted,
@@ -98,6 +119,8 @@ impl Proximity {
 
 impl PerUavSums {
     /// Adds the proximity terms of a UAV that survived the phase at `p`.
+    /// The nearest object is the one of least squared distance: `sqrt` is
+    /// monotone and correctly rounded, so its root is the least distance.
     pub fn add_survivor(&mut self, p: Vec3, targets: &[Target], mines: &[Mine], r: &Proximity) {
         let Proximity {
             destruction_range,
@@ -109,15 +132,17 @@ impl PerUavSums {
         let nearest_target = targets
             .iter()
             .filter(|t| t.is_operational())
-            .map(|t| distance2(p, t.centre))
-            .fold(f32::INFINITY, f32::min);
+            .map(|t| distance2_f64(p, t.centre, false))
+            .fold(f64::INFINITY, f64::min);
+        let horizontal = threat == ThreatModel::Cylinder;
         let nearest_mine = mines
             .iter()
             .filter(|m| counted == MineProximity::AllMines || m.status != MineStatus::Destroyed)
-            .map(|m| threat_distance2(p, m.position, threat))
-            .fold(f32::INFINITY, f32::min);
-        self.target_proximity += closeness(libm::sqrtf(nearest_target), destruction_range) - 1.0;
-        self.mine_proximity -= closeness(libm::sqrtf(nearest_mine), mine_radar_range);
+            .map(|m| distance2_f64(p, m.position, horizontal))
+            .fold(f64::INFINITY, f64::min);
+        let (rd, rm) = (f64::from(destruction_range), f64::from(mine_radar_range));
+        self.target_proximity += closeness(libm::sqrt(nearest_target), rd) - 1.0;
+        self.mine_proximity += -closeness(libm::sqrt(nearest_mine), rm);
     }
 
     /// The seven reference terms, given the statuses after the step (the home
@@ -130,19 +155,19 @@ impl PerUavSums {
         targets_down: u32,
         mines_found: u32,
     ) -> RewardTerms {
-        let n = n as f32;
+        let n = n as f64;
         RewardTerms {
-            uav_destroyed: -(self.destroyed as f32) / n,
+            uav_destroyed: -f64::from(self.destroyed) / n,
             target_proximity: self.target_proximity / n,
             mine_proximity: self.mine_proximity / n,
-            targets_destroyed: targets_down as f32 / t as f32,
+            targets_destroyed: f64::from(targets_down) / t as f64,
             mines_found: if m == 0 {
                 0.0
             } else {
-                mines_found as f32 / m as f32
+                f64::from(mines_found) / m as f64
             },
             time: -1.0,
-            live_uavs: self.live as f32 / n - 1.0,
+            live_uavs: f64::from(self.live) / n - 1.0,
             home: 0.0,
         }
     }
@@ -155,9 +180,13 @@ mod tests {
     #[test]
     fn closeness_is_one_inside_and_r_over_d_outside() {
         assert_eq!(closeness(3.0, 10.0), 1.0);
-        assert_eq!(closeness(10.0, 10.0), 1.0);
+        assert_eq!(closeness(10.0, 8.0), 0.8);
         assert_eq!(closeness(20.0, 10.0), 0.5);
-        assert_eq!(closeness(f32::INFINITY, 5.0), 0.0);
+        assert_eq!(closeness(f64::INFINITY, 5.0), 0.0);
+        // The reference's two roundings, 1/d then * r, not one division:
+        // (1/5) * 3 is one ulp above 3/5 in f64.
+        assert_eq!(closeness(5.0, 3.0), (1.0 / 5.0) * 3.0);
+        assert_ne!(closeness(5.0, 3.0), 3.0 / 5.0);
     }
 
     #[test]

@@ -71,7 +71,7 @@ pub struct StepRecord {
     pub reward: f32,
     /// `[uav_destroyed, target_proximity, mine_proximity, targets_destroyed,
     /// mines_found, time, live_uavs, home]`.
-    pub terms: [f32; 8],
+    pub terms: [f64; 8],
 }
 
 /// Names of [`StepRecord::terms`], in order.
