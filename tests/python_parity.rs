@@ -62,11 +62,8 @@ fn the_python_parity_episode_has_the_pinned_hash() {
                     .unwrap()
                     .outcome;
                 ended[env] = out.end.is_some();
-                (
-                    out.reward,
-                    out.end == Some(EndReason::AllTargetsDestroyed),
-                    out.end == Some(EndReason::TimeLimit),
-                )
+                let (terminated, truncated) = EndReason::flags(out.end);
+                (out.reward, terminated, truncated)
             };
             write_obs(&missions[env], &mut h);
             h.write_f32(reward);

@@ -216,7 +216,8 @@ impl Missions {
     /// `actions`: `num_envs x 3N` normalized accelerations (NaN is read as
     /// 0, values beyond [-1, 1] as the bound). Writes the joint observations,
     /// the team rewards and whether each episode terminated (every target
-    /// destroyed) or was truncated (the step limit). The GIL is released.
+    /// destroyed, and home where the mission says so) or was truncated (the
+    /// step limit), by `EndReason::flags`. The GIL is released.
     fn step(
         &mut self,
         py: Python<'_>,
@@ -265,8 +266,7 @@ impl Missions {
                         .step(&actions[env * a_dim..(env + 1) * a_dim])
                         .map_err(|e| e.to_string())?;
                     rewards[env] = step.outcome.reward;
-                    terminated[env] = step.outcome.end == Some(EndReason::AllTargetsDestroyed);
-                    truncated[env] = step.outcome.end == Some(EndReason::TimeLimit);
+                    (terminated[env], truncated[env]) = EndReason::flags(step.outcome.end);
                     self.ended[env] = step.outcome.end.is_some();
                 }
                 self.missions[env]
@@ -325,8 +325,7 @@ impl Missions {
                     .step(&actions[env * a_dim..(env + 1) * a_dim])
                     .map_err(|e| e.to_string())?;
                 rewards[env] = step.outcome.reward;
-                terminated[env] = step.outcome.end == Some(EndReason::AllTargetsDestroyed);
-                truncated[env] = step.outcome.end == Some(EndReason::TimeLimit);
+                (terminated[env], truncated[env]) = EndReason::flags(step.outcome.end);
                 let row = env * d..(env + 1) * d;
                 if step.outcome.end.is_some() {
                     self.missions[env]
@@ -367,12 +366,8 @@ impl Missions {
         }
         let actions = actions.as_slice().map_err(value_error)?;
         let step = self.missions[env].step(actions).map_err(value_error)?;
-        let end = step.outcome.end;
-        Ok((
-            step.outcome.reward,
-            end == Some(EndReason::AllTargetsDestroyed),
-            end == Some(EndReason::TimeLimit),
-        ))
+        let (terminated, truncated) = EndReason::flags(step.outcome.end);
+        Ok((step.outcome.reward, terminated, truncated))
     }
 
     /// Starts sub-environment `env`'s next episode (the layout of its
@@ -446,6 +441,18 @@ impl Missions {
         d.set_item("task_time_s", e.task_time_s)?;
         d.set_item("return", e.episode_return)?;
         d.set_item("success", e.success)?;
+        // Why the episode ended (None while it goes on), and, under mission
+        // rules, whether every target fell with every survivor home.
+        let end = m.world().stats().end.map(|end| match end {
+            EndReason::AllTargetsDestroyed => "all_targets_destroyed",
+            EndReason::MissionComplete => "mission_complete",
+            EndReason::TimeLimit => "time_limit",
+        });
+        d.set_item("end", end)?;
+        if let Some(mission) = e.mission {
+            d.set_item("mission_success", mission.success)?;
+            d.set_item("uavs_home", mission.uavs_home)?;
+        }
         Ok(d)
     }
 }

@@ -4,7 +4,7 @@
 //! episodes auto-reset with fresh seeded layouts.
 
 use glide_kernel::comm::Links;
-use glide_kernel::{EndReason, LinkedMission, Scenario};
+use glide_kernel::{LinkedMission, Scenario};
 use glide_policy_runtime::{Actor, ObsLayout, Policy};
 
 use crate::error::{Result, TrainError};
@@ -349,7 +349,7 @@ fn step_env(
             out.done[t] = true;
             out.episodes
                 .push(EpisodeMetrics::of(env.mission.world(), 0));
-            if end == EndReason::TimeLimit {
+            if end.is_truncation() {
                 let mut last = vec![0.0f32; env.mission.world().global_obs_dim()];
                 env.mission.write_global_observation(&mut last)?;
                 out.truncated.push((t, last));

@@ -20,6 +20,31 @@ pub enum EndReason {
     TimeLimit,
 }
 
+impl EndReason {
+    /// Whether the episode reached a terminal state of the task (every
+    /// target destroyed, and with return to base every live UAV home): a
+    /// learner must not bootstrap past it (Gymnasium's `terminated`).
+    pub const fn is_terminal(self) -> bool {
+        matches!(self, Self::AllTargetsDestroyed | Self::MissionComplete)
+    }
+
+    /// Whether the episode was cut off by the step limit, not ended by the
+    /// task: a learner bootstraps from the last state (Gymnasium's `truncated`).
+    pub const fn is_truncation(self) -> bool {
+        matches!(self, Self::TimeLimit)
+    }
+
+    /// `(terminated, truncated)` of a step's end, `(false, false)` while the
+    /// episode goes on: exactly one is true at an end. The one rule that
+    /// Python's environments, evaluation and training use.
+    pub const fn flags(end: Option<Self>) -> (bool, bool) {
+        match end {
+            Some(e) => (e.is_terminal(), e.is_truncation()),
+            None => (false, false),
+        }
+    }
+}
+
 impl fmt::Display for EndReason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {

@@ -30,7 +30,8 @@ class JointEnv(gym.Env):
     __doc__ = (
         "One mission, the joint view: the observation is the global state "
         "(``3T + 3M + 7N`` values), the action 3 normalized accelerations per "
-        "UAV, the reward the team's. ``terminated``: every target destroyed; "
+        "UAV, the reward the team's. ``terminated``: every target destroyed "
+        "(under the mission's rules also every surviving UAV home); "
         "``truncated``: the step limit. ``reset(seed=s)`` flies layout ``s``; "
         "each reset without a seed the layout ``episode_stride`` further (so "
         "``SyncVectorEnv`` of ``JointEnv(episode_stride=n)`` seeded ``s`` flies "

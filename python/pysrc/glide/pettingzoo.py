@@ -15,7 +15,8 @@ class ParallelEnv(_ParallelEnv):
     D-GLIDE local view (its own state, what the base broadcast, the age of that
     news) and acts 3 normalized accelerations; every agent receives the team
     reward. A UAV destroyed by a mine is terminated and leaves ``agents``; when
-    every target is destroyed the remaining agents terminate, at the step limit
+    every target is destroyed (under the mission's rules: and every survivor
+    is home) the remaining agents terminate, at the step limit
     they are truncated. ``state()`` is the global state, for a centralized
     critic. An agent without an action flies zero acceleration.
     ``reset(seed=s)`` flies layout ``s``; a reset without a seed the next one.
