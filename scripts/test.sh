@@ -3,15 +3,84 @@
 # (the reference replay, determinism, properties, communication, the policy
 # runtime, the onboard test and the C firmware in the loop in QEMU, unit tests),
 # the C header check, the fuzz targets for a short bounded time, and the no_std
-# crates built for the Cortex-M4F target. Installs what it needs (the rustup
-# target, Debian's qemu-system-arm and gcc-arm-none-eabi, cargo-fuzz, cbindgen,
-# Ray from PyPI into target/py-ray for the sweep's Ray executor test, Debian's
-# chromium for the replay page's test; pytest, NumPy, Gymnasium, PettingZoo
-# and maturin from PyPI into target/py-glide for the Python package).
+# crates built for the Cortex-M4F target.
+#
+# Needs: Rust >= 1.95 through rustup; Python 3.9-3.13 with venv and pip; GNU
+# coreutils' timeout; network access to crates.io, PyPI and (unless they are
+# installed already) Debian's archive. Installs what it needs: the rustup
+# target; Debian's qemu-system-arm, gcc-arm-none-eabi, libnewlib-arm-none-eabi
+# and chromium (as root with apt-get; otherwise they must be installed);
+# cargo-fuzz and cbindgen from crates.io; Ray from PyPI into
+# <target dir>/py-ray for the sweep's Ray executor test; pytest, NumPy,
+# Gymnasium, PettingZoo and maturin from PyPI into <target dir>/py-glide for
+# the Python package. The target directory is cargo's (CARGO_TARGET_DIR is
+# honoured). Every step that waits on something external is bounded by a
+# timeout and says so when it runs out.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 step() { printf '\n==> %s\n' "$*"; }
+
+# bounded SECONDS WHAT COMMAND...: runs COMMAND, killed after SECONDS (and
+# SIGKILLed 30 s later) with a message naming WHAT, so that nothing can hang.
+bounded() {
+    local limit=$1 what=$2
+    shift 2
+    local rc=0
+    timeout --kill-after=30 "$limit" "$@" || rc=$?
+    if [ "$rc" = 124 ] || [ "$rc" = 137 ]; then
+        echo "error: $what did not finish within $((limit / 60)) min and was stopped (a stalled download, build or process?)" >&2
+        exit 1
+    fi
+    return "$rc"
+}
+
+step "checking what the test command needs"
+missing=()
+command -v timeout >/dev/null || missing+=("GNU coreutils' timeout (Debian: coreutils)")
+if ! command -v rustup >/dev/null || ! command -v cargo >/dev/null; then
+    missing+=("Rust through rustup (https://rustup.rs), 1.95 or newer")
+else
+    rust_minor=$(cargo --version | sed -E 's/^cargo 1\.([0-9]+).*/\1/')
+    if [ "${rust_minor:-0}" -lt 95 ] 2>/dev/null; then
+        missing+=("Rust 1.95 or newer (this is $(cargo --version); rustup update stable)")
+    fi
+fi
+if ! command -v python3 >/dev/null; then
+    missing+=("python3 3.9-3.13 with venv and pip (Debian: python3 python3-venv)")
+elif ! python3 -c "import venv, ensurepip" 2>/dev/null; then
+    missing+=("Python's venv module with ensurepip (Debian: python3-venv)")
+fi
+can_apt=false
+if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then can_apt=true; fi
+debian_missing=()
+command -v qemu-system-arm >/dev/null || debian_missing+=(qemu-system-arm)
+command -v arm-none-eabi-gcc >/dev/null || debian_missing+=(gcc-arm-none-eabi libnewlib-arm-none-eabi)
+command -v chromium >/dev/null || debian_missing+=(chromium)
+if [ ${#debian_missing[@]} -gt 0 ] && ! $can_apt; then
+    missing+=("${debian_missing[*]} (not root with apt-get, so not installed here: sudo apt-get install ${debian_missing[*]})")
+fi
+if [ ${#missing[@]} -gt 0 ]; then
+    echo "error: the test command needs:" >&2
+    printf '  - %s\n' "${missing[@]}" >&2
+    exit 1
+fi
+echo "rust: $(cargo --version); python: $(python3 --version 2>&1); Debian packages to install: ${debian_missing[*]:-none}"
+
+# Cargo's target directory (CARGO_TARGET_DIR or a config's build.target-dir included).
+TARGET_DIR=$(cargo metadata --format-version 1 --no-deps |
+    python3 -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')
+echo "target directory: $TARGET_DIR"
+
+if [ ${#debian_missing[@]} -gt 0 ]; then
+    step "installing ${debian_missing[*]} from Debian (apt-get install)"
+    bounded 900 "apt-get update" apt-get update -qq
+    bounded 1800 "apt-get install" env DEBIAN_FRONTEND=noninteractive \
+        apt-get install -y -qq --no-install-recommends "${debian_missing[@]}"
+fi
+qemu-system-arm --version | head -n 1
+arm-none-eabi-gcc --version | head -n 1
+bounded 120 "chromium --version" chromium --version 2>/dev/null | head -n 1
 
 TARGET=thumbv7em-none-eabihf
 step "checking the $TARGET Rust target"
@@ -21,63 +90,21 @@ if ! command -v rustup >/dev/null; then
 fi
 if ! rustup target list --installed | grep -qx "$TARGET"; then
     echo "installing the $TARGET target (rustup target add $TARGET)"
-    rustup target add "$TARGET"
+    bounded 600 "rustup target add" rustup target add "$TARGET"
 fi
-
-step "checking qemu-system-arm (the onboard test runs its firmware in it)"
-if ! command -v qemu-system-arm >/dev/null; then
-    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-        echo "installing qemu-system-arm from Debian (apt-get install qemu-system-arm)"
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends qemu-system-arm
-    else
-        echo "error: qemu-system-arm is missing; install it (Debian: sudo apt-get install qemu-system-arm)" >&2
-        exit 1
-    fi
-fi
-qemu-system-arm --version | head -n 1
-
-step "checking arm-none-eabi-gcc (the C firmware in the loop is built with it)"
-if ! command -v arm-none-eabi-gcc >/dev/null; then
-    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-        echo "installing Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi (apt-get install)"
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-            gcc-arm-none-eabi libnewlib-arm-none-eabi
-    else
-        echo "error: arm-none-eabi-gcc is missing; install it (Debian: sudo apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)" >&2
-        exit 1
-    fi
-fi
-arm-none-eabi-gcc --version | head -n 1
-
-step "checking chromium (the replay page is tested in a headless browser)"
-if ! command -v chromium >/dev/null; then
-    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-        echo "installing Debian's chromium (apt-get install chromium)"
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium
-    else
-        echo "error: chromium is missing; install it (Debian: sudo apt-get install chromium)" >&2
-        exit 1
-    fi
-fi
-chromium --version 2>/dev/null | head -n 1
 
 # The Ray executor's test starts a real (local) Ray cluster.
 RAY_VERSION=2.61.0
-step "checking Ray $RAY_VERSION in target/py-ray (the sweep's Ray executor test)"
-if ! target/py-ray/bin/python -c "import ray, sys; sys.exit(ray.__version__ != '$RAY_VERSION')" 2>/dev/null; then
-    if ! command -v python3 >/dev/null; then
-        echo "error: python3 is missing; install Python 3.9-3.13 with venv and pip" >&2
-        exit 1
-    fi
-    echo "installing ray==$RAY_VERSION from PyPI into target/py-ray (python3 -m venv; pip install)"
-    rm -rf target/py-ray
-    python3 -m venv target/py-ray
-    target/py-ray/bin/pip install --quiet --disable-pip-version-check "ray==$RAY_VERSION"
+PY_RAY="$TARGET_DIR/py-ray"
+step "checking Ray $RAY_VERSION in $PY_RAY (the sweep's Ray executor test)"
+if ! "$PY_RAY/bin/python" -c "import ray, sys; sys.exit(ray.__version__ != '$RAY_VERSION')" 2>/dev/null; then
+    echo "installing ray==$RAY_VERSION from PyPI into $PY_RAY (python3 -m venv; pip install)"
+    rm -rf "$PY_RAY"
+    mkdir -p "$TARGET_DIR"
+    python3 -m venv "$PY_RAY"
+    bounded 1200 "pip install ray" "$PY_RAY/bin/pip" install --quiet --disable-pip-version-check "ray==$RAY_VERSION"
 fi
-export GLIDE_PYTHON="$PWD/target/py-ray/bin/python"
+export GLIDE_PYTHON="$PY_RAY/bin/python"
 "$GLIDE_PYTHON" -c "import ray; print('ray', ray.__version__)"
 
 step "cargo fmt --check"
@@ -86,35 +113,41 @@ cargo fmt --all --check
 (cd fuzz && cargo fmt --check)
 
 step "cargo clippy (warnings are errors)"
-cargo clippy --workspace --all-targets --release -- -D warnings
-(cd tests/onboard && GLIDE_ONBOARD_POLICY=/dev/null GLIDE_ONBOARD_MISSION_POLICY=/dev/null cargo clippy --release -- -D warnings)
+bounded 3600 "cargo clippy" cargo clippy --workspace --all-targets --release -- -D warnings
+(cd tests/onboard && bounded 1200 "cargo clippy (tests/onboard)" \
+    env GLIDE_ONBOARD_POLICY=/dev/null GLIDE_ONBOARD_MISSION_POLICY=/dev/null cargo clippy --release -- -D warnings)
 
 step "cargo test --workspace --release"
-cargo test --workspace --release
+# Bounded as a whole (each test that waits on QEMU, Chromium or Ray bounds its own wait).
+bounded 4200 "cargo test --workspace --release" cargo test --workspace --release
 
-step "the Python package: pip install ./python into target/py-glide, then its pytest suite"
+PY_GLIDE="$TARGET_DIR/py-glide"
+step "the Python package: pip install ./python into $PY_GLIDE, then its pytest suite"
 # Pinned, so that the ecosystem's checkers are the same on every machine.
 PY_TEST_DEPS="pytest==9.2.0 numpy==2.4.6 gymnasium==1.4.0 pettingzoo==1.28.0 maturin==1.16.0"
-if [ ! -x target/py-glide/bin/python ]; then
-    echo "creating target/py-glide (python3 -m venv) and installing $PY_TEST_DEPS from PyPI"
-    python3 -m venv target/py-glide
+if [ ! -x "$PY_GLIDE/bin/python" ]; then
+    echo "creating $PY_GLIDE (python3 -m venv) and installing $PY_TEST_DEPS from PyPI"
+    python3 -m venv "$PY_GLIDE"
 fi
-target/py-glide/bin/pip install --quiet --disable-pip-version-check $PY_TEST_DEPS
+bounded 1200 "pip install of the Python test dependencies" \
+    "$PY_GLIDE/bin/pip" install --quiet --disable-pip-version-check $PY_TEST_DEPS
 # No build isolation: maturin builds with the workspace's target directory.
-PATH="$PWD/target/py-glide/bin:$PATH" target/py-glide/bin/pip install --quiet --disable-pip-version-check \
+bounded 1800 "pip install ./python (maturin's build)" \
+    env PATH="$PY_GLIDE/bin:$PATH" "$PY_GLIDE/bin/pip" install --quiet --disable-pip-version-check \
     --no-build-isolation --force-reinstall --no-deps ./python
-# target/release/glide is the binary `cargo test --workspace --release` built for the
+# The release glide binary is the one `cargo test --workspace --release` built for the
 # trainer's integration tests; a separate `cargo build -p glide-trainer` would unify
 # features differently and rebuild burn.
-(cd python && GLIDE_BIN="$PWD/../target/release/glide" ../target/py-glide/bin/python -m pytest -q tests)
+(cd python && bounded 1800 "the Python tests (pytest)" \
+    env GLIDE_BIN="$TARGET_DIR/release/glide" "$PY_GLIDE/bin/python" -m pytest -q tests)
 
 step "the pinned trajectory hashes in the debug profile too"
-cargo test -p glide-kernel --test determinism
+bounded 1800 "the debug-profile determinism test" cargo test -p glide-kernel --test determinism
 
 step "the C header: ffi/include/glide.h must be what cbindgen generates from ffi/src/lib.rs"
 if ! command -v cbindgen >/dev/null; then
     echo "installing cbindgen from crates.io (cargo install cbindgen --locked)"
-    cargo install cbindgen --locked
+    bounded 1800 "cargo install cbindgen" cargo install cbindgen --locked
 fi
 header=$(mktemp)
 cbindgen --quiet --config ffi/cbindgen.toml --crate glide-ffi --output "$header"
@@ -127,11 +160,12 @@ echo "the committed header is the generated one"
 step "fuzzing the policy parser and the wire decoders, 15 s each (libFuzzer, stable Rust)"
 if ! command -v cargo-fuzz >/dev/null; then
     echo "installing cargo-fuzz from crates.io (cargo install cargo-fuzz --locked)"
-    cargo install cargo-fuzz --locked
+    bounded 1800 "cargo install cargo-fuzz" cargo install cargo-fuzz --locked
 fi
 for target in policy_parse wire_decode; do
     log=$(mktemp)
-    if (cd fuzz && cargo fuzz run "$target" -s none -- -max_total_time=15) > "$log" 2>&1; then
+    # The build (minutes the first time) and the 15 s run, bounded together.
+    if (cd fuzz && bounded 1800 "fuzz target $target" cargo fuzz run "$target" -s none -- -max_total_time=15) > "$log" 2>&1; then
         tail -n 2 "$log"
     else
         cat "$log"
@@ -141,7 +175,8 @@ for target in policy_parse wire_decode; do
 done
 
 step "building glide-kernel, glide-policy-runtime, glide-pilot and the glide-ffi staticlib for $TARGET"
-cargo build --release -p glide-kernel -p glide-policy-runtime -p glide-pilot -p glide-ffi --target "$TARGET"
+bounded 1800 "the $TARGET build" \
+    cargo build --release -p glide-kernel -p glide-policy-runtime -p glide-pilot -p glide-ffi --target "$TARGET"
 if grep -rn "extern crate alloc" kernel/src policy-runtime/src pilot/src ffi/src; then
     echo "error: the no_std crates must not use alloc" >&2
     exit 1

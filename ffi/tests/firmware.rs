@@ -13,7 +13,9 @@
 
 use std::io::{BufReader, Read, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::time::{Duration, Instant};
 
 use glide_kernel::comm::{MAX_BROADCAST_LEN, local_obs_dim, make_report};
 use glide_kernel::{Fnv1a, Mission, Scenario};
@@ -23,6 +25,11 @@ use glide_policy_runtime::{
 };
 
 const FLIGHT_UAV: usize = 1;
+
+/// The longest the firmware may take to answer one read: QEMU runs a whole
+/// step in milliseconds, so a stall is a fault, reported rather than waited
+/// on forever.
+const ANSWER_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// RAM one UAV may take besides its policy file, bytes (docs/c-api.md).
 const RAM_BUDGET: usize = 40 * 1024;
@@ -186,38 +193,58 @@ fn policy_bytes(s: &Scenario) -> Vec<u8> {
 
 struct Firmware {
     child: Child,
+    /// How long one answer may take ([`ANSWER_TIMEOUT`]).
+    patience: Duration,
     to: ChildStdin,
-    from: BufReader<ChildStdout>,
+    /// The firmware's little-endian words, read off QEMU's UART by a thread
+    /// of their own, so that each wait for one is bounded.
+    from: Receiver<u32>,
 }
 
 impl Firmware {
     fn start(elf: &Path) -> Self {
-        let mut child = Command::new("qemu-system-arm")
-            .args([
-                "-machine",
-                "mps2-an386",
-                "-cpu",
-                "cortex-m4",
-                "-display",
-                "none",
-            ])
-            .args(["-monitor", "none", "-serial", "stdio"])
-            .args([
-                "-semihosting-config",
-                "enable=on,target=native",
-                "-icount",
-                "shift=0",
-            ])
-            .arg("-kernel")
-            .arg(elf)
+        let mut qemu = Command::new("qemu-system-arm");
+        qemu.args([
+            "-machine",
+            "mps2-an386",
+            "-cpu",
+            "cortex-m4",
+            "-display",
+            "none",
+        ])
+        .args(["-monitor", "none", "-serial", "stdio"])
+        .args([
+            "-semihosting-config",
+            "enable=on,target=native",
+            "-icount",
+            "shift=0",
+        ])
+        .arg("-kernel")
+        .arg(elf);
+        Self::attach(&mut qemu, ANSWER_TIMEOUT)
+    }
+
+    /// Starts `cmd` as the firmware's machine, speaking over its stdin and stdout.
+    fn attach(cmd: &mut Command, patience: Duration) -> Self {
+        let mut child = cmd
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
-            .expect("qemu-system-arm starts");
+            .expect("the firmware's machine starts");
         let to = child.stdin.take().unwrap();
-        let from = BufReader::new(child.stdout.take().unwrap());
-        Self { child, to, from }
+        let mut uart = BufReader::new(child.stdout.take().unwrap());
+        let (words, from) = mpsc::channel();
+        std::thread::spawn(move || {
+            let mut b = [0u8; 4];
+            while uart.read_exact(&mut b).is_ok() && words.send(u32::from_le_bytes(b)).is_ok() {}
+        });
+        Self {
+            child,
+            patience,
+            to,
+            from,
+        }
     }
 
     fn put_u32(&mut self, v: u32) {
@@ -230,12 +257,71 @@ impl Firmware {
     }
 
     fn get_u32(&mut self) -> u32 {
-        let mut b = [0u8; 4];
-        self.from
-            .read_exact(&mut b)
-            .expect("the firmware answers (it stopped: see QEMU's messages above)");
-        u32::from_le_bytes(b)
+        match self.from.recv_timeout(self.patience) {
+            Ok(v) => v,
+            Err(RecvTimeoutError::Timeout) => {
+                let _ = self.child.kill();
+                panic!(
+                    "the firmware did not answer within {:?}: QEMU stalled and was killed",
+                    self.patience
+                )
+            }
+            Err(RecvTimeoutError::Disconnected) => {
+                panic!("the firmware stopped answering (QEMU exited: see its messages above)")
+            }
+        }
     }
+
+    /// Waits, bounded, for QEMU to exit after the firmware's last word.
+    fn wait(&mut self) -> std::process::ExitStatus {
+        let start = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().expect("QEMU is waitable") {
+                return status;
+            }
+            if start.elapsed() > self.patience {
+                let _ = self.child.kill();
+                panic!(
+                    "QEMU did not exit within {:?} of the firmware's end; killed",
+                    self.patience
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Firmware {
+    /// A failed test leaves no QEMU behind (a no-op after a clean exit).
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A machine that stops answering (here a process that reads nothing and
+/// writes nothing) fails the test within the patience given, saying so,
+/// rather than blocking the test command forever.
+#[test]
+fn a_firmware_that_stops_answering_is_reported_not_waited_for() {
+    let start = Instant::now();
+    let stalled = std::panic::catch_unwind(|| {
+        let mut fw = Firmware::attach(Command::new("sleep").arg("600"), Duration::from_secs(1));
+        fw.put_u32(0);
+        fw.to.flush().unwrap();
+        fw.get_u32()
+    });
+    let message = stalled.expect_err("a read from a stalled firmware returned");
+    let message = message
+        .downcast_ref::<String>()
+        .cloned()
+        .unwrap_or_default();
+    assert!(message.contains("did not answer within 1s"), "{message}");
+    assert!(
+        start.elapsed() < Duration::from_secs(30),
+        "{:?}",
+        start.elapsed()
+    );
 }
 
 #[test]
@@ -283,7 +369,7 @@ fn a_c_firmware_flies_one_uav_of_a_host_episode_bit_for_bit() {
     fw.to.flush().unwrap();
     let init_stack = fw.get_u32();
     let stack = fw.get_u32();
-    let status = fw.child.wait().unwrap();
+    let status = fw.wait();
     assert!(status.success(), "the firmware ended with {status}");
 
     assert_eq!(loop_actions.len(), host_actions.len(), "episode lengths");

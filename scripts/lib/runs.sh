@@ -27,7 +27,7 @@ train_and_eval() {
 glide_binary() {
   if [ -z "${GLIDE:-}" ]; then
     cargo build --release -p glide-trainer --bin glide >&2
-    echo target/release/glide
+    echo "${CARGO_TARGET_DIR:-target}/release/glide"
   else
     echo "$GLIDE"
   fi

@@ -4,8 +4,11 @@
 //! screenshot at a given step must show each flying UAV where the recorded
 //! trajectory puts it (a disc of the page's UAV colour there, and no other).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::time::Duration;
 
 use glide_trainer::config::TrainConfig;
 use glide_trainer::watch::html::{UAV_DOT_COLOR, UAV_DOT_RADIUS_PX, map_height_px, map_pixel};
@@ -36,34 +39,58 @@ fn scripted() -> Recording {
     record("scripted", s.scenario(), s.links(), SEED).unwrap()
 }
 
+/// The most one headless Chromium run may take (a page loads in about a
+/// second; a stalled browser is killed, not waited for).
+const CHROMIUM_LIMIT: Duration = Duration::from_secs(120);
+
 fn chromium() -> &'static str {
-    let ok = Command::new("chromium")
+    use std::process::Stdio;
+    // Whether it is installed at all: started, then stopped at once.
+    let installed = Command::new("chromium")
         .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .map(|mut c| {
+            let _ = c.kill();
+            let _ = c.wait();
+        })
+        .is_ok();
     assert!(
-        ok,
+        installed,
         "`chromium` is not available: install it (Debian: apt-get install chromium) or run ./scripts/test.sh"
+    );
+    let version = common::output_within(
+        Command::new("chromium").arg("--version"),
+        CHROMIUM_LIMIT,
+        "chromium --version",
+    );
+    assert!(
+        version.status.success(),
+        "`chromium --version` failed: {}",
+        String::from_utf8_lossy(&version.stderr)
     );
     "chromium"
 }
 
 /// Runs headless Chromium on `url` with `args`; returns (stdout, stderr).
 fn headless(url: &str, args: &[&str], profile: &Path) -> (String, String) {
-    let out = Command::new(chromium())
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--hide-scrollbars",
-        ])
-        .args(["--force-device-scale-factor=1", "--window-size=1400,1000"])
-        .args(["--enable-logging=stderr", "--v=0"])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .args(args)
-        .arg(url)
-        .output()
-        .unwrap();
+    let out = common::output_within(
+        Command::new(chromium())
+            .args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--hide-scrollbars",
+            ])
+            .args(["--force-device-scale-factor=1", "--window-size=1400,1000"])
+            .args(["--enable-logging=stderr", "--v=0"])
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .args(args)
+            .arg(url),
+        CHROMIUM_LIMIT,
+        "headless chromium",
+    );
     assert!(
         out.status.success(),
         "chromium failed: {}",

@@ -19,6 +19,9 @@ use glide_trainer::checkpoint::Checkpoint;
 
 const GLIDE: &str = env!("CARGO_BIN_EXE_glide");
 
+/// The most `ray start` or `ray stop` may take (a few seconds each here).
+const RAY_CLI_LIMIT: Duration = Duration::from_secs(180);
+
 const SWEEP: &str = r#"
 name = "r"
 architectures = ["cglide", "dglide"]
@@ -87,19 +90,21 @@ impl Head {
         )
         .unwrap();
         let token: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
-        let out = Command::new(ray)
-            .args(["start", "--head", "--node-ip-address=127.0.0.1"])
-            .arg(format!("--port={port}"))
-            .args([
-                "--num-cpus=2",
-                "--include-dashboard=false",
-                "--disable-usage-stats",
-            ])
-            .arg(format!("--temp-dir={}", temp.display()))
-            .env("RAY_AUTH_TOKEN", &token)
-            .env("GLIDE_PAUSE_AT", "update:3")
-            .output()
-            .unwrap();
+        let out = common::output_within(
+            Command::new(ray)
+                .args(["start", "--head", "--node-ip-address=127.0.0.1"])
+                .arg(format!("--port={port}"))
+                .args([
+                    "--num-cpus=2",
+                    "--include-dashboard=false",
+                    "--disable-usage-stats",
+                ])
+                .arg(format!("--temp-dir={}", temp.display()))
+                .env("RAY_AUTH_TOKEN", &token)
+                .env("GLIDE_PAUSE_AT", "update:3"),
+            RAY_CLI_LIMIT,
+            "ray start",
+        );
         let head = Head {
             ray: ray.to_path_buf(),
             temp: temp.to_path_buf(),
@@ -118,10 +123,19 @@ impl Head {
 
 impl Drop for Head {
     fn drop(&mut self) {
-        let _ = Command::new(&self.ray)
-            .args(["stop", "--force"])
-            .env("RAY_AUTH_TOKEN", &self.token)
-            .output();
+        // Bounded, and never a panic inside a drop: a stalled `ray stop` is killed.
+        let stop = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            common::output_within(
+                Command::new(&self.ray)
+                    .args(["stop", "--force"])
+                    .env("RAY_AUTH_TOKEN", &self.token),
+                RAY_CLI_LIMIT,
+                "ray stop",
+            )
+        }));
+        if stop.is_err() {
+            eprintln!("ray stop did not finish: its processes may outlive the test");
+        }
         let _ = std::fs::remove_dir_all(&self.temp);
     }
 }
