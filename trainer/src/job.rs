@@ -59,6 +59,7 @@ pub fn main_job(runs_dir: &Path, total_steps: u64, episodes: u32) -> Result<()> 
     // and a finished run's `train` only writes its files again.
     let opts = TrainOptions {
         resume,
+        overwrite: false,
         progress: !done,
         max_updates: None,
     };

@@ -286,6 +286,11 @@ struct TrainArgs {
     /// Continue the run from its last checkpoint.
     #[arg(long)]
     resume: bool,
+    /// Start over in a run directory that holds a policy, metrics rows or an
+    /// evaluation but no checkpoint to continue from (removes those files);
+    /// without it such a directory is refused.
+    #[arg(long, conflicts_with = "resume")]
+    overwrite: bool,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -410,6 +415,7 @@ fn cmd_train(a: TrainArgs) -> Result<(), TrainError> {
         &a.runs_dir,
         TrainOptions {
             resume: a.resume,
+            overwrite: a.overwrite,
             progress: !a.quiet,
             max_updates: a.max_updates,
         },

@@ -143,6 +143,10 @@ fn save(trainer: &Trainer, run: &RunDir, metrics: &fs::File) -> Result<()> {
 pub struct TrainOptions {
     /// Continue from the run's checkpoint.
     pub resume: bool,
+    /// Start over in a directory that holds a run's work but no checkpoint
+    /// (a policy, metrics rows, an evaluation): those files are removed
+    /// first. Without it such a directory is refused, never overwritten.
+    pub overwrite: bool,
     /// Show a progress bar.
     pub progress: bool,
     /// Stop after this many updates in this call (tests); None: until `total_steps`.
@@ -153,9 +157,13 @@ pub struct TrainOptions {
 pub fn train(cfg: TrainConfig, runs_dir: &Path, opts: TrainOptions) -> Result<Vec<UpdateRow>> {
     cfg.validate()?;
     let run = RunDir::new(runs_dir, &cfg.name);
+    fs::create_dir_all(&run.dir).map_err(|e| TrainError::io(&run.dir, e))?;
+    // Held until training returns: one process per run directory.
+    let _lock = lock(&run)?;
     // A run exists once its checkpoint does: a fresh start writes the initial
-    // one before the first update, so a directory without it holds nothing
-    // to keep (a start interrupted in its first moments) and starts over.
+    // one before the first update, so a directory without it but with only
+    // a configuration and a metrics header is a start interrupted in its
+    // first moments, and starts over. Anything more is someone's work.
     let has_checkpoint = run.checkpoint().exists();
     if has_checkpoint && !opts.resume {
         return Err(TrainError::Run {
@@ -163,6 +171,30 @@ pub fn train(cfg: TrainConfig, runs_dir: &Path, opts: TrainOptions) -> Result<Ve
             problem: "already holds a run: continue it with --resume, or choose another --name"
                 .into(),
         });
+    }
+    if !has_checkpoint {
+        let work = work_without_checkpoint(&run)?;
+        if !work.is_empty() && !opts.overwrite {
+            return Err(TrainError::Run {
+                dir: run.dir.clone(),
+                problem: format!(
+                    "holds {} but no checkpoint.bin to continue from; it is not overwritten: \
+                     start over with --overwrite (which removes them), or choose another --name",
+                    work.join(", ")
+                ),
+            });
+        }
+        for name in &work {
+            let path = run.dir.join(name);
+            fs::remove_file(&path).map_err(|e| TrainError::io(&path, e))?;
+        }
+        if !work.is_empty() {
+            eprintln!(
+                "{}: removed {} (--overwrite)",
+                run.dir.display(),
+                work.join(", ")
+            );
+        }
     }
     remove_temporaries(&run.dir).map_err(|e| TrainError::io(&run.dir, e))?;
     let (mut trainer, mut metrics) = if has_checkpoint {
@@ -209,11 +241,70 @@ pub fn train(cfg: TrainConfig, runs_dir: &Path, opts: TrainOptions) -> Result<Ve
     Ok(rows)
 }
 
+/// The lock file of a run directory, beside its files.
+const LOCK_FILE: &str = ".lock";
+
+/// Takes the run directory's lock (released when the returned file closes,
+/// also when the process dies), or says which process holds it.
+fn lock(run: &RunDir) -> Result<fs::File> {
+    let path = run.dir.join(LOCK_FILE);
+    let mut file = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .map_err(|e| TrainError::io(&path, e))?;
+    if file.try_lock().is_err() {
+        let holder = fs::read_to_string(&path).unwrap_or_default();
+        let holder = holder.trim();
+        return Err(TrainError::Run {
+            dir: run.dir.clone(),
+            problem: if holder.is_empty() {
+                "is being trained by another process; wait for it to finish".into()
+            } else {
+                format!("is being trained by another process (pid {holder}); wait for it to finish")
+            },
+        });
+    }
+    // Who holds it, for the message above (best effort: the lock is what counts).
+    let _ = file.set_len(0);
+    let _ = write!(file, "{}", std::process::id());
+    let _ = file.sync_all();
+    Ok(file)
+}
+
+/// The files of `run`'s directory that hold work a fresh start would
+/// overwrite or leave stale beside a new policy: policy files
+/// (`policy*.glpf`), evaluations (`eval*.json`) and a metrics file with rows.
+/// A configuration and a metrics header alone are what an interrupted start
+/// leaves; files of other names training never writes, and leaves alone.
+fn work_without_checkpoint(run: &RunDir) -> Result<Vec<String>> {
+    let entries = fs::read_dir(&run.dir).map_err(|e| TrainError::io(&run.dir, e))?;
+    let mut work = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| TrainError::io(&run.dir, e))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let path = entry.path();
+        let work_file = if name == "metrics.csv" {
+            let text = fs::read_to_string(&path).map_err(|e| TrainError::io(&path, e))?;
+            text.lines().filter(|l| !l.trim().is_empty()).count() > 1
+        } else {
+            (name.starts_with("policy") && name.ends_with(".glpf"))
+                || (name.starts_with("eval") && name.ends_with(".json"))
+        };
+        if work_file {
+            work.push(name);
+        }
+    }
+    work.sort();
+    Ok(work)
+}
+
 /// A fresh run: configuration, metrics header, then the initial checkpoint
 /// (the mark that the run exists) and policy.
 fn start_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File)> {
     let trainer = Trainer::new(cfg)?;
-    fs::create_dir_all(&run.dir).map_err(|e| TrainError::io(&run.dir, e))?;
     write_atomic(&run.config(), trainer.config().to_toml().as_bytes())
         .map_err(|e| TrainError::io(run.config(), e))?;
     write_atomic(

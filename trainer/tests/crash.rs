@@ -182,9 +182,17 @@ fn sigkill_anywhere_then_resume_equals_an_uninterrupted_run() {
     assert!(!split.join("crash/checkpoint.bin").exists());
     kill_at_pause(glide(&resume, Some("update:1")));
     // A plain rerun of the same command (what the main job does) is not
-    // refused while nothing is saved: kill it before its first checkpoint
+    // refused while nothing is saved: back to what a kill inside the initial
+    // checkpoint leaves (its configuration and metrics header; the policy
+    // files come after the checkpoint), kill it before its first checkpoint
     // completes, then once more inside its first update.
     std::fs::remove_file(split.join("crash/checkpoint.bin")).unwrap();
+    for f in std::fs::read_dir(split.join("crash")).unwrap() {
+        let path = f.unwrap().path();
+        if path.extension().is_some_and(|e| e == "glpf") {
+            std::fs::remove_file(path).unwrap();
+        }
+    }
     kill_at_pause(glide(&fresh, Some("checkpoint:1")));
     kill_at_pause(glide(&fresh, Some("update:1")));
     assert!(split.join("crash/checkpoint.bin").exists());

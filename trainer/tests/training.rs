@@ -181,6 +181,7 @@ fn resume_equals_uninterrupted_training() {
         let split = dir.join("split");
         let opts = |resume, max| TrainOptions {
             resume,
+            overwrite: false,
             progress: false,
             max_updates: max,
         };
@@ -226,6 +227,7 @@ fn resume_equals_uninterrupted_training() {
         &dir.join("split"),
         TrainOptions {
             resume: true,
+            overwrite: false,
             progress: false,
             max_updates: None,
         },
@@ -249,6 +251,7 @@ fn a_run_with_the_former_metrics_header_resumes() {
     let cfg = small(Architecture::PerUav);
     let opts = |resume, max| TrainOptions {
         resume,
+        overwrite: false,
         progress: false,
         max_updates: max,
     };
@@ -278,6 +281,7 @@ fn a_run_saved_before_max_log_std_resumes_unbounded() {
     cfg.ppo.max_log_std = f64::INFINITY;
     let opts = |resume, max| TrainOptions {
         resume,
+        overwrite: false,
         progress: false,
         max_updates: max,
     };
@@ -351,6 +355,7 @@ fn the_main_job_refuses_a_run_of_other_defaults() {
     cfg.ppo.max_log_std = f64::INFINITY;
     let opts = TrainOptions {
         resume: false,
+        overwrite: false,
         progress: false,
         max_updates: None,
     };
@@ -526,6 +531,7 @@ fn glide_export_writes_int8_files_beside_the_f32_ones() {
     cfg.total_steps = 2 * 64;
     let opts = TrainOptions {
         resume: false,
+        overwrite: false,
         progress: false,
         max_updates: None,
     };

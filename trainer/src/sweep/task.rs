@@ -57,6 +57,7 @@ fn run_one(dir: &SweepDir, spec: &SweepSpec, run: &SweepRun) -> Result<TaskOutco
         &dir.runs_dir(),
         TrainOptions {
             resume: resumed,
+            overwrite: false,
             progress: false,
             max_updates: None,
         },
