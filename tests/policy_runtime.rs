@@ -1103,3 +1103,34 @@ fn int8_weight_padding_must_be_zero() {
         }
     );
 }
+
+/// `MAX_FILE_LEN` bounds every file the parser accepts: the largest f32 spec
+/// the limits allow (32 per-UAV actors over 509 inputs, four hidden layers of
+/// `MAX_WIDTH`, normalization) encodes within it; an int8 layer is smaller
+/// than the f32 one (a byte, not four, per weight, plus 4 of scale per column).
+#[test]
+fn the_largest_valid_policy_fits_max_file_len() {
+    use glide::runtime::{MAX_ACTORS, MAX_FILE_LEN, MAX_HIDDEN_LAYERS, MAX_WIDTH};
+    // N = 32 UAVs, 3T + 3M = 285: the global observation 285 + 7 * 32 = 509.
+    let hidden = vec![MAX_WIDTH; MAX_HIDDEN_LAYERS];
+    let uavs: Vec<u8> = (0..MAX_ACTORS as u8).collect();
+    let b = build(
+        Architecture::PerUav,
+        Activation::Relu,
+        509,
+        MAX_ACTORS,
+        &hidden,
+        &uavs,
+        true,
+    );
+    Policy::parse(&b.bytes).expect("the largest spec is valid");
+    assert!(
+        b.bytes.len() <= MAX_FILE_LEN,
+        "{} > {MAX_FILE_LEN}",
+        b.bytes.len()
+    );
+    println!(
+        "largest valid policy built: {} of {MAX_FILE_LEN} bytes",
+        b.bytes.len()
+    );
+}

@@ -1,7 +1,7 @@
 //! Seeded evaluation episodes: one episode's metrics, the episodes of a
 //! controller or a named policy on consecutive layouts, and their CSV.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use glide_kernel::comm::{LinkError, Links};
 use glide_kernel::{LinkedMission, MissionError, Scenario, World, WorldError};
@@ -164,7 +164,7 @@ pub fn episodes_named(
             &mut PlannerController::default(),
         ),
         path => {
-            let bytes = std::fs::read(path).map_err(|source| EvalError::Io {
+            let bytes = read_policy_file(Path::new(path)).map_err(|source| EvalError::Io {
                 path: path.into(),
                 source: source.to_string(),
             })?;
@@ -174,6 +174,25 @@ pub fn episodes_named(
             evaluate(scenario, links, episodes, seed, &mut { controller })
         }
     }
+}
+
+/// Reads a policy file, at most [`glide_policy_runtime::MAX_FILE_LEN`] bytes
+/// of it: a longer one (or an endless one, `/dev/zero`) is refused after one
+/// byte more, without reading on (`InvalidData`).
+pub fn read_policy_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let max = glide_policy_runtime::MAX_FILE_LEN;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(max as u64 + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() > max {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("longer than the largest valid policy file ({max} bytes): not a policy file"),
+        ));
+    }
+    Ok(bytes)
 }
 
 /// The header of [`episodes_csv`].

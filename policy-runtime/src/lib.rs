@@ -37,3 +37,17 @@ pub const MAX_HIDDEN_LAYERS: usize = 4;
 pub const MAX_ACTORS: usize = 32;
 /// Observations the batch entry point processes together, sharing each weight load.
 pub const BATCH_TILE: usize = 4;
+
+/// The length of the largest file [`Policy::parse`] can accept, bytes
+/// (about 168 MB): the header with [`MAX_HIDDEN_LAYERS`] widths, [`MAX_ACTORS`]
+/// indices and padding, normalization over a [`MAX_WIDTH`] input, and
+/// [`MAX_ACTORS`] actors of [`MAX_HIDDEN_LAYERS`] + 1 f32 layers of at most
+/// `MAX_WIDTH x MAX_WIDTH` weights and `MAX_WIDTH` biases (an int8 layer is
+/// smaller), then the CRC. A reader needs no more bytes than this to refuse a
+/// file (`glide_eval::read_policy_file` stops after one more).
+pub const MAX_FILE_LEN: usize = {
+    let header = 22 + 2 * MAX_HIDDEN_LAYERS + MAX_ACTORS + 3;
+    let normalization = 4 * (2 * MAX_WIDTH + 1);
+    let layer = 4 * (MAX_WIDTH * MAX_WIDTH + MAX_WIDTH);
+    header + normalization + MAX_ACTORS * (MAX_HIDDEN_LAYERS + 1) * layer + 4
+};

@@ -594,5 +594,7 @@ fn _glide(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Policy>()?;
     m.add_function(wrap_pyfunction!(evaluate_json, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // The most bytes a valid policy file can have: glide.Policy reads no more.
+    m.add("MAX_POLICY_FILE_LEN", glide_policy_runtime::MAX_FILE_LEN)?;
     Ok(())
 }

@@ -69,3 +69,11 @@ def test_evaluate_is_glide_eval(repo_root, glide_binary, tmp_path):
     assert scripted["episodes"] == 10 and scripted["targets_destroyed"]["mean"] > 4
     with pytest.raises(ValueError, match="episodes"):
         glide.evaluate("scripted", episodes=0)
+
+
+def test_an_endless_file_is_refused_after_a_bounded_read():
+    # /dev/zero never ends: glide.Policy reads at most one byte past the
+    # largest valid policy file, then refuses it.
+    with pytest.raises(ValueError, match="longer than the largest valid policy file"):
+        glide.Policy("/dev/zero")
+    assert glide._glide.MAX_POLICY_FILE_LEN > 100_000_000

@@ -41,12 +41,37 @@ pub fn load_saved(path: &std::path::Path) -> Result<TrainConfig, crate::error::T
     load_with(path, TrainConfig::from_saved_toml)
 }
 
+/// The longest configuration or sweep file read, bytes: every one glide
+/// writes or ships is a few kilobytes; a longer one (or `/dev/zero`) is refused
+/// after this many, not read on.
+pub const MAX_CONFIG_LEN: usize = 1 << 20;
+
+/// The text of a configuration or sweep file, at most [`MAX_CONFIG_LEN`] bytes.
+pub fn read_config_text(path: &std::path::Path) -> Result<String, crate::error::TrainError> {
+    use crate::error::TrainError;
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_CONFIG_LEN as u64 + 1).read_to_end(&mut bytes))
+        .map_err(|e| TrainError::io(path, e))?;
+    if bytes.len() > MAX_CONFIG_LEN {
+        return Err(TrainError::ConfigFile {
+            path: Some(path.to_path_buf()),
+            message: format!("longer than {MAX_CONFIG_LEN} bytes: not a configuration file"),
+        });
+    }
+    String::from_utf8(bytes).map_err(|e| TrainError::ConfigFile {
+        path: Some(path.to_path_buf()),
+        message: format!("not UTF-8 text ({e})"),
+    })
+}
+
 fn load_with(
     path: &std::path::Path,
     parse: fn(&str) -> Result<TrainConfig, String>,
 ) -> Result<TrainConfig, crate::error::TrainError> {
     use crate::error::TrainError;
-    let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
+    let text = read_config_text(path)?;
     parse(&text).map_err(|message| TrainError::ConfigFile {
         path: Some(path.to_path_buf()),
         message,

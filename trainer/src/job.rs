@@ -101,7 +101,8 @@ fn refuse_other_settings(cfg: &TrainConfig, run: &RunDir, ckpt: &Checkpoint) -> 
 
 /// The trained policy, the scripted pilot, the planner and random play on the same layouts.
 fn evaluate_against_baselines(cfg: &TrainConfig, run: &RunDir, episodes: u32) -> Result<()> {
-    let bytes = std::fs::read(run.policy()).map_err(|e| TrainError::io(run.policy(), e))?;
+    let bytes =
+        glide_eval::read_policy_file(&run.policy()).map_err(|e| TrainError::io(run.policy(), e))?;
     let policy = Policy::parse(&bytes)?;
     println!("\nevaluation over {episodes} episodes (layouts seeded from {EVAL_SEED}):");
     let mut trained = PolicyController::new(policy);

@@ -312,8 +312,8 @@ struct RunArgs {
     /// Environment steps of training.
     #[arg(long, default_value_t = TrainConfig::default().total_steps)]
     total_steps: u64,
-    /// Evaluation episodes per policy.
-    #[arg(long, default_value_t = 100)]
+    /// Evaluation episodes per policy (at least 1).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..))]
     episodes: u32,
 }
 
@@ -345,8 +345,8 @@ struct EvalArgs {
     /// Take the scenario from this run's config.toml (default: the flags below).
     #[arg(long)]
     run: Option<PathBuf>,
-    /// Episodes.
-    #[arg(long, default_value_t = 100)]
+    /// Episodes (at least 1: no episodes have no metrics).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..))]
     episodes: u32,
     /// Layout seed of the first episode (then +1 each).
     #[arg(long, default_value_t = 1_000_000)]

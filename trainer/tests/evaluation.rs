@@ -2,6 +2,8 @@
 //! finite action flies the documented fallback, every such step is counted in
 //! the report and the JSON, and `glide eval` fails unless told to report it.
 
+mod common;
+
 use std::process::Command;
 
 use glide_policy_runtime::Policy;
@@ -174,4 +176,48 @@ fn policies_with_and_without_the_mission_block_are_refused_on_the_other() {
             .check(&own)
             .unwrap();
     }
+}
+
+/// Endless or oversized inputs are refused after a bounded read: a policy
+/// file past the largest valid one (`MAX_FILE_LEN`), a configuration or a
+/// sweep file past `MAX_CONFIG_LEN`. `/dev/zero` never ends: before the
+/// bound, `glide eval --policy /dev/zero` grew until it was killed.
+#[test]
+fn endless_inputs_are_refused_after_a_bounded_read() {
+    let limit = std::time::Duration::from_secs(120);
+    let cases: [(&[&str], &str); 3] = [
+        (
+            &["eval", "--policy", "/dev/zero", "--episodes", "1"],
+            "longer than the largest valid policy file",
+        ),
+        (
+            &["train", "--config", "/dev/zero", "--quiet"],
+            "not a configuration file",
+        ),
+        (&["sweep", "list", "/dev/zero"], "not a configuration file"),
+    ];
+    for (args, says) in cases {
+        let out = common::output_within(Command::new(GLIDE).args(args), limit, "glide");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}
+
+/// No episodes have no metrics: `--episodes 0` is refused, not reported as
+/// means of -0 and a success rate of 0 in [0, 1].
+#[test]
+fn zero_episodes_are_refused() {
+    let dir = std::env::temp_dir().join(format!("glide-eval0-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("e.json");
+    let out = Command::new(GLIDE)
+        .args(["eval", "--policy", "scripted", "--episodes", "0", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--episodes"));
+    assert!(!json.exists(), "a report of no episodes was written");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -35,8 +35,14 @@ class Policy:
 
     def __init__(self, path):
         self.path = str(path)
+        limit = _glide.MAX_POLICY_FILE_LEN
         with open(path, "rb") as f:
-            self._policy = _glide.Policy(f.read())
+            data = f.read(limit + 1)  # never more: /dev/zero is not read to the end
+        if len(data) > limit:
+            raise ValueError(
+                f"{path}: longer than the largest valid policy file ({limit} bytes): not a policy file"
+            )
+        self._policy = _glide.Policy(data)
 
     @property
     def architecture(self):

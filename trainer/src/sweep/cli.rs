@@ -117,7 +117,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
 }
 
 fn run_sweep(a: RunArgs) -> Result<()> {
-    let text = std::fs::read_to_string(&a.spec).map_err(|e| TrainError::io(&a.spec, e))?;
+    let text = crate::config::read_config_text(&a.spec)?;
     let spec = SweepSpec::from_toml(&text).map_err(|e| TrainError::ConfigFile {
         path: Some(a.spec.clone()),
         message: e.0,

@@ -148,7 +148,7 @@ impl SweepSpec {
 
     /// Reads and parses the sweep file `path`.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
+        let text = crate::config::read_config_text(path)?;
         Self::from_toml(&text).map_err(|e| TrainError::ConfigFile {
             path: Some(path.to_path_buf()),
             message: e.0,

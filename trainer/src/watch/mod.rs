@@ -123,7 +123,8 @@ pub fn record(policy: &str, scenario: Scenario, links: Links, seed: u64) -> Resu
         "random" => Box::new(RandomController::default()),
         "planner" => Box::new(PlannerController::default()),
         path => {
-            bytes = std::fs::read(path).map_err(|e| TrainError::io(path, e))?;
+            bytes = glide_eval::read_policy_file(std::path::Path::new(path))
+                .map_err(|e| TrainError::io(path, e))?;
             let c = PolicyController::new(glide_policy_runtime::Policy::parse(&bytes)?);
             c.check(&glide_kernel::World::seeded(scenario, seed)?)?;
             Box::new(c)
