@@ -110,6 +110,18 @@ fn an_onboard_uav_refuses_what_does_not_fit() {
         OnboardUav::new(&policy, &s, &targets, 4),
         Err(StartError::Scenario(_))
     ));
+    // A target the kernel would refuse in a layout: NaN, infinite, far off the arena.
+    for bad in [f32::NAN, f32::INFINITY, 1e30] {
+        let mut off = targets;
+        off[2] = [bad, 0.0];
+        assert!(
+            matches!(
+                OnboardUav::new(&policy, &s, &off, 0),
+                Err(StartError::Targets(_))
+            ),
+            "a target at x = {bad} was accepted"
+        );
+    }
     let other = s.with_counts(4, 3, 4);
     let targets3 = [[0.0f32, 0.0]; 4];
     assert!(matches!(

@@ -36,7 +36,8 @@ enum GlideStatus
    */
   GLIDE_STATUS_BAD_POLICY = 3,
   /**
-   * The scenario or the targets do not fit (counts, the UAV index).
+   * The scenario or the targets do not fit (counts, the UAV index, a
+   * target position that is NaN, infinite or off the arena's footprint).
    */
   GLIDE_STATUS_BAD_SCENARIO = 4,
   /**

@@ -28,7 +28,8 @@ pub enum GlideStatus {
     BadStorage = 2,
     /// The policy file does not parse (its CRC, its layout...).
     BadPolicy = 3,
-    /// The scenario or the targets do not fit (counts, the UAV index).
+    /// The scenario or the targets do not fit (counts, the UAV index, a
+    /// target position that is NaN, infinite or off the arena's footprint).
     BadScenario = 4,
     /// The policy does not fit the scenario or has no actor for this UAV.
     PolicyMismatch = 5,
@@ -175,7 +176,9 @@ pub unsafe extern "C" fn glide_uav_init(
     }
     let uav = match OnboardUav::new(&policy, &s, &targets[..num_targets], uav as usize) {
         Ok(u) => u,
-        Err(glide_pilot::StartError::Scenario(_)) => return GlideStatus::BadScenario,
+        Err(glide_pilot::StartError::Scenario(_) | glide_pilot::StartError::Targets(_)) => {
+            return GlideStatus::BadScenario;
+        }
         Err(glide_pilot::StartError::Policy(_)) => return GlideStatus::PolicyMismatch,
     };
     // SAFETY: the storage is large enough and aligned (checked); the policy

@@ -12,7 +12,10 @@
 #![no_std]
 
 use glide_kernel::comm::{Broadcast, DecodeError, Link, LocalView, Report};
-use glide_kernel::{ConfigError, MAX_MINES, MAX_TARGETS, MAX_UAVS, Mission, Scenario};
+use glide_kernel::{
+    ConfigError, Entity, Geometry, Layout, LayoutError, MAX_MINES, MAX_TARGETS, MAX_UAVS, Mission,
+    Scenario,
+};
 use glide_policy_runtime::{Actor, Architecture, InferenceError, ObsLayout, Policy};
 
 /// What a UAV flies when its actor returns no action: zero commanded
@@ -126,8 +129,11 @@ pub struct OnboardUav<'a> {
 /// Why an on-board UAV cannot start.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StartError {
-    /// The scenario or the targets do not fit.
+    /// The scenario, the UAV index or the number of targets do not fit.
     Scenario(ConfigError),
+    /// A target position is NaN, infinite or off the arena's footprint (the
+    /// kernel refuses such a layout too).
+    Targets(LayoutError),
     /// The policy has no actor for this UAV, or does not fit the scenario.
     Policy(InferenceError),
 }
@@ -143,6 +149,14 @@ impl<'a> OnboardUav<'a> {
         uav: usize,
     ) -> Result<Self, StartError> {
         let view = LocalView::at_start(scenario, targets, uav).map_err(StartError::Scenario)?;
+        // The scenario is valid (checked just above), so its geometry is.
+        Layout::check_points(
+            Entity::Target,
+            targets,
+            scenario.num_targets,
+            &Geometry::new(scenario),
+        )
+        .map_err(StartError::Targets)?;
         let actor = policy.actor_for_uav(uav).map_err(StartError::Policy)?;
         let layout = ObsLayout::LocalView.with_mission(view.has_mission_block());
         if policy.obs_layout() != layout {

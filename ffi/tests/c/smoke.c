@@ -44,6 +44,15 @@ int main(int argc, char **argv) {
           GLIDE_STATUS_BAD_POLICY);
     CHECK(glide_uav_init(storage, sizeof storage, policy, policy_len, &paper, targets, 3, 0) ==
           GLIDE_STATUS_BAD_SCENARIO);
+    /* Target positions the kernel refuses in a layout: NaN, infinite, far off the arena. */
+    const float off[3] = {NAN, INFINITY, 1e30f};
+    for (int k = 0; k < 3; k++) {
+        float bad[8];
+        memcpy(bad, targets, sizeof bad);
+        bad[2] = off[k];
+        CHECK(glide_uav_init(storage, sizeof storage, policy, policy_len, &paper, bad, 4, 1) ==
+              GLIDE_STATUS_BAD_SCENARIO);
+    }
     CHECK(glide_uav_init(storage, sizeof storage, policy, policy_len, &paper, targets, 4, 1) ==
           GLIDE_STATUS_OK);
 

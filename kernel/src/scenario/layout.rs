@@ -227,6 +227,38 @@ impl Layout {
         Ok(layout)
     }
 
+    /// Checks one entity's ground points (x, y, metres): `expected` of them,
+    /// each finite and on the arena's footprint. What a UAV that knows only
+    /// the targets can check of them (`glide_pilot::OnboardUav::new`).
+    pub fn check_points(
+        entity: Entity,
+        points: &[[f32; 2]],
+        expected: usize,
+        geometry: &Geometry,
+    ) -> Result<(), LayoutError> {
+        if points.len() != expected {
+            return Err(LayoutError::WrongCount {
+                entity,
+                expected,
+                got: points.len(),
+            });
+        }
+        for (index, &[x, y]) in points.iter().enumerate() {
+            if !(x.is_finite() && y.is_finite()) {
+                return Err(LayoutError::NotFinite { entity, index });
+            }
+            if !geometry.contains_ground_point(x, y) {
+                return Err(LayoutError::OutsideArena {
+                    entity,
+                    index,
+                    x,
+                    y,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Checks the layout against a scenario: counts, finiteness, inside the
     /// arena, and under [`ThreatModel::Cylinder`] no mine reaching the base box.
     pub fn check(&self, scenario: &Scenario, geometry: &Geometry) -> Result<(), LayoutError> {
@@ -235,26 +267,7 @@ impl Layout {
             (Entity::Mine, &self.mines[..], scenario.num_mines),
         ];
         for (entity, points, expected) in groups {
-            if points.len() != expected {
-                return Err(LayoutError::WrongCount {
-                    entity,
-                    expected,
-                    got: points.len(),
-                });
-            }
-            for (index, &[x, y]) in points.iter().enumerate() {
-                if !(x.is_finite() && y.is_finite()) {
-                    return Err(LayoutError::NotFinite { entity, index });
-                }
-                if !geometry.contains_ground_point(x, y) {
-                    return Err(LayoutError::OutsideArena {
-                        entity,
-                        index,
-                        x,
-                        y,
-                    });
-                }
-            }
+            Self::check_points(entity, points, expected, geometry)?;
         }
         if scenario.rules.threat == ThreatModel::Cylinder {
             let least_m = reach_of_base(scenario);
