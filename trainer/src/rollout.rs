@@ -21,15 +21,20 @@ pub fn layout_seed(run_seed: u64, env: usize, episode: u64) -> u64 {
 /// evaluation layouts `first..first + episodes`, as (layout seed, env,
 /// episode); None when the two sets are disjoint. Training draws its layouts
 /// from hashed keys ([`layout_seed`]); every environment starts at most one
-/// episode per step it takes (plus its first), so the episodes checked cover
-/// every layout the run can ever fly. About 0.1 s for a 25M-step run.
+/// episode per step it takes (plus its first), and it takes `num_steps` per
+/// update of the whole updates trained (`total_steps` rounded up to a
+/// batch), so the episodes checked cover every layout the run can ever fly.
+/// About 0.1 s for a 25M-step run.
 pub fn training_layout_among(
     cfg: &crate::config::TrainConfig,
     first: u64,
     episodes: u32,
 ) -> Option<(u64, usize, u64)> {
     let envs = cfg.ppo.num_envs;
-    let per_env = cfg.total_steps.div_ceil(envs.max(1) as u64) + 1;
+    let per_env = cfg
+        .num_updates()
+        .saturating_mul(cfg.ppo.num_steps as u64)
+        .saturating_add(1);
     let last = first.saturating_add(u64::from(episodes));
     (0..envs).find_map(|env| {
         (0..per_env).find_map(|episode| {
@@ -366,6 +371,28 @@ fn step_env(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The steps trained, not `total_steps`: 3,073 steps round up to two
+    /// updates of 3,072, so each of the 2 environments takes 3,072 steps and,
+    /// one step an episode, starts up to 3,073 episodes (counting from
+    /// `total_steps` gave 1,538 and missed the rest).
+    #[test]
+    fn the_layout_check_counts_the_steps_actually_trained() {
+        let mut cfg = crate::config::TrainConfig::default();
+        cfg.total_steps = 3073;
+        cfg.ppo.num_envs = 2;
+        cfg.ppo.num_steps = 1536;
+        cfg.scenario.max_steps = Some(1);
+        assert_eq!(cfg.num_updates() * cfg.ppo.batch_size() as u64, 6144);
+        for episode in [800, 2000, 3072] {
+            let seed = layout_seed(cfg.seed, 0, episode);
+            assert_eq!(
+                training_layout_among(&cfg, seed, 1),
+                Some((seed, 0, episode)),
+                "episode {episode}"
+            );
+        }
+    }
 
     #[test]
     fn evaluation_layouts_that_training_flies_are_found() {
