@@ -17,6 +17,7 @@ pub mod export;
 pub mod figures;
 pub mod job;
 pub mod nets;
+pub mod output;
 pub mod pause;
 pub mod plot;
 pub mod ppo;

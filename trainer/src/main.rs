@@ -8,7 +8,6 @@ use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
 use glide_policy_runtime::Precision;
-use glide_trainer::checkpoint::write_atomic;
 use glide_trainer::config::{
     self, Architecture, FidelityChoice, Preset, ThreatChoice, TrainConfig, parse_architecture,
 };
@@ -123,10 +122,12 @@ fn cmd_render(a: WatchArgs) -> Result<(), TrainError> {
 fn cmd_replay(a: WatchArgs) -> Result<(), TrainError> {
     let rec = record(&a)?;
     let html = glide_trainer::watch::html::replay_html(&rec);
-    write_atomic(&a.out, html.as_bytes()).map_err(|e| TrainError::io(&a.out, e))?;
+    let how = glide_trainer::output::write_output(&a.out, html.as_bytes())
+        .map_err(|e| TrainError::io(&a.out, e))?;
     println!(
-        "wrote {} ({} steps: {}); open it in a browser",
+        "wrote {}{} ({} steps: {}); open it in a browser",
         a.out.display(),
+        how.note(),
         rec.len(),
         rec.end
     );
@@ -461,8 +462,9 @@ fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
     print!("{}", table(&[(a.policy.as_str(), &report)]));
     if let Some(path) = a.json {
         let json = report.to_json(&a.policy, a.seed);
-        write_atomic(&path, json.as_bytes()).map_err(|e| TrainError::io(&path, e))?;
-        println!("wrote {}", path.display());
+        let how = glide_trainer::output::write_output(&path, json.as_bytes())
+            .map_err(|e| TrainError::io(&path, e))?;
+        println!("wrote {}{}", path.display(), how.note());
     }
     if report.fallback_uav_steps > 0 && !a.allow_fallbacks {
         return Err(TrainError::Control(format!(

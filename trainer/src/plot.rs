@@ -191,7 +191,7 @@ pub fn draw(runs: &[Curves], out: &Path) -> Result<(), TrainError> {
 /// replaces `out` atomically: a crash leaves the old image or the new one.
 pub fn draw_with(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError> {
     let mut failure = None;
-    let written = crate::checkpoint::replace_atomically(out, ".tmp.png", |tmp| {
+    let written = crate::output::replace_output(out, ".tmp.png", |tmp| {
         draw_png(runs, tmp, by_seed).map_err(|e| {
             let message = e.to_string();
             failure = Some(e);
@@ -199,7 +199,7 @@ pub fn draw_with(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), Train
         })
     });
     match (written, failure) {
-        (Ok(()), _) => Ok(()),
+        (Ok(_), _) => Ok(()),
         (Err(_), Some(e)) => Err(e),
         (Err(e), None) => Err(TrainError::io(out, e)),
     }

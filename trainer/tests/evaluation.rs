@@ -221,3 +221,48 @@ fn zero_episodes_are_refused() {
     assert!(!json.exists(), "a report of no episodes was written");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A `--json` that is not a regular file is written through, never replaced
+/// by a rename: a symlink stays a link (its target gets the report), and a
+/// device that refuses the bytes (`/dev/full`) is an error, not "wrote".
+#[cfg(unix)]
+#[test]
+fn outputs_that_are_not_regular_files_are_written_through() {
+    let dir = std::env::temp_dir().join(format!("glide-eval-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (link, target) = (dir.join("link.json"), dir.join("target.json"));
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let eval = |json: &std::path::Path| {
+        Command::new(GLIDE)
+            .args(["eval", "--policy", "scripted", "--episodes", "1", "--json"])
+            .arg(json)
+            .output()
+            .unwrap()
+    };
+    let out = eval(&link);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("written through"));
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&target).unwrap()).unwrap();
+    assert_eq!(report["episodes"], 1);
+    if std::path::Path::new("/dev/full").exists() {
+        let out = eval(std::path::Path::new("/dev/full"));
+        assert_eq!(out.status.code(), Some(1));
+        assert!(!String::from_utf8_lossy(&out.stdout).contains("wrote"));
+        use std::os::unix::fs::FileTypeExt;
+        let kind = std::fs::symlink_metadata("/dev/full").unwrap().file_type();
+        assert!(kind.is_char_device(), "/dev/full is no longer a device");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -40,7 +40,7 @@ const ORANGE: RGBColor = RGBColor(255, 127, 14);
 /// Draws `rec` to the PNG `out` (replaced atomically).
 pub fn render_png(rec: &Recording, out: &Path) -> Result<()> {
     let mut failure = None;
-    let written = crate::checkpoint::replace_atomically(out, ".tmp.png", |tmp| {
+    let written = crate::output::replace_output(out, ".tmp.png", |tmp| {
         draw(rec, tmp).map_err(|e| {
             let message = e.to_string();
             failure = Some(e);
@@ -48,7 +48,7 @@ pub fn render_png(rec: &Recording, out: &Path) -> Result<()> {
         })
     });
     match (written, failure) {
-        (Ok(()), _) => Ok(()),
+        (Ok(_), _) => Ok(()),
         (Err(_), Some(e)) => Err(e),
         (Err(e), None) => Err(TrainError::io(out, e)),
     }
