@@ -378,8 +378,10 @@ mod tests {
     /// `total_steps` gave 1,538 and missed the rest).
     #[test]
     fn the_layout_check_counts_the_steps_actually_trained() {
-        let mut cfg = crate::config::TrainConfig::default();
-        cfg.total_steps = 3073;
+        let mut cfg = crate::config::TrainConfig {
+            total_steps: 3073,
+            ..Default::default()
+        };
         cfg.ppo.num_envs = 2;
         cfg.ppo.num_steps = 1536;
         cfg.scenario.max_steps = Some(1);
