@@ -94,3 +94,51 @@ def test_observations_stay_in_the_space_over_long_random_episodes():
     for _ in range(700):
         assert v.observation_space.contains(o)
         o = v.step(rng.uniform(-1, 1, size=v.action_space.shape).astype(np.float32))[0]
+
+
+def test_two_threads_stepping_one_vector_env_never_mix_their_actions():
+    """Each call's actions reach Rust whole and unchanged while it runs (the
+    Rust call releases the GIL): before the lock, one thread got "Already
+    borrowed" and the other stepped with a mix of both threads' actions."""
+    import threading
+
+    n = 1024
+    venv = glide.JointVectorEnv(n)
+    venv.reset(seed=5)
+    real = venv._m
+    calls = []
+
+    class Recorder:
+        def __getattr__(self, name):
+            return getattr(real, name)
+
+        def step(self, actions, *rest):
+            before = actions.copy()
+            real.step(actions, *rest)
+            calls.append((threading.get_ident(), before, actions.copy()))
+
+    venv._m = Recorder()
+    errors = []
+
+    def fly(value):
+        # float64: copied into the environment's own buffer on every call.
+        a = np.full((n, 3 * real.num_uavs), value)
+        try:
+            for _ in range(100):
+                venv.step(a)
+        except Exception as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=fly, args=(v,)) for v in (0.5, -0.5)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    assert len(calls) == 200
+    owner = {}
+    for ident, before, after in calls:
+        assert np.array_equal(before, after), "the actions changed during the Rust call"
+        values = np.unique(before)
+        assert len(values) == 1, f"a call stepped with both threads' actions: {values}"
+        assert owner.setdefault(ident, values[0]) == values[0]

@@ -1,5 +1,7 @@
 """Gymnasium environments over glide's Rust missions (the joint, C-GLIDE view)."""
 
+import threading
+
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -81,7 +83,9 @@ class JointVectorEnv(VectorEnv):
         "call after a sub-environment's episode ends starts its next episode "
         "(that action is ignored, reward 0, both flags false). ``copy=False`` "
         "returns the internal arrays themselves (overwritten by the next call), "
-        "without a copy. ``reset(seed=s)``: sub-environment ``i``'s ``k``-th "
+        "without a copy. Calls from several threads are safe: they run one at a "
+        "time (a lock held from the copy of the actions to the end of the Rust "
+        "call, which releases the GIL). ``reset(seed=s)``: sub-environment ``i``'s ``k``-th "
         "episode is layout ``s + i + k * num_envs``.\n\n    " + _SCENARIO_DOC
     )
 
@@ -100,6 +104,9 @@ class JointVectorEnv(VectorEnv):
         self._terminated = np.zeros(n, dtype=np.bool_)
         self._truncated = np.zeros(n, dtype=np.bool_)
         self._actions = np.zeros((n, 3 * self._m.num_uavs), dtype=np.float32)
+        # One call at a time: the shared action buffer and the Rust state are
+        # used with the GIL released.
+        self._lock = threading.Lock()
 
     def _out(self, a):
         return a.copy() if self.copy else a
@@ -110,21 +117,23 @@ class JointVectorEnv(VectorEnv):
         super().reset(seed=seed)
         if seed is None:
             seed = int(self.np_random.integers(0, 2**63))
-        self._m.reset(int(seed))
-        self._m.write_global(self._obs)
-        return self._out(self._obs), {}
+        with self._lock:
+            self._m.reset(int(seed))
+            self._m.write_global(self._obs)
+            return self._out(self._obs), {}
 
     def step(self, actions):
-        a = actions
-        if not (isinstance(a, np.ndarray) and a.dtype == np.float32 and a.flags.c_contiguous
-                and a.shape == self._actions.shape):
-            np.copyto(self._actions, np.asarray(actions, dtype=np.float32).reshape(self._actions.shape))
-            a = self._actions
-        self._m.step(a, self._obs, self._rewards, self._terminated, self._truncated)
-        return (
-            self._out(self._obs),
-            self._out(self._rewards),
-            self._out(self._terminated),
-            self._out(self._truncated),
-            {},
-        )
+        with self._lock:
+            a = actions
+            if not (isinstance(a, np.ndarray) and a.dtype == np.float32 and a.flags.c_contiguous
+                    and a.shape == self._actions.shape):
+                np.copyto(self._actions, np.asarray(actions, dtype=np.float32).reshape(self._actions.shape))
+                a = self._actions
+            self._m.step(a, self._obs, self._rewards, self._terminated, self._truncated)
+            return (
+                self._out(self._obs),
+                self._out(self._rewards),
+                self._out(self._terminated),
+                self._out(self._truncated),
+                {},
+            )
