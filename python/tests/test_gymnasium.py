@@ -142,3 +142,38 @@ def test_two_threads_stepping_one_vector_env_never_mix_their_actions():
         values = np.unique(before)
         assert len(values) == 1, f"a call stepped with both threads' actions: {values}"
         assert owner.setdefault(ident, values[0]) == values[0]
+
+
+def test_misuse_is_an_error_not_a_silent_run():
+    env = glide.JointEnv()
+    n = env.action_space.shape[0]
+    with pytest.raises(RuntimeError, match="before reset"):
+        env.step(np.zeros(n, dtype=np.float32))
+    env.reset(seed=1)
+    # Same element count, another shape: refused, not reshaped.
+    for shape in [(n // 3, 3), (3, n // 3), (n + 3,)]:
+        with pytest.raises(ValueError, match="shape"):
+            env.step(np.zeros(shape, dtype=np.float32))
+    env.close()
+    with pytest.raises(RuntimeError, match="after close"):
+        env.step(np.zeros(n, dtype=np.float32))
+    with pytest.raises(RuntimeError, match="after close"):
+        env.reset(seed=1)
+
+    venv = glide.JointVectorEnv(3)
+    shape = venv.action_space.shape
+    with pytest.raises(RuntimeError, match="before reset"):
+        venv.step(np.zeros(shape, dtype=np.float32))
+    venv.reset(seed=1)
+    for bad in [(shape[1], shape[0]), (shape[0] * shape[1],)]:
+        with pytest.raises(ValueError, match="shape"):
+            venv.step(np.zeros(bad))
+    venv.close()
+    with pytest.raises(RuntimeError, match="after close"):
+        venv.step(np.zeros(shape, dtype=np.float32))
+
+
+def test_policy_act_names_the_observation_length_it_reads(repo_root):
+    policy = glide.Policy(repo_root / "docs/results/cglide-5m/policy.glpf")
+    with pytest.raises(ValueError, match=f"10 values per observation; the policy reads {policy.obs_dim}"):
+        policy.act(np.zeros(10, dtype=np.float32))

@@ -38,3 +38,20 @@ def test_a_destroyed_uav_terminates_and_leaves_the_agents():
                 assert env.state()[3 * 4 + 3 * 8 + 7 * i] == 0.0
                 return
     raise AssertionError("no UAV was destroyed while others flew on in 50 random episodes")
+
+
+def test_misuse_is_an_error_not_a_silent_run():
+    import pytest
+
+    env = ParallelEnv()
+    with pytest.raises(RuntimeError, match="before reset"):
+        env.step({})
+    env.reset(seed=3)
+    # A typo would fly zero acceleration: refused, naming it.
+    with pytest.raises(ValueError, match="uav_9"):
+        env.step({"uav_9": np.zeros(3, dtype=np.float32)})
+    with pytest.raises(ValueError, match="shape"):
+        env.step({"uav_0": np.zeros(6, dtype=np.float32)})
+    env.close()
+    with pytest.raises(RuntimeError, match="after close"):
+        env.step({})

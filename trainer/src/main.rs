@@ -451,12 +451,18 @@ fn cmd_export(a: ExportArgs) -> Result<(), TrainError> {
 
 fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
     let (scenario, links) = evaluation_scenario(a.run.as_deref(), &a.scenario, a.seed, a.episodes)?;
-    let last_seed = a.seed.checked_add(u64::from(a.episodes)).ok_or_else(|| {
-        TrainError::Other("--seed: the layout seeds seed..seed+episodes overflow a u64".into())
-    })?;
+    // The last layout flown is seed + episodes - 1 (episodes >= 1, checked by clap).
+    let last_seed = a
+        .seed
+        .checked_add(u64::from(a.episodes) - 1)
+        .ok_or_else(|| {
+            TrainError::Other(
+                "--seed: the layout seeds seed..=seed+episodes-1 overflow a u64".into(),
+            )
+        })?;
     let report = evaluate_named(&a.policy, scenario, links, a.episodes, a.seed)?;
     println!(
-        "{} episodes, layouts seeded {}..{last_seed}; each metric: mean ±half-width of its 95% confidence interval (the larger side of the success rate's Wilson interval)",
+        "{} episodes, layouts seeded {}..={last_seed}; each metric: mean ±half-width of its 95% confidence interval (the larger side of the success rate's Wilson interval)",
         a.episodes, a.seed,
     );
     print!("{}", table(&[(a.policy.as_str(), &report)]));

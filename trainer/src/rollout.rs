@@ -35,11 +35,15 @@ pub fn training_layout_among(
         .num_updates()
         .saturating_mul(cfg.ppo.num_steps as u64)
         .saturating_add(1);
-    let last = first.saturating_add(u64::from(episodes));
+    if episodes == 0 {
+        return None;
+    }
+    // Inclusive: the last layout u64::MAX is one too.
+    let last = first.saturating_add(u64::from(episodes) - 1);
     (0..envs).find_map(|env| {
         (0..per_env).find_map(|episode| {
             let seed = layout_seed(cfg.seed, env, episode);
-            (first..last)
+            (first..=last)
                 .contains(&seed)
                 .then_some((seed, env, episode))
         })

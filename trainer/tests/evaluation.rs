@@ -131,6 +131,18 @@ fn layout_seeds_that_would_overflow_are_refused() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--seed"));
+    // One episode on the last seed flies only that layout: accepted, as
+    // `glide render` accepts that seed.
+    let out = Command::new(GLIDE)
+        .args(["eval", "--policy", "scripted", "--episodes", "1"])
+        .args(["--seed", &u64::MAX.to_string()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// A policy reads the observation it was trained on: one without the mission

@@ -72,6 +72,10 @@ class Policy:
         batch = obs.reshape(1, -1) if single else obs
         if batch.ndim != 2:
             raise ValueError(f"obs: 1-D or 2-D, not {obs.ndim}-D")
+        if batch.shape[1] != self.obs_dim:
+            raise ValueError(
+                f"obs: {batch.shape[1]} values per observation; the policy reads {self.obs_dim}"
+            )
         action_dim = 3 * self.num_uavs if self.architecture == "joint" else 3
         out = _np.empty((batch.shape[0], action_dim), dtype=_np.float32)
         self._policy.act(uav, batch, out)

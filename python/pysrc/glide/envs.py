@@ -56,6 +56,8 @@ class JointEnv(gym.Env):
         return {"layout_seed": self._m.episode_seed(0)}
 
     def reset(self, *, seed=None, options=None):
+        if getattr(self, "_closed", False):
+            raise RuntimeError("JointEnv.reset after close")
         super().reset(seed=seed)
         if seed is not None:
             self._m.reset(int(seed))
@@ -66,8 +68,20 @@ class JointEnv(gym.Env):
         self._seeded = True
         return self._observe(), self._info()
 
+    def close(self):
+        # Closed for good: a later step or reset is an error, not a silent run.
+        self._closed = True
+        super().close()
+
     def step(self, action):
-        a = np.ascontiguousarray(action, dtype=np.float32).reshape(self._m.num_uavs, 3)
+        if getattr(self, "_closed", False):
+            raise RuntimeError("JointEnv.step after close")
+        if not self._seeded:
+            raise RuntimeError("JointEnv.step before reset: call reset() first")
+        a = np.ascontiguousarray(action, dtype=np.float32)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action: shape {a.shape}; expected {self.action_space.shape}")
+        a = a.reshape(self._m.num_uavs, 3)
         reward, terminated, truncated = self._m.step_env(0, a)
         info = self._info()
         if terminated or truncated:
@@ -107,11 +121,14 @@ class JointVectorEnv(VectorEnv):
         # One call at a time: the shared action buffer and the Rust state are
         # used with the GIL released.
         self._lock = threading.Lock()
+        self._reset_done = False
 
     def _out(self, a):
         return a.copy() if self.copy else a
 
     def reset(self, *, seed=None, options=None):
+        if self.closed:
+            raise RuntimeError("JointVectorEnv.reset after close")
         if seed is not None and not isinstance(seed, (int, np.integer)):
             raise TypeError("seed: one int (sub-environment i's first layout is seed + i), or None")
         super().reset(seed=seed)
@@ -119,15 +136,23 @@ class JointVectorEnv(VectorEnv):
             seed = int(self.np_random.integers(0, 2**63))
         with self._lock:
             self._m.reset(int(seed))
+            self._reset_done = True
             self._m.write_global(self._obs)
             return self._out(self._obs), {}
 
     def step(self, actions):
         with self._lock:
+            if self.closed:
+                raise RuntimeError("JointVectorEnv.step after close")
+            if not self._reset_done:
+                raise RuntimeError("JointVectorEnv.step before reset: call reset() first")
             a = actions
             if not (isinstance(a, np.ndarray) and a.dtype == np.float32 and a.flags.c_contiguous
                     and a.shape == self._actions.shape):
-                np.copyto(self._actions, np.asarray(actions, dtype=np.float32).reshape(self._actions.shape))
+                a = np.asarray(actions, dtype=np.float32)
+                if a.shape != self._actions.shape:
+                    raise ValueError(f"actions: shape {a.shape}; expected {self._actions.shape}")
+                np.copyto(self._actions, a)
                 a = self._actions
             self._m.step(a, self._obs, self._rewards, self._terminated, self._truncated)
             return (

@@ -53,6 +53,8 @@ class ParallelEnv(_ParallelEnv):
         return {a: self._local[self._index[a]].copy() for a in self.agents}
 
     def reset(self, seed=None, options=None):
+        if getattr(self, "_closed", False):
+            raise RuntimeError("ParallelEnv.reset after close")
         if seed is not None:
             self._m.reset(int(seed))
         elif not self._seeded:
@@ -65,10 +67,20 @@ class ParallelEnv(_ParallelEnv):
         return obs, {a: {} for a in self.agents}
 
     def step(self, actions):
+        if getattr(self, "_closed", False):
+            raise RuntimeError("ParallelEnv.step after close")
+        if not self._seeded:
+            raise RuntimeError("ParallelEnv.step before reset: call reset() first")
+        unknown = sorted(set(actions) - set(self._index))
+        if unknown:
+            raise ValueError(f"actions for unknown agents {unknown}; the agents are {self.possible_agents}")
         self._actions.fill(0.0)
         for agent, a in actions.items():
-            if agent in self._index:
-                self._actions[self._index[agent]] = np.asarray(a, dtype=np.float32).reshape(3)
+            a = np.asarray(a, dtype=np.float32)
+            if a.shape != (3,):
+                raise ValueError(f"action of {agent}: shape {a.shape}; expected (3,)")
+            # A destroyed or landed UAV's action is ignored by the kernel.
+            self._actions[self._index[agent]] = a
         acting = list(self.agents)
         reward, terminated, truncated = self._m.step_env(0, self._actions)
         self._m.write_local(0, self._local, self._live)
@@ -91,4 +103,5 @@ class ParallelEnv(_ParallelEnv):
         return self._state.copy()
 
     def close(self):
-        pass
+        # Closed for good: a later step or reset is an error, not a silent run.
+        self._closed = True
