@@ -60,18 +60,41 @@ pub fn read(metrics: &Path, label: &str) -> Result<Curves, TrainError> {
         task_time: Vec::new(),
         entropy: Vec::new(),
     };
-    for line in lines {
+    for (k, line) in lines.enumerate() {
+        let row = k + 2; // the file's line number
         let f: Vec<&str> = line.split(',').collect();
-        let get = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok());
-        let (Some(x), Some(r)) = (get(steps), get(ret)) else {
+        if f.len() != header.len() {
+            return Err(bad(format!(
+                "line {row} has {} fields, the header {}: not a metrics row",
+                f.len(),
+                header.len()
+            )));
+        }
+        // Empty where no episode ended in the update; anything else must be a number.
+        let get = |i: usize| -> Result<Option<f64>, TrainError> {
+            match f[i] {
+                "" => Ok(None),
+                v => v.parse::<f64>().map(Some).map_err(|_| {
+                    bad(format!(
+                        "line {row}, column {}: `{v}` is not a number",
+                        header[i]
+                    ))
+                }),
+            }
+        };
+        let Some(x) = get(steps)? else {
+            return Err(bad(format!("line {row}: no env_steps")));
+        };
+        let Some(r) = get(ret)? else {
             continue;
         };
+        let or_nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
         c.ret.push((x, r));
-        c.targets.push((x, get(tg).unwrap_or(f64::NAN)));
-        c.mines.push((x, get(mi).unwrap_or(f64::NAN)));
-        c.live.push((x, get(lv).unwrap_or(f64::NAN)));
-        c.task_time.push((x, get(tt).unwrap_or(f64::NAN)));
-        c.entropy.push((x, get(ent).unwrap_or(f64::NAN)));
+        c.targets.push((x, or_nan(get(tg)?)));
+        c.mines.push((x, or_nan(get(mi)?)));
+        c.live.push((x, or_nan(get(lv)?)));
+        c.task_time.push((x, or_nan(get(tt)?)));
+        c.entropy.push((x, or_nan(get(ent)?)));
     }
     Ok(c)
 }

@@ -344,6 +344,23 @@ fn resume_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File)> {
             ),
         });
     }
+    // The rows kept must be updates 1..=updates, whole: a blank or foreign
+    // line would otherwise be kept in place of a real row.
+    let columns = header.split(',').count();
+    for (i, row) in kept.iter().enumerate().skip(1) {
+        let fields: Vec<&str> = row.split(',').collect();
+        if fields.len() != columns || fields[0] != i.to_string() {
+            return Err(TrainError::Run {
+                dir: run.dir.clone(),
+                problem: format!(
+                    "metrics.csv line {} is not update {i}'s row ({} fields, the header has {columns}): {:?}",
+                    i + 1,
+                    fields.len(),
+                    row.chars().take(80).collect::<String>()
+                ),
+            });
+        }
+    }
     kept.push("");
     write_atomic(&run.metrics(), kept.join("\n").as_bytes())
         .map_err(|e| TrainError::io(run.metrics(), e))?;

@@ -189,3 +189,42 @@ fn a_second_training_of_the_same_run_is_refused_while_the_first_runs() {
     ok(&train(&dir, &["--resume"]));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--resume` keeps the metrics rows up to the checkpoint only when they are
+/// that run's rows: a blank line (which silently dropped a row) or a garbage
+/// row is refused, naming the line; `glide plot` refuses a garbage row
+/// rather than skipping it.
+#[test]
+fn resume_and_plot_refuse_metrics_rows_that_are_not_rows() {
+    let dir = scratch("rows");
+    ok(&train(&dir, &[]));
+    let run = dir.join("runs/kept");
+    let metrics = run.join("metrics.csv");
+    let good = std::fs::read_to_string(&metrics).unwrap();
+    let lines: Vec<&str> = good.lines().collect();
+    assert!(lines.len() >= 4, "{} lines", lines.len());
+    for (what, replacement) in [("a blank line", ""), ("a garbage row", "3,x,garbage")] {
+        let mut bad = lines.clone();
+        bad[3] = replacement;
+        std::fs::write(&metrics, bad.join("\n") + "\n").unwrap();
+        let out = train(&dir, &["--resume"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{what} was accepted");
+        assert!(err.contains("metrics.csv line 4"), "{what}: {err}");
+        let plot = Command::new(GLIDE)
+            .arg("plot")
+            .arg(&run)
+            .arg("--out")
+            .arg(dir.join("p.png"))
+            .output()
+            .unwrap();
+        assert!(!plot.status.success(), "plot skipped {what}");
+        assert!(
+            String::from_utf8_lossy(&plot.stderr).contains("line 4"),
+            "{what}"
+        );
+    }
+    std::fs::write(&metrics, &good).unwrap();
+    ok(&train(&dir, &["--resume"]));
+    let _ = std::fs::remove_dir_all(&dir);
+}
