@@ -753,6 +753,53 @@ fn extreme_observations_are_an_error_not_a_nan_action() {
     }
 }
 
+/// A NaN made inside the network (inf + -inf in a hidden sum) is not hidden
+/// by the ReLU: it reaches the outputs and the call fails (before, the ReLU
+/// made it 0 and the actor returned its output biases as a valid action).
+#[test]
+fn a_nan_inside_the_network_is_an_error_not_the_output_bias() {
+    // N = 1, T = 1, M = 0: a global observation of 10 values.
+    let mut w0 = vec![0.0f32; 10];
+    w0[0] = 3e38;
+    w0[1] = -3e38;
+    let actors: Vec<Weights> = vec![vec![(w0, vec![0.0]), (vec![1.0; 3], vec![0.5; 3])]];
+    let spec = PolicySpec {
+        precision: glide::runtime::Precision::F32,
+        architecture: Architecture::Joint,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::Global,
+        obs_dim: 10,
+        num_uavs: 1,
+        hidden: &[1],
+        action_scale: 50.0,
+        normalization: None,
+        actors: &[],
+    };
+    let bytes = encode(spec, &actors, &[255]);
+    let policy = Policy::parse(&bytes).unwrap();
+    let actor = policy.actor(0).unwrap();
+    // 10 * 3e38 = inf and 10 * -3e38 = -inf: their sum is NaN.
+    let x = [10.0f32; 10];
+    let mut out = [0.25f32; 3];
+    let err = actor.act(ObsLayout::Global, &x, &mut out).unwrap_err();
+    assert!(
+        matches!(err, InferenceError::NonFiniteOutput { .. }),
+        "{err:?}"
+    );
+    let mut batch = [0.25f32; 6];
+    let xs = [[1.0f32; 10], x].concat();
+    let err = actor
+        .act_batch(ObsLayout::Global, &xs, &mut batch)
+        .unwrap_err();
+    assert!(
+        matches!(err, InferenceError::NonFiniteOutput { .. }),
+        "{err:?}"
+    );
+    // A finite hidden sum still flies: 1 * 3e38 - 1 * 3e38 = 0, the bias.
+    actor.act(ObsLayout::Global, &[1.0; 10], &mut out).unwrap();
+    assert_eq!(out, [0.5; 3]);
+}
+
 /// Any finite f32: every sign, exponent and subnormal.
 fn finite_f32() -> impl Strategy<Value = f32> {
     prop::num::f32::NORMAL | prop::num::f32::SUBNORMAL | prop::num::f32::ZERO

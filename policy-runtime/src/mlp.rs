@@ -219,10 +219,14 @@ pub(crate) fn dense_tile<const W: usize, const BLOCK: usize, V: Weights, C: Bias
 /// Applies the hidden-layer non-linearity in place.
 pub(crate) fn activate(v: &mut [f32], activation: Activation) {
     match activation {
-        // `x > 0 ? x : 0` maps -0 and NaN to +0 on every target, unlike `max`.
+        // `x <= 0 ? 0 : x` maps -0 to +0 on every target, unlike `max`, and
+        // lets a NaN through (`NaN <= 0` is false): a NaN inside the network
+        // (inf + -inf in a sum) reaches every output, and the call returns
+        // `NonFiniteOutput` instead of the output biases. The same single
+        // compare-and-select as `x > 0 ? x : 0`, so the same cost.
         Activation::Relu => {
             for x in v {
-                *x = if *x > 0.0 { *x } else { 0.0 };
+                *x = if *x <= 0.0 { 0.0 } else { *x };
             }
         }
         Activation::Tanh => {
