@@ -48,6 +48,8 @@ else
 fi
 if ! command -v python3 >/dev/null; then
     missing+=("python3 3.9-3.13 with venv and pip (Debian: python3 python3-venv)")
+elif ! python3 -c "import sys; sys.exit(not (3, 9) <= sys.version_info[:2] <= (3, 13))"; then
+    missing+=("Python 3.9-3.13 as python3 (this is $(python3 --version 2>&1))")
 elif ! python3 -c "import venv, ensurepip" 2>/dev/null; then
     missing+=("Python's venv module with ensurepip (Debian: python3-venv)")
 fi
@@ -55,7 +57,12 @@ can_apt=false
 if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then can_apt=true; fi
 debian_missing=()
 command -v qemu-system-arm >/dev/null || debian_missing+=(qemu-system-arm)
-command -v arm-none-eabi-gcc >/dev/null || debian_missing+=(gcc-arm-none-eabi libnewlib-arm-none-eabi)
+if ! command -v arm-none-eabi-gcc >/dev/null; then
+    debian_missing+=(gcc-arm-none-eabi libnewlib-arm-none-eabi)
+elif [ ! -f "$(arm-none-eabi-gcc -print-file-name=libc.a)" ]; then
+    # The compiler without newlib answers the bare name.
+    debian_missing+=(libnewlib-arm-none-eabi)
+fi
 command -v chromium >/dev/null || debian_missing+=(chromium)
 if [ ${#debian_missing[@]} -gt 0 ] && ! $can_apt; then
     missing+=("${debian_missing[*]} (not root with apt-get, so not installed here: sudo apt-get install ${debian_missing[*]})")
@@ -68,7 +75,7 @@ fi
 echo "rust: $(cargo --version); python: $(python3 --version 2>&1); Debian packages to install: ${debian_missing[*]:-none}"
 
 # Cargo's target directory (CARGO_TARGET_DIR or a config's build.target-dir included).
-TARGET_DIR=$(cargo metadata --format-version 1 --no-deps |
+TARGET_DIR=$(bounded 600 "cargo metadata" cargo metadata --format-version 1 --no-deps |
     python3 -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')
 echo "target directory: $TARGET_DIR"
 
@@ -80,7 +87,7 @@ if [ ${#debian_missing[@]} -gt 0 ]; then
 fi
 qemu-system-arm --version | head -n 1
 arm-none-eabi-gcc --version | head -n 1
-bounded 120 "chromium --version" chromium --version 2>/dev/null | head -n 1
+bounded 120 "chromium --version" sh -c 'chromium --version 2>/dev/null' | head -n 1
 
 TARGET=thumbv7em-none-eabihf
 step "checking the $TARGET Rust target"
@@ -97,7 +104,7 @@ fi
 RAY_VERSION=2.61.0
 PY_RAY="$TARGET_DIR/py-ray"
 step "checking Ray $RAY_VERSION in $PY_RAY (the sweep's Ray executor test)"
-if ! "$PY_RAY/bin/python" -c "import ray, sys; sys.exit(ray.__version__ != '$RAY_VERSION')" 2>/dev/null; then
+if ! timeout 300 "$PY_RAY/bin/python" -c "import ray, sys; sys.exit(ray.__version__ != '$RAY_VERSION')" 2>/dev/null; then
     echo "installing ray==$RAY_VERSION from PyPI into $PY_RAY (python3 -m venv; pip install)"
     rm -rf "$PY_RAY"
     mkdir -p "$TARGET_DIR"
@@ -105,12 +112,12 @@ if ! "$PY_RAY/bin/python" -c "import ray, sys; sys.exit(ray.__version__ != '$RAY
     bounded 1200 "pip install ray" "$PY_RAY/bin/pip" install --quiet --disable-pip-version-check "ray==$RAY_VERSION"
 fi
 export GLIDE_PYTHON="$PY_RAY/bin/python"
-"$GLIDE_PYTHON" -c "import ray; print('ray', ray.__version__)"
+bounded 300 "import ray" "$GLIDE_PYTHON" -c "import ray; print('ray', ray.__version__)"
 
 step "cargo fmt --check"
-cargo fmt --all --check
-(cd tests/onboard && cargo fmt --check)
-(cd fuzz && cargo fmt --check)
+bounded 600 "cargo fmt" cargo fmt --all --check
+(cd tests/onboard && bounded 600 "cargo fmt (tests/onboard)" cargo fmt --check)
+(cd fuzz && bounded 600 "cargo fmt (fuzz)" cargo fmt --check)
 
 step "cargo clippy (warnings are errors)"
 bounded 3600 "cargo clippy" cargo clippy --workspace --all-targets --release -- -D warnings
@@ -150,7 +157,7 @@ if ! command -v cbindgen >/dev/null; then
     bounded 1800 "cargo install cbindgen" cargo install cbindgen --locked
 fi
 header=$(mktemp)
-cbindgen --quiet --config ffi/cbindgen.toml --crate glide-ffi --output "$header"
+bounded 900 "cbindgen" cbindgen --quiet --config ffi/cbindgen.toml --crate glide-ffi --output "$header"
 if ! diff -u ffi/include/glide.h "$header"; then
     echo "error: ffi/include/glide.h is stale; regenerate it: cbindgen --config ffi/cbindgen.toml --crate glide-ffi --output ffi/include/glide.h" >&2
     exit 1
@@ -169,7 +176,7 @@ for target in policy_parse wire_decode; do
         tail -n 2 "$log"
     else
         cat "$log"
-        echo "error: fuzz target $target failed to build or found a crash (above)" >&2
+        echo "error: fuzz target $target failed to build, found a crash or ran out of time (above)" >&2
         exit 1
     fi
 done
