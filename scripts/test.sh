@@ -164,12 +164,12 @@ if ! diff -u ffi/include/glide.h "$header"; then
 fi
 echo "the committed header is the generated one"
 
-step "fuzzing the policy parser and the wire decoders, 15 s each (libFuzzer, stable Rust)"
+step "fuzzing the policy parser, the wire decoders and the C ABI, 15 s each (libFuzzer, stable Rust)"
 if ! command -v cargo-fuzz >/dev/null; then
     echo "installing cargo-fuzz from crates.io (cargo install cargo-fuzz --locked)"
     bounded 1800 "cargo install cargo-fuzz" cargo install cargo-fuzz --locked
 fi
-for target in policy_parse wire_decode; do
+for target in policy_parse wire_decode c_abi; do
     log=$(mktemp)
     # The build (minutes the first time) and the 15 s run, bounded together.
     if (cd fuzz && bounded 1800 "fuzz target $target" cargo fuzz run "$target" -s none -- -max_total_time=15) > "$log" 2>&1; then
