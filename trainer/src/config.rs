@@ -481,6 +481,10 @@ impl Default for TrainConfig {
     }
 }
 
+/// The longest run name, bytes: a run names a directory and the files
+/// `<name>.log` and `<name>.lock` beside it, and a file name has at most 255
+/// bytes on the common file systems; the rest is margin for suffixes.
+pub const MAX_NAME_LEN: usize = 200;
 /// Most environment steps a run may ask for (`total_steps`).
 pub const MAX_TOTAL_STEPS: u64 = 1_000_000_000_000_000;
 /// Most parallel environments (`ppo.num_envs`).
@@ -648,6 +652,16 @@ impl TrainConfig {
             return Err(bad(
                 "name",
                 "use letters, digits, '-', '_' or '.' (not first)",
+            ));
+        }
+        if self.name.len() > MAX_NAME_LEN {
+            return Err(bad(
+                "name",
+                format!(
+                    "{} characters; at most {MAX_NAME_LEN}, so that the run's files \
+                     (<name>.log, <name>.lock beside its directory) fit a file name",
+                    self.name.len()
+                ),
             ));
         }
         if !(1..=MAX_TOTAL_STEPS).contains(&self.total_steps) {
@@ -977,6 +991,17 @@ mod tests {
         assert_eq!(c.validate().unwrap_err().field, "ppo.gamma");
         let c = TrainConfig {
             name: "../x".into(),
+            ..TrainConfig::default()
+        };
+        assert_eq!(c.validate().unwrap_err().field, "name");
+        // Long names: refused before any file is named after them.
+        let at_most = TrainConfig {
+            name: "n".repeat(MAX_NAME_LEN),
+            ..TrainConfig::default()
+        };
+        at_most.validate().unwrap();
+        let c = TrainConfig {
+            name: "n".repeat(MAX_NAME_LEN + 1),
             ..TrainConfig::default()
         };
         assert_eq!(c.validate().unwrap_err().field, "name");

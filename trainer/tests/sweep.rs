@@ -250,6 +250,13 @@ fn a_killed_local_sweep_completes_with_the_bits_of_an_uninterrupted_one() {
         "{said}"
     );
     assert_same_runs(&straight, &killed);
+    // A retried run's log keeps the killed attempt's output above its own.
+    for r in RUNS {
+        let log = std::fs::read_to_string(killed.join("logs").join(format!("{r}.log"))).unwrap();
+        if log.contains("paused at") {
+            assert_eq!(log.matches("==> glide sweep task").count(), 2, "{r}: {log}");
+        }
+    }
     // Once done, the same command does nothing more.
     let said = local_sweep(&spec, &killed);
     assert!(said.contains("4 already done, 0 completed"), "{said}");
@@ -332,5 +339,43 @@ fn slurm_array_tasks_make_the_local_executors_runs() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no run 4"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A name too long for the files named after its runs is refused by `list`
+/// and `run` before anything starts (it passed `list`, then every run failed
+/// pointing at logs that were never created).
+#[test]
+fn a_sweep_whose_run_names_cannot_be_file_names_is_refused_up_front() {
+    let dir = std::env::temp_dir().join(format!("glide-sweep-long-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("long.toml");
+    let long = "n".repeat(250);
+    std::fs::write(
+        &spec,
+        format!(
+            "name = \"{long}\"\narchitectures = [\"cglide\"]\nseeds = [1]\ntotal_steps = 128\n"
+        ),
+    )
+    .unwrap();
+    for args in [
+        &["sweep", "list"][..],
+        &["sweep", "run", "--quiet", "--out"][..],
+    ] {
+        let mut c = Command::new(GLIDE);
+        c.args(args);
+        if args.len() > 2 {
+            c.arg(dir.join("out"));
+        }
+        let out = c.arg(&spec).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success(),
+            "{args:?} accepted a 250-character name"
+        );
+        assert!(err.contains("at most 200"), "{args:?}: {err}");
+    }
+    assert!(!dir.join("out").exists(), "sweep run started anyway");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -4,7 +4,7 @@
 //! command after a crash or Ctrl-C completes the sweep and loses nothing.
 
 use std::fs::File;
-use std::io::{Read, Seek, SeekFrom};
+use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::Mutex;
@@ -116,11 +116,17 @@ pub fn run_local(
     })
 }
 
-/// Runs one task, its output into `log`; true if it succeeded.
+/// Runs one task, its output appended to `log` (an earlier attempt's
+/// output stays, above a line naming this one); true if it succeeded.
 fn spawn_task(glide: &Path, dir: &SweepDir, index: usize, log: &Path) -> bool {
-    let Ok(out) = File::create(log) else {
+    let Ok(mut out) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(log)
+    else {
         return false;
     };
+    let _ = writeln!(out, "==> glide sweep task --index {index}");
     let Ok(err) = out.try_clone() else {
         return false;
     };
