@@ -379,3 +379,79 @@ fn a_sweep_whose_run_names_cannot_be_file_names_is_refused_up_front() {
     assert!(!dir.join("out").exists(), "sweep run started anyway");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Whether `pid` is gone (or a zombie nobody reaps: it runs no more).
+fn gone(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat")).map_or(true, |stat| {
+        stat.rfind(')')
+            .and_then(|i| stat[i + 2..].chars().next())
+            .is_some_and(|state| state == 'Z' || state == 'X')
+    })
+}
+
+/// SIGTERM or SIGKILL of `glide sweep run` alone (not its process group)
+/// leaves no task running: each task watches its parent and stops once it
+/// is gone (they kept training as orphans and garbled the rerun's logs).
+#[test]
+fn tasks_stop_when_their_local_sweep_is_killed() {
+    for signal in ["-TERM", "-KILL"] {
+        let dir = scratch(&format!("orphans{signal}"));
+        let spec = dir.join("sweep.toml");
+        std::fs::write(&spec, SWEEP).unwrap();
+        let out = dir.join("out");
+        let mut child = glide(&[
+            "sweep",
+            "run",
+            spec.to_str().unwrap(),
+            "--jobs",
+            "2",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .env("GLIDE_PAUSE_AT", "update:3")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+        let deadline = Instant::now() + Duration::from_secs(300);
+        let pids = || -> Vec<u32> {
+            RUNS.iter()
+                .flat_map(|r| {
+                    std::fs::read_to_string(out.join("logs").join(format!("{r}.log")))
+                        .unwrap_or_default()
+                        .lines()
+                        .filter(|l| l.contains("paused at"))
+                        .filter_map(|l| l.rsplit("pid ").next()?.trim().parse::<u32>().ok())
+                        .collect::<Vec<_>>()
+                })
+                .collect()
+        };
+        while pids().len() < 2 {
+            assert!(Instant::now() < deadline, "the tasks never paused");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let tasks = pids();
+        assert!(
+            Command::new("kill")
+                .args([signal, &child.id().to_string()])
+                .status()
+                .unwrap()
+                .success()
+        );
+        child.wait().unwrap();
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while !tasks.iter().all(|&p| gone(p)) {
+            if Instant::now() > deadline {
+                for &p in &tasks {
+                    let _ = Command::new("kill")
+                        .args(["-KILL", &p.to_string()])
+                        .status();
+                }
+                panic!("{signal}: tasks {tasks:?} outlived their sweep by 30 s");
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

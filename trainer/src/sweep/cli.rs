@@ -102,6 +102,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
             Ok(())
         }
         SweepCommand::Task { dir, index } => {
+            super::local::exit_with_parent();
             let dir = SweepDir::at(dir);
             match run_task(&dir, index)? {
                 TaskOutcome::AlreadyDone => println!("run {index}: already done"),

@@ -116,6 +116,38 @@ pub fn run_local(
     })
 }
 
+/// The environment variable that ties a `glide sweep task` to the process
+/// that started it: its pid.
+pub const EXIT_WITH_PARENT: &str = "GLIDE_EXIT_WITH_PARENT";
+
+/// In a task started by the local executor ([`EXIT_WITH_PARENT`] set):
+/// watches, once a second, that its parent is still the process that started
+/// it, and exits (status 1) once it is not: that process ended, by SIGTERM or
+/// SIGKILL too, and the task was handed to another parent. Training is
+/// checkpointed, so the rerun resumes it.
+pub fn exit_with_parent() {
+    #[cfg(unix)]
+    {
+        let Some(parent) = std::env::var(EXIT_WITH_PARENT)
+            .ok()
+            .and_then(|v| v.parse::<u32>().ok())
+        else {
+            return;
+        };
+        std::thread::spawn(move || {
+            loop {
+                if std::os::unix::process::parent_id() != parent {
+                    eprintln!(
+                        "glide sweep task: the sweep that started it (pid {parent}) ended; stopping"
+                    );
+                    std::process::exit(1);
+                }
+                std::thread::sleep(Duration::from_secs(1));
+            }
+        });
+    }
+}
+
 /// Runs one task, its output appended to `log` (an earlier attempt's
 /// output stays, above a line naming this one); true if it succeeded.
 fn spawn_task(glide: &Path, dir: &SweepDir, index: usize, log: &Path) -> bool {
@@ -134,6 +166,9 @@ fn spawn_task(glide: &Path, dir: &SweepDir, index: usize, log: &Path) -> bool {
         .args(["sweep", "task"])
         .arg(&dir.dir)
         .args(["--index", &index.to_string()])
+        // The task stops when this process ends, however it ends (no orphan
+        // keeps training and writing into a rerun's logs).
+        .env(EXIT_WITH_PARENT, std::process::id().to_string())
         .stdin(Stdio::null())
         .stdout(out)
         .stderr(err)
