@@ -176,12 +176,11 @@ pub fn episodes_named(
     }
 }
 
-/// Reads a policy file, at most [`glide_policy_runtime::MAX_FILE_LEN`] bytes
-/// of it: a longer one (or an endless one, `/dev/zero`) is refused after one
-/// byte more, without reading on (`InvalidData`).
-pub fn read_policy_file(path: &Path) -> std::io::Result<Vec<u8>> {
+/// Reads at most `max` bytes of the file at `path`: a longer one (or an
+/// endless one, `/dev/zero`) is refused after one byte more, without reading
+/// on (`InvalidData`, saying `what` the file should have been).
+pub fn read_bounded(path: &Path, max: usize, what: &str) -> std::io::Result<Vec<u8>> {
     use std::io::Read;
-    let max = glide_policy_runtime::MAX_FILE_LEN;
     let mut bytes = Vec::new();
     std::fs::File::open(path)?
         .take(max as u64 + 1)
@@ -189,10 +188,16 @@ pub fn read_policy_file(path: &Path) -> std::io::Result<Vec<u8>> {
     if bytes.len() > max {
         return Err(std::io::Error::new(
             std::io::ErrorKind::InvalidData,
-            format!("longer than the largest valid policy file ({max} bytes): not a policy file"),
+            format!("longer than the largest valid {what} ({max} bytes): not a {what}"),
         ));
     }
     Ok(bytes)
+}
+
+/// Reads a policy file, at most [`glide_policy_runtime::MAX_FILE_LEN`] bytes
+/// of it ([`read_bounded`]).
+pub fn read_policy_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    read_bounded(path, glide_policy_runtime::MAX_FILE_LEN, "policy file")
 }
 
 /// The header of [`episodes_csv`].

@@ -49,17 +49,15 @@ pub const MAX_CONFIG_LEN: usize = 1 << 20;
 /// The text of a configuration or sweep file, at most [`MAX_CONFIG_LEN`] bytes.
 pub fn read_config_text(path: &std::path::Path) -> Result<String, crate::error::TrainError> {
     use crate::error::TrainError;
-    use std::io::Read;
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_CONFIG_LEN as u64 + 1).read_to_end(&mut bytes))
-        .map_err(|e| TrainError::io(path, e))?;
-    if bytes.len() > MAX_CONFIG_LEN {
-        return Err(TrainError::ConfigFile {
-            path: Some(path.to_path_buf()),
-            message: format!("longer than {MAX_CONFIG_LEN} bytes: not a configuration file"),
-        });
-    }
+    let bytes = glide_eval::read_bounded(path, MAX_CONFIG_LEN, "configuration file").map_err(
+        |e| match e.kind() {
+            std::io::ErrorKind::InvalidData => TrainError::ConfigFile {
+                path: Some(path.to_path_buf()),
+                message: e.to_string(),
+            },
+            _ => TrainError::io(path, e),
+        },
+    )?;
     String::from_utf8(bytes).map_err(|e| TrainError::ConfigFile {
         path: Some(path.to_path_buf()),
         message: format!("not UTF-8 text ({e})"),

@@ -78,7 +78,11 @@ pub fn replace_output(
     write: impl FnOnce(&Path) -> std::io::Result<()>,
 ) -> std::io::Result<Written> {
     if through(path)? {
-        let tmp = std::env::temp_dir().join(format!("glide-output-{}{suffix}", std::process::id()));
+        // Unique per call, as two outputs of one process may be written at once.
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let tmp =
+            std::env::temp_dir().join(format!("glide-output-{}-{k}{suffix}", std::process::id()));
         let result = write(&tmp).and_then(|()| fs::read(&tmp));
         let _ = fs::remove_file(&tmp);
         write_output(path, &result?)

@@ -6,10 +6,8 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use glide_trainer::checkpoint::Checkpoint;
@@ -70,32 +68,7 @@ fn finish(mut cmd: Command) {
 /// Starts `cmd` (which names a pause point) and kills it with SIGKILL once
 /// it says it has paused there.
 fn kill_at_pause(mut cmd: Command) {
-    let mut child = cmd.spawn().unwrap();
-    let (tx, rx) = mpsc::channel();
-    let stderr = child.stderr.take().unwrap();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            let paused = line.contains("paused at");
-            let _ = tx.send(line);
-            if paused {
-                return;
-            }
-        }
-    });
-    let deadline = Instant::now() + PAUSE_TIMEOUT;
-    let mut said = Vec::new();
-    loop {
-        match rx.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
-            Ok(line) if line.contains("paused at") => break,
-            Ok(line) => said.push(line),
-            Err(_) => {
-                let _ = child.kill();
-                let status = child.wait().unwrap();
-                panic!("{cmd:?} never paused ({status}): {}", said.join("\n"));
-            }
-        }
-    }
-    kill(child);
+    kill(common::spawn_until_paused(&mut cmd, PAUSE_TIMEOUT));
 }
 
 /// SIGKILL (what `Child::kill` sends on Unix), then reap.

@@ -3,10 +3,10 @@
 //! shaped as the published ones (a policy and metrics, no checkpoint), on an
 //! interrupted start, and with a second training started while one runs.
 
-use std::io::{BufRead, BufReader};
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::sync::mpsc;
 use std::time::Duration;
 
 const GLIDE: &str = env!("CARGO_BIN_EXE_glide");
@@ -138,29 +138,16 @@ fn a_start_interrupted_before_its_first_checkpoint_starts_over_without_being_ask
 fn a_second_training_of_the_same_run_is_refused_while_the_first_runs() {
     let dir = scratch("lock");
     // The first pauses inside its second update, holding the directory.
-    let mut first = Command::new(GLIDE)
-        .args(["train", "--quiet", "--config"])
-        .arg(dir.join("kept.toml"))
-        .arg("--runs-dir")
-        .arg(dir.join("runs"))
-        .env("GLIDE_PAUSE_AT", "update:2")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (tx, rx) = mpsc::channel();
-    let stderr = first.stderr.take().unwrap();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.contains("paused at") {
-                let _ = tx.send(());
-            }
-        }
-    });
-    if rx.recv_timeout(Duration::from_secs(300)).is_err() {
-        let _ = first.kill();
-        panic!("the first training never reached its pause");
-    }
+    let first = common::KillOnDrop(common::spawn_until_paused(
+        Command::new(GLIDE)
+            .args(["train", "--quiet", "--config"])
+            .arg(dir.join("kept.toml"))
+            .arg("--runs-dir")
+            .arg(dir.join("runs"))
+            .env("GLIDE_PAUSE_AT", "update:2")
+            .stdout(Stdio::null()),
+        Duration::from_secs(300),
+    ));
     let run = dir.join("runs/kept");
     let before = files(&run);
     for extra in [
@@ -177,14 +164,13 @@ fn a_second_training_of_the_same_run_is_refused_while_the_first_runs() {
         assert!(
             err.contains(&format!(
                 "being trained by another process (pid {})",
-                first.id()
+                first.0.id()
             )),
             "{extra:?}: {err}"
         );
         assert_eq!(files(&run), before, "{extra:?} changed the directory");
     }
-    first.kill().unwrap();
-    first.wait().unwrap();
+    drop(first);
     // The lock died with its process: the run continues.
     ok(&train(&dir, &["--resume"]));
     let _ = std::fs::remove_dir_all(&dir);

@@ -203,36 +203,11 @@ fn a_killed_local_sweep_completes_with_the_bits_of_an_uninterrupted_one() {
     // Every task stops inside its third update; once two are there, the
     // whole sweep (its process group: the sweep and its tasks) is killed.
     let killed = dir.join("killed");
-    let mut child = glide(&[
-        "sweep",
-        "run",
-        spec.to_str().unwrap(),
-        "--jobs",
-        "2",
-        "--quiet",
-        "--out",
-    ])
-    .arg(&killed)
-    .env("GLIDE_PAUSE_AT", "update:3")
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .process_group(0)
-    .spawn()
-    .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(300);
-    let paused = || {
-        RUNS.iter()
-            .filter(|r| {
-                std::fs::read_to_string(killed.join("logs").join(format!("{r}.log")))
-                    .is_ok_and(|l| l.contains("paused at"))
-            })
-            .count()
-    };
-    while paused() < 2 {
-        assert!(Instant::now() < deadline, "the tasks never paused");
-        assert!(child.try_wait().unwrap().is_none(), "the sweep ended early");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let mut child = paused_sweep(&spec, &killed)
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    wait_for_paused_tasks(&killed, &mut child);
     let group = format!("-{}", child.id());
     assert!(
         Command::new("kill")
@@ -399,39 +374,9 @@ fn tasks_stop_when_their_local_sweep_is_killed() {
         let spec = dir.join("sweep.toml");
         std::fs::write(&spec, SWEEP).unwrap();
         let out = dir.join("out");
-        let mut child = glide(&[
-            "sweep",
-            "run",
-            spec.to_str().unwrap(),
-            "--jobs",
-            "2",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&out)
-        .env("GLIDE_PAUSE_AT", "update:3")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-        let deadline = Instant::now() + Duration::from_secs(300);
-        let pids = || -> Vec<u32> {
-            RUNS.iter()
-                .flat_map(|r| {
-                    std::fs::read_to_string(out.join("logs").join(format!("{r}.log")))
-                        .unwrap_or_default()
-                        .lines()
-                        .filter(|l| l.contains("paused at"))
-                        .filter_map(|l| l.rsplit("pid ").next()?.trim().parse::<u32>().ok())
-                        .collect::<Vec<_>>()
-                })
-                .collect()
-        };
-        while pids().len() < 2 {
-            assert!(Instant::now() < deadline, "the tasks never paused");
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        let tasks = pids();
+        let mut child = paused_sweep(&spec, &out).spawn().unwrap();
+        wait_for_paused_tasks(&out, &mut child);
+        let tasks = paused_task_pids(&out);
         assert!(
             Command::new("kill")
                 .args([signal, &child.id().to_string()])
@@ -453,5 +398,48 @@ fn tasks_stop_when_their_local_sweep_is_killed() {
             std::thread::sleep(Duration::from_millis(100));
         }
         let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// `glide sweep run` of `spec` into `out` on two jobs, every task pausing
+/// inside its third update; output discarded.
+fn paused_sweep(spec: &Path, out: &Path) -> Command {
+    let mut c = glide(&[
+        "sweep",
+        "run",
+        spec.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--quiet",
+        "--out",
+    ]);
+    c.arg(out)
+        .env("GLIDE_PAUSE_AT", "update:3")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    c
+}
+
+/// The pids of the tasks whose logs under `out` say they have paused.
+fn paused_task_pids(out: &Path) -> Vec<u32> {
+    RUNS.iter()
+        .flat_map(|r| {
+            std::fs::read_to_string(out.join("logs").join(format!("{r}.log")))
+                .unwrap_or_default()
+                .lines()
+                .filter(|l| l.contains("paused at"))
+                .filter_map(|l| l.rsplit("pid ").next()?.trim().parse::<u32>().ok())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// Waits until both running tasks of `sweep` (writing under `out`) have paused.
+fn wait_for_paused_tasks(out: &Path, sweep: &mut std::process::Child) {
+    let deadline = Instant::now() + Duration::from_secs(300);
+    while paused_task_pids(out).len() < 2 {
+        assert!(Instant::now() < deadline, "the tasks never paused");
+        assert!(sweep.try_wait().unwrap().is_none(), "the sweep ended early");
+        std::thread::sleep(Duration::from_millis(50));
     }
 }

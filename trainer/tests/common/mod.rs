@@ -129,3 +129,55 @@ pub fn output_within(
         stderr: err.join().unwrap_or_default(),
     }
 }
+
+/// Starts `cmd` (which names a pause point in `GLIDE_PAUSE_AT`; its stderr
+/// is taken here) and returns it once it says it has paused there, within
+/// `limit`; kills it and panics with what it said otherwise.
+pub fn spawn_until_paused(
+    cmd: &mut std::process::Command,
+    limit: std::time::Duration,
+) -> std::process::Child {
+    use std::io::BufRead;
+    let mut child = cmd
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{cmd:?} does not start: {e}"));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let paused = line.contains("paused at");
+            let _ = tx.send(line);
+            if paused {
+                return;
+            }
+        }
+    });
+    let deadline = std::time::Instant::now() + limit;
+    let mut said = Vec::new();
+    loop {
+        match rx.recv_timeout(deadline.saturating_duration_since(std::time::Instant::now())) {
+            Ok(line) if line.contains("paused at") => return child,
+            Ok(line) => said.push(line),
+            Err(_) => {
+                let _ = child.kill();
+                let status = child.wait().unwrap();
+                panic!("{cmd:?} never paused ({status}): {}", said.join("\n"));
+            }
+        }
+    }
+}
+
+/// A child process killed (SIGKILL) and reaped when this is dropped, also
+/// when the test fails first: no paused `glide` outlives its test.
+pub struct KillOnDrop(pub std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
