@@ -119,10 +119,12 @@ def test_two_threads_stepping_one_vector_env_never_mix_their_actions():
 
     venv._m = Recorder()
     errors = []
+    # Read before the threads start: the Rust object is borrowed while one steps.
+    width = 3 * real.num_uavs
 
     def fly(value):
         # float64: copied into the environment's own buffer on every call.
-        a = np.full((n, 3 * real.num_uavs), value)
+        a = np.full((n, width), value)
         try:
             for _ in range(100):
                 venv.step(a)
