@@ -457,6 +457,8 @@ pub struct TrainConfig {
     pub scenario: ScenarioConfig,
     /// PPO hyper-parameters.
     pub ppo: PpoConfig,
+    /// A teacher the actor's means are pulled towards (none by default).
+    pub teacher: TeacherConfig,
 }
 
 impl Default for TrainConfig {
@@ -475,6 +477,57 @@ impl Default for TrainConfig {
             checkpoint_every: 10,
             scenario: ScenarioConfig::default(),
             ppo: PpoConfig::default(),
+            teacher: TeacherConfig::default(),
+        }
+    }
+}
+
+/// Who teaches the actor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TeacherChoice {
+    /// No teacher: PPO alone.
+    None,
+    /// The planner baseline (`glide_eval::planner`), on each UAV's local view.
+    Planner,
+}
+
+/// The teacher term (`[teacher]`): the loss adds `coef(t) mean_i sum_j
+/// m (mu_ij - a*_ij)^2 / 2`, pulling the actor's means towards the teacher's
+/// actions `a*` in the states the learner itself visits (DAgger's data, the
+/// decaying term of kickstarting). The teacher never flies.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TeacherConfig {
+    /// `none` or `planner`.
+    pub policy: TeacherChoice,
+    /// The term's weight at the first update (> 0 with a teacher).
+    pub coef: f64,
+    /// Environment steps over which the weight falls linearly to 0 (then the
+    /// teacher is no longer asked); 0 keeps it constant.
+    pub decay_steps: u64,
+}
+
+impl Default for TeacherConfig {
+    fn default() -> Self {
+        Self {
+            policy: TeacherChoice::None,
+            coef: 1.0,
+            decay_steps: 0,
+        }
+    }
+}
+
+impl TeacherConfig {
+    /// The term's weight for an update that starts after `env_steps`
+    /// environment steps; 0 without a teacher or once decayed.
+    pub fn coef_at(&self, env_steps: u64) -> f64 {
+        match self.policy {
+            TeacherChoice::None => 0.0,
+            TeacherChoice::Planner if self.decay_steps == 0 => self.coef,
+            TeacherChoice::Planner => {
+                self.coef * (1.0 - env_steps as f64 / self.decay_steps as f64).max(0.0)
+            }
         }
     }
 }
@@ -636,7 +689,25 @@ impl TrainConfig {
         self.validate_run()?;
         self.validate_scenario()?;
         self.validate_ppo_sizes()?;
-        self.validate_ppo_numbers()
+        self.validate_ppo_numbers()?;
+        self.validate_teacher()
+    }
+
+    fn validate_teacher(&self) -> Result<(), ConfigError> {
+        let t = &self.teacher;
+        if t.policy != TeacherChoice::None && !(t.coef.is_finite() && t.coef > 0.0) {
+            return Err(bad(
+                "teacher.coef",
+                "must be a positive number with a teacher (policy = \"none\" turns it off)",
+            ));
+        }
+        if t.decay_steps > MAX_TOTAL_STEPS {
+            return Err(bad(
+                "teacher.decay_steps",
+                format!("at most {MAX_TOTAL_STEPS} (0: constant)"),
+            ));
+        }
+        Ok(())
     }
 
     fn validate_run(&self) -> Result<(), ConfigError> {
@@ -816,6 +887,39 @@ impl TrainConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_teacher_weight_decays_linearly_to_zero() {
+        let mut t = TeacherConfig {
+            policy: TeacherChoice::Planner,
+            coef: 2.0,
+            decay_steps: 1000,
+        };
+        assert_eq!(t.coef_at(0), 2.0);
+        assert_eq!(t.coef_at(250), 1.5);
+        assert_eq!(t.coef_at(1000), 0.0);
+        assert_eq!(t.coef_at(5000), 0.0);
+        t.decay_steps = 0;
+        assert_eq!(t.coef_at(u64::MAX), 2.0);
+        t.policy = TeacherChoice::None;
+        assert_eq!(t.coef_at(0), 0.0);
+        let mut cfg = TrainConfig {
+            teacher: TeacherConfig {
+                policy: TeacherChoice::Planner,
+                coef: 0.0,
+                decay_steps: 0,
+            },
+            ..TrainConfig::default()
+        };
+        assert_eq!(cfg.validate().unwrap_err().field, "teacher.coef");
+        cfg.teacher.coef = f64::NAN;
+        assert_eq!(cfg.validate().unwrap_err().field, "teacher.coef");
+        cfg.teacher.coef = 1.0;
+        cfg.validate().unwrap();
+        // A file without [teacher] (every run saved before it) has none.
+        let saved = TrainConfig::from_saved_toml("name = \"old\"").unwrap();
+        assert_eq!(saved.teacher.policy, TeacherChoice::None);
+    }
 
     /// `max_log_std`: bounded at 0 by default and saved, `inf` saved and
     /// read back as unbounded, absent from a saved configuration (one written

@@ -3,6 +3,7 @@
 //! counter-based randomness (so results do not depend on the thread count),
 //! episodes auto-reset with fresh seeded layouts.
 
+use glide_eval::planner::Planner;
 use glide_kernel::comm::Links;
 use glide_kernel::{LinkedMission, Scenario};
 use glide_policy_runtime::{Actor, ObsLayout, Policy};
@@ -138,6 +139,9 @@ pub struct EnvRollout {
     pub local: Vec<f32>,
     /// Sampled actions, `[T, 3N]`.
     pub actions: Vec<f32>,
+    /// The teacher's actions on the same local views, `[T, 3N]` (empty
+    /// without a teacher).
+    pub teacher: Vec<f32>,
     /// 1 for UAVs live when they acted, `[T, N]`.
     pub live: Vec<f32>,
     /// Rewards, `[T]`.
@@ -152,14 +156,10 @@ pub struct EnvRollout {
     pub episodes: Vec<EpisodeMetrics>,
 }
 
-/// Runs `steps` steps of every environment with `policy` and noise `exp(log_std)`.
+/// Runs `spec.steps` steps of every environment on `threads` threads.
 pub fn collect(
     envs: &mut [Env],
-    layout: &NetLayout,
-    policy: &Policy<'_>,
-    log_std: &[f32],
-    steps: usize,
-    run_seed: u64,
+    spec: &RolloutSpec<'_>,
     threads: usize,
 ) -> Result<Vec<EnvRollout>> {
     let mut outs: Vec<EnvRollout> = (0..envs.len()).map(|_| EnvRollout::default()).collect();
@@ -168,9 +168,7 @@ pub fn collect(
         let handles: Vec<_> = envs
             .chunks_mut(per_thread)
             .zip(outs.chunks_mut(per_thread))
-            .map(|(envs, outs)| {
-                scope.spawn(move || run_envs(envs, outs, layout, policy, log_std, steps, run_seed))
-            })
+            .map(|(envs, outs)| scope.spawn(move || run_envs(envs, outs, spec)))
             .collect();
         handles
             .into_iter()
@@ -186,22 +184,40 @@ pub fn collect(
     Ok(outs)
 }
 
+/// What a rollout flies: `policy` with noise `exp(log_std)` for `steps`
+/// steps; with a `teacher`, what it would have done in every state the
+/// learner visited is recorded too (the teacher never flies).
+pub struct RolloutSpec<'a> {
+    /// The networks' layout.
+    pub layout: &'a NetLayout,
+    /// The current weights, exported.
+    pub policy: &'a Policy<'a>,
+    /// Log standard deviations of the action noise, `[3N]`.
+    pub log_std: &'a [f32],
+    /// Steps per environment.
+    pub steps: usize,
+    /// The run's seed (noise and layouts).
+    pub run_seed: u64,
+    /// The planner whose actions the actor is taught, if any.
+    pub teacher: Option<&'a Planner>,
+}
+
 /// Steps a thread's environments in lockstep, so that each actor's forward
 /// pass runs on all of them at once (one batch per actor and step, sharing
 /// the weight loads; bit-identical to one pass per environment).
-fn run_envs(
-    envs: &mut [Env],
-    outs: &mut [EnvRollout],
-    layout: &NetLayout,
-    policy: &Policy<'_>,
-    log_std: &[f32],
-    steps: usize,
-    run_seed: u64,
-) -> Result<()> {
+fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -> Result<()> {
+    let RolloutSpec {
+        layout,
+        policy,
+        log_std,
+        steps,
+        run_seed,
+        teacher,
+    } = *spec;
     let n = layout.num_uavs;
     let std: Vec<f32> = log_std.iter().map(|l| libm::expf(*l)).collect();
     for out in outs.iter_mut() {
-        out.allocate(layout, steps);
+        out.allocate(layout, steps, teacher.is_some());
     }
     let actors: Vec<_> = (0..n)
         .map(|i| policy.actor_for_uav(i).map_err(TrainError::from))
@@ -211,6 +227,12 @@ fn run_envs(
     for t in 0..steps {
         for (env, out) in envs.iter().zip(outs.iter_mut()) {
             out.observe(env, layout, t)?;
+            if let Some(planner) = teacher {
+                let at = &mut out.teacher[t * 3 * n..(t + 1) * 3 * n];
+                for (view, a) in env.mission.views().iter().zip(at.chunks_exact_mut(3)) {
+                    a.copy_from_slice(&planner.act(view));
+                }
+            }
         }
         batch.means(&actors, outs, t, &mut means)?;
         for (e, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
@@ -226,8 +248,9 @@ fn run_envs(
 }
 
 impl EnvRollout {
-    /// Room for `steps` steps of `layout`'s observations and actions.
-    fn allocate(&mut self, layout: &NetLayout, steps: usize) {
+    /// Room for `steps` steps of `layout`'s observations and actions (and
+    /// the teacher's, when `teacher`).
+    fn allocate(&mut self, layout: &NetLayout, steps: usize, teacher: bool) {
         let (n, dg, dl) = (layout.num_uavs, layout.global_dim, layout.local_dim);
         self.global = vec![0.0; steps * dg];
         self.local = if layout.architecture.is_decentralized() {
@@ -236,6 +259,11 @@ impl EnvRollout {
             Vec::new()
         };
         self.actions = vec![0.0; steps * 3 * n];
+        self.teacher = if teacher {
+            vec![0.0; steps * 3 * n]
+        } else {
+            Vec::new()
+        };
         self.live = vec![0.0; steps * n];
         self.reward = vec![0.0; steps];
         self.done = vec![false; steps];
@@ -397,6 +425,71 @@ mod tests {
                 Some((seed, 0, episode)),
                 "episode {episode}"
             );
+        }
+    }
+
+    /// The teacher is asked in every state the learner visits and never
+    /// flies: the rollout is the same with it or without it, and its actions
+    /// are the planner's on the views of the states replayed.
+    #[test]
+    fn the_teacher_labels_the_learners_states_without_flying() {
+        let mut cfg = crate::config::TrainConfig::default();
+        cfg.scenario.preset = crate::config::Preset::PaperMission;
+        cfg.ppo.hidden = vec![16, 16];
+        let scenario = cfg.scenario.scenario();
+        let layout = NetLayout::of(&cfg);
+        let params = layout.init(cfg.seed, -1.0);
+        let bytes = crate::export::policy_bytes(
+            &layout,
+            &params,
+            scenario.max_accel_mps2,
+            None,
+            glide_policy_runtime::Precision::F32,
+        )
+        .unwrap();
+        let policy = Policy::parse(&bytes).unwrap();
+        let log_std = params[layout.log_std_range()].to_vec();
+        let planner = Planner::new(&scenario);
+        let envs: Vec<Env> = (0..3)
+            .map(|e| Env::new(scenario, cfg.scenario.links(), cfg.seed, e).unwrap())
+            .collect();
+        let steps = 12;
+        let spec = |teacher| RolloutSpec {
+            layout: &layout,
+            policy: &policy,
+            log_std: &log_std,
+            steps,
+            run_seed: cfg.seed,
+            teacher,
+        };
+        let taught = collect(&mut envs.clone(), &spec(Some(&planner)), 2).unwrap();
+        let alone = collect(&mut envs.clone(), &spec(None), 2).unwrap();
+        let n3 = 3 * layout.num_uavs;
+        for ((t, a), env) in taught.iter().zip(&alone).zip(&envs) {
+            assert_eq!(t.actions, a.actions);
+            assert_eq!(t.reward, a.reward);
+            assert!(a.teacher.is_empty());
+            assert!(
+                t.episodes.is_empty(),
+                "an episode ended: replay below assumes none"
+            );
+            let mut replay = env.clone();
+            let mut moved = 0;
+            for step in 0..steps {
+                let expected: Vec<f32> = replay
+                    .mission
+                    .views()
+                    .iter()
+                    .flat_map(|v| planner.act(v))
+                    .collect();
+                assert_eq!(&t.teacher[step * n3..(step + 1) * n3], &expected[..]);
+                moved += usize::from(expected.iter().any(|&x| x != 0.0));
+                replay
+                    .mission
+                    .step(&t.actions[step * n3..(step + 1) * n3])
+                    .unwrap();
+            }
+            assert!(moved > 0, "the planner never commanded anything");
         }
     }
 

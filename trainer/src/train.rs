@@ -6,11 +6,12 @@
 
 use std::time::Instant;
 
+use glide_eval::planner::Planner;
 use glide_kernel::Scenario;
 use glide_policy_runtime::{Architecture, EncodeError, Policy, Precision};
 
 use crate::checkpoint::{Checkpoint, EnvCheckpoint};
-use crate::config::{ClipScope, RatioScope, TrainConfig};
+use crate::config::{ClipScope, RatioScope, TeacherChoice, TrainConfig};
 use crate::engine::{self, Batch, Engine, LossConfig, LossStats, Targets, loss};
 use crate::error::{Result, TrainError};
 use crate::eval::{EpisodeMetrics, Summary};
@@ -49,6 +50,12 @@ pub struct UpdateRow {
     pub explained_variance: f64,
     /// Mean gradient norm before clipping.
     pub grad_norm: f64,
+    /// The teacher term's weight in this update (0 without a teacher; not a
+    /// metrics column).
+    pub teacher_coef: f64,
+    /// Mean teacher term before its weight, `mean_i sum_j m (mu - a*)^2 / 2`
+    /// (0 without a teacher; not a metrics column).
+    pub teacher_loss: f64,
     /// UAV-steps of the rollout in which the UAV was live (not a metrics
     /// column: `glide bench-train` counts the arithmetic with it).
     pub live_uav_steps: u64,
@@ -113,6 +120,8 @@ pub struct Trainer {
     /// Buffers of the update, kept between updates: allocating them afresh
     /// faulted in zeroed pages every update (5-10% of an update, measured).
     scratch: Scratch,
+    /// The teacher, when the configuration names one.
+    teacher: Option<Planner>,
 }
 
 /// The update's reusable buffers (their contents never outlive one update).
@@ -132,6 +141,8 @@ struct Rollout {
     local: Vec<f32>,
     actions: Vec<f32>,
     mask: Vec<f32>,
+    /// The teacher's actions (empty without a teacher this update).
+    teacher: Vec<f32>,
 }
 
 impl Trainer {
@@ -182,6 +193,10 @@ impl Trainer {
             updates: 0,
             threads,
             scratch: Scratch::default(),
+            teacher: match cfg.teacher.policy {
+                TeacherChoice::None => None,
+                TeacherChoice::Planner => Some(Planner::new(&scenario)),
+            },
             cfg,
         })
     }
@@ -323,11 +338,13 @@ impl Trainer {
         r.local.clear();
         r.actions.clear();
         r.mask.clear();
+        r.teacher.clear();
         for o in outs {
             r.samples += o.reward.len();
             r.global.extend_from_slice(&o.global);
             r.local.extend_from_slice(&o.local);
             r.actions.extend_from_slice(&o.actions);
+            r.teacher.extend_from_slice(&o.teacher);
             for live in o.live.chunks_exact(n) {
                 for &x in live {
                     r.mask.extend_from_slice(&[x, x, x]);
@@ -399,20 +416,22 @@ impl Trainer {
         let bytes = self.policy_bytes(None);
         let policy = Policy::parse(&bytes)?;
         let log_std = self.params[l.log_std_range()].to_vec();
-        let outs = rollout::collect(
-            &mut self.envs,
-            &l,
-            &policy,
-            &log_std,
-            p.num_steps,
-            self.cfg.seed,
-            self.threads,
-        )?;
+        let steps_before: u64 = self.envs.iter().map(|e| e.steps).sum();
+        let teacher_coef = self.cfg.teacher.coef_at(steps_before);
+        let spec = rollout::RolloutSpec {
+            layout: &l,
+            policy: &policy,
+            log_std: &log_std,
+            steps: p.num_steps,
+            run_seed: self.cfg.seed,
+            teacher: self.teacher.as_ref().filter(|_| teacher_coef > 0.0),
+        };
+        let outs = rollout::collect(&mut self.envs, &spec, self.threads)?;
         let rollout_s = start.elapsed().as_secs_f64();
         crate::pause::reached(crate::pause::Point::Update);
         let learn_start = Instant::now();
         let pool = self.pool.clone();
-        let learned = pool.install(|| self.learn(&outs));
+        let learned = pool.install(|| self.learn(&outs, teacher_coef as f32));
         let update_s = learn_start.elapsed().as_secs_f64();
         let episodes: Vec<EpisodeMetrics> = outs.iter().flat_map(|o| o.episodes.clone()).collect();
         let env_steps = self.envs.iter().map(|e| e.steps).sum();
@@ -436,12 +455,12 @@ impl Trainer {
     /// GAE and the epochs of minibatch updates on one rollout; the row's
     /// learning columns. CleanRL's order: scale the rewards, evaluate the
     /// rollout, GAE, then minibatch epochs.
-    fn learn(&mut self, outs: &[EnvRollout]) -> UpdateRow {
+    fn learn(&mut self, outs: &[EnvRollout], teacher_coef: f32) -> UpdateRow {
         let mut rewards = self.scale_rewards(outs);
         let mut scratch = std::mem::take(&mut self.scratch);
         self.flatten(outs, &mut scratch.rollout);
         let t = self.rollout_targets(outs, &mut scratch, &mut rewards);
-        let (sum, grad_norm, minibatches) = self.optimize(&t, &mut scratch);
+        let (sum, grad_norm, minibatches) = self.optimize(&t, &mut scratch, teacher_coef);
         self.scratch = scratch;
         let m = minibatches.max(1) as f64;
         self.updates += 1;
@@ -454,6 +473,8 @@ impl Trainer {
             clip_fraction: sum.clip_fraction / m,
             explained_variance: ppo::explained_variance(&t.values, &t.returns),
             grad_norm: grad_norm / m,
+            teacher_coef: f64::from(teacher_coef),
+            teacher_loss: sum.teacher_loss / m,
             ..UpdateRow::default()
         }
     }
@@ -589,7 +610,12 @@ impl Trainer {
 
     /// The epochs of minibatch steps: loss and gradient, clip, Adam. Returns
     /// the summed statistics, the summed gradient norms and the minibatches.
-    fn optimize(&mut self, t: &RolloutTargets, scratch: &mut Scratch) -> (LossStats, f64, usize) {
+    fn optimize(
+        &mut self,
+        t: &RolloutTargets,
+        scratch: &mut Scratch,
+        teacher_coef: f32,
+    ) -> (LossStats, f64, usize) {
         let p = self.cfg.ppo.clone();
         let networks = self.layout().networks();
         let loss_cfg = LossConfig {
@@ -598,6 +624,7 @@ impl Trainer {
             ent_coef: p.ent_coef as f32,
             vf_coef: p.vf_coef as f32,
             per_uav_ratio: p.ratio == RatioScope::PerUav,
+            teacher_coef,
         };
         let lr = self.learning_rate();
         let mut sum = LossStats::default();
@@ -615,7 +642,15 @@ impl Trainer {
             let order = rng::permutation(r.samples, key);
             for idx in order.chunks(p.minibatch_size) {
                 self.gather(r, idx, batch);
-                let targets = t.minibatch(idx, p.norm_adv);
+                let mut targets = t.minibatch(idx, p.norm_adv);
+                if !r.teacher.is_empty() {
+                    let n3 = 3 * self.layout().num_uavs;
+                    targets.teacher_action = idx
+                        .iter()
+                        .flat_map(|&s| &r.teacher[s * n3..(s + 1) * n3])
+                        .copied()
+                        .collect();
+                }
                 let stats =
                     self.engine
                         .loss_and_grad(&self.params, batch, &targets, &loss_cfg, grad);
@@ -637,6 +672,7 @@ impl Trainer {
                 sum.entropy += stats.entropy;
                 sum.approx_kl += stats.approx_kl;
                 sum.clip_fraction += stats.clip_fraction;
+                sum.teacher_loss += stats.teacher_loss;
                 minibatches += 1;
             }
         }
@@ -685,6 +721,7 @@ impl RolloutTargets {
             old_value: idx.iter().map(|&s| self.old_values[s]).collect(),
             advantage: adv,
             ret: idx.iter().map(|&s| self.value_targets[s]).collect(),
+            teacher_action: Vec::new(),
         }
     }
 }

@@ -67,6 +67,7 @@ fn targets(e: &mut dyn Engine, p: &[f32], b: &Batch, per_uav: bool) -> Targets {
             .collect(),
         advantage: pseudo(b.rows, 6),
         ret: pseudo(b.rows, 7),
+        teacher_action: Vec::new(),
     }
 }
 
@@ -76,6 +77,7 @@ const LOSS: LossConfig = LossConfig {
     ent_coef: 0.01,
     vf_coef: 0.5,
     per_uav_ratio: false,
+    teacher_coef: 0.0,
 };
 
 /// Largest difference in each parameter block, relative to the block's largest burn gradient.
@@ -136,18 +138,36 @@ fn fused_gradients_match_burns_on_every_architecture() {
             );
         }
 
-        for (clip_value, per_uav_ratio) in [(true, false), (false, false), (true, true)] {
-            let t = targets(burn.as_mut(), &p, &b, per_uav_ratio);
+        let cases = [
+            (true, false, 0.0),
+            (false, false, 0.0),
+            (true, true, 0.0),
+            (true, false, 0.7),
+        ];
+        for (clip_value, per_uav_ratio, teacher_coef) in cases {
+            let mut t = targets(burn.as_mut(), &p, &b, per_uav_ratio);
+            if teacher_coef > 0.0 {
+                t.teacher_action = pseudo(b.actions.len(), 9);
+            }
             let cfg = LossConfig {
                 clip_value,
                 per_uav_ratio,
+                teacher_coef,
                 ..LOSS
             };
             let mut gb = vec![f32::NAN; l.len];
             let sb = burn.loss_and_grad(&p, &b, &t, &cfg, &mut gb);
             let mut gf = vec![f32::NAN; l.len];
             let sf = fused.loss_and_grad(&p, &b, &t, &cfg, &mut gf);
-            let pairs = |s: &LossStats| [s.policy_loss, s.value_loss, s.entropy, s.approx_kl];
+            let pairs = |s: &LossStats| {
+                [
+                    s.policy_loss,
+                    s.value_loss,
+                    s.entropy,
+                    s.approx_kl,
+                    s.teacher_loss,
+                ]
+            };
             for (x, y) in pairs(&sb).iter().zip(pairs(&sf)) {
                 assert!(close(*x, y, 1e-5), "{architecture}: stats {sb:?} vs {sf:?}");
             }
@@ -159,7 +179,7 @@ fn fused_gradients_match_burns_on_every_architecture() {
             );
             let (rel, block) = worst_relative(&l, &gf, &gb);
             println!(
-                "{architecture} clip_value={clip_value} per_uav={per_uav_ratio}: worst gradient difference {rel:.2e} of the block's scale ({block})"
+                "{architecture} clip_value={clip_value} per_uav={per_uav_ratio} teacher={teacher_coef}: worst gradient difference {rel:.2e} of the block's scale ({block})"
             );
             // docs/training.md states this bound (measured: below 1e-6).
             assert!(rel <= 5e-6, "{architecture}: {block} differs by {rel:e}");
@@ -312,6 +332,43 @@ fn leaving_out_dead_uavs_rows_changes_no_bit() {
                     "{architecture}, {what} dead UAVs ({dead_rows} UAV rows), per-UAV ratio {per_uav_ratio}: {differ} gradient values differ"
                 );
             }
+        }
+    }
+}
+
+/// With nothing else to learn (advantages, entropy and value weights 0),
+/// the teacher term is behaviour cloning: Adam on it alone brings the live
+/// UAVs' means onto the teacher's actions, on both engines.
+#[test]
+fn the_teacher_term_alone_clones_the_teacher() {
+    for kind in [EngineKind::Fused, EngineKind::Burn] {
+        for architecture in Architecture::ALL {
+            let l = layout(architecture);
+            let mut p = params(&l);
+            let b = batch(&l, 48);
+            let mut e = engine::new(kind, l.clone());
+            let mut t = targets(e.as_mut(), &p, &b, false);
+            t.advantage.iter_mut().for_each(|a| *a = 0.0);
+            t.teacher_action = pseudo(b.actions.len(), 11);
+            let cfg = LossConfig {
+                ent_coef: 0.0,
+                vf_coef: 0.0,
+                teacher_coef: 1.0,
+                ..LOSS
+            };
+            let mut adam = glide_trainer::ppo::Adam::new(l.len, 1e-8);
+            let mut grad = vec![f32::NAN; l.len];
+            let first = e.loss_and_grad(&p, &b, &t, &cfg, &mut grad).teacher_loss;
+            let mut last = first;
+            for _ in 0..400 {
+                last = e.loss_and_grad(&p, &b, &t, &cfg, &mut grad).teacher_loss;
+                adam.step(&mut p, &grad, 3e-3);
+            }
+            println!("{kind:?} {architecture}: teacher loss {first:.4} -> {last:.2e}");
+            assert!(
+                last < 0.01 * first,
+                "{kind:?} {architecture}: {first} -> {last}"
+            );
         }
     }
 }

@@ -7,7 +7,7 @@ mod common;
 use common::pseudo;
 use glide_policy_runtime::{ObsLayout, Policy};
 use glide_trainer::checkpoint::Checkpoint;
-use glide_trainer::config::{Architecture, TrainConfig};
+use glide_trainer::config::{Architecture, Preset, TeacherChoice, TeacherConfig, TrainConfig};
 use glide_trainer::engine::{self, Batch, EngineKind, LossConfig, Targets};
 use glide_trainer::error::TrainError;
 use glide_trainer::ppo;
@@ -118,6 +118,7 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
             .collect(),
         advantage: pseudo(6, 6),
         ret: pseudo(6, 7),
+        teacher_action: pseudo(6 * n3, 8),
     };
     let cfg = LossConfig {
         clip: 0.2,
@@ -125,10 +126,11 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
         ent_coef: 0.01,
         vf_coef: 0.5,
         per_uav_ratio: false,
+        teacher_coef: 0.7,
     };
     let mut grad = vec![0.0; l.len];
     let stats = engine.loss_and_grad(t.params(), &b, &targets, &cfg, &mut grad);
-    let (mut pg, mut vl, mut ent) = (0.0, 0.0, 0.0);
+    let (mut pg, mut vl, mut ent, mut teach) = (0.0, 0.0, 0.0, 0.0);
     for r in 0..6 {
         let mut logp = 0.0;
         for k in 0..n3 {
@@ -139,6 +141,8 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
                     log_std[k] as f64,
                 );
                 ent += ppo::gaussian_entropy(log_std[k] as f64);
+                let d = means[r * n3 + k] as f64 - targets.teacher_action[r * n3 + k] as f64;
+                teach += 0.5 * d * d;
             }
         }
         let ratio = (logp - targets.old_log_prob[r] as f64).exp();
@@ -168,6 +172,12 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
         "{} vs {}",
         stats.entropy,
         ent / 6.0
+    );
+    assert!(
+        teach > 0.0 && close(stats.teacher_loss, teach / 6.0),
+        "{} vs {}",
+        stats.teacher_loss,
+        teach / 6.0
     );
 }
 
@@ -408,6 +418,45 @@ fn a_short_run_learns() {
         let last = returns[returns.len() - 3..].iter().sum::<f64>() / 3.0;
         println!("{architecture}: mean return {first:.1} -> {last:.1}");
         assert!(last > first + 100.0, "{architecture}: {first} -> {last}");
+    }
+}
+
+/// A configured teacher reaches the update with its decaying weight, and
+/// once the weight has decayed the planner is no longer asked (that the term
+/// clones the teacher is `engines::the_teacher_term_alone_clones_the_teacher`;
+/// that it labels the learner's states, the rollout's unit test).
+#[test]
+fn the_teacher_weight_reaches_training_and_decays() {
+    for architecture in Architecture::ALL {
+        let mut cfg = small(architecture);
+        cfg.scenario.preset = Preset::PaperMission;
+        cfg.total_steps = 6 * 2 * 64;
+        cfg.ppo.init_log_std = -1.5;
+        cfg.teacher = TeacherConfig {
+            policy: TeacherChoice::Planner,
+            coef: 5.0,
+            decay_steps: 4 * 2 * 64,
+        };
+        let mut t = Trainer::new(cfg).unwrap();
+        let mut rows = Vec::new();
+        while !t.finished() {
+            rows.push(t.update().unwrap());
+        }
+        let seen: Vec<(f64, f64)> = rows
+            .iter()
+            .map(|r| (r.teacher_coef, r.teacher_loss))
+            .collect();
+        println!("{architecture}: (weight, teacher loss) by update {seen:.3?}");
+        for (u, r) in rows.iter().enumerate() {
+            let weight = 5.0 * (1.0 - u as f64 / 4.0).max(0.0);
+            assert_eq!(r.teacher_coef, weight, "{architecture}: update {u}");
+            if weight == 0.0 {
+                assert_eq!(r.teacher_loss, 0.0);
+            } else if r.live_uav_steps > 0 {
+                assert!(r.teacher_loss > 0.0, "{architecture}: update {u}");
+            }
+        }
+        assert!(rows[0].live_uav_steps > 0);
     }
 }
 

@@ -205,12 +205,16 @@ impl Model {
     ) -> (Vec<f32>, LossStats) {
         let p = self.params(flat, true);
         let means = self.means(&p, batch);
+        let teacher = self.teacher_loss(means.clone(), batch, targets);
         let (per_uav, entropy) = self.log_prob_entropy(&p, means, batch);
         let ratio = self.ratio(per_uav, batch, targets, cfg);
         let value_loss = self.value_loss(&p, batch, targets, cfg);
         let entropy = entropy.mean();
-        let loss = ratio.policy_loss.clone() - entropy.clone().mul_scalar(cfg.ent_coef)
+        let mut loss = ratio.policy_loss.clone() - entropy.clone().mul_scalar(cfg.ent_coef)
             + value_loss.clone().mul_scalar(cfg.vf_coef);
+        if let Some(t) = &teacher {
+            loss = loss + t.clone().mul_scalar(cfg.teacher_coef);
+        }
         let grad = self.gradient(&p, loss.backward());
         let scalar = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().expect("f32")[0] as f64;
         let (approx_kl, clip_fraction) = ratio.statistics(cfg.clip);
@@ -220,8 +224,27 @@ impl Model {
             entropy: scalar(entropy.detach()),
             approx_kl,
             clip_fraction,
+            teacher_loss: teacher.map_or(0.0, |t| scalar(t.detach())),
         };
         (grad, stats)
+    }
+
+    /// `sum(m (mu - a*)^2) / (2 rows)`, the teacher term before its
+    /// coefficient; None without teacher actions.
+    fn teacher_loss(
+        &self,
+        means: Tensor<2>,
+        batch: &Batch,
+        targets: &Targets,
+    ) -> Option<Tensor<1>> {
+        if targets.teacher_action.is_empty() {
+            return None;
+        }
+        let shape = [batch.rows, self.layout.num_uavs * 3];
+        let teacher = tensor(&targets.teacher_action, shape, &self.device);
+        let mask = tensor(&batch.mask, shape, &self.device);
+        let d = (means - teacher) * mask;
+        Some(d.square().sum().div_scalar(2.0 * batch.rows.max(1) as f32))
     }
 
     /// The clipped surrogate over the ratio's samples: one per row (joint),

@@ -10,6 +10,11 @@
 //! With per-UAV ratios (MAPPO), each live UAV k has its own
 //! `r_ik = exp(log p_ik - old_ik)`, and the surrogate is the mean over live
 //! (sample, UAV) pairs.
+//!
+//! With a teacher ([`Targets::teacher_action`], `a*`), the loss adds
+//! `teacher_coef mean_i sum_j m (mu_ij - a*_ij)^2 / 2`: the means are pulled
+//! towards the teacher's actions on the learner's own states (DAgger's data,
+//! kickstarting's decaying term), the stds left to PPO.
 
 use super::{Batch, LossConfig, LossStats, Targets};
 
@@ -121,6 +126,11 @@ pub fn ppo_loss(
         };
         let entropy_weight = cfg.ent_coef * inv_rows;
         row.gradients(&d_logp, entropy_weight, &mut g, i, &mut st);
+        if !targets.teacher_action.is_empty() {
+            let teacher = &targets.teacher_action[i * n3..(i + 1) * n3];
+            let weight = cfg.teacher_coef * inv_rows;
+            row.teach(teacher, weight, &mut g.means[i * n3..(i + 1) * n3], &mut st);
+        }
         let old_value = if cfg.clip_value {
             targets.old_value[i]
         } else {
@@ -136,6 +146,7 @@ pub fn ppo_loss(
     st.entropy /= rows_f;
     st.approx_kl /= samples_f;
     st.clip_fraction /= samples_f;
+    st.teacher_loss /= rows_f;
     (g, st)
 }
 
@@ -168,6 +179,18 @@ impl RowInputs<'_> {
             // Entropy: H_i = sum_j m (log_std_j + 1/2 + log sqrt(2 pi)).
             g.log_std[j] -= entropy_weight * m;
             st.entropy += (m * (self.log_std[j] + (0.5 + LOG_SQRT_2PI))) as f64;
+        }
+    }
+}
+
+impl RowInputs<'_> {
+    /// Adds the teacher term's gradient `weight m (mu - a*)` to the row's
+    /// mean gradients, and its value `sum_j m (mu - a*)^2 / 2` to `st`.
+    fn teach(&self, teacher: &[f32], weight: f32, g_means: &mut [f32], st: &mut LossStats) {
+        for (j, (g, &target)) in g_means.iter_mut().zip(teacher).enumerate() {
+            let d = self.mask[j] * (self.means[j] - target);
+            *g += weight * d;
+            st.teacher_loss += 0.5 * (d * d) as f64;
         }
     }
 }

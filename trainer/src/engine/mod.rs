@@ -48,6 +48,10 @@ pub struct Targets {
     pub advantage: Vec<f32>,
     /// GAE returns.
     pub ret: Vec<f32>,
+    /// The teacher's actions `[rows, 3N]` (each in [-1, 1]) that the means
+    /// are pulled towards with [`LossConfig::teacher_coef`]; empty without a
+    /// teacher.
+    pub teacher_action: Vec<f32>,
 }
 
 /// Loss coefficients.
@@ -63,6 +67,9 @@ pub struct LossConfig {
     pub vf_coef: f32,
     /// One clipped ratio per live UAV (MAPPO) instead of one joint ratio per sample.
     pub per_uav_ratio: bool,
+    /// Weight of the teacher term `mean_i sum_j m (mu_ij - a*_ij)^2 / 2`
+    /// ([`Targets::teacher_action`]); 0 leaves it out.
+    pub teacher_coef: f32,
 }
 
 /// What one gradient step saw.
@@ -78,6 +85,9 @@ pub struct LossStats {
     pub approx_kl: f64,
     /// Fraction of samples with `|r - 1| > clip`.
     pub clip_fraction: f64,
+    /// The teacher term before its coefficient, `mean_i sum_j m (mu - a*)^2 / 2`
+    /// (0 without a teacher).
+    pub teacher_loss: f64,
 }
 
 /// Which engine computes the batched passes.
