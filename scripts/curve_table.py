@@ -3,7 +3,7 @@
 step point, the mean of a column over the updates within +-0.5M environment
 steps of it (updates without a finished episode left out). The 25M-step
 tables of docs/training.md. Usage:
-  scripts/curve_table.py --at 5e6,10e6,25e6 [--columns live_uavs,mines_destroyed,entropy] RUN_DIR...
+  scripts/curve_table.py --at 5e6,10e6,25e6 [--columns live_uavs,mines_triggered,entropy] RUN_DIR...
 """
 import argparse
 import csv
@@ -13,7 +13,7 @@ import sys
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 parser.add_argument("--at", required=True, help="step points, comma-separated (5e6,10e6)")
-parser.add_argument("--columns", default="live_uavs,mines_destroyed,entropy")
+parser.add_argument("--columns", default="live_uavs,mines_triggered,entropy")
 parser.add_argument("--half-width", type=float, default=5e5, help="window half-width, steps")
 parser.add_argument("runs", nargs="+", type=pathlib.Path)
 args = parser.parse_args()
@@ -27,6 +27,9 @@ for run in args.runs:
         sys.exit(f"{path}: no such file")
     with open(path) as f:
         rows = list(csv.DictReader(f))
+    # Files of earlier versions name some columns by their former names.
+    former = {"mines_destroyed": "mines_triggered", "mines_found": "mines_discovered"}
+    rows = [{former.get(k, k): v for k, v in r.items()} for r in rows]
     for c in columns:
         if rows and c not in rows[0]:
             sys.exit(f"{path}: no column {c} (columns: {', '.join(rows[0])})")

@@ -96,6 +96,22 @@ pub struct Summary {
     pub task_time_s: f64,
     /// Mean return.
     pub episode_return: f64,
+    /// The means of the mission metrics, where every episode has them (and
+    /// there is at least one).
+    pub mission: Option<MissionSummary>,
+}
+
+/// The means of episodes' [`MissionMetrics`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MissionSummary {
+    /// Fraction of missions completed.
+    pub success: f64,
+    /// Mean mission time, seconds.
+    pub time_s: f64,
+    /// Mean UAVs home at the end.
+    pub uavs_home: f64,
+    /// Mean energy drawn from every battery, kilojoules.
+    pub energy_used_kj: f64,
 }
 
 impl Summary {
@@ -112,7 +128,27 @@ impl Summary {
             steps: mean(|e| e.steps as f64),
             task_time_s: mean(|e| e.task_time_s as f64),
             episode_return: mean(|e| e.episode_return as f64),
+            mission: MissionSummary::of(episodes),
         }
+    }
+}
+
+impl MissionSummary {
+    /// The means of `episodes`' mission metrics; None unless every one of
+    /// them (at least one) has them.
+    pub fn of(episodes: &[EpisodeMetrics]) -> Option<Self> {
+        let mission: Vec<MissionMetrics> = episodes.iter().filter_map(|e| e.mission).collect();
+        if mission.is_empty() || mission.len() != episodes.len() {
+            return None;
+        }
+        let n = mission.len() as f64;
+        let mean = |f: fn(&MissionMetrics) -> f64| mission.iter().map(f).sum::<f64>() / n;
+        Some(Self {
+            success: mean(|m| f64::from(u8::from(m.success))),
+            time_s: mean(|m| f64::from(m.time_s)),
+            uavs_home: mean(|m| f64::from(m.uavs_home)),
+            energy_used_kj: mean(|m| f64::from(m.energy_used_j) / 1000.0),
+        })
     }
 }
 

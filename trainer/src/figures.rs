@@ -280,11 +280,7 @@ fn fig5(ctx: &Context, out: &Path) -> Result<()> {
                 .map(|d| Curves {
                     label: format!("{}-s0", algorithm(a)),
                     ret: d.curves.ret.clone(),
-                    targets: Vec::new(),
-                    mines: Vec::new(),
-                    live: Vec::new(),
-                    task_time: Vec::new(),
-                    entropy: Vec::new(),
+                    ..Curves::default()
                 })
                 .collect();
             if runs.is_empty() {

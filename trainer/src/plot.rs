@@ -10,6 +10,7 @@ use crate::metrics;
 use plotters::style::FontStyle;
 
 /// One run's curves: (env steps, value) per metric, where episodes ended.
+#[derive(Clone, Debug, Default)]
 pub struct Curves {
     /// Legend label.
     pub label: String,
@@ -25,6 +26,11 @@ pub struct Curves {
     pub task_time: Vec<(f64, f64)>,
     /// (env steps, the policy's mean joint entropy over live UAVs, nats).
     pub entropy: Vec<(f64, f64)>,
+    /// (env steps, mission success rate), where the run's file has the
+    /// column and a mission episode ended.
+    pub mission_success: Vec<(f64, f64)>,
+    /// (env steps, mission time, seconds), likewise.
+    pub mission_time: Vec<(f64, f64)>,
 }
 
 /// Reads a run's `metrics.csv`.
@@ -37,20 +43,23 @@ pub fn read(metrics: &Path, label: &str) -> Result<Curves, TrainError> {
         .ok_or_else(|| bad("empty metrics file".into()))?
         .split(',')
         .collect();
-    let col = |name: &str| {
+    // Columns by their current names (a file of an earlier version has
+    // former names, and lacks the later columns).
+    let find = |name: &str| {
         header
             .iter()
-            .position(|h| *h == name)
-            .ok_or_else(|| bad(format!("no column {name}")))
+            .position(|h| metrics::csv_current_name(h) == name)
     };
+    let col = |name: &str| find(name).ok_or_else(|| bad(format!("no column {name}")));
     let (steps, ret, tg, mi, lv) = (
         col("env_steps")?,
         col("mean_return")?,
         col(metrics::TARGETS_DESTROYED.key)?,
-        col(metrics::MINES_DESTROYED.key)?,
+        col(metrics::CSV_MINES_TRIGGERED)?,
         col(metrics::LIVE_UAVS.key)?,
     );
     let (tt, ent) = (col(metrics::TASK_TIME.key)?, col("entropy")?);
+    let (ms, mt) = (find("mission_success"), find("mission_time_s"));
     let mut c = Curves {
         label: label.into(),
         ret: Vec::new(),
@@ -59,6 +68,8 @@ pub fn read(metrics: &Path, label: &str) -> Result<Curves, TrainError> {
         live: Vec::new(),
         task_time: Vec::new(),
         entropy: Vec::new(),
+        mission_success: Vec::new(),
+        mission_time: Vec::new(),
     };
     for (k, line) in lines.enumerate() {
         let row = k + 2; // the file's line number
@@ -95,6 +106,11 @@ pub fn read(metrics: &Path, label: &str) -> Result<Curves, TrainError> {
         c.live.push((x, or_nan(get(lv)?)));
         c.task_time.push((x, or_nan(get(tt)?)));
         c.entropy.push((x, or_nan(get(ent)?)));
+        for (at, curve) in [(ms, &mut c.mission_success), (mt, &mut c.mission_time)] {
+            if let Some(v) = at.map(get).transpose()?.flatten() {
+                curve.push((x, v));
+            }
+        }
     }
     Ok(c)
 }
@@ -249,10 +265,13 @@ fn plot_error(e: &dyn std::fmt::Display) -> TrainError {
 fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError> {
     let _ =
         plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
-    let root = BitMapBackend::new(out, (1400, 1300)).into_drawing_area();
+    // Mission runs get two more panels: the mission's success and time.
+    let mission = runs.iter().any(|c| !c.mission_success.is_empty());
+    let rows = if mission { 4 } else { 3 };
+    let root = BitMapBackend::new(out, (1400, 430 * rows + 10)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_error(&e))?;
-    let panels = root.split_evenly((3, 2));
-    let panels_of: [(String, Metric); 6] = [
+    let panels = root.split_evenly((rows as usize, 2));
+    let mut panels_of: Vec<(String, Metric)> = vec![
         (format!("mean episode {}", metrics::RETURN.label), |c| {
             &c.ret
         }),
@@ -274,6 +293,10 @@ fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError
             |c| &c.entropy,
         ),
     ];
+    if mission {
+        panels_of.push(("mission success rate".to_string(), |c| &c.mission_success));
+        panels_of.push(("mission time (s)".to_string(), |c| &c.mission_time));
+    }
     let x_max = runs
         .iter()
         .flat_map(|c| c.ret.iter().map(|p| p.0))
@@ -398,11 +421,7 @@ mod tests {
         let run = |label: &str, y: f64| Curves {
             label: label.into(),
             ret: vec![(10.0, y), (90.0, y + 1.0)],
-            targets: Vec::new(),
-            mines: Vec::new(),
-            live: Vec::new(),
-            task_time: Vec::new(),
-            entropy: Vec::new(),
+            ..Curves::default()
         };
         let runs = [run("a-s1", 1.0), run("a-s2", 3.0), run("b-s1", 0.0)];
         let bands = seed_bands(&runs, |c| &c.ret, 100.0);

@@ -323,45 +323,47 @@ fn resume_run(cfg: TrainConfig, run: &RunDir) -> Result<(Trainer, fs::File)> {
     let updates = ckpt.updates as usize;
     let trainer = Trainer::resume(cfg, ckpt)?;
     let text = fs::read_to_string(run.metrics()).map_err(|e| TrainError::io(run.metrics(), e))?;
-    let mut kept: Vec<&str> = text.lines().take(1 + updates).collect();
-    let (header, old_header) = (metrics::csv_header(), metrics::csv_header_v1());
-    match kept.first() {
-        // The same columns under their former names: renamed in place.
-        Some(h) if *h == header || *h == old_header => kept[0] = &header,
-        _ => {
-            return Err(TrainError::Run {
-                dir: run.dir.clone(),
-                problem: "metrics.csv is not a metrics file of this version".into(),
-            });
-        }
-    }
-    if kept.len() < 1 + updates {
+    let lines: Vec<&str> = text.lines().take(1 + updates).collect();
+    // An earlier version's columns: renamed, the new ones empty, in place.
+    let Some(columns_at) = lines.first().and_then(|h| metrics::csv_columns_of(h)) else {
+        return Err(TrainError::Run {
+            dir: run.dir.clone(),
+            problem: "metrics.csv is not a metrics file of this version or an earlier one".into(),
+        });
+    };
+    if lines.len() < 1 + updates {
         return Err(TrainError::Run {
             dir: run.dir.clone(),
             problem: format!(
                 "metrics.csv has {} rows, but the checkpoint is at update {updates}",
-                kept.len() - 1
+                lines.len() - 1
             ),
         });
     }
     // The rows kept must be updates 1..=updates, whole: a blank or foreign
     // line would otherwise be kept in place of a real row.
-    let columns = header.split(',').count();
-    for (i, row) in kept.iter().enumerate().skip(1) {
+    let had = lines[0].split(',').count();
+    let mut kept = vec![metrics::csv_header()];
+    for (i, row) in lines.iter().enumerate().skip(1) {
         let fields: Vec<&str> = row.split(',').collect();
-        if fields.len() != columns || fields[0] != i.to_string() {
+        if fields.len() != had || fields[0] != i.to_string() {
             return Err(TrainError::Run {
                 dir: run.dir.clone(),
                 problem: format!(
-                    "metrics.csv line {} is not update {i}'s row ({} fields, the header has {columns}): {:?}",
+                    "metrics.csv line {} is not update {i}'s row ({} fields, the header has {had}): {:?}",
                     i + 1,
                     fields.len(),
                     row.chars().take(80).collect::<String>()
                 ),
             });
         }
+        let cells: Vec<&str> = columns_at
+            .iter()
+            .map(|at| at.map_or("", |k| fields[k]))
+            .collect();
+        kept.push(cells.join(","));
     }
-    kept.push("");
+    kept.push(String::new());
     write_atomic(&run.metrics(), kept.join("\n").as_bytes())
         .map_err(|e| TrainError::io(run.metrics(), e))?;
     // The configuration file says what the run trains (threads may differ).

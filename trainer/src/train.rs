@@ -50,11 +50,10 @@ pub struct UpdateRow {
     pub explained_variance: f64,
     /// Mean gradient norm before clipping.
     pub grad_norm: f64,
-    /// The teacher term's weight in this update (0 without a teacher; not a
-    /// metrics column).
+    /// The teacher term's weight in this update (0 without a teacher).
     pub teacher_coef: f64,
     /// Mean teacher term before its weight, `mean_i sum_j m (mu - a*)^2 / 2`
-    /// (0 without a teacher; not a metrics column).
+    /// (0 without a teacher).
     pub teacher_loss: f64,
     /// UAV-steps of the rollout in which the UAV was live (not a metrics
     /// column: `glide bench-train` counts the arithmetic with it).
@@ -76,8 +75,13 @@ impl UpdateRow {
                 format!("{v}")
             }
         };
+        let mission = |f: fn(&crate::eval::MissionSummary) -> f64| {
+            e.mission
+                .as_ref()
+                .map_or(String::new(), |m| format!("{}", f(m)))
+        };
         format!(
-            "{},{},{:.1},{:.4},{:.4},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{:.1},{:.4},{:.4},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             self.update,
             self.env_steps,
             self.steps_per_s,
@@ -98,6 +102,12 @@ impl UpdateRow {
             self.clip_fraction,
             self.explained_variance,
             self.grad_norm,
+            self.teacher_coef,
+            self.teacher_loss,
+            mission(|m| m.success),
+            mission(|m| m.time_s),
+            mission(|m| m.uavs_home),
+            mission(|m| m.energy_used_kj),
         )
     }
 }

@@ -251,8 +251,9 @@ fn resume_equals_uninterrupted_training() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A run written before the metric names were unified (`mines_found` in
-/// its header) resumes, its header renamed in place.
+/// A run written by the first version of `metrics.csv` (20 columns,
+/// `mines_destroyed` and `mines_found` in its header) resumes: its header
+/// renamed in place, its rows padded with empty cells for the later columns.
 #[test]
 fn a_run_with_the_former_metrics_header_resumes() {
     use glide_trainer::metrics;
@@ -268,13 +269,42 @@ fn a_run_with_the_former_metrics_header_resumes() {
     run::train(cfg.clone(), &dir, opts(false, Some(2))).unwrap();
     let path = RunDir::new(&dir, &cfg.name).metrics();
     let text = std::fs::read_to_string(&path).unwrap();
-    let old = text.replacen(&metrics::csv_header(), &metrics::csv_header_v1(), 1);
-    assert_ne!(old, text);
-    std::fs::write(&path, old).unwrap();
+    // The first version's header and its 20 columns (rows cut to them).
+    let v1: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let cells: Vec<&str> = l.split(',').take(20).collect();
+            let row = cells.join(",");
+            if i == 0 {
+                row.replace(
+                    "mines_triggered,mines_discovered",
+                    "mines_destroyed,mines_found",
+                )
+            } else {
+                row
+            }
+        })
+        .collect();
+    assert!(v1[0].contains("mines_destroyed,mines_found,"), "{}", v1[0]);
+    std::fs::write(&path, v1.join("\n") + "\n").unwrap();
     run::train(cfg, &dir, opts(true, None)).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     assert_eq!(text.lines().next(), Some(metrics::csv_header().as_str()));
     assert_eq!(text.lines().count(), 1 + 4);
+    let columns = metrics::CSV_COLUMNS.len();
+    for (i, row) in text.lines().enumerate().skip(1) {
+        let cells: Vec<&str> = row.split(',').collect();
+        assert_eq!(cells.len(), columns, "{row}");
+        // The kept rows' new cells are empty, the later rows' written.
+        let new_cells = &cells[20..22];
+        if i <= 2 {
+            assert_eq!(new_cells, ["", ""], "row {i}");
+            assert_eq!(cells[..20].join(","), v1[i]);
+        } else {
+            assert_eq!(new_cells, ["0", "0"], "row {i}: {row}");
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
