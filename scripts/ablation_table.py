@@ -13,7 +13,7 @@ import sys
 
 runs = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else "runs")
 metrics = [("success_rate", "success", 2), ("targets_destroyed", "targets", 2),
-           ("mines_destroyed", "mines triggered", 2), ("live_uavs", "live UAVs", 2),
+           ("mines_triggered", "mines triggered", 2), ("live_uavs", "live UAVs", 2),
            ("task_time_s", "task time (s)", 1), ("return", "eval return", 1)]
 settings = {}
 for d in sorted(runs.glob("abl-*-s*")):
@@ -24,6 +24,8 @@ for d in sorted(runs.glob("abl-*-s*")):
         rows = [r for r in csv.DictReader(f) if r["mean_return"]]
     final = sum(float(r["mean_return"]) for r in rows[-10:]) / len(rows[-10:])
     ev = json.load(open(d / "eval.json"))
+    # Evaluations written before the rename call them mines_destroyed.
+    ev.setdefault("mines_triggered", ev.get("mines_destroyed"))
     settings.setdefault(name, []).append((int(seed), final, ev))
 
 

@@ -23,11 +23,16 @@ def est(e, decimals, scale=1.0):
     return f"{m:.{decimals}f} ±{half:.{decimals}f}"
 
 
+def mines(ev):
+    # Evaluations written before the rename call them mines_destroyed.
+    return ev.get("mines_triggered", ev.get("mines_destroyed"))
+
+
 def row(name, ev):
     m = ev["mission"]
     return [name, est(m["mission_success_rate"], 3), est(m["mission_time_s"], 1),
             est(m["mission_success_time_s"], 1), est(ev["targets_destroyed"], 2),
-            est(ev["mines_destroyed"], 2), est(m["uavs_home"], 2),
+            est(mines(ev), 2), est(m["uavs_home"], 2),
             est(m["uavs_depleted"], 2), est(m["energy_used_j"], 1, 1e-3),
             est(ev["return"], 1)]
 
@@ -74,7 +79,7 @@ for a, label in [("dglide-quiet", "perfect links"), ("dglide-lossy-quiet", "30% 
             ev = json.load(open(f))
             m = ev["mission"]
             cells.append(f"{est(m['mission_success_rate'], 3)}; "
-                         f"{est(m['mission_time_s'], 1)} s; {est(ev['mines_destroyed'], 2)} mines")
+                         f"{est(m['mission_time_s'], 1)} s; {est(mines(ev), 2)} mines")
         rows.append([label, d.name.rsplit("-s", 1)[1]] + cells)
 print("Each cell: mission success; mission time; mines triggered.")
 print()

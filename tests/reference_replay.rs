@@ -310,7 +310,7 @@ fn replay(path: &Path) -> Deviation {
                         "num_live_mines",
                         count(&|i| mines[i].status == MineStatus::Found, mines.len()),
                     ),
-                    ("num_destroyed_mines", st.mines_destroyed),
+                    ("num_destroyed_mines", st.mines_triggered),
                     (
                         "num_hidden_mines",
                         count(&|i| mines[i].status == MineStatus::Hidden, mines.len()),
@@ -397,7 +397,7 @@ fn replay(path: &Path) -> Deviation {
         let sets = [
             ("targets_destroyed", e.targets_destroyed),
             ("mines_found", e.mines_found),
-            ("mines_destroyed", e.mines_destroyed),
+            ("mines_triggered", e.mines_triggered),
             ("uavs_destroyed", e.uavs_destroyed),
         ];
         for (key, ours) in sets {

@@ -16,7 +16,7 @@ pub struct EpisodeMetrics {
     /// Targets destroyed.
     pub targets_destroyed: u32,
     /// Mines triggered (each destroyed a UAV).
-    pub mines_destroyed: u32,
+    pub mines_triggered: u32,
     /// Mines discovered.
     pub mines_discovered: u32,
     /// UAVs alive at the end.
@@ -58,7 +58,7 @@ impl EpisodeMetrics {
         let (st, s) = (world.stats(), world.scenario());
         Self {
             targets_destroyed: st.targets_destroyed,
-            mines_destroyed: st.mines_destroyed,
+            mines_triggered: st.mines_triggered,
             mines_discovered: st.mines_found,
             live_uavs: st.uavs_live,
             steps: st.steps,
@@ -85,7 +85,7 @@ pub struct Summary {
     /// Mean targets destroyed.
     pub targets_destroyed: f64,
     /// Mean mines triggered.
-    pub mines_destroyed: f64,
+    pub mines_triggered: f64,
     /// Mean mines discovered.
     pub mines_discovered: f64,
     /// Mean UAVs alive at the end.
@@ -122,7 +122,7 @@ impl Summary {
         Self {
             episodes: episodes.len() as u32,
             targets_destroyed: mean(|e| e.targets_destroyed as f64),
-            mines_destroyed: mean(|e| e.mines_destroyed as f64),
+            mines_triggered: mean(|e| e.mines_triggered as f64),
             mines_discovered: mean(|e| e.mines_discovered as f64),
             live_uavs: mean(|e| e.live_uavs as f64),
             steps: mean(|e| e.steps as f64),
@@ -237,7 +237,7 @@ pub fn read_policy_file(path: &Path) -> std::io::Result<Vec<u8>> {
 }
 
 /// The header of [`episodes_csv`].
-pub const EPISODES_CSV_HEADER: &str = "seed,targets_destroyed,mines_destroyed,mines_discovered,live_uavs,steps,task_time_s,return,success,fallback_uav_steps";
+pub const EPISODES_CSV_HEADER: &str = "seed,targets_destroyed,mines_triggered,mines_discovered,live_uavs,steps,task_time_s,return,success,fallback_uav_steps";
 
 /// The columns [`episodes_csv`] appends for mission episodes.
 pub const MISSION_CSV_COLUMNS: &str =
@@ -258,7 +258,7 @@ pub fn episodes_csv(episodes: &[EpisodeMetrics], first_seed: u64) -> String {
         out += &format!(
             "{e},{},{},{},{},{},{},{},{},{}",
             m.targets_destroyed,
-            m.mines_destroyed,
+            m.mines_triggered,
             m.mines_discovered,
             m.live_uavs,
             m.steps,
@@ -286,7 +286,11 @@ pub fn episodes_csv(episodes: &[EpisodeMetrics], first_seed: u64) -> String {
 pub fn parse_episodes_csv(text: &str) -> Result<Vec<EpisodeMetrics>, String> {
     let mut lines = text.lines();
     let mission_header = format!("{EPISODES_CSV_HEADER},{MISSION_CSV_COLUMNS}");
-    let mission = match lines.next() {
+    // Files written before the rename name the mines triggered `mines_destroyed`.
+    let header = lines
+        .next()
+        .map(|h| h.replacen(",mines_destroyed,", ",mines_triggered,", 1));
+    let mission = match header {
         Some(h) if h == EPISODES_CSV_HEADER => false,
         Some(h) if h == mission_header => true,
         _ => return Err("line 1: not the header of an episodes file".into()),
@@ -314,7 +318,7 @@ pub fn parse_episodes_csv(text: &str) -> Result<Vec<EpisodeMetrics>, String> {
             };
             Ok(EpisodeMetrics {
                 targets_destroyed: int(1)?,
-                mines_destroyed: int(2)?,
+                mines_triggered: int(2)?,
                 mines_discovered: int(3)?,
                 live_uavs: int(4)?,
                 steps: int(5)?,
@@ -405,4 +409,31 @@ pub fn evaluate(
     (0..episodes as u64)
         .map(|e| run_episode(scenario, links, seed.wrapping_add(e), controller))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Episodes files written before the rename (`mines_destroyed` in the
+    /// header) are read as the current ones.
+    #[test]
+    fn episodes_files_with_the_former_mines_name_are_read() {
+        let e = EpisodeMetrics {
+            targets_destroyed: 3,
+            mines_triggered: 2,
+            steps: 40,
+            ..EpisodeMetrics::default()
+        };
+        let text = episodes_csv(&[e], 7);
+        assert!(text.starts_with("seed,targets_destroyed,mines_triggered,"));
+        let old = text.replacen("mines_triggered", "mines_destroyed", 1);
+        assert_eq!(
+            parse_episodes_csv(&old).unwrap(),
+            parse_episodes_csv(&text).unwrap()
+        );
+        assert_eq!(parse_episodes_csv(&old).unwrap()[0].mines_triggered, 2);
+        let foreign = text.replacen("mines_triggered", "mines_hit", 1);
+        assert!(parse_episodes_csv(&foreign).is_err());
+    }
 }

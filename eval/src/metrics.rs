@@ -23,8 +23,8 @@ pub const TARGETS_DESTROYED: Metric = Metric {
     label: "targets destroyed",
 };
 /// Mines triggered per episode (each destroyed a UAV).
-pub const MINES_DESTROYED: Metric = Metric {
-    key: "mines_destroyed",
+pub const MINES_TRIGGERED: Metric = Metric {
+    key: "mines_triggered",
     label: "mines triggered",
 };
 /// Mines discovered per episode.
@@ -96,7 +96,7 @@ pub const CSV_COLUMNS: [&str; 26] = [
 ];
 
 /// The mines flown into, per episode, in `metrics.csv`.
-pub const CSV_MINES_TRIGGERED: &str = "mines_triggered";
+pub const CSV_MINES_TRIGGERED: &str = MINES_TRIGGERED.key;
 
 /// Former names of columns, as (former, current): runs written before a
 /// column was renamed are read, and rewritten on resume, under the current

@@ -84,7 +84,7 @@ pub struct Report {
     /// Targets destroyed.
     pub targets_destroyed: Estimate,
     /// Mines triggered (each destroyed a UAV).
-    pub mines_destroyed: Estimate,
+    pub mines_triggered: Estimate,
     /// Mines discovered.
     pub mines_discovered: Estimate,
     /// UAVs alive at the end.
@@ -169,7 +169,7 @@ impl Report {
                 episodes.len(),
             ),
             targets_destroyed: est(|e| e.targets_destroyed as f64),
-            mines_destroyed: est(|e| e.mines_destroyed as f64),
+            mines_triggered: est(|e| e.mines_triggered as f64),
             mines_discovered: est(|e| e.mines_discovered as f64),
             live_uavs: est(|e| e.live_uavs as f64),
             task_time_s: est(|e| e.task_time_s as f64),
@@ -206,13 +206,13 @@ impl Estimate {
 /// of its 95% interval, headed by its label (`metrics`) over two lines.
 pub fn table(rows: &[(&str, &Report)]) -> String {
     use crate::metrics::{
-        LIVE_UAVS, MINES_DESTROYED, MINES_DISCOVERED, RETURN, SUCCESS_RATE, TARGETS_DESTROYED,
+        LIVE_UAVS, MINES_DISCOVERED, MINES_TRIGGERED, RETURN, SUCCESS_RATE, TARGETS_DESTROYED,
         TASK_TIME,
     };
     let columns = [
         SUCCESS_RATE,
         TARGETS_DESTROYED,
-        MINES_DESTROYED,
+        MINES_TRIGGERED,
         MINES_DISCOVERED,
         LIVE_UAVS,
         TASK_TIME,
@@ -238,7 +238,7 @@ pub fn table(rows: &[(&str, &Report)]) -> String {
         let cells = [
             r.success_rate.short(3),
             r.targets_destroyed.short(2),
-            r.mines_destroyed.short(2),
+            r.mines_triggered.short(2),
             r.mines_discovered.short(2),
             r.live_uavs.short(2),
             r.task_time_s.short(1),
@@ -350,7 +350,7 @@ mod tests {
         let mut want = vec![
             SUCCESS_RATE.key,
             TARGETS_DESTROYED.key,
-            MINES_DESTROYED.key,
+            MINES_TRIGGERED.key,
             MINES_DISCOVERED.key,
             LIVE_UAVS.key,
             TASK_TIME.key,

@@ -411,7 +411,7 @@ impl World {
                 self.uavs[i].velocity = Vec3::ZERO;
                 events.uavs_destroyed.insert(i);
                 events.mines_triggered_by[i] = mines_hit;
-                events.mines_destroyed = events.mines_destroyed.union(mines_hit);
+                events.mines_triggered = events.mines_triggered.union(mines_hit);
             }
             if !touched.is_empty() {
                 events.uavs_pushed.insert(i);
@@ -680,7 +680,7 @@ mod tests {
                 .unwrap();
             let out = w.step(&HOLD).unwrap();
             assert_eq!(out.events.uavs_destroyed.bits(), 1);
-            assert_eq!(out.events.mines_destroyed.bits(), 1);
+            assert_eq!(out.events.mines_triggered.bits(), 1);
             assert_eq!(w.mines()[0].status, MineStatus::Destroyed);
             penalties[slot] = out.terms.mine_proximity;
         }

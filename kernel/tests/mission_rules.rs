@@ -182,7 +182,7 @@ fn a_cylinder_reaches_any_altitude_a_sphere_does_not() {
             .unwrap();
         let out = w.step(&HOLD).unwrap();
         assert_eq!(out.events.uavs_destroyed.contains(0), dies, "{threat:?}");
-        assert_eq!(out.events.mines_destroyed.contains(0), dies);
+        assert_eq!(out.events.mines_triggered.contains(0), dies);
         // 60 m aside: outside both.
         let mut w = one_target(
             rules(Homecoming::EndAtLastTarget, None, threat),

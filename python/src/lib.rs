@@ -434,7 +434,7 @@ impl Missions {
         let e = glide_eval::EpisodeMetrics::of(m.world(), 0);
         let d = PyDict::new(py);
         d.set_item("targets_destroyed", e.targets_destroyed)?;
-        d.set_item("mines_destroyed", e.mines_destroyed)?;
+        d.set_item("mines_triggered", e.mines_triggered)?;
         d.set_item("mines_discovered", e.mines_discovered)?;
         d.set_item("live_uavs", e.live_uavs)?;
         d.set_item("steps", e.steps)?;

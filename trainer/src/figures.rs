@@ -542,7 +542,7 @@ fn fig_metrics(ctx: &Context, fig: u32, axis: Axis, out: &Path) -> Result<()> {
     let panels: [(&str, Pick); 4] = [
         ("(a) targets destroyed", |e| e.targets_destroyed.into()),
         ("(b) mines triggered (UAVs destroyed)", |e| {
-            e.mines_destroyed.into()
+            e.mines_triggered.into()
         }),
         ("(c) live UAVs", |e| e.live_uavs.into()),
         ("(d) task time (s)", |e| e.task_time_s.into()),
@@ -655,7 +655,7 @@ fn summary_md(ctx: &Context) -> String {
             algorithm(d.architecture),
             cell(&r.success_rate, 2),
             cell(&r.targets_destroyed, 2),
-            cell(&r.mines_destroyed, 2),
+            cell(&r.mines_triggered, 2),
             cell(&r.mines_discovered, 2),
             cell(&r.live_uavs, 2),
             cell(&r.task_time_s, 1),

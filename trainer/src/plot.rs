@@ -280,7 +280,7 @@ fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError
             |c| &c.targets,
         ),
         (
-            format!("{} per episode", metrics::MINES_DESTROYED.label),
+            format!("{} per episode", metrics::MINES_TRIGGERED.label),
             |c| &c.mines,
         ),
         (

@@ -98,7 +98,7 @@ fn describe(step: u32, e: &Events, out: &mut String) {
     for i in e.uavs_landed.iter() {
         let _ = writeln!(out, "  t={step:>3}  UAV {i} landed in the base");
     }
-    for i in e.mines_destroyed.iter() {
+    for i in e.mines_triggered.iter() {
         let _ = writeln!(out, "  t={step:>3}  mine {i} triggered");
     }
     for i in e.uavs_pushed.iter() {
@@ -165,7 +165,7 @@ fn print_summary(mission: &LinkedMission, end: EndReason) {
     );
     println!(
         "  mines triggered     {:>5} / {}",
-        st.mines_destroyed, s.num_mines
+        st.mines_triggered, s.num_mines
     );
     println!("  UAVs alive          {:>5} / {}", st.uavs_live, s.num_uavs);
     println!("  task time           {:>8.0} s", st.task_time_s(s.dt_s));

@@ -91,7 +91,7 @@ impl UpdateRow {
             ep(e.episode_return),
             ep(e.steps),
             ep(e.targets_destroyed),
-            ep(e.mines_destroyed),
+            ep(e.mines_triggered),
             ep(e.mines_discovered),
             ep(e.live_uavs),
             ep(e.task_time_s),

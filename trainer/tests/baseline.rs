@@ -34,7 +34,7 @@ fn scripted_baseline_beats_random_play_over_100_episodes() {
         println!(
             "{name:<9} {:>7.2}  {:>15.2}  {:>11.2}  {:>9.2}  {:>6.1}  {:>7.1}",
             m.targets_destroyed,
-            m.mines_destroyed,
+            m.mines_triggered,
             m.mines_discovered,
             m.live_uavs,
             m.steps,
@@ -43,9 +43,9 @@ fn scripted_baseline_beats_random_play_over_100_episodes() {
     }
     assert!(scripted.targets_destroyed > random.targets_destroyed);
     assert!(scripted.live_uavs > random.live_uavs);
-    assert!(scripted.mines_destroyed < random.mines_destroyed);
+    assert!(scripted.mines_triggered < random.mines_triggered);
     // Cruising above the mines' reach, it loses nothing and misses no target.
     assert_eq!(scripted.targets_destroyed, 4.0);
-    assert_eq!(scripted.mines_destroyed, 0.0);
+    assert_eq!(scripted.mines_triggered, 0.0);
     assert_eq!(scripted.live_uavs, 4.0);
 }

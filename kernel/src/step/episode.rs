@@ -67,7 +67,7 @@ pub struct EpisodeStats {
     /// Mines ever detected (hidden -> found), including those later triggered.
     pub mines_found: u32,
     /// Mines triggered by UAVs (each one destroyed a UAV).
-    pub mines_destroyed: u32,
+    pub mines_triggered: u32,
     /// UAVs alive: flying or landed.
     pub uavs_live: u32,
     /// UAVs landed in the base box.
@@ -93,7 +93,7 @@ impl EpisodeStats {
         episode_return: 0.0,
         targets_destroyed: 0,
         mines_found: 0,
-        mines_destroyed: 0,
+        mines_triggered: 0,
         uavs_live: 0,
         uavs_home: 0,
         uavs_depleted: 0,
@@ -134,7 +134,7 @@ impl EpisodeStats {
         self.episode_return += reward;
         self.targets_destroyed += events.targets_destroyed.len() as u32;
         self.mines_found += events.mines_found.len() as u32;
-        self.mines_destroyed += events.mines_destroyed.len() as u32;
+        self.mines_triggered += events.mines_triggered.len() as u32;
         self.uavs_live -= events.uavs_destroyed.len() as u32;
         self.uavs_home += events.uavs_landed.len() as u32;
         self.uavs_depleted += events.uavs_depleted.len() as u32;

@@ -112,7 +112,7 @@ pub struct Events {
     /// Mines detected this step (hidden -> found).
     pub mines_found: EntitySet,
     /// Mines triggered this step (hidden or found -> destroyed).
-    pub mines_destroyed: EntitySet,
+    pub mines_triggered: EntitySet,
     /// UAVs destroyed this step: by a mine, or by an empty battery.
     pub uavs_destroyed: EntitySet,
     /// UAVs whose battery could not supply this step (a subset of `uavs_destroyed`).

@@ -110,7 +110,7 @@ fn fly(
         st.steps,
         st.targets_destroyed,
         st.mines_found,
-        st.mines_destroyed,
+        st.mines_triggered,
         st.uavs_live,
         st.episode_return.to_bits()
     )?;

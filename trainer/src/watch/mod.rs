@@ -192,7 +192,7 @@ pub fn record(policy: &str, scenario: Scenario, links: Links, seed: u64) -> Resu
         for i in e.mines_found.iter() {
             rec.mines[i].found_step.get_or_insert(now);
         }
-        for i in e.mines_destroyed.iter() {
+        for i in e.mines_triggered.iter() {
             rec.mines[i].triggered_step = Some(now);
         }
         for (track, u) in rec.uavs.iter_mut().zip(world.uavs()) {
