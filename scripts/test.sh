@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The whole glide test suite: formatting, lints, every test in release mode
+# The whole glide test suite: formatting, the docs' results tables against
+# docs/results/ (scripts/doc_tables.py --check), lints, every test in release mode
 # (the reference replay, determinism, properties, communication, the policy
 # runtime, the onboard test and the C firmware in the loop in QEMU, unit tests),
 # the C header check, the fuzz targets for a short bounded time, and the no_std
@@ -118,6 +119,10 @@ step "cargo fmt --check"
 bounded 600 "cargo fmt" cargo fmt --all --check
 (cd tests/onboard && bounded 600 "cargo fmt (tests/onboard)" cargo fmt --check)
 (cd fuzz && bounded 600 "cargo fmt (fuzz)" cargo fmt --check)
+
+step "the docs' results tables: what scripts/doc_tables.py generates from docs/results/"
+bounded 120 "doc tables" python3 scripts/doc_tables.py --check
+bounded 120 "doc tables self-test" python3 scripts/doc_tables.py --self-test
 
 step "cargo clippy (warnings are errors)"
 bounded 3600 "cargo clippy" cargo clippy --workspace --all-targets --release -- -D warnings
