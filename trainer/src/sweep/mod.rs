@@ -358,7 +358,24 @@ impl SweepDir {
     /// differs only in comments, layout or defaults written out, is the same
     /// sweep, and its text replaces the old. One that holds another sweep is
     /// an error naming what differs.
+    ///
+    /// Two `create`s of one directory take turns (a lock file in it, held
+    /// until the sweep is written): the second sees the first's sweep, not a
+    /// directory half made.
     pub fn create(&self, text: &str, runs: &[SweepRun]) -> Result<()> {
+        std::fs::create_dir_all(&self.dir).map_err(|e| TrainError::io(&self.dir, e))?;
+        let lock_path = self.dir.join(CREATE_LOCK);
+        let lock = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&lock_path)
+            .map_err(|e| TrainError::io(&lock_path, e))?;
+        lock.lock().map_err(|e| TrainError::io(&lock_path, e))?;
+        self.create_locked(text, runs)
+    }
+
+    fn create_locked(&self, text: &str, runs: &[SweepRun]) -> Result<()> {
         let problem = |p: String| TrainError::Run {
             dir: self.dir.clone(),
             problem: p,
@@ -427,12 +444,15 @@ impl SweepDir {
             let path = e.path();
             match e.file_name().to_str() {
                 Some("runs" | "logs") => empty(&path),
-                Some("base.toml") => path.is_file(),
+                Some("base.toml" | CREATE_LOCK) => path.is_file(),
                 _ => false,
             }
         })
     }
 }
+
+/// The lock file [`SweepDir::create`] holds while it makes a sweep directory.
+const CREATE_LOCK: &str = ".create.lock";
 
 /// The manifest's text: a header, then one tab-separated line per run.
 pub fn manifest(runs: &[SweepRun]) -> String {
@@ -470,6 +490,37 @@ mod tests {
     /// field written out; a fresh one records today's defaults; a file whose
     /// base differs is another sweep, and the error names the field; a start
     /// interrupted before `sweep.toml` starts again.
+    /// Two `sweep run`s racing into one new directory both get the sweep
+    /// (before the lock, the loser could find the winner's `runs/` without
+    /// its `sweep.toml` and was told the directory "holds no sweep.toml").
+    #[test]
+    fn two_creates_racing_into_a_new_directory_both_succeed() {
+        let root = std::env::temp_dir().join(format!("glide-sweep-race-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let text = "name = \"t\"\narchitectures = [\"cglide\"]\nseeds = [1]\ntotal_steps = 1000\n";
+        let runs = SweepSpec::from_toml(text).unwrap().runs().unwrap();
+        for attempt in 0..50 {
+            let dir = SweepDir::at(root.join(format!("race-{attempt}")));
+            let start = std::sync::Barrier::new(2);
+            let results: Vec<Result<()>> = std::thread::scope(|s| {
+                let racers: Vec<_> = (0..2)
+                    .map(|_| {
+                        s.spawn(|| {
+                            start.wait();
+                            dir.create(text, &runs)
+                        })
+                    })
+                    .collect();
+                racers.into_iter().map(|h| h.join().unwrap()).collect()
+            });
+            for r in results {
+                r.unwrap_or_else(|e| panic!("attempt {attempt}: {e}"));
+            }
+            assert_eq!(dir.load().unwrap().1.len(), runs.len());
+        }
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
     #[test]
     fn a_sweep_directory_keeps_the_base_it_began_with() {
         let root = std::env::temp_dir().join(format!("glide-sweep-base-{}", std::process::id()));
