@@ -31,7 +31,7 @@ export glide RUNS
 lossy=(--report-drop 0.3 --broadcast-drop 0.3 --report-delay 2 --broadcast-delay 2)
 for seed in $MAIN_SEEDS; do
   dir="$RUNS/dglide-teacher-s$seed"
-  out="$dir/eval-lossy.json"
+  out="$dir/eval-drop0.3-delay2.json"
   [ -f "$out" ] || { "$glide" eval --run "$dir" --policy "$dir/policy.glpf" --episodes 500 \
     "${lossy[@]}" --json "$out.tmp" > /dev/null && mv "$out.tmp" "$out"; }
 done
@@ -39,7 +39,7 @@ for p in planner scripted random; do
   out="$RUNS/baseline-$p.json"
   [ -f "$out" ] || { "$glide" eval --preset paper-mission --policy "$p" --episodes 500 \
     --json "$out.tmp" > /dev/null && mv "$out.tmp" "$out"; }
-  out="$RUNS/baseline-$p-lossy.json"
+  out="$RUNS/baseline-$p-drop0.3-delay2.json"
   [ -f "$out" ] || { "$glide" eval --preset paper-mission --policy "$p" --episodes 500 \
     "${lossy[@]}" --json "$out.tmp" > /dev/null && mv "$out.tmp" "$out"; }
 done

@@ -53,7 +53,8 @@ header = ["policy", "mission success", "mission time (s)", "time of successes (s
           "targets", "mines triggered", "UAVs home", "UAVs out of energy",
           "energy (kJ)", "return"]
 for title, suffix, run_file in [("perfect links", "", "eval.json"),
-                                ("30% drops, 2 steps of delay", "-lossy", "eval-lossy.json")]:
+                                ("30% drops, 2 steps of delay", "-drop0.3-delay2",
+                                 "eval-drop0.3-delay2.json")]:
     rows = []
     for p in ["planner", "scripted", "random"]:
         f = runs / f"baseline-{p}{suffix}.json"

@@ -130,9 +130,27 @@ fn evaluate_against_baselines(cfg: &TrainConfig, run: &RunDir, episodes: u32) ->
 
 /// Where the published policies are (docs/results) and how to evaluate them.
 fn print_published() {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results"));
-    let dir = dir.canonicalize().unwrap_or(dir);
-    let mut runs: Vec<PathBuf> = std::fs::read_dir(&dir)
+    let results = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results"));
+    let results = results.canonicalize().unwrap_or(results);
+    print_runs_in(
+        &results,
+        "published policies (docs/results, docs/training.md); evaluate one with",
+        "",
+    );
+    // The paper mission is not learned in the main job's time (docs/mission.md):
+    // where its published policies are, and how to fly them beside the planner.
+    print_runs_in(
+        &results.join("teacher"),
+        "the paper mission's published policies (docs/results/teacher, docs/mission.md), \
+         each beside the planner on the same layouts:",
+        "\n  cargo run --release -- eval --policy planner --preset paper-mission --episodes 500",
+    );
+}
+
+/// Lists the run directories in `dir` that hold a policy and a configuration,
+/// under `title`, each with the command that evaluates it; `then` follows.
+fn print_runs_in(dir: &Path, title: &str, then: &str) {
+    let mut runs: Vec<PathBuf> = std::fs::read_dir(dir)
         .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
         .unwrap_or_default();
     runs.retain(|r| RunDir::at(r).policy().is_file() && RunDir::at(r).config().is_file());
@@ -140,12 +158,15 @@ fn print_published() {
     if runs.is_empty() {
         return;
     }
-    println!("\npublished policies (docs/results, docs/training.md); evaluate one with");
+    println!("\n{title}");
     for r in runs {
         let r = r
             .strip_prefix(std::env::current_dir().unwrap_or_default())
             .unwrap_or(&r)
             .display();
         println!("  cargo run --release -- eval --policy {r}/policy.glpf --run {r} --episodes 500");
+    }
+    if !then.is_empty() {
+        println!("{then}");
     }
 }

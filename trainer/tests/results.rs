@@ -87,8 +87,32 @@ fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
             args.push(results.join("dglide-25m-s1").into());
             return Some(args);
         }
-        if dir == results.join("mission") && name == format!("baseline-{p}.json") {
-            return Some(with(&["--policy", p, "--preset", "paper-mission"]));
+        for mission in ["mission", "teacher"] {
+            if dir == results.join(mission) && name == format!("baseline-{p}.json") {
+                return Some(with(&["--policy", p, "--preset", "paper-mission"]));
+            }
+        }
+        // The planner over the failing link: baseline-<p>-drop<p>-delay<k>.json.
+        if dir == results.join("teacher")
+            && let Some(link) = name
+                .strip_prefix(&format!("baseline-{p}-drop"))
+                .and_then(|l| l.strip_suffix(".json"))
+        {
+            let (drop, delay) = link.split_once("-delay")?;
+            return Some(with(&[
+                "--policy",
+                p,
+                "--preset",
+                "paper-mission",
+                "--report-drop",
+                drop,
+                "--broadcast-drop",
+                drop,
+                "--report-delay",
+                delay,
+                "--broadcast-delay",
+                delay,
+            ]));
         }
     }
     None
