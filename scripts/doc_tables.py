@@ -389,9 +389,9 @@ def teacher_rows(link):
     suffix = "" if link is None else f"-{link}"
     rows = [mission_row(p, load(f"teacher/baseline-{p}{suffix}.json"))
             for p in ("planner", "scripted", "random")]
-    runs = seeded("teacher", "dglide-teacher")
+    runs = seeded("teacher", "dglide-teacher-3m")
     if not runs:
-        raise DocError("docs/results/teacher/: no dglide-teacher-s<seed> run")
+        raise DocError("docs/results/teacher/: no dglide-teacher-3m-s<seed> run")
     name = "eval.json" if link is None else f"eval-{link}.json"
     rows += [mission_row(f"D-GLIDE taught by the planner, s{seed}", load(f"teacher/{d}/{name}"))
              for seed, d in runs]
@@ -399,16 +399,31 @@ def teacher_rows(link):
 
 
 @table("mission-teacher",
-       "docs/results/teacher/{baseline-*.json,dglide-teacher-s*/eval.json}")
+       "docs/results/teacher/{baseline-*.json,dglide-teacher-3m-s*/eval.json}")
 def mission_teacher():
     return markdown(MISSION_HEADER, teacher_rows(None))
 
 
 @table("mission-teacher-lossy",
        f"docs/results/teacher/{{baseline-*-{TEACHER_LINK}.json,"
-       f"dglide-teacher-s*/eval-{TEACHER_LINK}.json}}")
+       f"dglide-teacher-3m-s*/eval-{TEACHER_LINK}.json}}")
 def mission_teacher_lossy():
     return markdown(MISSION_HEADER, teacher_rows(TEACHER_LINK))
+
+
+@table("mission-teacher-decay",
+       "docs/results/teacher/decay-stopped/dglide-teacher-s*/{eval.json,metrics.csv}")
+def mission_teacher_decay():
+    rows = []
+    for seed, d in seeded("teacher/decay-stopped", "dglide-teacher"):
+        last = metrics_rows(f"teacher/decay-stopped/{d}/metrics.csv")[-1]
+        ev = load(f"teacher/decay-stopped/{d}/eval.json")
+        row = mission_row(f"s{seed}, stopped at {float(last['env_steps']) / 1e6:.2f}M steps, "
+                          f"weight {float(last['teacher_coef']):.2f}", ev)
+        rows.append(row)
+    if not rows:
+        raise DocError("docs/results/teacher/decay-stopped/: no run")
+    return markdown(MISSION_HEADER, rows)
 
 
 @table("mission-teacher-ablations",
@@ -436,6 +451,41 @@ def mission_teacher_ablations():
         raise DocError("docs/results/teacher/: no evaluated ablation run")
     return markdown(["setting", "change", "seeds", "mission success", "mission time (s)",
                      "mines triggered", "UAVs home", "energy (kJ)"], rows)
+
+
+MISSION_NAMES = [("dglide", "D-GLIDE, exploration std 1"), ("dglide-quiet", "D-GLIDE"),
+                 ("cglide-quiet", "C-GLIDE"), ("dglide-lossy-quiet", "D-GLIDE, trained lossy")]
+
+
+@table("mission-3m",
+       "docs/results/mission/{baseline-*.json,mission-*-s*/eval.json,"
+       "mission-dglide-lossy-quiet-s*/eval-drop0-delay0.json}")
+def mission_3m():
+    rows = [mission_row(p, load(f"mission/baseline-{p}.json"))
+            for p in ("planner", "scripted", "random")]
+    for a, label in MISSION_NAMES:
+        name = "eval-drop0-delay0.json" if "lossy" in a else "eval.json"
+        rows += [mission_row(f"{label} s{seed}", load(f"mission/{d}/{name}"))
+                 for seed, d in seeded("mission", f"mission-{a}")]
+    return markdown(MISSION_HEADER, rows)
+
+
+@table("mission-links",
+       "docs/results/mission/mission-dglide{,-lossy}-quiet-s*/eval-drop*-delay*.json")
+def mission_links():
+    grid = [("0", "0"), ("0", "2"), ("0.1", "0"), ("0.1", "2"), ("0.3", "0"), ("0.3", "2")]
+    rows = []
+    for a, label in [("dglide-quiet", "perfect links"), ("dglide-lossy-quiet", "30% drops, delay 2")]:
+        for seed, d in seeded("mission", f"mission-{a}"):
+            cells = []
+            for drop, delay in grid:
+                ev = load(f"mission/{d}/eval-drop{drop}-delay{delay}.json")
+                m = ev["mission"]
+                cells.append(f"{pm(m['mission_success_rate'], 3)}; {pm(m['mission_time_s'], 1)} s; "
+                             f"{pm(metric(ev, 'mines_triggered'), 2)} mines")
+            rows.append([label, str(seed)] + cells)
+    header = ["trained on", "seed"] + [f"drop {round(float(d) * 100)}%, delay {t}" for d, t in grid]
+    return markdown(header, rows)
 
 
 # --- the docs --------------------------------------------------------------------

@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
-# The teacher runs of docs/mission.md: the ablations of configs/mission/teacher/
-# (1M steps each, seeds 1 and 2; each file one change), then the main runs of
-# configs/mission/dglide-teacher.toml (seeds 1-3), every policy evaluated over 500
-# episodes on layouts disjoint from training over perfect links, the main runs and
-# the planner also over the failing link (reports and broadcasts each dropped with
-# probability 0.3 and delayed 2 steps). Resumable: rerun after a crash or Ctrl-C
-# (finished runs are skipped, interrupted ones continue). Two runs train side by
-# side, one thread each.
-#   scripts/teacher_runs.sh         then: python3 scripts/teacher_table.py runs/teacher
+# The teacher runs of docs/mission.md: the main runs of
+# configs/mission/dglide-teacher-3m.toml (3M steps, seeds 1-3), then the ablations of
+# configs/mission/teacher/ (1M steps each, seeds 1 and 2; each file one change), every
+# policy evaluated over 500 episodes on layouts disjoint from training over perfect
+# links, the main runs and the baselines also over the failing link (reports and
+# broadcasts each dropped with probability 0.3 and delayed 2 steps). With DECAY=1, also
+# the runs of configs/mission/dglide-teacher.toml (10M steps, the teacher's weight
+# falling to 0 over the first 6M; seeds 1-3). Resumable: rerun after a crash or Ctrl-C
+# (finished runs are skipped, interrupted ones continue). Two runs train side by side,
+# one thread each.
+#   scripts/teacher_runs.sh; copy runs/teacher/ to docs/results/teacher/, then python3 scripts/doc_tables.py
 # ABLATIONS="c10 none" MAIN_SEEDS="1" narrow it; ABLATIONS="" skips the ablations.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,16 +23,19 @@ mkdir -p "$RUNS"
 export -f train_and_eval
 export glide RUNS
 {
-  for seed in $MAIN_SEEDS; do echo "dglide-teacher-s$seed configs/mission/dglide-teacher.toml $seed"; done
+  for seed in $MAIN_SEEDS; do echo "dglide-teacher-3m-s$seed configs/mission/dglide-teacher-3m.toml $seed"; done
   for a in $ABLATIONS; do
     for seed in 1 2; do echo "teacher-$a-s$seed configs/mission/teacher/$a.toml $seed"; done
   done
+  if [ "${DECAY:-0}" = 1 ]; then
+    for seed in 1 2 3; do echo "dglide-teacher-s$seed configs/mission/dglide-teacher.toml $seed"; done
+  fi
 } | xargs -P "$JOBS" -L 1 bash -c 'train_and_eval "$0" "$1" "$2"'
 
-# The failing link, for the main runs and the planner (written atomically).
+# The failing link, for the main runs and the baselines (written atomically).
 lossy=(--report-drop 0.3 --broadcast-drop 0.3 --report-delay 2 --broadcast-delay 2)
 for seed in $MAIN_SEEDS; do
-  dir="$RUNS/dglide-teacher-s$seed"
+  dir="$RUNS/dglide-teacher-3m-s$seed"
   out="$dir/eval-drop0.3-delay2.json"
   [ -f "$out" ] || { "$glide" eval --run "$dir" --policy "$dir/policy.glpf" --episodes 500 \
     "${lossy[@]}" --json "$out.tmp" > /dev/null && mv "$out.tmp" "$out"; }
@@ -44,6 +49,6 @@ for p in planner scripted random; do
     "${lossy[@]}" --json "$out.tmp" > /dev/null && mv "$out.tmp" "$out"; }
 done
 runs=()
-for seed in $MAIN_SEEDS; do runs+=("$RUNS/dglide-teacher-s$seed"); done
+for seed in $MAIN_SEEDS; do runs+=("$RUNS/dglide-teacher-3m-s$seed"); done
 "$glide" plot "${runs[@]}" --by-seed --out "$RUNS/learning-teacher.png"
-echo "all teacher runs evaluated; python3 scripts/teacher_table.py $RUNS"
+echo "all teacher runs evaluated; python3 scripts/doc_tables.py writes docs/mission.md's tables from docs/results/teacher/"

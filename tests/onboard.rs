@@ -153,6 +153,10 @@ fn host_and_cortex_m4f_fly_the_same_int8_episode() {
     fly_on_host_and_board(Precision::Int8);
 }
 
+/// The published mission policy the board flies: D-GLIDE taught by the
+/// planner, seed 1 (docs/mission.md).
+const MISSION_POLICY: &str = "docs/results/teacher/dglide-teacher-3m-s1/policy.glpf";
+
 /// Flies the episode on the host and in QEMU, requires the same lines, and
 /// returns (multiply-adds per inference, the most instructions of 1000
 /// random observations). The firmware directory is shared, so the two
@@ -170,18 +174,18 @@ fn fly_on_host_and_board(precision: Precision) -> (u64, u64) {
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     std::fs::write(&path, &policy).unwrap();
 
-    let mission = dglide_policy(&episode::mission_scenario(), Precision::F32, 43);
-    let mission_path =
-        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("onboard-mission-policy.glpf");
-    std::fs::write(&mission_path, &mission).unwrap();
+    // The published mission policy (docs/mission.md), flown as trained.
+    let mission_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(MISSION_POLICY);
+    let mission = std::fs::read(&mission_path).unwrap();
 
     let mut host = String::new();
     let mut slot = Box::new(glide::kernel::MissionSlot::new());
     episode::run(&Policy::parse(&policy).unwrap(), &mut slot, &mut host).unwrap();
     episode::run_missions(&Policy::parse(&mission).unwrap(), &mut slot, &mut host).unwrap();
     print!("host:\n{host}");
-    // The missions ran: the policy's and the scripted pilot's, which comes home.
+    // The missions ran: the policy's and the scripted pilot's, both home.
     assert!(host.contains("mission episode steps"), "{host}");
+    assert!(host.contains("mission end Some(MissionComplete)"), "{host}");
     assert!(host.contains("scripted episode steps"), "{host}");
     assert!(
         host.contains("scripted end Some(MissionComplete)"),

@@ -397,7 +397,8 @@ fn replay(path: &Path) -> Deviation {
         let sets = [
             ("targets_destroyed", e.targets_destroyed),
             ("mines_found", e.mines_found),
-            ("mines_triggered", e.mines_triggered),
+            // The reference names the mines a UAV flew into `mines_destroyed`.
+            ("mines_destroyed", e.mines_triggered),
             ("uavs_destroyed", e.uavs_destroyed),
         ];
         for (key, ours) in sets {
