@@ -265,8 +265,9 @@ fn plot_error(e: &dyn std::fmt::Display) -> TrainError {
 fn draw_png(runs: &[Curves], out: &Path, by_seed: bool) -> Result<(), TrainError> {
     let _ =
         plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
-    // Mission runs get two more panels: the mission's success and time.
-    let mission = runs.iter().any(|c| !c.mission_success.is_empty());
+    // Mission runs get two more panels, the mission's success and time,
+    // where every run's file has them (a seed band needs every seed).
+    let mission = runs.iter().all(|c| !c.mission_success.is_empty());
     let rows = if mission { 4 } else { 3 };
     let root = BitMapBackend::new(out, (1400, 430 * rows + 10)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_error(&e))?;
