@@ -65,18 +65,7 @@ fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
             return Some(args);
         }
         // eval-drop<p>-delay<k>.json: both links at drop probability p and k steps of delay.
-        let link = name.strip_prefix("eval-drop")?.strip_suffix(".json")?;
-        let (drop, delay) = link.split_once("-delay")?;
-        args.extend(with(&[
-            "--report-drop",
-            drop,
-            "--broadcast-drop",
-            drop,
-            "--report-delay",
-            delay,
-            "--broadcast-delay",
-            delay,
-        ]));
+        args.extend(link_args(name.strip_prefix("eval-drop")?)?);
         return Some(args);
     }
     for p in ["scripted", "planner", "random"] {
@@ -94,28 +83,35 @@ fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
         }
         // The planner over the failing link: baseline-<p>-drop<p>-delay<k>.json.
         if dir == results.join("teacher")
-            && let Some(link) = name
-                .strip_prefix(&format!("baseline-{p}-drop"))
-                .and_then(|l| l.strip_suffix(".json"))
+            && let Some(link) = name.strip_prefix(&format!("baseline-{p}-drop"))
         {
-            let (drop, delay) = link.split_once("-delay")?;
-            return Some(with(&[
-                "--policy",
-                p,
-                "--preset",
-                "paper-mission",
-                "--report-drop",
-                drop,
-                "--broadcast-drop",
-                drop,
-                "--report-delay",
-                delay,
-                "--broadcast-delay",
-                delay,
-            ]));
+            let mut args = with(&["--policy", p, "--preset", "paper-mission"]);
+            args.extend(link_args(link)?);
+            return Some(args);
         }
     }
     None
+}
+
+/// The link flags of a file name's tail `<p>-delay<k>.json`: both links at
+/// drop probability p and k steps of delay.
+fn link_args(tail: &str) -> Option<Vec<OsString>> {
+    let (drop, delay) = tail.strip_suffix(".json")?.split_once("-delay")?;
+    Some(
+        [
+            "--report-drop",
+            drop,
+            "--broadcast-drop",
+            drop,
+            "--report-delay",
+            delay,
+            "--broadcast-delay",
+            delay,
+        ]
+        .iter()
+        .map(OsString::from)
+        .collect(),
+    )
 }
 
 fn json_files(dir: &Path, out: &mut Vec<PathBuf>) {
