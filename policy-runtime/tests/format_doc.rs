@@ -27,6 +27,17 @@ type Layer = (Vec<f32>, Vec<f32>);
 /// A joint C-GLIDE file for 1 UAV over the global state of 1 target (D = 10,
 /// 3 actions), with the given layers and no normalization.
 fn joint(layers: &[Layer], activation: Activation, precision: Precision) -> Vec<u8> {
+    encode_joint(layers, activation, precision, None).unwrap()
+}
+
+/// [`joint`]'s file, normalized with mean 0 and `inv_std` where given, or the
+/// encoder's refusal.
+fn encode_joint(
+    layers: &[Layer],
+    activation: Activation,
+    precision: Precision,
+    inv_std: Option<&[f32]>,
+) -> Result<Vec<u8>, EncodeError> {
     let hidden: Vec<usize> = layers[..layers.len() - 1]
         .iter()
         .map(|(_, b)| b.len())
@@ -39,6 +50,7 @@ fn joint(layers: &[Layer], activation: Activation, precision: Precision) -> Vec<
         uav: 255,
         layers: &specs,
     }];
+    let mean = [0.0f32; 10];
     let spec = PolicySpec {
         architecture: Architecture::Joint,
         activation,
@@ -47,14 +59,18 @@ fn joint(layers: &[Layer], activation: Activation, precision: Precision) -> Vec<
         num_uavs: 1,
         hidden: &hidden,
         action_scale: 1.0,
-        normalization: None,
+        normalization: inv_std.map(|inv_std| Normalization {
+            mean: &mean,
+            inv_std,
+            clip: 0.0,
+        }),
         actors: &actors,
         precision,
     };
     let mut out = vec![0u8; spec.encoded_len().unwrap()];
-    let n = spec.encode(&mut out).unwrap();
+    let n = spec.encode(&mut out)?;
     assert_eq!(n, out.len());
-    out
+    Ok(out)
 }
 
 /// The int8 encoding as docs/policy-format.md states it, written from the
@@ -299,34 +315,7 @@ fn the_encoder_checks_only_int8_weights() {
         ]
     };
     let encode = |layers: &[Layer], precision, inv_std: Option<&[f32]>| {
-        let hidden = [4];
-        let specs: Vec<LayerSpec> = layers
-            .iter()
-            .map(|(w, b)| LayerSpec { weight: w, bias: b })
-            .collect();
-        let actors = [ActorSpec {
-            uav: 255,
-            layers: &specs,
-        }];
-        let mean = [0.0f32; 10];
-        let spec = PolicySpec {
-            architecture: Architecture::Joint,
-            activation: Activation::Tanh,
-            obs_layout: ObsLayout::Global,
-            obs_dim: 10,
-            num_uavs: 1,
-            hidden: &hidden,
-            action_scale: 1.0,
-            normalization: inv_std.map(|inv_std| Normalization {
-                mean: &mean,
-                inv_std,
-                clip: 0.0,
-            }),
-            actors: &actors,
-            precision,
-        };
-        let mut out = vec![0u8; spec.encoded_len().unwrap()];
-        spec.encode(&mut out).map(|_| out)
+        encode_joint(layers, Activation::Tanh, precision, inv_std)
     };
     // Header 25 bytes, body offset 28; layer 0 (int8) 40 + 16 + 16 bytes.
     let mut nan_output_weight = good();
