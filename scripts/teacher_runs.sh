@@ -10,14 +10,14 @@
 # (finished runs are skipped, interrupted ones continue). Two runs train side by side,
 # one thread each.
 #   scripts/teacher_runs.sh; copy runs/teacher/ to docs/results/teacher/, then python3 scripts/doc_tables.py
-# ABLATIONS="c10 none" MAIN_SEEDS="1" narrow it; ABLATIONS="" skips the ablations.
+# ABLATIONS="c10 none" MAIN_SEEDS="1" narrow it; ABLATIONS="" or MAIN_SEEDS="" skips them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/lib/runs.sh
 JOBS=${JOBS:-2}
 RUNS=${RUNS:-runs/teacher}
 ABLATIONS=${ABLATIONS-$(ls configs/mission/teacher | sed 's/\.toml$//')}
-MAIN_SEEDS=${MAIN_SEEDS:-1 2 3}
+MAIN_SEEDS=${MAIN_SEEDS-1 2 3}
 glide=$(glide_binary)
 mkdir -p "$RUNS"
 export -f train_and_eval
@@ -50,5 +50,7 @@ for p in planner scripted random; do
 done
 runs=()
 for seed in $MAIN_SEEDS; do runs+=("$RUNS/dglide-teacher-3m-s$seed"); done
-"$glide" plot "${runs[@]}" --by-seed --out "$RUNS/learning-teacher.png"
+if [ ${#runs[@]} -gt 0 ]; then
+  "$glide" plot "${runs[@]}" --by-seed --out "$RUNS/learning-teacher.png"
+fi
 echo "all teacher runs evaluated; python3 scripts/doc_tables.py writes docs/mission.md's tables from docs/results/teacher/"

@@ -16,6 +16,14 @@
 //!   the scripted pilot's margin, half a step of travel and half a cell; where no
 //!   mine reaches cruise altitude (a sphere threat below it, as in `paper`) every
 //!   cell costs 1.
+//! - **Passing side** (off unless [`Planner::with_side_shift`]): each known
+//!   mine's keep-out is widened by a shift and moved that far to the right of
+//!   the mine's line to the goal, so paths pass mines on their left unless a
+//!   mine lies more than the shift to the left of the way. The plain planner
+//!   picks the shorter side, and its choice flips where a mine lies on the
+//!   straight line: a learner cloning it averages the two swerves there into
+//!   none. With the shift the flip lies where flying straight passes the
+//!   mine at the shift's distance.
 //! - **Exploration rule**: never outrun the sensor. Unknown mines can be
 //!   anywhere, and a UAV at height `h` above the ground sees mines within
 //!   `sqrt((detection + body)^2 - h^2)` horizontally; its horizontal speed is
@@ -69,6 +77,9 @@ pub struct Planner {
     max_speed: f32,
     max_accel: f32,
     dt: f32,
+    /// How far each known mine's keep-out moves to the right of its line to
+    /// the goal (and grows), metres; 0 = the shorter side.
+    side_shift: f32,
 }
 
 /// Where a UAV is going.
@@ -121,6 +132,24 @@ impl Planner {
             max_speed: scenario.max_speed_mps,
             max_accel: scenario.max_accel_mps2,
             dt: scenario.dt_s,
+            side_shift: 0.0,
+        }
+    }
+
+    /// The same planner passing known mines on their left unless they lie
+    /// more than `metres` (finite, >= 0) to the left of its way to the goal
+    /// (module docs, "Passing side").
+    pub fn with_side_shift(mut self, metres: f32) -> Self {
+        debug_assert!(metres.is_finite() && metres >= 0.0);
+        self.side_shift = metres;
+        self
+    }
+
+    /// The point a goal's side rule faces: the target, or the base box's centre.
+    fn goal_point(goal: Goal) -> [f32; 2] {
+        match goal {
+            Goal::Target(t) => [t.x, t.y],
+            Goal::Home([x0, y0, x1, y1]) => [0.5 * (x0 + x1), 0.5 * (y0 + y1)],
         }
     }
 
@@ -153,18 +182,39 @@ impl Planner {
         }
     }
 
-    /// Each cell's cost factor: 1, or [`THREAT_COST`] inside a known live mine's keep-out.
-    fn costs(&self, view: &LocalView) -> Vec<f32> {
+    /// Each cell's cost factor: 1, or [`THREAT_COST`] inside a known live
+    /// mine's keep-out (shifted to the right of the way to `goal` by the side
+    /// shift, and widened by it).
+    fn costs(&self, view: &LocalView, goal: Goal) -> Vec<f32> {
         let mut cost = vec![1.0f32; self.nx * self.ny];
         if self.keep_out <= 0.0 {
             return cost;
         }
+        let [gx, gy] = Self::goal_point(goal);
         for m in view.mines() {
             if let KnownMine::Found([mx, my]) = *m {
+                // The right of the line from the mine to the goal (none on it).
+                let (wx, wy) = (gx - mx, gy - my);
+                let w = len2(wx, wy);
+                let (rx, ry) = if w > 0.0 {
+                    (wy / w, -wx / w)
+                } else {
+                    (0.0, 0.0)
+                };
+                // The keep-out swept from the mine twice the shift to its right.
+                let (sx, sy) = (2.0 * self.side_shift * rx, 2.0 * self.side_shift * ry);
+                let sweep = sx * sx + sy * sy;
                 for (c, k) in cost.iter_mut().enumerate() {
                     let [x, y] = self.centre(c);
                     let (dx, dy) = (x - mx, y - my);
-                    if dx * dx + dy * dy <= self.keep_out * self.keep_out {
+                    // The nearest point of the segment from the mine to mine + sweep.
+                    let t = if sweep > 0.0 {
+                        ((dx * sx + dy * sy) / sweep).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    let (ex, ey) = (dx - t * sx, dy - t * sy);
+                    if ex * ex + ey * ey <= self.keep_out * self.keep_out {
                         *k = THREAT_COST;
                     }
                 }
@@ -284,7 +334,7 @@ impl Planner {
         let (p, v) = (own.position, own.velocity);
         let mut desired = Vec3::new(0.0, 0.0, 0.0);
         if let Some(goal) = self.goal(view) {
-            let cost = self.costs(view);
+            let cost = self.costs(view, goal);
             let path = self.path(self.cell_of(p.x, p.y), goal, &cost);
             // String pulling: the farthest path cell in clear line of sight,
             // braking to arrive there (where the path turns, or ends).
@@ -345,9 +395,9 @@ mod tests {
             r
         };
         view.sense(&bytes);
-        let cost = planner.costs(&view);
-        let p = view.own().position;
         let goal = Goal::Target(view.target_centres()[0]);
+        let cost = planner.costs(&view, goal);
+        let p = view.own().position;
         let path = planner.path(planner.cell_of(p.x, p.y), goal, &cost);
         assert!(planner.is_goal(*path.last().unwrap(), goal));
         for &c in &path {
@@ -365,6 +415,60 @@ mod tests {
             len2(x, y) <= planner.keep_out
         }));
         assert!(path.len() > open.len());
+    }
+
+    /// Which side of a known mine the path passes, for a mine `q` metres to
+    /// the left of the straight way from UAV 0 to the target: +1 left of the
+    /// mine (facing the goal), -1 right.
+    fn passing_side(planner: &Planner, q: f32) -> f32 {
+        let s = Scenario::paper_mission().with_counts(1, 1, 1);
+        let layout = Layout::from_points(&[[-400.0, 400.0]], &[[0.0, 0.0]]).unwrap();
+        let mut m = glide_kernel::Mission::new(s, &layout).unwrap();
+        let _ = m.step(&[0.0f32; 3]);
+        let mut view = m.view(0).clone();
+        let (p, t) = (view.own().position, view.target_centres()[0]);
+        let (wx, wy) = (t.x - p.x, t.y - p.y);
+        let w = len2(wx, wy);
+        let mine = [p.x + 0.5 * wx - q * wy / w, p.y + 0.5 * wy + q * wx / w];
+        let mut r = glide_kernel::comm::make_report(m.world(), 0, &Default::default());
+        r.mines
+            .push(glide_kernel::comm::MineSighting {
+                index: 0,
+                position: mine,
+                destroyed: false,
+            })
+            .unwrap();
+        view.sense(&r);
+        let goal = Goal::Target(t);
+        let path = planner.path(planner.cell_of(p.x, p.y), goal, &planner.costs(&view, goal));
+        assert!(planner.is_goal(*path.last().unwrap(), goal));
+        // The path cell nearest the mine, across the mine's line to the goal.
+        let nearest = path
+            .iter()
+            .map(|&c| planner.centre(c))
+            .min_by(|a, b| {
+                let d = |c: &[f32; 2]| len2(c[0] - mine[0], c[1] - mine[1]);
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap();
+        let (gx, gy) = (t.x - mine[0], t.y - mine[1]);
+        (gx * (nearest[1] - mine[1]) - gy * (nearest[0] - mine[0])).signum()
+    }
+
+    /// The plain planner takes the shorter side; with a side shift it passes
+    /// a mine on its left unless the mine lies well left of the way.
+    #[test]
+    fn a_side_shift_picks_the_left_unless_the_right_is_much_shorter() {
+        let s = Scenario::paper_mission().with_counts(1, 1, 1);
+        let plain = Planner::new(&s);
+        let k = plain.keep_out;
+        assert_eq!(passing_side(&plain, 0.3 * k), -1.0);
+        assert_eq!(passing_side(&plain, -0.3 * k), 1.0);
+        let left = Planner::new(&s).with_side_shift(k);
+        assert_eq!(passing_side(&left, 0.3 * k), 1.0);
+        assert_eq!(passing_side(&left, 0.8 * k), 1.0);
+        assert_eq!(passing_side(&left, -0.3 * k), 1.0);
+        assert_eq!(passing_side(&left, 1.5 * k), -1.0);
     }
 
     #[test]

@@ -506,7 +506,15 @@ pub struct TeacherConfig {
     /// Environment steps over which the weight falls linearly to 0 (then the
     /// teacher is no longer asked); 0 keeps it constant.
     pub decay_steps: u64,
+    /// The planner's side shift, metres (`Planner::with_side_shift`): it passes
+    /// known mines on their left unless they lie more than this to the left of
+    /// its way, so that the side it picks does not flip where a mine lies on
+    /// the straight line; 0 is the planner as flown.
+    pub side_shift_m: f64,
 }
+
+/// The largest side shift, metres.
+pub const MAX_SIDE_SHIFT_M: f64 = 10_000.0;
 
 impl Default for TeacherConfig {
     fn default() -> Self {
@@ -514,6 +522,7 @@ impl Default for TeacherConfig {
             policy: TeacherChoice::None,
             coef: 1.0,
             decay_steps: 0,
+            side_shift_m: 0.0,
         }
     }
 }
@@ -707,6 +716,18 @@ impl TrainConfig {
                 format!("at most {MAX_TOTAL_STEPS} (0: constant)"),
             ));
         }
+        if !(0.0..=MAX_SIDE_SHIFT_M).contains(&t.side_shift_m) {
+            return Err(bad(
+                "teacher.side_shift_m",
+                format!("must be a number of metres in [0, {MAX_SIDE_SHIFT_M}]"),
+            ));
+        }
+        if t.policy == TeacherChoice::None && t.side_shift_m != 0.0 {
+            return Err(bad(
+                "teacher.side_shift_m",
+                "shifts the planner teacher's passing side; set policy = \"planner\" or remove it",
+            ));
+        }
         Ok(())
     }
 
@@ -894,6 +915,7 @@ mod tests {
             policy: TeacherChoice::Planner,
             coef: 2.0,
             decay_steps: 1000,
+            ..TeacherConfig::default()
         };
         assert_eq!(t.coef_at(0), 2.0);
         assert_eq!(t.coef_at(250), 1.5);
@@ -907,7 +929,7 @@ mod tests {
             teacher: TeacherConfig {
                 policy: TeacherChoice::Planner,
                 coef: 0.0,
-                decay_steps: 0,
+                ..TeacherConfig::default()
             },
             ..TrainConfig::default()
         };
@@ -915,6 +937,16 @@ mod tests {
         cfg.teacher.coef = f64::NAN;
         assert_eq!(cfg.validate().unwrap_err().field, "teacher.coef");
         cfg.teacher.coef = 1.0;
+        cfg.validate().unwrap();
+        for bad_shift in [-1.0, f64::NAN, f64::INFINITY, MAX_SIDE_SHIFT_M * 2.0] {
+            cfg.teacher.side_shift_m = bad_shift;
+            assert_eq!(cfg.validate().unwrap_err().field, "teacher.side_shift_m");
+        }
+        cfg.teacher.side_shift_m = 70.0;
+        cfg.validate().unwrap();
+        cfg.teacher.policy = TeacherChoice::None;
+        assert_eq!(cfg.validate().unwrap_err().field, "teacher.side_shift_m");
+        cfg.teacher.side_shift_m = 0.0;
         cfg.validate().unwrap();
         // A file without [teacher] (every run saved before it) has none.
         let saved = TrainConfig::from_saved_toml("name = \"old\"").unwrap();

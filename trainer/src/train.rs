@@ -205,7 +205,9 @@ impl Trainer {
             scratch: Scratch::default(),
             teacher: match cfg.teacher.policy {
                 TeacherChoice::None => None,
-                TeacherChoice::Planner => Some(Planner::new(&scenario)),
+                TeacherChoice::Planner => {
+                    Some(Planner::new(&scenario).with_side_shift(cfg.teacher.side_shift_m as f32))
+                }
             },
             cfg,
         })

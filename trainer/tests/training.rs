@@ -466,6 +466,7 @@ fn the_teacher_weight_reaches_training_and_decays() {
             policy: TeacherChoice::Planner,
             coef: 5.0,
             decay_steps: 4 * 2 * 64,
+            ..TeacherConfig::default()
         };
         let mut t = Trainer::new(cfg).unwrap();
         let mut rows = Vec::new();
