@@ -67,6 +67,8 @@ fn policy_bytes(
         obs_layout: layout,
         obs_dim,
         num_uavs: uavs,
+        num_targets: layout.entity_count(obs_dim, uavs).unwrap_or(1),
+        num_mines: 0,
         hidden: &[256, 256],
         action_scale: 50.0,
         normalization: None,

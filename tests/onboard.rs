@@ -47,6 +47,8 @@ fn dglide_policy(s: &Scenario, precision: Precision, seed: u64) -> Vec<u8> {
         obs_layout: ObsLayout::LocalView.with_mission(s.rules.extends_observation()),
         obs_dim,
         num_uavs: s.num_uavs,
+        num_targets: s.num_targets,
+        num_mines: s.num_mines,
         hidden: &[256, 256],
         action_scale: s.max_accel_mps2,
         normalization: None,

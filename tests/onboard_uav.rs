@@ -29,6 +29,8 @@ fn policy_bytes(architecture: Architecture, s: &Scenario) -> Vec<u8> {
         obs_layout: ObsLayout::LocalView,
         obs_dim: dim,
         num_uavs: s.num_uavs,
+        num_targets: s.num_targets,
+        num_mines: s.num_mines,
         hidden: &[32, 32],
         action_scale: s.max_accel_mps2,
         normalization: None,
@@ -51,7 +53,7 @@ fn a_uav_flown_from_its_bytes_equals_the_host_mission() {
                 .iter()
                 .map(|t| [t.centre.x, t.centre.y])
                 .collect();
-            let pilot = Pilot::new(&policy, s.num_uavs).unwrap();
+            let pilot = Pilot::new(&policy, &s).unwrap();
             for uav in [0usize, 3] {
                 let onboard = OnboardUav::new(&policy, &s, &targets, uav).unwrap();
                 let dim = onboard.view().obs_dim();

@@ -79,6 +79,8 @@ fn build_with_gain(
         obs_layout: ObsLayout::Global,
         obs_dim,
         num_uavs: uavs,
+        num_targets: ObsLayout::Global.entity_count(obs_dim, uavs).unwrap_or(1),
+        num_mines: 0,
         hidden,
         action_scale: 50.0,
         normalization: normalized.then_some(Normalization {
@@ -334,8 +336,9 @@ type Row<'a> = (&'a str, FormatError, Box<dyn Fn(&mut Vec<u8>)>, bool);
 /// files with several defects: the earliest row wins.
 #[test]
 fn one_error_per_defect() {
-    // Joint, 1 UAV, D = 10, H = 1 (width 8), normalized: header 25 bytes,
-    // padding 25..28, normalization 28..28 + 4 * 21, then the weights.
+    // Joint, 1 UAV, D = 10, H = 1 (width 8), normalized: header 27 bytes
+    // (the actor index at 24, T at 25, M at 26), padding 27..28, normalization
+    // 28..28 + 4 * 21, then the weights.
     let b = build(
         Architecture::Joint,
         Activation::Relu,
@@ -387,8 +390,14 @@ fn one_error_per_defect() {
         ),
         (
             "version",
-            FormatError::UnsupportedVersion { found: 2 },
-            Box::new(|v| v[4] = 2),
+            FormatError::UnsupportedVersion { found: 3 },
+            Box::new(|v| v[4] = 3),
+            true,
+        ),
+        (
+            "version 0",
+            FormatError::UnsupportedVersion { found: 0 },
+            Box::new(|v| v[4] = 0),
             true,
         ),
         (
@@ -448,19 +457,28 @@ fn one_error_per_defect() {
         (
             "20 bytes",
             FormatError::Truncated {
-                needed: 25,
+                needed: 27,
                 got: 20,
             },
             Box::new(|v| v.truncate(20)),
             false,
         ),
         (
-            "26 bytes",
+            "26 bytes: the counts cut off",
             FormatError::Truncated {
-                needed: 28,
+                needed: 27,
                 got: 26,
             },
             Box::new(|v| v.truncate(26)),
+            false,
+        ),
+        (
+            "27 bytes",
+            FormatError::Truncated {
+                needed: 28,
+                got: 27,
+            },
+            Box::new(|v| v.truncate(27)),
             false,
         ),
         (
@@ -481,7 +499,13 @@ fn one_error_per_defect() {
             Box::new(move |v| f32_at(v, 20, f32::NAN)),
             true,
         ),
-        ("padding", bad("padding"), Box::new(|v| v[26] = 1), true),
+        (
+            "0 targets",
+            bad("num_targets"),
+            Box::new(|v| v[25] = 0),
+            true,
+        ),
+        ("padding", bad("padding"), Box::new(|v| v[27] = 1), true),
         (
             "action_dim",
             bad("action_dim"),
@@ -492,6 +516,12 @@ fn one_error_per_defect() {
             "obs_dim formula",
             bad("obs_dim"),
             Box::new(|v| v[10] = 11),
+            true,
+        ),
+        (
+            "obs_dim against the counts",
+            bad("obs_dim"),
+            Box::new(|v| v[26] = 1),
             true,
         ),
         (
@@ -584,6 +614,7 @@ fn one_error_per_defect() {
         }
     }
     // Several defects: the earliest row of the table wins.
+    let row = |name: &str| rows.iter().position(|r| r.0 == name).unwrap();
     let both = |a: usize, b: usize| {
         let (fa, fb) = (&rows[a].2, &rows[b].2);
         let fix = rows[a].3 && rows[b].3;
@@ -599,17 +630,20 @@ fn one_error_per_defect() {
         )
     };
     for (a, b) in [
-        (1, 3),   // magic before version
-        (3, 4),   // version before architecture
-        (11, 12), // actors before hidden layers
-        (13, 14), // hidden layers before flags
-        (15, 17), // truncation of the variable header before its values
-        (20, 21), // padding before the action dimension
-        (21, 24), // action dimension before the widths
-        (22, 23), // observation formula before the actor indices
-        (28, 30), // non-finite values before the normalization rules
-        (30, 32), // inverse std before the clip
+        ("magic", "version"),
+        ("version", "architecture"),
+        ("33 actors", "0 hidden"),
+        ("5 hidden", "flags"),
+        ("20 bytes", "width 0"), // truncation of the variable header before its values
+        ("0 targets", "padding"),
+        ("padding", "action_dim"),
+        ("action_dim", "too wide"), // action dimension before the widths
+        ("obs_dim formula", "joint actor index"),
+        ("obs_dim against the counts", "joint actor index"),
+        ("infinite weight", "inverse std 0"), // non-finite values before the normalization rules
+        ("inverse std 0", "clip < 0"),
     ] {
+        let (a, b) = (row(a), row(b));
         let (got, want) = both(a, b);
         assert_eq!(got, want, "{} with {}", rows[a].0, rows[b].0);
     }
@@ -653,9 +687,14 @@ fn one_error_per_defect() {
         &[255],
         false,
     );
-    for (at, value) in [(13, 2u8), (24, 0u8)] {
+    // Two actors: the second index takes T's byte, T and M the next two (the
+    // body still starts at 28).
+    for change in [&[(13, 2u8), (25, 255), (26, 1), (27, 0)][..], &[(24, 0u8)]] {
         let mut one = shared.bytes.clone();
-        one[at] = value;
+        for &(at, value) in change {
+            one[at] = value;
+        }
+        let at = change[0].0;
         refix_crc(&mut one);
         assert_eq!(
             Policy::parse(&one).map(|_| ()).unwrap_err(),
@@ -663,9 +702,10 @@ fn one_error_per_defect() {
             "byte {at}"
         );
     }
-    // Row 19 for layer 0: an observation of 514 values (3 * 169 + 7) is too wide.
+    // Row 19 for layer 0: an observation of 514 values (3 * 169 + 7, T = 169) is too wide.
     let mut wide = good.clone();
     wide[10..12].copy_from_slice(&514u16.to_le_bytes());
+    wide[25] = 169;
     assert!(matches!(
         Policy::parse(&wide).map(|_| ()).unwrap_err(),
         FormatError::LayerTooWide {
@@ -674,9 +714,11 @@ fn one_error_per_defect() {
             ..
         }
     ));
-    // One UAV and two actors; obs_dim 22 = 15 + 7 fits one UAV.
+    // One UAV and two actors; obs_dim 22 = 15 + 7 fits one UAV with T = 5
+    // (the byte after the two indices).
     v[12] = 1;
     v[10] = 22;
+    v[26] = 5;
     refix_crc(&mut v);
     assert_eq!(Policy::parse(&v).map(|_| ()).unwrap_err(), bad("actors"));
     // The encoder refuses inconsistent specs.
@@ -698,6 +740,8 @@ fn one_error_per_defect() {
         obs_layout: ObsLayout::Global,
         obs_dim: 10,
         num_uavs: 1,
+        num_targets: 1,
+        num_mines: 0,
         hidden: &[8],
         action_scale: 1.0,
         normalization: None,
@@ -770,6 +814,8 @@ fn a_nan_inside_the_network_is_an_error_not_the_output_bias() {
         obs_layout: ObsLayout::Global,
         obs_dim: 10,
         num_uavs: 1,
+        num_targets: 1,
+        num_mines: 0,
         hidden: &[1],
         action_scale: 50.0,
         normalization: None,
@@ -1036,6 +1082,8 @@ fn int8_files_run_their_stated_arithmetic_bit_for_bit() {
         obs_layout: ObsLayout::Global,
         obs_dim: dim,
         num_uavs: 2,
+        num_targets: ObsLayout::Global.entity_count(dim, 2).unwrap_or(1),
+        num_mines: 0,
         hidden: &hidden,
         action_scale: 50.0,
         normalization: None,
@@ -1127,6 +1175,8 @@ fn int8_weight_padding_must_be_zero() {
         obs_layout: ObsLayout::Global,
         obs_dim: 10,
         num_uavs: 1,
+        num_targets: 1,
+        num_mines: 0,
         hidden: &[3],
         action_scale: 1.0,
         normalization: None,
@@ -1179,5 +1229,175 @@ fn the_largest_valid_policy_fits_max_file_len() {
     println!(
         "largest valid policy built: {} of {MAX_FILE_LEN} bytes",
         b.bytes.len()
+    );
+}
+
+/// `bytes` (a version 2 file) as format version 1 wrote it: without the T and
+/// M bytes after the actor indices, padded again, its CRC recomputed.
+fn as_version_1(bytes: &[u8]) -> Vec<u8> {
+    let h = parse_header(bytes).unwrap();
+    let end = 16 + 2 * h.num_hidden + 6 + h.num_actors;
+    let mut v = bytes[..end].to_vec();
+    v[4..6].copy_from_slice(&1u16.to_le_bytes());
+    v.resize(end.next_multiple_of(4), 0);
+    v.extend_from_slice(&bytes[h.body_offset..]);
+    refix_crc(&mut v);
+    v
+}
+
+/// Version 1 files are still read (without the counts, the same actors), and
+/// `upgrade_v1` turns one into exactly the file the encoder writes today.
+#[test]
+fn version_1_files_are_read_and_upgraded() {
+    use glide::runtime::format::{EntityCounts, upgrade_v1};
+    // Per-UAV, 2 UAVs, a local view of 3T + 3M + 14 + 1 with T = 3, M = 2:
+    // the counts in the encoder's file, none in version 1's.
+    let s = glide::kernel::Scenario::paper().with_counts(2, 2, 3);
+    let obs_dim = s.local_obs_dim();
+    let dims = [obs_dim, 16, 3];
+    let actors: Vec<Weights> = (0..2)
+        .map(|k| random_weights(&dims, 1.0, 0.1, &mut (7 + k as u64)))
+        .collect();
+    for hidden_actors in [&[0u8, 1][..], &[1]] {
+        let spec = PolicySpec {
+            precision: glide::runtime::Precision::F32,
+            architecture: Architecture::PerUav,
+            activation: Activation::Tanh,
+            obs_layout: ObsLayout::LocalView,
+            obs_dim,
+            num_uavs: 2,
+            num_targets: 3,
+            num_mines: 2,
+            hidden: &[16],
+            action_scale: 50.0,
+            normalization: None,
+            actors: &[],
+        };
+        let v2 = encode(spec, &actors[..hidden_actors.len()], hidden_actors);
+        let h2 = parse_header(&v2).unwrap();
+        assert_eq!(
+            (h2.version, h2.entities),
+            (
+                2,
+                Some(EntityCounts {
+                    targets: 3,
+                    mines: 2
+                })
+            )
+        );
+        let v1 = as_version_1(&v2);
+        let p1 = Policy::parse(&v1).expect("a version 1 file is read");
+        let h1 = p1.header();
+        assert_eq!((h1.version, h1.entities), (1, None));
+        let p2 = Policy::parse(&v2).unwrap();
+        let obs: Vec<f32> = (0..obs_dim).map(|k| (k as f32 * 0.37).sin()).collect();
+        for &uav in hidden_actors {
+            let (mut a, mut b) = ([0.0f32; 3], [0.0f32; 3]);
+            p1.actor_for_uav(uav as usize)
+                .unwrap()
+                .mean(ObsLayout::LocalView, &obs, &mut a)
+                .unwrap();
+            p2.actor_for_uav(uav as usize)
+                .unwrap()
+                .mean(ObsLayout::LocalView, &obs, &mut b)
+                .unwrap();
+            assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits));
+        }
+        let mut out = vec![0u8; v2.len()];
+        assert_eq!(upgrade_v1(&v1, 3, 2, &mut out), Ok(v2.len()));
+        assert_eq!(out, v2, "the upgrade writes the encoder's bytes");
+        // Refusals: counts the dimension cannot have, a version 2 file, a short buffer.
+        let bad = |field| Err(EncodeError::Invalid(FormatError::BadField { field }));
+        assert_eq!(upgrade_v1(&v1, 2, 2, &mut out), bad("obs_dim"));
+        assert_eq!(upgrade_v1(&v1, 0, 5, &mut out), bad("num_targets"));
+        assert_eq!(upgrade_v1(&v1, 3, 256, &mut out), bad("num_mines"));
+        assert_eq!(
+            upgrade_v1(&v2, 3, 2, &mut out),
+            Err(EncodeError::Invalid(FormatError::UnsupportedVersion {
+                found: 2
+            }))
+        );
+        assert_eq!(
+            upgrade_v1(&v1, 3, 2, &mut out[..v2.len() - 1]),
+            Err(EncodeError::BufferTooSmall {
+                needed: v2.len(),
+                capacity: v2.len() - 1
+            })
+        );
+    }
+}
+
+/// `Policy::check_scenario`: the mission block, then N, T and M as the file
+/// records them, then the length; a version 1 file tells only T + M.
+#[test]
+fn a_policy_refuses_a_scenario_it_was_not_made_for() {
+    use glide::kernel::Scenario;
+    use glide::pilot::scenario_shape;
+    let made_for = Scenario::paper_mission(); // 4 UAVs, 4 mines, 4 targets
+    let obs_dim = made_for.local_obs_dim();
+    let actors = vec![random_weights(&[obs_dim + 4, 8, 3], 1.0, 0.1, &mut 3)];
+    let spec = PolicySpec {
+        precision: glide::runtime::Precision::F32,
+        architecture: Architecture::Shared,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::LocalViewMission,
+        obs_dim,
+        num_uavs: 4,
+        num_targets: 4,
+        num_mines: 4,
+        hidden: &[8],
+        action_scale: 50.0,
+        normalization: None,
+        actors: &[],
+    };
+    let v2 = encode(spec, &actors, &[255]);
+    let v1 = as_version_1(&v2);
+    let (p2, p1) = (Policy::parse(&v2).unwrap(), Policy::parse(&v1).unwrap());
+    let check = |p: &Policy, s: Scenario| p.check_scenario(&scenario_shape(&s));
+    for p in [&p2, &p1] {
+        assert_eq!(check(p, made_for), Ok(()));
+        assert_eq!(
+            check(p, Scenario::paper().with_counts(4, 4, 4)),
+            Err(InferenceError::WrongObsLayout {
+                expected: ObsLayout::LocalViewMission,
+                got: ObsLayout::LocalView
+            })
+        );
+        assert_eq!(
+            check(p, made_for.with_counts(5, 4, 4)),
+            Err(InferenceError::ScenarioMismatch {
+                what: "UAVs",
+                policy: 4,
+                scenario: 5
+            })
+        );
+    }
+    // The same 3T + 3M: version 2 knows, version 1 cannot tell.
+    let mismatch = |what, policy, scenario| {
+        Err(InferenceError::ScenarioMismatch {
+            what,
+            policy,
+            scenario,
+        })
+    };
+    for (mines, targets) in [(5, 3), (3, 5), (7, 1)] {
+        let s = made_for.with_counts(4, mines, targets);
+        assert_eq!(
+            check(&p2, s),
+            mismatch("targets", 4, targets),
+            "{mines} mines, {targets} targets"
+        );
+        assert_eq!(check(&p1, s), Ok(()), "version 1 records only the sum");
+    }
+    assert_eq!(
+        check(&p2, made_for.with_counts(4, 5, 4)),
+        mismatch("mines", 4, 5)
+    );
+    assert_eq!(
+        check(&p1, made_for.with_counts(4, 5, 4)),
+        Err(InferenceError::WrongObsLength {
+            expected: obs_dim,
+            got: obs_dim + 3
+        })
     );
 }

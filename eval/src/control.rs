@@ -134,18 +134,14 @@ impl<'a> PolicyController<'a> {
                 if mission { "with" } else { "without" },
             )));
         }
-        let expected = if h.obs_layout.is_local() {
-            s.local_obs_dim()
-        } else {
-            s.global_obs_dim()
-        };
-        if h.num_uavs != s.num_uavs || h.obs_dim != expected {
-            return Err(EvalError::Mismatch(format!(
-                "the policy was made for {} UAVs and {:?} observations of {} values; this scenario has {} UAVs and needs {}",
-                h.num_uavs, h.obs_layout, h.obs_dim, s.num_uavs, expected
-            )));
-        }
-        glide_pilot::Pilot::new(&self.policy, s.num_uavs).map_err(EvalError::Control)?;
+        glide_pilot::Pilot::new(&self.policy, s).map_err(|e| match e {
+            InferenceError::ScenarioMismatch { .. } => EvalError::Mismatch(e.to_string()),
+            InferenceError::WrongObsLength { expected, got } => EvalError::Mismatch(format!(
+                "the policy was made for {:?} observations of {expected} values; this scenario's have {got}",
+                h.obs_layout
+            )),
+            e => EvalError::Control(e),
+        })?;
         Ok(())
     }
 }
@@ -156,10 +152,12 @@ impl Controller for PolicyController<'_> {
     }
 
     fn act(&mut self, mission: &LinkedMission, actions: &mut [f32]) -> Result<u32, InferenceError> {
-        let n = mission.world().uavs().len();
         let pilot = match self.pilot {
             Some(p) => p,
-            None => *self.pilot.insert(glide_pilot::Pilot::new(&self.policy, n)?),
+            None => *self.pilot.insert(glide_pilot::Pilot::new(
+                &self.policy,
+                mission.world().scenario(),
+            )?),
         };
         pilot.act(mission, actions)
     }

@@ -405,6 +405,8 @@ fn self_test_bits() -> Option<[u32; 3]> {
         obs_layout: ObsLayout::LocalView,
         obs_dim: DIM,
         num_uavs: 1,
+        num_targets: 1,
+        num_mines: 0,
         hidden: &[3],
         action_scale: 1.0,
         normalization: None,

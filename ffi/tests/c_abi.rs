@@ -63,6 +63,8 @@ fn policy_bytes(s: &Scenario) -> Vec<u8> {
         obs_layout: ObsLayout::LocalView.with_mission(s.rules.extends_observation()),
         obs_dim: dim,
         num_uavs: s.num_uavs,
+        num_targets: s.num_targets,
+        num_mines: s.num_mines,
         hidden: &[16],
         action_scale: s.max_accel_mps2,
         normalization: None,
@@ -141,7 +143,7 @@ fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<(u32, f32)> {
             )
         };
         assert_eq!(status, GlideStatus::Ok);
-        let pilot = Pilot::new(&policy, 4).unwrap();
+        let pilot = Pilot::new(&policy, &s).unwrap();
         let mut actions = [0.0f32; 12];
         let mut steps = 0;
         let mut last_energy = f32::NAN;
@@ -269,6 +271,26 @@ fn bad_pointers_lengths_and_bytes_are_statuses() {
         let other = GlideScenario { mines: 3, ..PAPER };
         assert_eq!(
             init(uav, size, &bytes, &other, 0),
+            GlideStatus::PolicyMismatch
+        );
+        // 5 mines and 3 targets: the observation length of 4 and 4, but not
+        // the counts the policy file records.
+        let same_length = GlideScenario {
+            mines: 5,
+            targets: 3,
+            ..PAPER
+        };
+        assert_eq!(
+            glide_uav_init(
+                uav,
+                size,
+                bytes.as_ptr(),
+                bytes.len(),
+                &same_length,
+                targets.as_ptr(),
+                3,
+                0
+            ),
             GlideStatus::PolicyMismatch
         );
         let unknown = GlideScenario { preset: 7, ..PAPER };

@@ -88,6 +88,8 @@ fn per_uav_policy() -> Vec<u8> {
         obs_layout: ObsLayout::LocalView,
         obs_dim: dim,
         num_uavs: 4,
+        num_targets: 4,
+        num_mines: 4,
         hidden: &[8],
         action_scale: 50.0,
         normalization: None,

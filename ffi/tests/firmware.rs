@@ -180,6 +180,8 @@ fn policy_bytes(s: &Scenario) -> Vec<u8> {
         obs_layout: ObsLayout::LocalView,
         obs_dim: dim,
         num_uavs: s.num_uavs,
+        num_targets: s.num_targets,
+        num_mines: s.num_mines,
         hidden: &[24],
         action_scale: s.max_accel_mps2,
         normalization: None,
@@ -405,7 +407,7 @@ fn run(
     mut fw: Option<&mut Firmware>,
 ) -> (u64, Vec<[u32; 3]>) {
     let mut mission = Mission::seeded(*s, seed).unwrap();
-    let pilot = Pilot::new(policy, s.num_uavs).unwrap();
+    let pilot = Pilot::new(policy, s).unwrap();
     let mut actions = vec![0.0f32; 3 * s.num_uavs];
     let mut hash = Fnv1a::new();
     let mut flown = Vec::new();

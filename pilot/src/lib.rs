@@ -16,7 +16,7 @@ use glide_kernel::{
     ConfigError, Entity, Geometry, Layout, LayoutError, MAX_MINES, MAX_TARGETS, MAX_UAVS, Mission,
     Scenario,
 };
-use glide_policy_runtime::{Actor, Architecture, InferenceError, ObsLayout, Policy};
+use glide_policy_runtime::{Actor, Architecture, InferenceError, ObsLayout, Policy, ScenarioShape};
 
 /// What a UAV flies when its actor returns no action: zero commanded
 /// acceleration, so it keeps its velocity for the step.
@@ -36,12 +36,15 @@ pub struct Pilot<'a> {
 }
 
 impl<'a> Pilot<'a> {
-    /// The pilot of `policy` for `num_uavs` UAVs: every UAV must have an
-    /// actor (for C-GLIDE, the one joint actor).
-    pub fn new(policy: &Policy<'a>, num_uavs: usize) -> Result<Self, InferenceError> {
+    /// The pilot of `policy` for a mission of `scenario`: the policy must
+    /// have been made for it ([`Policy::check_scenario`]) and hold an actor for
+    /// every UAV (for C-GLIDE, the one joint actor).
+    pub fn new(policy: &Policy<'a>, scenario: &Scenario) -> Result<Self, InferenceError> {
+        let num_uavs = scenario.num_uavs;
         if num_uavs > MAX_UAVS {
             return Err(InferenceError::NoActorForUav { uav: num_uavs - 1 });
         }
+        policy.check_scenario(&scenario_shape(scenario))?;
         let architecture = policy.architecture();
         let mut actors = [None; MAX_UAVS];
         let flying = if architecture == Architecture::Joint {
@@ -117,6 +120,16 @@ impl<'a> Pilot<'a> {
     }
 }
 
+/// What `scenario` gives a policy's actors ([`Policy::check_scenario`]).
+pub fn scenario_shape(scenario: &Scenario) -> ScenarioShape {
+    ScenarioShape {
+        num_uavs: scenario.num_uavs,
+        num_mines: scenario.num_mines,
+        num_targets: scenario.num_targets,
+        mission_block: scenario.rules.extends_observation(),
+    }
+}
+
 /// One UAV on board: its local view and its actor, fed only with the bytes a
 /// UAV has in flight (its own report of each step, the base's broadcasts).
 #[derive(Clone, Debug)]
@@ -158,19 +171,9 @@ impl<'a> OnboardUav<'a> {
         )
         .map_err(StartError::Targets)?;
         let actor = policy.actor_for_uav(uav).map_err(StartError::Policy)?;
-        let layout = ObsLayout::LocalView.with_mission(view.has_mission_block());
-        if policy.obs_layout() != layout {
-            return Err(StartError::Policy(InferenceError::WrongObsLayout {
-                expected: policy.obs_layout(),
-                got: layout,
-            }));
-        }
-        if policy.obs_dim() != view.obs_dim() {
-            return Err(StartError::Policy(InferenceError::WrongObsLength {
-                expected: policy.obs_dim(),
-                got: view.obs_dim(),
-            }));
-        }
+        policy
+            .check_scenario(&scenario_shape(scenario))
+            .map_err(StartError::Policy)?;
         Ok(Self { uav, view, actor })
     }
 

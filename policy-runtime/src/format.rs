@@ -3,7 +3,7 @@
 //! ```text
 //! offset  size      field
 //! 0       4         magic "GLPF"
-//! 4       2         format version (1)
+//! 4       2         format version (2; version 1 files are read too)
 //! 6       1         architecture: 1 joint, 2 per-UAV, 3 shared
 //! 7       1         activation of the hidden layers: 1 ReLU, 2 tanh
 //! 8       2         observation layout id: 1 global state, 2 D-GLIDE local view,
@@ -17,6 +17,8 @@
 //! ..      2         action dimension per actor (3N joint, 3 otherwise)
 //! ..      4         action scale: m/s^2 that a normalized action of 1 means (f32)
 //! ..      A         UAV index of each actor (255 for joint and shared actors)
+//! ..      1         version 2 only: T, targets of the scenario (>= 1)
+//! ..      1         version 2 only: M, mines of the scenario
 //! ..      pad       zero bytes up to a multiple of 4
 //! [normalization: obs_dim f32 mean, obs_dim f32 inverse std, f32 clip (0: none)]
 //! per actor, per layer, f32 weights: weights d_in x d_out f32 (row-major, y = x W + b), bias d_out f32
@@ -38,8 +40,12 @@ use crate::{MAX_ACTORS, MAX_HIDDEN_LAYERS, MAX_WIDTH};
 pub(crate) const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
 /// The magic bytes that start a policy file.
 pub const MAGIC: [u8; 4] = *b"GLPF";
-/// The format version this code writes and reads.
-pub const VERSION: u16 = 1;
+/// The format version this code writes (and the newest it reads).
+pub const VERSION: u16 = 2;
+/// The oldest format version this code reads: version 1 files lack the
+/// scenario's target and mine counts (their sum alone follows from the
+/// observation dimension).
+pub const OLDEST_VERSION: u16 = 1;
 /// The actor index byte of joint and shared actors.
 pub const NO_UAV: u8 = 255;
 
@@ -190,6 +196,22 @@ impl ObsLayout {
         }
     }
 
+    /// Its length for a scenario of `uavs` UAVs, `mines` mines and `targets` targets.
+    pub const fn dim(self, uavs: usize, mines: usize, targets: usize) -> usize {
+        let (per_uav, fixed) = self.extra();
+        3 * targets + 3 * mines + (7 + per_uav) * uavs + fixed
+    }
+
+    /// `T + M` of an observation of `obs_dim` values over `uavs` UAVs, if this
+    /// layout can have that length (with at least one target).
+    pub const fn entity_count(self, obs_dim: usize, uavs: usize) -> Option<usize> {
+        let (per_uav, fixed) = self.extra();
+        match obs_dim.checked_sub((7 + per_uav) * uavs + fixed) {
+            Some(d) if d >= 3 && d.is_multiple_of(3) => Some(d / 3),
+            _ => None,
+        }
+    }
+
     /// Values beyond the entities' `3T + 3M` and `7N`: `(per UAV, fixed)`.
     const fn extra(self) -> (usize, usize) {
         match self {
@@ -290,7 +312,7 @@ impl fmt::Display for FormatError {
             Self::BadMagic => f.write_str("not a glide policy file (bad magic)"),
             Self::UnsupportedVersion { found } => write!(
                 f,
-                "policy format version {found} is not supported (this build reads {VERSION})"
+                "policy format version {found} is not supported (this build reads {OLDEST_VERSION} to {VERSION})"
             ),
             Self::BadArchitecture { found } => write!(f, "unknown architecture {found}"),
             Self::BadActivation { found } => write!(f, "unknown activation {found}"),
@@ -318,9 +340,21 @@ impl fmt::Display for FormatError {
 
 impl core::error::Error for FormatError {}
 
+/// The scenario's entity counts a version 2 file records: with N and the
+/// observation layout, what an actor's input was laid out for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EntityCounts {
+    /// Targets, T (>= 1).
+    pub targets: usize,
+    /// Mines, M.
+    pub mines: usize,
+}
+
 /// The header of a policy file, validated.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Header {
+    /// The format version of the file (1 or 2).
+    pub version: u16,
     /// How actors relate to UAVs.
     pub architecture: Architecture,
     /// Hidden-layer non-linearity.
@@ -331,6 +365,8 @@ pub struct Header {
     pub obs_dim: usize,
     /// UAVs of the scenario.
     pub num_uavs: usize,
+    /// Targets and mines of the scenario (version 2; `None` in a version 1 file).
+    pub entities: Option<EntityCounts>,
     /// Actors in the file.
     pub num_actors: usize,
     /// Hidden layers.
@@ -437,7 +473,7 @@ fn parse_fixed(b: &[u8]) -> Result<Header, FormatError> {
         return Err(truncated(FIXED_HEADER));
     }
     let version = u16_at(b, 4);
-    if version != VERSION {
+    if !(OLDEST_VERSION..=VERSION).contains(&version) {
         return Err(FormatError::UnsupportedVersion { found: version });
     }
     let (architecture, activation, obs_layout) = parse_codes(b)?;
@@ -466,11 +502,13 @@ fn parse_fixed(b: &[u8]) -> Result<Header, FormatError> {
         return bad("flags");
     }
     Ok(Header {
+        version,
         architecture,
         activation,
         obs_layout,
         obs_dim,
         num_uavs,
+        entities: None,
         num_actors,
         num_hidden,
         hidden: [0; MAX_HIDDEN_LAYERS],
@@ -511,7 +549,7 @@ fn parse_codes(b: &[u8]) -> Result<(Architecture, Activation, ObsLayout), Format
 }
 
 /// The bytes after the fixed header: widths, action dimension and scale,
-/// actor indices, padding.
+/// actor indices, the entity counts (version 2), padding.
 fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
     let need = |at: usize| {
         if b.len() < at {
@@ -524,7 +562,8 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
         }
     };
     let mut at = FIXED_HEADER;
-    need(at + 2 * h.num_hidden + 2 + 4 + h.num_actors)?;
+    let counts = if h.version >= 2 { 2 } else { 0 };
+    need(at + 2 * h.num_hidden + 2 + 4 + h.num_actors + counts)?;
     for w in h.hidden.iter_mut().take(h.num_hidden) {
         *w = u16_at(b, at) as usize;
         at += 2;
@@ -545,6 +584,16 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
     }
     h.actor_uav[..h.num_actors].copy_from_slice(&b[at..at + h.num_actors]);
     at += h.num_actors;
+    if counts > 0 {
+        let (targets, mines) = (b[at] as usize, b[at + 1] as usize);
+        at += 2;
+        if targets == 0 {
+            return Err(FormatError::BadField {
+                field: "num_targets",
+            });
+        }
+        h.entities = Some(EntityCounts { targets, mines });
+    }
     h.body_offset = at.next_multiple_of(4);
     need(h.body_offset)?;
     if b[at..h.body_offset].iter().any(|&p| p != 0) {
@@ -555,6 +604,8 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
 
 /// Bytes of the fixed part of the header.
 const FIXED_HEADER: usize = 16;
+/// The longest header the encoder writes, with room for its padding.
+const HEADER_CAPACITY: usize = FIXED_HEADER + 2 * MAX_HIDDEN_LAYERS + 6 + MAX_ACTORS + 2 + 3;
 
 fn check_consistency(h: &Header) -> Result<(), FormatError> {
     if h.action_dim != h.architecture.action_dim(h.num_uavs) {
@@ -563,10 +614,13 @@ fn check_consistency(h: &Header) -> Result<(), FormatError> {
         });
     }
     // Global: 3T + 3M + 7N; local view: one more; the mission block 5N + 1
-    // more. At least one target (T >= 1, M >= 0).
-    let (per_uav, fixed) = h.obs_layout.extra();
-    let entities = h.obs_dim.checked_sub((7 + per_uav) * h.num_uavs + fixed);
-    if !entities.is_some_and(|d| d >= 3 && d.is_multiple_of(3)) {
+    // more. At least one target (T >= 1, M >= 0); version 2 records T and M.
+    let entities = h.obs_layout.entity_count(h.obs_dim, h.num_uavs);
+    let fits = match h.entities {
+        Some(c) => entities == Some(c.targets + c.mines),
+        None => entities.is_some(),
+    };
+    if !fits {
         return Err(FormatError::BadField { field: "obs_dim" });
     }
     match h.architecture {
@@ -693,6 +747,55 @@ fn check_values(h: &Header, b: &[u8]) -> Result<(), FormatError> {
     Ok(())
 }
 
+/// Rewrites a version 1 file (valid) as version 2, recording its scenario's
+/// `targets` and `mines`, into `out`; returns the bytes written. The layers,
+/// normalization and every other field are copied unchanged; the CRC is
+/// recomputed. Refused: bytes that are not a valid file, a file already of
+/// version 2, and counts the observation dimension cannot have.
+pub fn upgrade_v1(
+    v1: &[u8],
+    targets: usize,
+    mines: usize,
+    out: &mut [u8],
+) -> Result<usize, EncodeError> {
+    let invalid = |field| EncodeError::Invalid(FormatError::BadField { field });
+    let h = parse(v1).map_err(EncodeError::Invalid)?;
+    if h.version != 1 {
+        return Err(EncodeError::Invalid(FormatError::UnsupportedVersion {
+            found: h.version,
+        }));
+    }
+    if targets == 0 || targets > u8::MAX as usize {
+        return Err(invalid("num_targets"));
+    }
+    if mines > u8::MAX as usize {
+        return Err(invalid("num_mines"));
+    }
+    if h.obs_layout.entity_count(h.obs_dim, h.num_uavs) != Some(targets + mines) {
+        return Err(invalid("obs_dim"));
+    }
+    let end = FIXED_HEADER + 2 * h.num_hidden + 6 + h.num_actors;
+    let body = (end + 2).next_multiple_of(4);
+    let values = v1.len() - 4 - h.body_offset;
+    let total = body + values + 4;
+    if out.len() < total {
+        return Err(EncodeError::BufferTooSmall {
+            needed: total,
+            capacity: out.len(),
+        });
+    }
+    out[..end].copy_from_slice(&v1[..end]);
+    out[4..6].copy_from_slice(&VERSION.to_le_bytes());
+    out[end] = targets as u8;
+    out[end + 1] = mines as u8;
+    out[end + 2..body].fill(0);
+    out[body..body + values].copy_from_slice(&v1[h.body_offset..h.body_offset + values]);
+    let crc = CRC32.checksum(&out[..total - 4]);
+    out[total - 4..total].copy_from_slice(&crc.to_le_bytes());
+    debug_assert!(parse(&out[..total]).is_ok());
+    Ok(total)
+}
+
 /// Writes `values` (exactly `expected` of them) little-endian at `*at`.
 fn put(
     out: &mut [u8],
@@ -783,6 +886,10 @@ pub struct PolicySpec<'a> {
     pub obs_dim: usize,
     /// UAVs of the scenario.
     pub num_uavs: usize,
+    /// Targets of the scenario (1..=255), recorded in the file.
+    pub num_targets: usize,
+    /// Mines of the scenario (0..=255), recorded in the file.
+    pub num_mines: usize,
     /// Hidden layer widths.
     pub hidden: &'a [usize],
     /// m/s^2 that a normalized action of 1 means.
@@ -862,8 +969,14 @@ impl PolicySpec<'_> {
         if self.num_uavs > 254 {
             return Err(invalid("num_uavs"));
         }
+        if self.num_targets > u8::MAX as usize {
+            return Err(invalid("num_targets"));
+        }
+        if self.num_mines > u8::MAX as usize {
+            return Err(invalid("num_mines"));
+        }
         let action_dim = self.architecture.action_dim(self.num_uavs);
-        let mut h = [0u8; 16 + 2 * MAX_HIDDEN_LAYERS + 6 + MAX_ACTORS + 3];
+        let mut h = [0u8; HEADER_CAPACITY];
         h[..4].copy_from_slice(&MAGIC);
         h[4..6].copy_from_slice(&VERSION.to_le_bytes());
         h[6] = self.architecture as u8;
@@ -895,6 +1008,9 @@ impl PolicySpec<'_> {
             h[at] = a.uav;
             at += 1;
         }
+        h[at] = self.num_targets as u8;
+        h[at + 1] = self.num_mines as u8;
+        at += 2;
         let len = at.next_multiple_of(4);
         let header = parse_header(&h[..len]).map_err(EncodeError::Invalid)?;
         if out.len() < len {
@@ -909,7 +1025,7 @@ impl PolicySpec<'_> {
 
     /// Bytes the encoded file takes.
     pub fn encoded_len(&self) -> Result<usize, EncodeError> {
-        let mut scratch = [0u8; 16 + 2 * MAX_HIDDEN_LAYERS + 6 + MAX_ACTORS + 3];
+        let mut scratch = [0u8; HEADER_CAPACITY];
         let len = self.header_bytes(&mut scratch)?;
         Ok(parse_header(&scratch[..len])
             .map_err(EncodeError::Invalid)?

@@ -23,11 +23,11 @@ mod mlp;
 pub mod policy;
 
 pub use format::{
-    Activation, ActorSpec, Architecture, EncodeError, FormatError, LayerSpec, Normalization,
-    ObsLayout, PolicySpec, Precision,
+    Activation, ActorSpec, Architecture, EncodeError, EntityCounts, FormatError, LayerSpec,
+    Normalization, ObsLayout, PolicySpec, Precision,
 };
 pub use isa::Isa;
-pub use policy::{Actor, InferenceError, Policy};
+pub use policy::{Actor, InferenceError, Policy, ScenarioShape};
 
 /// Widest layer (inputs included) a policy may have.
 pub const MAX_WIDTH: usize = 512;

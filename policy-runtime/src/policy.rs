@@ -55,6 +55,16 @@ pub enum InferenceError {
         /// The instruction set asked for.
         isa: Isa,
     },
+    /// The policy was made for another scenario than the one it is asked to
+    /// fly (`Policy::check_scenario`).
+    ScenarioMismatch {
+        /// What differs: `"UAVs"`, `"targets"` or `"mines"`.
+        what: &'static str,
+        /// What the policy file records.
+        policy: usize,
+        /// What the scenario has.
+        scenario: usize,
+    },
 }
 
 impl fmt::Display for InferenceError {
@@ -86,11 +96,33 @@ impl fmt::Display for InferenceError {
                 f,
                 "the {isa:?} instruction set is not available on this CPU (or not built for this target)"
             ),
+            Self::ScenarioMismatch {
+                what,
+                policy,
+                scenario,
+            } => write!(
+                f,
+                "the policy was made for {policy} {what}, the scenario has {scenario}"
+            ),
         }
     }
 }
 
 impl core::error::Error for InferenceError {}
+
+/// What a scenario gives a policy's actors: its counts, and whether its
+/// observations carry the kernel's mission block.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ScenarioShape {
+    /// UAVs, N.
+    pub num_uavs: usize,
+    /// Mines, M.
+    pub num_mines: usize,
+    /// Targets, T.
+    pub num_targets: usize,
+    /// Whether observations carry the mission block (base, energy, phase).
+    pub mission_block: bool,
+}
 
 /// A validated policy file, borrowing its bytes.
 #[derive(Clone, Copy, Debug)]
@@ -109,6 +141,47 @@ impl<'a> Policy<'a> {
     /// The parsed header.
     pub fn header(&self) -> &Header {
         &self.header
+    }
+
+    /// Whether this policy can fly `scenario`, checked in this order: the
+    /// mission block (`WrongObsLayout`), N, T and M as the file records them
+    /// (`ScenarioMismatch`; a version 1 file records N alone), then the
+    /// observation length (`WrongObsLength`: for a version 1 file, the sum
+    /// `T + M` is all that the length tells).
+    pub fn check_scenario(&self, scenario: &ScenarioShape) -> Result<(), InferenceError> {
+        let h = &self.header;
+        let layout = h.obs_layout.with_mission(scenario.mission_block);
+        if layout != h.obs_layout {
+            return Err(InferenceError::WrongObsLayout {
+                expected: h.obs_layout,
+                got: layout,
+            });
+        }
+        let mismatch = |what, policy, scenario| {
+            (policy != scenario).then_some(InferenceError::ScenarioMismatch {
+                what,
+                policy,
+                scenario,
+            })
+        };
+        let counts = [
+            mismatch("UAVs", h.num_uavs, scenario.num_uavs),
+            h.entities
+                .and_then(|c| mismatch("targets", c.targets, scenario.num_targets)),
+            h.entities
+                .and_then(|c| mismatch("mines", c.mines, scenario.num_mines)),
+        ];
+        if let Some(e) = counts.into_iter().flatten().next() {
+            return Err(e);
+        }
+        let needed = layout.dim(scenario.num_uavs, scenario.num_mines, scenario.num_targets);
+        if needed != h.obs_dim {
+            return Err(InferenceError::WrongObsLength {
+                expected: h.obs_dim,
+                got: needed,
+            });
+        }
+        Ok(())
     }
 
     /// How the actors relate to the UAVs.

@@ -57,6 +57,8 @@ fn encode_joint(
         obs_layout: ObsLayout::Global,
         obs_dim: 10,
         num_uavs: 1,
+        num_targets: 1,
+        num_mines: 0,
         hidden: &hidden,
         action_scale: 1.0,
         normalization: inv_std.map(|inv_std| Normalization {
@@ -317,7 +319,7 @@ fn the_encoder_checks_only_int8_weights() {
     let encode = |layers: &[Layer], precision, inv_std: Option<&[f32]>| {
         encode_joint(layers, Activation::Tanh, precision, inv_std)
     };
-    // Header 25 bytes, body offset 28; layer 0 (int8) 40 + 16 + 16 bytes.
+    // Header 27 bytes, body offset 28; layer 0 (int8) 40 + 16 + 16 bytes.
     let mut nan_output_weight = good();
     nan_output_weight[1].0[5] = f32::NAN;
     assert_eq!(
@@ -363,6 +365,8 @@ fn spec_header<'a>(
         obs_layout,
         obs_dim,
         num_uavs,
+        num_targets: obs_layout.entity_count(obs_dim, num_uavs).unwrap_or(1),
+        num_mines: 0,
         hidden,
         action_scale: 1.0,
         normalization: None,
@@ -415,7 +419,7 @@ fn header_rows_and_error_fields() {
         too_wide(2, 600)
     );
 
-    // Body offset: 22 + 2H + A rounded up to a multiple of 4.
+    // Body offset: 24 + 2H + A (the actor indices, then T and M) rounded up to a multiple of 4.
     let layer = |d_in: usize, d_out: usize| (vec![0.5f32; d_in * d_out], vec![0.0f32; d_out]);
     for (hidden, num_actors) in [(&[4][..], 1usize), (&[4, 4], 3), (&[4, 4, 4, 4], 2)] {
         let mut dims = vec![3 + 7 * 3];
@@ -442,7 +446,7 @@ fn header_rows_and_error_fields() {
         );
         let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
         spec.encode(&mut bytes).unwrap();
-        let end = 22 + 2 * hidden.len() + num_actors;
+        let end = 24 + 2 * hidden.len() + num_actors;
         let body = end.next_multiple_of(4);
         assert_eq!(parse_header(&bytes).unwrap().body_offset, body);
         assert_eq!(Policy::parse(&bytes).unwrap().header().body_offset, body);
@@ -469,7 +473,7 @@ fn header_rows_and_error_fields() {
         Policy::parse(&bytes[..3]).unwrap_err(),
         FormatError::Truncated { needed: 4, got: 3 }
     );
-    assert_eq!(with(4, 2), FormatError::UnsupportedVersion { found: 2 });
+    assert_eq!(with(4, 3), FormatError::UnsupportedVersion { found: 3 });
     assert_eq!(with(6, 9), FormatError::BadArchitecture { found: 9 });
     assert_eq!(with(7, 0), FormatError::BadActivation { found: 0 });
     assert_eq!(with(9, 1), FormatError::BadObsLayout { found: 257 });

@@ -69,6 +69,10 @@ def test_evaluate_is_glide_eval(repo_root, glide_binary, tmp_path):
     assert scripted["episodes"] == 10 and scripted["targets_destroyed"]["mean"] > 4
     with pytest.raises(ValueError, match="episodes"):
         glide.evaluate("scripted", episodes=0)
+    # The policy file records 4 mines and 4 targets: 5 and 3 give observations
+    # of the same length, and are refused before the first step.
+    with pytest.raises(ValueError, match="made for 4 targets, the scenario has 3"):
+        glide.evaluate(path, episodes=1, mines=5, targets=3)
 
 
 def test_an_endless_file_is_refused_after_a_bounded_read():

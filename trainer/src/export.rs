@@ -66,6 +66,8 @@ pub fn policy_bytes(
         obs_layout,
         obs_dim,
         num_uavs: l.num_uavs,
+        num_targets: l.num_targets,
+        num_mines: l.num_mines,
         hidden: &l.hidden,
         action_scale,
         normalization: None,

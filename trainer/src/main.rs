@@ -327,6 +327,11 @@ struct ExportArgs {
     /// quarter of the weight bytes, one scale per output column.
     #[arg(long, value_enum, default_value_t = PrecisionChoice::F32)]
     precision: PrecisionChoice,
+    /// Instead of exporting: rewrite the run's policy files of format version 1
+    /// (written by glide before the format recorded the targets and mines) as
+    /// version 2, with the counts of the run's config.toml; needs no checkpoint.
+    #[arg(long, conflicts_with = "precision")]
+    upgrade: bool,
 }
 
 /// Weight precision of an exported policy file.
@@ -439,6 +444,17 @@ fn cmd_run(a: RunArgs) -> Result<(), TrainError> {
 }
 
 fn cmd_export(a: ExportArgs) -> Result<(), TrainError> {
+    if a.upgrade {
+        for u in run::upgrade_policies(&RunDir::at(&a.run))? {
+            match u {
+                run::Upgrade::Rewritten(p) => {
+                    println!("upgraded {} to format version 2", p.display())
+                }
+                run::Upgrade::Current(p) => println!("{}: already format version 2", p.display()),
+            }
+        }
+        return Ok(());
+    }
     let precision = match a.precision {
         PrecisionChoice::F32 => Precision::F32,
         PrecisionChoice::Int8 => Precision::Int8,

@@ -39,6 +39,10 @@ pub struct NetLayout {
     pub architecture: Architecture,
     /// UAVs.
     pub num_uavs: usize,
+    /// Mines (recorded in exported policy files).
+    pub num_mines: usize,
+    /// Targets (recorded in exported policy files).
+    pub num_targets: usize,
     /// Global observation length.
     pub global_dim: usize,
     /// Local observation length.
@@ -117,6 +121,8 @@ impl NetLayout {
         Self {
             architecture,
             num_uavs: n,
+            num_mines: s.num_mines,
+            num_targets: s.num_targets,
             global_dim,
             local_dim,
             mission,

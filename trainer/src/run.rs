@@ -105,6 +105,68 @@ pub fn export_from_checkpoint(run: &RunDir, precision: Precision) -> Result<Vec<
     }
 }
 
+/// What `glide export --upgrade` did to one policy file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Upgrade {
+    /// Rewritten from format version 1 as version 2.
+    Rewritten(PathBuf),
+    /// Already version 2: left as it is.
+    Current(PathBuf),
+}
+
+/// Rewrites every format version 1 policy file of the run (`*.glpf` in its
+/// directory) as version 2, recording the targets and mines of the run's
+/// `config.toml` scenario; the layers are copied unchanged (`glide export
+/// --upgrade`). Each file is written atomically; a file that is not a valid
+/// policy, or whose observations do not fit the run's scenario, stops it
+/// with an error naming the file.
+pub fn upgrade_policies(run: &RunDir) -> Result<Vec<Upgrade>> {
+    let s = crate::config::load_saved(&run.config())?
+        .scenario
+        .scenario();
+    let mut files: Vec<PathBuf> = fs::read_dir(&run.dir)
+        .map_err(|e| TrainError::io(&run.dir, e))?
+        .map(|e| e.map(|e| e.path()))
+        .collect::<std::io::Result<_>>()
+        .map_err(|e| TrainError::io(&run.dir, e))?;
+    files.retain(|p| p.extension().is_some_and(|x| x == "glpf") && p.is_file());
+    files.sort();
+    if files.is_empty() {
+        return Err(TrainError::Run {
+            dir: run.dir.clone(),
+            problem: "holds no policy file (*.glpf) to upgrade".into(),
+        });
+    }
+    let mut done = Vec::new();
+    for path in files {
+        let bytes = glide_eval::read_policy_file(&path).map_err(|e| TrainError::io(&path, e))?;
+        let bad = |problem: String| TrainError::Run {
+            dir: run.dir.clone(),
+            problem: format!("{}: {problem}", path.display()),
+        };
+        let header = glide_policy_runtime::Policy::parse(&bytes)
+            .map_err(|e| bad(e.to_string()))?
+            .header()
+            .version;
+        if header != 1 {
+            done.push(Upgrade::Current(path));
+            continue;
+        }
+        let mut out = vec![0u8; bytes.len() + 4];
+        let n =
+            glide_policy_runtime::format::upgrade_v1(&bytes, s.num_targets, s.num_mines, &mut out)
+                .map_err(|e| {
+                    bad(format!(
+                        "does not fit the run's scenario ({} targets, {} mines): {e}",
+                        s.num_targets, s.num_mines
+                    ))
+                })?;
+        write_atomic(&path, &out[..n]).map_err(|e| TrainError::io(&path, e))?;
+        done.push(Upgrade::Rewritten(path));
+    }
+    Ok(done)
+}
+
 fn export_int8(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>> {
     let mut files = vec![(run.int8_policy(), None)];
     let l = trainer.layout();

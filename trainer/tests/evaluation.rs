@@ -278,3 +278,126 @@ fn outputs_that_are_not_regular_files_are_written_through() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `bytes` (a format version 2 file) as version 1 wrote it: without the T and
+/// M bytes after the actor indices, padded again, its CRC recomputed.
+fn as_version_1(bytes: &[u8]) -> Vec<u8> {
+    let h = glide_policy_runtime::format::parse_header(bytes).unwrap();
+    let end = 16 + 2 * h.num_hidden + 6 + h.num_actors;
+    let mut v = bytes[..end].to_vec();
+    v[4..6].copy_from_slice(&1u16.to_le_bytes());
+    v.resize(end.next_multiple_of(4), 0);
+    v.extend_from_slice(&bytes[h.body_offset..bytes.len() - 4]);
+    let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&v);
+    v.extend_from_slice(&crc.to_le_bytes());
+    v
+}
+
+/// A 2/2/2 policy on a scenario of 2 UAVs, 3 mines and 1 target (the same
+/// `3T + 3M`, so the same observation length): refused by the evaluation
+/// controller, the on-board UAV and `glide eval`, naming the targets. A
+/// version 1 file cannot tell and is flown; `glide export --upgrade` records
+/// the run's counts, after which it is refused too and flies its own scenario
+/// as before, bit for bit.
+#[test]
+fn a_policy_is_refused_on_other_counts_of_the_same_length() {
+    let cfg = small();
+    let l = NetLayout::of(&cfg);
+    let v2 = policy_bytes(
+        &l,
+        &l.init(3, 0.0),
+        50.0,
+        None,
+        glide_policy_runtime::Precision::F32,
+    )
+    .unwrap();
+    let mut other = cfg.clone();
+    other.scenario.mines = Some(3);
+    other.scenario.targets = Some(1);
+    let s = other.scenario.scenario();
+    assert_eq!(s.local_obs_dim(), cfg.scenario.scenario().local_obs_dim());
+    let world = glide_kernel::World::seeded(s, 1).unwrap();
+    let err = PolicyController::new(Policy::parse(&v2).unwrap())
+        .check(&world)
+        .unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("made for 2 targets, the scenario has 1"),
+        "{err}"
+    );
+    let targets: Vec<[f32; 2]> = world
+        .targets()
+        .iter()
+        .map(|t| [t.centre.x, t.centre.y])
+        .collect();
+    assert!(matches!(
+        glide_pilot::OnboardUav::new(&Policy::parse(&v2).unwrap(), &s, &targets, 0),
+        Err(glide_pilot::StartError::Policy(
+            glide_policy_runtime::InferenceError::ScenarioMismatch {
+                what: "targets",
+                ..
+            }
+        ))
+    ));
+
+    let run = std::env::temp_dir().join(format!("glide-eval-v1-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&run);
+    std::fs::create_dir(&run).unwrap();
+    std::fs::write(run.join("config.toml"), cfg.to_toml()).unwrap();
+    let policy = run.join("policy.glpf");
+    std::fs::write(&policy, as_version_1(&v2)).unwrap();
+    let eval = |extra: &[&str]| {
+        Command::new(GLIDE)
+            .args([
+                "eval",
+                "--policy",
+                policy.to_str().unwrap(),
+                "--episodes",
+                "3",
+            ])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let other_counts = ["--uavs", "2", "--mines", "3", "--targets", "1"];
+    let own = ["--run", run.to_str().unwrap()];
+    assert!(
+        eval(&other_counts).status.success(),
+        "version 1 records only T + M"
+    );
+    let before = eval(&own);
+    assert!(before.status.success());
+    let up = Command::new(GLIDE)
+        .args(["export", run.to_str().unwrap(), "--upgrade"])
+        .output()
+        .unwrap();
+    assert!(
+        up.status.success(),
+        "{}",
+        String::from_utf8_lossy(&up.stderr)
+    );
+    assert!(String::from_utf8_lossy(&up.stdout).contains("upgraded"));
+    assert_eq!(
+        std::fs::read(&policy).unwrap(),
+        v2,
+        "the encoder's version 2 bytes"
+    );
+    let refused = eval(&other_counts);
+    assert!(!refused.status.success());
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.contains("made for 2 targets, the scenario has 1"),
+        "{stderr}"
+    );
+    assert_eq!(
+        eval(&own).stdout,
+        before.stdout,
+        "the same evaluation after the upgrade"
+    );
+    let again = Command::new(GLIDE)
+        .args(["export", run.to_str().unwrap(), "--upgrade"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&again.stdout).contains("already format version 2"));
+    std::fs::remove_dir_all(&run).unwrap();
+}

@@ -64,9 +64,12 @@ fn fly(
         Ok(m) => m,
         Err(e) => return writeln!(out, "{tag}error {e}"),
     };
-    let pilot = match policy.map(|p| Pilot::new(p, s.num_uavs)).transpose() {
-        Ok(p) => p,
-        Err(e) => return writeln!(out, "{tag}error {e}"),
+    let pilot = match policy {
+        Some(p) => match Pilot::new(p, &s) {
+            Ok(p) => Some(p),
+            Err(e) => return writeln!(out, "{tag}error {e}"),
+        },
+        None => None,
     };
     let scripted = ScriptedPilot::for_scenario(&s);
     let n = s.num_uavs;
