@@ -545,3 +545,64 @@ proptest! {
         let _ = Broadcast::decode(&bytes);
     }
 }
+
+/// Drops the first `n` messages offered, then delivers every one at once.
+struct DropFirst(u32);
+
+impl glide::kernel::comm::Link for DropFirst {
+    fn offer(&mut self) -> glide::kernel::comm::Delivery {
+        if self.0 > 0 {
+            self.0 -= 1;
+            glide::kernel::comm::Delivery::Dropped
+        } else {
+            glide::kernel::comm::Delivery::After(0)
+        }
+    }
+}
+
+/// A report that is lost does not lose the target it announced: every report
+/// carries all the targets its sender knows destroyed, so the next delivered
+/// one tells the base, and the broadcast after it the rest of the fleet. (When
+/// reports carried only the step's own, 30% lost reports left views that never
+/// learned a target had fallen, and UAVs that hovered until the step limit.)
+#[test]
+fn a_lost_report_does_not_lose_a_destroyed_target() {
+    // Two targets, so that the episode goes on after the first falls.
+    let mut s = Scenario::reference().with_counts(2, 1, 2);
+    s.broadcast_period_steps = 1;
+    let layout = Layout::from_points(&[[-45.0, 45.0], [45.0, 45.0]], &[[45.0, -45.0]]).unwrap();
+    let mut world = World::new(s, &layout).unwrap();
+    // UAV 0 above the target, UAV 1 far from it.
+    world
+        .place_uav(0, Vec3::new(-45.0, 45.0, -15.0), Vec3::ZERO)
+        .unwrap();
+    world
+        .place_uav(1, Vec3::new(40.0, 40.0, 0.0), Vec3::ZERO)
+        .unwrap();
+    // The first step's two reports are lost.
+    let mut mission = Mission::with_links(world, DropFirst(2), PerfectLink);
+    let hold = [0.0f32; 6];
+    mission.step(&hold).unwrap();
+    assert_eq!(
+        mission.world().stats().targets_destroyed,
+        1,
+        "UAV 0 destroyed it"
+    );
+    assert_eq!(mission.view(0).targets_destroyed().bits(), 1);
+    assert!(
+        mission.network().base().targets_destroyed().is_empty(),
+        "its report was lost"
+    );
+    assert!(mission.view(1).targets_destroyed().is_empty());
+    mission.step(&hold).unwrap();
+    assert_eq!(
+        mission.network().base().targets_destroyed().bits(),
+        1,
+        "the next report tells the base"
+    );
+    assert_eq!(
+        mission.view(1).targets_destroyed().bits(),
+        1,
+        "and its broadcast UAV 1"
+    );
+}

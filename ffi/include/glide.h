@@ -209,8 +209,9 @@ GlideStatus glide_uav_sense(uint8_t *storage, const uint8_t *report, size_t len)
 
 /**
  * Takes in the UAV's own readings of the step just flown, and writes its
- * report of them (the bytes to send to the base) into `out` (`cap` bytes:
- * 367 always suffice); `*written` gets the length.
+ * report of them (the bytes to send to the base, with every target the UAV
+ * knows destroyed) into `out` (`cap` bytes: 367 always suffice); `*written`
+ * gets the length.
  *
  * # Safety
  * `storage` from [`glide_uav_init`]; `readings` valid, with `sightings`

@@ -262,8 +262,9 @@ pub struct GlideReadings {
 }
 
 /// Takes in the UAV's own readings of the step just flown, and writes its
-/// report of them (the bytes to send to the base) into `out` (`cap` bytes:
-/// 367 always suffice); `*written` gets the length.
+/// report of them (the bytes to send to the base, with every target the UAV
+/// knows destroyed) into `out` (`cap` bytes: 367 always suffice); `*written`
+/// gets the length.
 ///
 /// # Safety
 /// `storage` from [`glide_uav_init`]; `readings` valid, with `sightings`
@@ -302,10 +303,14 @@ pub unsafe extern "C" fn glide_uav_report(
     let Ok(n) = report.encode(buf) else {
         return GlideStatus::BadStorage;
     };
-    // Sensing from the bytes just written: the same path as glide_uav_sense.
-    if slot.uav.sense(&buf[..n]).is_err() {
+    // Sensing from the bytes just written: the same path as glide_uav_sense;
+    // what goes to the base carries every target the UAV knows destroyed.
+    let Ok(outgoing) = slot.uav.sense(&buf[..n]) else {
         return GlideStatus::BadMessage;
-    }
+    };
+    let Ok(n) = outgoing.encode(buf) else {
+        return GlideStatus::BadStorage;
+    };
     // SAFETY: non-null (the caller's contract).
     unsafe { written.write(n) };
     GlideStatus::Ok

@@ -158,6 +158,9 @@ fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<(u32, f32)> {
                 mine.map(f32::to_bits),
                 [6, 7, 8].map(|k| actions[k].to_bits())
             );
+            // What UAV 2 knows destroyed before the step: its report to the
+            // base adds it to the step's own.
+            let known = mission.view(2).targets_destroyed();
             let step = mission.step(&actions).unwrap();
             let mut wire = [0u8; MAX_BROADCAST_LEN];
             const { assert!(MAX_BROADCAST_LEN >= MAX_REPORT_LEN) };
@@ -196,6 +199,9 @@ fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<(u32, f32)> {
                     glide_uav_report(uav, &readings, out.as_mut_ptr(), out.len(), &mut written)
                 };
                 assert_eq!(status, GlideStatus::Ok);
+                let mut outgoing = report.clone();
+                outgoing.targets_destroyed = known.union(report.targets_destroyed);
+                let n = outgoing.encode(&mut wire).unwrap();
                 assert_eq!(&out[..written], &wire[..n], "the report's bytes");
             }
             if step.comms.broadcast {

@@ -178,13 +178,16 @@ impl<'a> OnboardUav<'a> {
     }
 
     /// Takes in the UAV's own report of the step just flown (what its sensors
-    /// tell it), from its wire bytes; returns it, for sending to the base.
+    /// tell it), from its wire bytes; returns the report to send to the base:
+    /// the same, with every target this UAV knows destroyed (as the simulator's
+    /// network sends it).
     pub fn sense(&mut self, report: &[u8]) -> Result<Report, DecodeError> {
-        let r = Report::decode(report)?;
+        let mut r = Report::decode(report)?;
         if r.uav as usize != self.uav {
             return Err(DecodeError::BadValue { field: "uav" });
         }
         self.view.sense(&r);
+        r.targets_destroyed = self.view.targets_destroyed();
         Ok(r)
     }
 

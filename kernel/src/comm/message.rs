@@ -36,7 +36,10 @@ pub struct Report {
     pub velocity: Vec3,
     /// Mines inside the sender's detection range, and the mine(s) it triggered.
     pub mines: Vec<MineSighting, MAX_MINES>,
-    /// Targets the sender destroyed in this step.
+    /// Targets destroyed: from the sensors ([`make_report`](crate::comm::make_report)),
+    /// those the UAV destroyed in this step; as sent to the base, every target
+    /// the sender knows destroyed (its own, and those broadcast to it), so
+    /// that a lost report loses nothing the next one does not repeat.
     pub targets_destroyed: EntitySet,
 }
 

@@ -137,8 +137,11 @@ impl<U: Link, D: Link> Network<U, D> {
         let mut news = false;
         for i in 0..self.views.len() {
             let was_live = self.views[i].own().is_flying();
-            let report = make_report(world, i, events);
+            let mut report = make_report(world, i, events);
             self.views[i].sense(&report);
+            // What the UAV sends: its sensing, with every target it knows
+            // destroyed, so that a lost report loses nothing the next repeats.
+            report.targets_destroyed = self.views[i].targets_destroyed();
             if !was_live {
                 continue;
             }
@@ -261,7 +264,8 @@ impl<U: Link, D: Link> Network<U, D> {
 /// UAV `i`'s report after the step that produced `events`: its state, what
 /// it sensed ([`World::sensed_by`]: the mines in its sphere, the targets it
 /// destroyed) and the mine it triggered. The same bytes a UAV on board builds
-/// from its own sensors.
+/// from its own sensors; what goes to the base then carries every target the
+/// UAV knows destroyed (the network's reports, `OnboardUav::sense`).
 pub fn make_report(world: &World, i: usize, events: &Events) -> Report {
     let u = world.uavs()[i];
     let sensed = world.sensed_by(i);
