@@ -100,18 +100,26 @@ fn policy_files(run: &Path) -> Vec<(String, Vec<u8>)> {
     files
 }
 
+/// The two files hold the same bytes (a checkpoint's `PartialEq` compares
+/// its f32s with `==`, which would take -0 for +0 and refuse NaN for NaN).
+fn assert_same_bytes(want: &Path, got: &Path) {
+    let (a, b) = (std::fs::read(want).unwrap(), std::fs::read(got).unwrap());
+    assert!(a == b, "{} and {} differ", want.display(), got.display());
+}
+
 fn assert_same_run(want: &Path, got: &Path) {
     assert_eq!(
         common::rows_without_timing(&want.join("metrics.csv")),
         common::rows_without_timing(&got.join("metrics.csv")),
         "metrics differ"
     );
-    let (a, b) = (
-        Checkpoint::load(&want.join("checkpoint.bin")).unwrap(),
-        Checkpoint::load(&got.join("checkpoint.bin")).unwrap(),
+    assert_eq!(
+        Checkpoint::load(&got.join("checkpoint.bin"))
+            .unwrap()
+            .updates,
+        8
     );
-    assert_eq!(b.updates, 8);
-    assert!(a == b, "checkpoints differ");
+    assert_same_bytes(&want.join("checkpoint.bin"), &got.join("checkpoint.bin"));
     let (a, b) = (policy_files(want), policy_files(got));
     assert_eq!(a.len(), 3, "policy.glpf and one file per UAV");
     assert!(a == b, "policy files differ");
@@ -207,8 +215,9 @@ fn sigkill_anywhere_then_resume_equals_an_uninterrupted_run() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The main job as a newcomer meets it: interrupted in its first minutes,
-/// `glide` again continues and ends where an uninterrupted one does.
+/// The main job as a newcomer meets it (the 4/4/4 defaults): interrupted in
+/// its first minutes, `glide` again continues and ends where an uninterrupted
+/// one does, byte for byte.
 #[test]
 fn the_main_job_continues_after_sigkill() {
     let dir = scratch("main");
@@ -232,11 +241,7 @@ fn the_main_job_continues_after_sigkill() {
         common::rows_without_timing(&a.join("metrics.csv")),
         common::rows_without_timing(&b.join("metrics.csv"))
     );
-    let (ca, cb) = (
-        Checkpoint::load(&a.join("checkpoint.bin")).unwrap(),
-        Checkpoint::load(&b.join("checkpoint.bin")).unwrap(),
-    );
-    assert!(ca == cb, "checkpoints differ");
+    assert_same_bytes(&a.join("checkpoint.bin"), &b.join("checkpoint.bin"));
     assert!(policy_files(&a) == policy_files(&b), "policy files differ");
     let _ = std::fs::remove_dir_all(&dir);
 }
