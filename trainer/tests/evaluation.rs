@@ -148,6 +148,17 @@ fn layout_seeds_that_would_overflow_are_refused() {
 /// A policy reads the observation it was trained on: one without the mission
 /// block is refused on a mission scenario, and the other way round, by the
 /// evaluation and by a UAV on board.
+/// UAV 0 of `world`'s mission starting on board with the policy file `bytes`.
+fn onboard_start(bytes: &[u8], world: &glide_kernel::World) -> Result<(), glide_pilot::StartError> {
+    let targets: Vec<[f32; 2]> = world
+        .targets()
+        .iter()
+        .map(|t| [t.centre.x, t.centre.y])
+        .collect();
+    let policy = Policy::parse(bytes).unwrap();
+    glide_pilot::OnboardUav::new(&policy, world.scenario(), &targets, 0).map(|_| ())
+}
+
 #[test]
 fn policies_with_and_without_the_mission_block_are_refused_on_the_other() {
     let plain = small();
@@ -171,13 +182,8 @@ fn policies_with_and_without_the_mission_block_are_refused_on_the_other() {
         let world = glide_kernel::World::seeded(s, 1).unwrap();
         let err = PolicyController::new(policy).check(&world).unwrap_err();
         assert!(err.to_string().contains("mission block"), "{err}");
-        let targets: Vec<[f32; 2]> = world
-            .targets()
-            .iter()
-            .map(|t| [t.centre.x, t.centre.y])
-            .collect();
         assert!(matches!(
-            glide_pilot::OnboardUav::new(&Policy::parse(&b).unwrap(), &s, &targets, 0),
+            onboard_start(&b, &world),
             Err(glide_pilot::StartError::Policy(
                 glide_policy_runtime::InferenceError::WrongObsLayout { .. }
             ))
@@ -325,13 +331,8 @@ fn a_policy_is_refused_on_other_counts_of_the_same_length() {
             .contains("made for 2 targets, the scenario has 1"),
         "{err}"
     );
-    let targets: Vec<[f32; 2]> = world
-        .targets()
-        .iter()
-        .map(|t| [t.centre.x, t.centre.y])
-        .collect();
     assert!(matches!(
-        glide_pilot::OnboardUav::new(&Policy::parse(&v2).unwrap(), &s, &targets, 0),
+        onboard_start(&v2, &world),
         Err(glide_pilot::StartError::Policy(
             glide_policy_runtime::InferenceError::ScenarioMismatch {
                 what: "targets",
