@@ -385,28 +385,39 @@ def seeded(rel_dir, prefix):
 TEACHER_LINK = "drop0.3-delay2"
 
 
+# The taught runs in the teacher tables: (run name, row label, links they appear
+# under: None perfect, TEACHER_LINK failing).
+TEACHER_RUNS = [
+    ("dglide-teacher-3m", "D-GLIDE taught by the planner", (None, TEACHER_LINK)),
+    ("dglide-teacher-std0.5-3m", "D-GLIDE taught, std <= 0.5", (None, TEACHER_LINK)),
+    ("dglide-teacher-lossy-3m", "D-GLIDE taught, std <= 0.5, trained on the failing link",
+     (TEACHER_LINK,)),
+]
+
+
 def teacher_rows(link):
     suffix = "" if link is None else f"-{link}"
     rows = [mission_row(p, load(f"teacher/baseline-{p}{suffix}.json"))
             for p in ("planner", "scripted", "random")]
-    runs = seeded("teacher", "dglide-teacher-3m")
-    if not runs:
+    if not seeded("teacher", "dglide-teacher-3m"):
         raise DocError("docs/results/teacher/: no dglide-teacher-3m-s<seed> run")
     name = "eval.json" if link is None else f"eval-{link}.json"
-    rows += [mission_row(f"D-GLIDE taught by the planner, s{seed}", load(f"teacher/{d}/{name}"))
-             for seed, d in runs]
+    for run, label, links in TEACHER_RUNS:
+        if link in links:
+            rows += [mission_row(f"{label}, s{seed}", load(f"teacher/{d}/{name}"))
+                     for seed, d in seeded("teacher", run)]
     return rows
 
 
 @table("mission-teacher",
-       "docs/results/teacher/{baseline-*.json,dglide-teacher-3m-s*/eval.json}")
+       "docs/results/teacher/{baseline-*.json,dglide-teacher-{3m,std0.5-3m}-s*/eval.json}")
 def mission_teacher():
     return markdown(MISSION_HEADER, teacher_rows(None))
 
 
 @table("mission-teacher-lossy",
        f"docs/results/teacher/{{baseline-*-{TEACHER_LINK}.json,"
-       f"dglide-teacher-3m-s*/eval-{TEACHER_LINK}.json}}")
+       f"dglide-teacher-*3m-s*/eval-{TEACHER_LINK}.json}}")
 def mission_teacher_lossy():
     return markdown(MISSION_HEADER, teacher_rows(TEACHER_LINK))
 
