@@ -539,17 +539,20 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// The fused engine's promise at the level of a whole run: a short training
 /// run of each architecture lands on the same policy bytes with every kernel
-/// (AVX-512, AVX2, portable) and thread count. The hashes were recorded once;
-/// a deliberate change of the training arithmetic must update them (and say so).
+/// (AVX-512, AVX2, portable) and thread count. The hashes (of the policy
+/// file's layers, so that a header format change leaves them alone; re-pinned
+/// for format version 2 after checking that the version 1 files of the same
+/// weights hash as pinned before) were recorded once; a deliberate change of
+/// the training arithmetic must update them (and say so).
 #[test]
 fn fused_training_runs_have_pinned_bits() {
     use glide_trainer::engine::fused::Fused;
     use glide_trainer::engine::gemm::Isa;
     use glide_trainer::nets::NetLayout;
     let pinned = [
-        (Architecture::Joint, 0x3d76_ea52_a8ef_ccb9),
-        (Architecture::PerUav, 0x6378_7004_2690_26c5),
-        (Architecture::Shared, 0x1e45_3115_dcac_a2e4),
+        (Architecture::Joint, 0xbcca_c8be_47fe_8a0a),
+        (Architecture::PerUav, 0x60f4_4a68_b2f6_4393),
+        (Architecture::Shared, 0x3cbf_3ec6_618f_e559),
     ];
     let mut wrong = Vec::new();
     for (architecture, want) in pinned {
@@ -583,7 +586,12 @@ fn fused_training_runs_have_pinned_bits() {
             while !t.finished() {
                 t.update().unwrap();
             }
-            let got = fnv1a(&t.policy_bytes(None));
+            // The layers' bytes: the weights as trained, whatever the header's format.
+            let bytes = t.policy_bytes(None);
+            let body = glide_policy_runtime::format::parse_header(&bytes)
+                .unwrap()
+                .body_offset;
+            let got = fnv1a(&bytes[body..bytes.len() - 4]);
             println!("{architecture} {isa:?} {threads} threads: policy hash {got:#018x}");
             if got != want {
                 wrong.push(format!(
