@@ -39,7 +39,9 @@ pub struct Report {
     /// Targets destroyed: from the sensors ([`make_report`](crate::comm::make_report)),
     /// those the UAV destroyed in this step; as sent to the base, every target
     /// the sender knows destroyed (its own, and those broadcast to it), so
-    /// that a lost report loses nothing the next one does not repeat.
+    /// that the sender's next report repeats a lost one's targets (a last
+    /// report, of a UAV destroyed or landed, has no next one; mine sightings
+    /// are not repeated).
     pub targets_destroyed: EntitySet,
 }
 

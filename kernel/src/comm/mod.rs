@@ -5,8 +5,8 @@
 //! contact. After every world step:
 //!
 //! 1. each UAV that was live at the start of the step sends a [`Report`]
-//!    (its state, the mines inside its detection range, the targets it
-//!    destroyed, the mine it triggered) over the uplink;
+//!    (its state, the mines inside its detection range, every target it
+//!    knows destroyed, the mine it triggered) over the uplink;
 //! 2. the [`Base`] merges the reports delivered this step;
 //! 3. the base sends a [`Broadcast`] every `broadcast_period_steps` steps, and in
 //!    addition in the step after a report told it something new about a mine;

@@ -140,7 +140,7 @@ impl<U: Link, D: Link> Network<U, D> {
             let mut report = make_report(world, i, events);
             self.views[i].sense(&report);
             // What the UAV sends: its sensing, with every target it knows
-            // destroyed, so that a lost report loses nothing the next repeats.
+            // destroyed, so that the next report repeats what a lost one said.
             report.targets_destroyed = self.views[i].targets_destroyed();
             if !was_live {
                 continue;
