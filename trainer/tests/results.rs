@@ -64,6 +64,11 @@ fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
         if name == "eval.json" {
             return Some(args);
         }
+        // The same actors with int8 weights (`glide export --precision int8`).
+        if name == "eval-int8.json" {
+            args[3] = dir.join("policy.int8.glpf").into();
+            return Some(args);
+        }
         // eval-drop<p>-delay<k>.json: both links at drop probability p and k steps of delay.
         args.extend(link_args(name.strip_prefix("eval-drop")?)?);
         return Some(args);
@@ -129,8 +134,8 @@ fn json_files(dir: &Path, out: &mut Vec<PathBuf>) {
 /// eval` computes from it now, every metric and interval number for number
 /// (but the `policy` path it was given): the runs' (C-GLIDE and D-GLIDE at
 /// 5M and 25M steps, the mission runs over perfect and lossy links) and the
-/// baselines'. The others are the ablations', the sweep's and the int8
-/// comparison's, whose policies are not committed.
+/// baselines', the int8 comparison's. The others are the ablations' and the
+/// sweep's, whose policies are not committed.
 #[test]
 fn published_evaluations_reproduce() {
     let results = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -140,7 +145,7 @@ fn published_evaluations_reproduce() {
     let mut files = Vec::new();
     json_files(&results, &mut files);
     files.sort();
-    let without_policies = ["ablations", "sweep-paper-1m", "int8"].map(|d| results.join(d));
+    let without_policies = ["ablations", "sweep-paper-1m"].map(|d| results.join(d));
     let mut cases = Vec::new();
     for json in files {
         match eval_args(&results, &json) {
@@ -224,4 +229,45 @@ fn published_evaluations_reproduce() {
     });
     let _ = std::fs::remove_dir_all(&out_dir);
     assert!(wrong.is_empty(), "{wrong:#?}");
+}
+
+/// docs/onboard.md: "every int8 figure lies inside its f32 interval", for each
+/// run of docs/results/int8/ (its policy files committed, both evaluations
+/// rerun by `published_evaluations_reproduce`): every metric of the int8
+/// evaluation, its mean inside the 95% interval of the f32 one's.
+#[test]
+fn int8_figures_lie_inside_their_f32_intervals() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results/int8");
+    let mut runs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|d| d.join("eval-int8.json").is_file())
+        .collect();
+    runs.sort();
+    assert_eq!(runs.len(), 2, "{runs:?}");
+    let read = |p: PathBuf| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    for run in runs {
+        assert!(run.join("policy.glpf").is_file() && run.join("policy.int8.glpf").is_file());
+        let (f32s, int8) = (
+            read(run.join("eval.json")),
+            read(run.join("eval-int8.json")),
+        );
+        let mut compared = 0;
+        for (metric, v) in int8.as_object().unwrap() {
+            let (Some(mean), Some(ci)) = (v["mean"].as_f64(), f32s[metric]["ci95"].as_array())
+            else {
+                continue;
+            };
+            let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+            assert!(
+                (lo..=hi).contains(&mean),
+                "{}: int8 {metric} {mean} outside the f32 interval [{lo}, {hi}]",
+                run.display()
+            );
+            compared += 1;
+        }
+        assert!(compared >= 7, "{}: {compared} metrics", run.display());
+    }
 }
