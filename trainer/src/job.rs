@@ -134,26 +134,35 @@ fn print_published() {
     let results = results.canonicalize().unwrap_or(results);
     print_runs_in(
         &results,
+        |_| true,
         "published policies (docs/results, docs/training.md); evaluate one with",
         "",
     );
     // The paper mission is not learned in the main job's time (docs/mission.md):
     // where its published policies are, and how to fly them beside the planner.
+    // The main runs only (dglide-teacher-*), not the 1M-step ablations (teacher-*).
     print_runs_in(
         &results.join("teacher"),
+        |name| name.starts_with("dglide-teacher-"),
         "the paper mission's published policies (docs/results/teacher, docs/mission.md), \
          each beside the planner on the same layouts:",
         "\n  cargo run --release -- eval --policy planner --preset paper-mission --episodes 500",
     );
 }
 
-/// Lists the run directories in `dir` that hold a policy and a configuration,
-/// under `title`, each with the command that evaluates it; `then` follows.
-fn print_runs_in(dir: &Path, title: &str, then: &str) {
+/// Lists the run directories in `dir` whose names `keep` and that hold a
+/// policy and a configuration, under `title`, each with the command that
+/// evaluates it; `then` follows.
+fn print_runs_in(dir: &Path, keep: impl Fn(&str) -> bool, title: &str, then: &str) {
     let mut runs: Vec<PathBuf> = std::fs::read_dir(dir)
         .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
         .unwrap_or_default();
-    runs.retain(|r| RunDir::at(r).policy().is_file() && RunDir::at(r).config().is_file());
+    runs.retain(|r| {
+        let name = r.file_name().map(|n| n.to_string_lossy().into_owned());
+        name.is_some_and(|n| keep(&n))
+            && RunDir::at(r).policy().is_file()
+            && RunDir::at(r).config().is_file()
+    });
     runs.sort();
     if runs.is_empty() {
         return;
