@@ -1236,7 +1236,7 @@ fn the_largest_valid_policy_fits_max_file_len() {
 /// M bytes after the actor indices, padded again, its CRC recomputed.
 fn as_version_1(bytes: &[u8]) -> Vec<u8> {
     let h = parse_header(bytes).unwrap();
-    let end = 16 + 2 * h.num_hidden + 6 + h.num_actors;
+    let end = h.counts_offset();
     let mut v = bytes[..end].to_vec();
     v[4..6].copy_from_slice(&1u16.to_le_bytes());
     v.resize(end.next_multiple_of(4), 0);

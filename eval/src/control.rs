@@ -120,21 +120,14 @@ impl<'a> PolicyController<'a> {
     pub fn check(&self, world: &World) -> Result<(), EvalError> {
         let h = self.policy.header();
         let s = world.scenario();
-        let mission = s.rules.extends_observation();
-        if h.obs_layout.has_mission() != mission {
-            return Err(EvalError::Mismatch(format!(
-                "the policy reads {:?} observations, {} the mission block (base, energy, phase); \
-                 this scenario's rules give observations {} it",
-                h.obs_layout,
-                if h.obs_layout.has_mission() {
-                    "with"
-                } else {
-                    "without"
-                },
-                if mission { "with" } else { "without" },
-            )));
-        }
+        let with = |mission: bool| if mission { "with" } else { "without" };
         glide_pilot::Pilot::new(&self.policy, s).map_err(|e| match e {
+            InferenceError::WrongObsLayout { expected, got } => EvalError::Mismatch(format!(
+                "the policy reads {expected:?} observations, {} the mission block (base, energy, phase); \
+                 this scenario's rules give observations {} it",
+                with(expected.has_mission()),
+                with(got.has_mission()),
+            )),
             InferenceError::ScenarioMismatch { .. } => EvalError::Mismatch(e.to_string()),
             InferenceError::WrongObsLength { expected, got } => EvalError::Mismatch(format!(
                 "the policy was made for {:?} observations of {expected} values; this scenario's have {got}",

@@ -198,18 +198,22 @@ impl ObsLayout {
 
     /// Its length for a scenario of `uavs` UAVs, `mines` mines and `targets` targets.
     pub const fn dim(self, uavs: usize, mines: usize, targets: usize) -> usize {
-        let (per_uav, fixed) = self.extra();
-        3 * targets + 3 * mines + (7 + per_uav) * uavs + fixed
+        3 * targets + 3 * mines + self.uav_part(uavs)
     }
 
     /// `T + M` of an observation of `obs_dim` values over `uavs` UAVs, if this
     /// layout can have that length (with at least one target).
     pub const fn entity_count(self, obs_dim: usize, uavs: usize) -> Option<usize> {
-        let (per_uav, fixed) = self.extra();
-        match obs_dim.checked_sub((7 + per_uav) * uavs + fixed) {
+        match obs_dim.checked_sub(self.uav_part(uavs)) {
             Some(d) if d >= 3 && d.is_multiple_of(3) => Some(d / 3),
             _ => None,
         }
+    }
+
+    /// Values beyond the entities' `3T + 3M`: the UAVs' and the fixed ones.
+    const fn uav_part(self, uavs: usize) -> usize {
+        let (per_uav, fixed) = self.extra();
+        (7 + per_uav) * uavs + fixed
     }
 
     /// Values beyond the entities' `3T + 3M` and `7N`: `(per UAV, fixed)`.
@@ -409,6 +413,11 @@ impl Header {
         } else {
             self.hidden[l]
         }
+    }
+
+    /// Byte offset of version 2's T and M: the end of the actor indices.
+    pub fn counts_offset(&self) -> usize {
+        FIXED_HEADER + 2 * self.num_hidden + 6 + self.num_actors
     }
 
     /// Bytes of layer `l` in an actor block: its weights (with their
@@ -774,7 +783,7 @@ pub fn upgrade_v1(
     if h.obs_layout.entity_count(h.obs_dim, h.num_uavs) != Some(targets + mines) {
         return Err(invalid("obs_dim"));
     }
-    let end = FIXED_HEADER + 2 * h.num_hidden + 6 + h.num_actors;
+    let end = h.counts_offset();
     let body = (end + 2).next_multiple_of(4);
     let values = v1.len() - 4 - h.body_offset;
     let total = body + values + 4;

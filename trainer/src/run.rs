@@ -144,11 +144,11 @@ pub fn upgrade_policies(run: &RunDir) -> Result<Vec<Upgrade>> {
             dir: run.dir.clone(),
             problem: format!("{}: {problem}", path.display()),
         };
-        let header = glide_policy_runtime::Policy::parse(&bytes)
+        let version = glide_policy_runtime::Policy::parse(&bytes)
             .map_err(|e| bad(e.to_string()))?
             .header()
             .version;
-        if header != 1 {
+        if version != 1 {
             done.push(Upgrade::Current(path));
             continue;
         }
