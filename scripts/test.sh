@@ -129,6 +129,11 @@ bounded 3600 "cargo clippy" cargo clippy --workspace --all-targets --release -- 
 (cd tests/onboard && bounded 1200 "cargo clippy (tests/onboard)" \
     env GLIDE_ONBOARD_POLICY=/dev/null GLIDE_ONBOARD_MISSION_POLICY=/dev/null cargo clippy --release -- -D warnings)
 
+step "the glide binary with overflow checks (profile release-checked), for the configuration fuzz"
+bounded 1800 "cargo build --profile release-checked" \
+    cargo build --profile release-checked -p glide-trainer --bin glide
+export GLIDE_CHECKED_BIN="$TARGET_DIR/release-checked/glide"
+
 step "cargo test --workspace --release"
 # Bounded as a whole (each test that waits on QEMU, Chromium or Ray bounds its own wait).
 bounded 4200 "cargo test --workspace --release" cargo test --workspace --release

@@ -76,6 +76,17 @@ fn load_with(
     })
 }
 
+/// The full TOML path (`ppo.gamma`) of the field a deserialization error
+/// is about: serde's messages name only the key and toml's only the line,
+/// and a key alone does not say which table it is in (`seed` is a field of
+/// the top level and of `[teacher]`-less files alike).
+fn field_path(e: &serde_path_to_error::Error<toml::de::Error>) -> String {
+    match e.path().to_string() {
+        p if p == "." => "(top level)".to_owned(),
+        p => p,
+    }
+}
+
 /// The architecture called `name`, or an error listing the names.
 pub fn parse_architecture(name: &str) -> Result<Architecture, String> {
     Architecture::from_name(name).ok_or_else(|| {
@@ -459,6 +470,8 @@ pub struct TrainConfig {
     pub ppo: PpoConfig,
     /// A teacher the actor's means are pulled towards (none by default).
     pub teacher: TeacherConfig,
+    /// Potential-based reward shaping of the learner's reward (none by default).
+    pub shaping: ShapingConfig,
 }
 
 impl Default for TrainConfig {
@@ -478,6 +491,45 @@ impl Default for TrainConfig {
             scenario: ScenarioConfig::default(),
             ppo: PpoConfig::default(),
             teacher: TeacherConfig::default(),
+            shaping: ShapingConfig::default(),
+        }
+    }
+}
+
+/// The potential of the shaping term (`shaping.potential`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PotentialChoice {
+    /// No shaping: the reward as the kernel pays it.
+    None,
+    /// Progress (`crate::shaping::progress`): minus the operational targets
+    /// and the UAVs' mean distance to their next goal.
+    Progress,
+}
+
+/// Potential-based shaping (`[shaping]`, Ng, Harada and Russell 1999): the
+/// learner's reward gains `coef (gamma Phi(s') - Phi(s))`, which sums over an
+/// episode to `coef (gamma^T Phi(s_T) - Phi(s_0))` and so changes no optimal
+/// policy. Only the learner sees it: the metrics, evaluations and returns
+/// reported are the kernel's reward.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShapingConfig {
+    /// `none` or `progress`.
+    pub potential: PotentialChoice,
+    /// The term's weight, reward units per unit of potential (> 0 with a
+    /// potential).
+    pub coef: f64,
+}
+
+/// The largest shaping weight.
+pub const MAX_SHAPING_COEF: f64 = 1e4;
+
+impl Default for ShapingConfig {
+    fn default() -> Self {
+        Self {
+            potential: PotentialChoice::None,
+            coef: 1.0,
         }
     }
 }
@@ -555,8 +607,18 @@ pub const MAX_ROLLOUT_STEPS: usize = 1_000_000;
 pub const MAX_EPOCHS: usize = 10_000;
 /// Most threads (`threads`).
 pub const MAX_THREADS: usize = 1024;
-/// Most memory one rollout's samples may take, bytes (8 GiB).
-pub const MAX_ROLLOUT_BYTES: u64 = 8 << 30;
+/// How much resident memory the allocator may hold per byte of live
+/// buffers: mimalloc keeps freed pages for reuse instead of returning them
+/// (on the shapes of `tests/update_memory.rs` the peak resident set was up
+/// to 1.3 times the heap's peak, which heaptrack put within 1% of the
+/// buffers [`TrainConfig::update_memory_bytes`] counts). Two is the bound
+/// of an allocator that retains no more than it has live.
+pub const ALLOCATOR_FACTOR: u64 = 2;
+
+/// Most memory an update may need ([`TrainConfig::update_memory_bytes`]),
+/// bytes (8 GiB): a larger `num_envs x num_steps` is refused before it
+/// starts, not left to swap the machine.
+pub const MAX_UPDATE_BYTES: u64 = 8 << 30;
 
 /// A configuration that cannot run, naming the field.
 #[derive(Clone, Debug, PartialEq)]
@@ -585,8 +647,10 @@ fn bad(field: &str, problem: impl Into<String>) -> ConfigError {
 impl TrainConfig {
     /// Parses a TOML document; unknown keys are errors.
     pub fn from_toml(text: &str) -> Result<Self, String> {
-        toml::from_str(text).map_err(|e| {
-            let message = e.to_string();
+        let de = toml::Deserializer::parse(text).map_err(|e| e.to_string())?;
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = field_path(&e);
+            let message = format!("field `{path}`: {}", e.inner());
             if message.contains("unknown field `algorithm`")
                 || message.contains("unknown field `shared_actor`")
             {
@@ -699,7 +763,24 @@ impl TrainConfig {
         self.validate_scenario()?;
         self.validate_ppo_sizes()?;
         self.validate_ppo_numbers()?;
-        self.validate_teacher()
+        self.validate_teacher()?;
+        self.validate_shaping()
+    }
+
+    fn validate_shaping(&self) -> Result<(), ConfigError> {
+        let c = self.shaping.coef;
+        if self.shaping.potential != PotentialChoice::None
+            && !(c.is_finite() && c > 0.0 && c <= MAX_SHAPING_COEF)
+        {
+            return Err(bad(
+                "shaping.coef",
+                format!(
+                    "must be a number in (0, {MAX_SHAPING_COEF}] with a potential \
+                     (potential = \"none\" turns it off)"
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn validate_teacher(&self) -> Result<(), ConfigError> {
@@ -811,32 +892,6 @@ impl TrainConfig {
                 return Err(bad(field, format!("from 1 to {max}")));
             }
         }
-        let s = self.scenario.scenario();
-        let n = s.num_uavs as u64;
-        let global = glide_kernel::global_obs_dim(s.num_uavs, s.num_mines, s.num_targets) as u64;
-        let local =
-            glide_kernel::comm::local_obs_dim(s.num_uavs, s.num_mines, s.num_targets) as u64;
-        // f32s a rollout keeps per sample: observations, actions and their
-        // mask, liveness, reward and value.
-        let per_sample = global + n * local + 7 * n + 2;
-        let bytes = p.batch_size() as u64 * per_sample * 4;
-        if bytes > MAX_ROLLOUT_BYTES {
-            return Err(bad(
-                "ppo.num_steps",
-                format!(
-                    "num_envs x num_steps = {} samples need {:.1} GiB of rollout memory; at most {} GiB",
-                    p.batch_size(),
-                    bytes as f64 / (1u64 << 30) as f64,
-                    MAX_ROLLOUT_BYTES >> 30
-                ),
-            ));
-        }
-        if !p.batch_size().is_multiple_of(p.minibatch_size) {
-            return Err(bad(
-                "ppo.minibatch_size",
-                format!("must divide num_envs * num_steps = {}", p.batch_size()),
-            ));
-        }
         if p.hidden.is_empty() || p.hidden.len() > glide_policy_runtime::MAX_HIDDEN_LAYERS {
             return Err(bad("ppo.hidden", "1 to 4 hidden layers"));
         }
@@ -849,7 +904,92 @@ impl TrainConfig {
                 format!("widths from 1 to {}", glide_policy_runtime::MAX_WIDTH),
             ));
         }
+        let bytes = self.update_memory_bytes();
+        if bytes > MAX_UPDATE_BYTES {
+            return Err(bad(
+                "ppo.num_steps",
+                format!(
+                    "ppo.num_envs x ppo.num_steps = {} x {} samples (ppo.minibatch_size {}) \
+                     need up to {:.1} GiB of memory in an update; at most {} GiB",
+                    p.num_envs,
+                    p.num_steps,
+                    p.minibatch_size,
+                    bytes as f64 / (1u64 << 30) as f64,
+                    MAX_UPDATE_BYTES >> 30
+                ),
+            ));
+        }
+        if !p.batch_size().is_multiple_of(p.minibatch_size) {
+            return Err(bad(
+                "ppo.minibatch_size",
+                format!(
+                    "must divide ppo.num_envs x ppo.num_steps = {} x {} = {}",
+                    p.num_envs,
+                    p.num_steps,
+                    p.batch_size()
+                ),
+            ));
+        }
         Ok(())
+    }
+
+    /// An upper bound on the memory an update of the fused engine holds at
+    /// its peak, bytes, beyond what the process holds with a tiny batch
+    /// (`trainer/tests/update_memory.rs` measures both): [`ALLOCATOR_FACTOR`]
+    /// times the buffers live at the peak, counted buffer by buffer in f32s
+    /// (a `usize` or `f64` as two):
+    /// - per sample: the rollout as collected and flattened (observations
+    ///   twice, actions twice, the mask, liveness, rewards twice, the
+    ///   teacher's actions twice), its targets (values twice, advantages,
+    ///   returns, value targets, old values, joint and per-UAV
+    ///   log-probabilities, the returns in f64 for their statistics), and
+    ///   the two index lists (all samples, the epoch's permutation);
+    /// - per environment: its `Env` (the mission at the kernel's
+    ///   capacities) and its episode's actions;
+    /// - per row of the evaluation chunk and of the minibatch (both kept):
+    ///   the gathered inputs and actions, the live-row copy of the actors'
+    ///   inputs, every layer's activations and (minibatch) gradients, the
+    ///   means and the minibatch's targets.
+    ///
+    /// Call only on sizes [`Self::validate`] has bounded.
+    pub fn update_memory_bytes(&self) -> u64 {
+        let p = &self.ppo;
+        let l = crate::nets::NetLayout::of(self);
+        let (n, dg, dl) = (l.num_uavs as u64, l.global_dim as u64, l.local_dim as u64);
+        let local = if l.architecture.is_decentralized() {
+            n * dl
+        } else {
+            0
+        };
+        let teacher = if self.teacher.policy == TeacherChoice::None {
+            0
+        } else {
+            6 * n
+        };
+        let per_sample = 2 * (dg + local) + 6 * n + 3 * n + n + 2 + 1 + teacher // rollout
+            + 6 + 1 + n + 2 // targets
+            + 2 * 2; // index lists
+        let actor_rows = if l.architecture.is_decentralized() {
+            n
+        } else {
+            1
+        };
+        let actor_in = l.actor_in as u64 * actor_rows;
+        let widths =
+            |layers: &[crate::nets::Dense]| layers.iter().map(|d| d.d_out as u64).sum::<u64>();
+        let activations = widths(&l.actor) * actor_rows + widths(&l.critic);
+        let per_row = dg + 6 * n + 2 * actor_in + activations + 3 * n;
+        let per_minibatch_row = per_row + activations + (n + 4 + 3 * n);
+        let batch = p.batch_size() as u64;
+        let chunk = batch.min(crate::train::EVAL_CHUNK_ROWS as u64);
+        // An environment: its mission (the kernel's capacities, whatever
+        // the counts) and its episode's actions, grown by doubling.
+        let max_steps = self.scenario.scenario().max_steps as u64;
+        let per_env = std::mem::size_of::<crate::rollout::Env>() as u64 + 2 * 4 * 3 * n * max_steps;
+        let buffers = 4
+            * (batch * per_sample + chunk * per_row + p.minibatch_size as u64 * per_minibatch_row)
+            + p.num_envs as u64 * per_env;
+        ALLOCATOR_FACTOR * buffers
     }
 
     fn validate_ppo_numbers(&self) -> Result<(), ConfigError> {

@@ -20,6 +20,7 @@ use crate::nets::NetLayout;
 use crate::ppo::{self, Adam, RunningMeanStd};
 use crate::rng;
 use crate::rollout::{self, Env, EnvRollout};
+use crate::shaping::Shaping;
 
 /// One row of `metrics.csv`: what one update did.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -132,7 +133,27 @@ pub struct Trainer {
     scratch: Scratch,
     /// The teacher, when the configuration names one.
     teacher: Option<Planner>,
+    /// The learner's reward shaping, when the configuration names a potential.
+    shaping: Option<Shaping>,
 }
+
+/// `count` environments in a vector of exactly that capacity: an `Env`
+/// holds a whole mission (about 225 KB), and a vector grown by doubling
+/// would hold the old and the new buffer at once while it copies.
+fn exactly(count: usize, mut make: impl FnMut(usize) -> Result<Env>) -> Result<Vec<Env>> {
+    let mut envs = Vec::with_capacity(count);
+    for e in 0..count {
+        envs.push(make(e)?);
+    }
+    Ok(envs)
+}
+
+/// Samples a rollout is evaluated in at a time (old log-probabilities and
+/// values): the engine's activations then hold at most this many rows
+/// however long the rollout. A row's outputs do not depend on the rows
+/// evaluated beside it (`chunked_evaluation_has_the_bits_of_one_pass`), so
+/// the chunks change no bit.
+pub const EVAL_CHUNK_ROWS: usize = 4096;
 
 /// The update's reusable buffers (their contents never outlive one update).
 #[derive(Default)]
@@ -176,9 +197,9 @@ impl Trainer {
             ));
         }
         let params = layout.init(cfg.seed, cfg.ppo.init_log_std as f32);
-        let envs = (0..cfg.ppo.num_envs)
-            .map(|e| Env::new(scenario, cfg.scenario.links(), cfg.seed, e))
-            .collect::<Result<_>>()?;
+        let envs = exactly(cfg.ppo.num_envs, |e| {
+            Env::new(scenario, cfg.scenario.links(), cfg.seed, e)
+        })?;
         let threads = match cfg.threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             n => n,
@@ -209,6 +230,7 @@ impl Trainer {
                     Some(Planner::new(&scenario).with_side_shift(cfg.teacher.side_shift_m as f32))
                 }
             },
+            shaping: Shaping::new(&cfg.shaping, &layout, cfg.ppo.gamma),
             cfg,
         })
     }
@@ -253,22 +275,21 @@ impl Trainer {
         t.reward_returns = ckpt.reward_returns;
         t.value_rms = ckpt.value_rms;
         t.updates = ckpt.updates;
-        t.envs = ckpt
-            .envs
-            .iter()
-            .enumerate()
-            .map(|(i, e)| {
-                Env::restore(
-                    t.scenario,
-                    t.cfg.scenario.links(),
-                    t.cfg.seed,
-                    i,
-                    e.episode,
-                    e.steps,
-                    &e.episode_actions,
-                )
-            })
-            .collect::<Result<_>>()?;
+        // The fresh environments go before the restored ones are built:
+        // both at once would hold twice the missions.
+        t.envs = Vec::new();
+        t.envs = exactly(ckpt.envs.len(), |i| {
+            let e = &ckpt.envs[i];
+            Env::restore(
+                t.scenario,
+                t.cfg.scenario.links(),
+                t.cfg.seed,
+                i,
+                e.episode,
+                e.steps,
+                &e.episode_actions,
+            )
+        })?;
         Ok(t)
     }
 
@@ -351,6 +372,14 @@ impl Trainer {
         r.actions.clear();
         r.mask.clear();
         r.teacher.clear();
+        // Exactly what the rollout needs: growth by doubling would hold up
+        // to twice that (`TrainConfig::update_memory_bytes` counts on it).
+        let total = |f: fn(&EnvRollout) -> usize| outs.iter().map(f).sum::<usize>();
+        r.global.reserve_exact(total(|o| o.global.len()));
+        r.local.reserve_exact(total(|o| o.local.len()));
+        r.actions.reserve_exact(total(|o| o.actions.len()));
+        r.teacher.reserve_exact(total(|o| o.teacher.len()));
+        r.mask.reserve_exact(3 * total(|o| o.live.len()));
         for o in outs {
             r.samples += o.reward.len();
             r.global.extend_from_slice(&o.global);
@@ -468,7 +497,7 @@ impl Trainer {
     /// learning columns. CleanRL's order: scale the rewards, evaluate the
     /// rollout, GAE, then minibatch epochs.
     fn learn(&mut self, outs: &[EnvRollout], teacher_coef: f32) -> UpdateRow {
-        let mut rewards = self.scale_rewards(outs);
+        let mut rewards = self.scale_rewards(outs, self.shaped_rewards(outs));
         let mut scratch = std::mem::take(&mut self.scratch);
         self.flatten(outs, &mut scratch.rollout);
         let t = self.rollout_targets(outs, &mut scratch, &mut rewards);
@@ -491,11 +520,30 @@ impl Trainer {
         }
     }
 
-    /// Rewards scaled by the running standard deviation of the discounted
-    /// return (gym's NormalizeReward), in (step, environment) order.
-    fn scale_rewards(&mut self, outs: &[EnvRollout]) -> Vec<Vec<f32>> {
+    /// Each environment's rewards as the learner sees them: the kernel's,
+    /// plus the shaping term where the configuration names a potential
+    /// (summed in f64, rounded once to f32).
+    fn shaped_rewards(&self, outs: &[EnvRollout]) -> Vec<Vec<f32>> {
+        let Some(shaping) = &self.shaping else {
+            return outs.iter().map(|o| o.reward.clone()).collect();
+        };
+        outs.iter()
+            .map(|o| {
+                let terms = shaping.terms(&o.global, &o.done, &o.truncated, &o.next_global);
+                o.reward
+                    .iter()
+                    .zip(terms)
+                    .map(|(&r, f)| (f64::from(r) + f) as f32)
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// `rewards` (the learner's, in (environment, step) order) scaled by the
+    /// running standard deviation of their discounted return (gym's
+    /// NormalizeReward), stepping through them in (step, environment) order.
+    fn scale_rewards(&mut self, outs: &[EnvRollout], mut rewards: Vec<Vec<f32>>) -> Vec<Vec<f32>> {
         let p = &self.cfg.ppo;
-        let mut rewards: Vec<Vec<f32>> = outs.iter().map(|o| o.reward.clone()).collect();
         if !p.normalize_reward {
             return rewards;
         }
@@ -503,14 +551,14 @@ impl Trainer {
             let rets: Vec<f64> = (0..p.num_envs)
                 .map(|e| {
                     self.reward_returns[e] =
-                        self.reward_returns[e] * p.gamma + outs[e].reward[t] as f64;
+                        self.reward_returns[e] * p.gamma + rewards[e][t] as f64;
                     self.reward_returns[e]
                 })
                 .collect();
             self.reward_rms.update(&rets);
             let scale = 1.0 / (self.reward_rms.var + 1e-8).sqrt();
             for (e, (out, scaled)) in outs.iter().zip(rewards.iter_mut()).enumerate() {
-                scaled[t] = (out.reward[t] as f64 * scale) as f32;
+                scaled[t] = (scaled[t] as f64 * scale) as f32;
                 if out.done[t] {
                     self.reward_returns[e] = 0.0;
                 }
@@ -531,9 +579,8 @@ impl Trainer {
         let p = self.cfg.ppo.clone();
         let (steps, gamma) = (p.num_steps, p.gamma as f32);
         let r = &scratch.rollout;
-        let all: Vec<usize> = (0..r.samples).collect();
-        self.gather(r, &all, &mut scratch.full);
-        let (raw_values, per_uav_log_prob) = self.engine.evaluate(&self.params, &scratch.full);
+        let (raw_values, per_uav_log_prob) =
+            self.evaluate_in_chunks(r, &mut scratch.full, EVAL_CHUNK_ROWS);
         let old_log_prob = match p.ratio {
             RatioScope::PerUav => per_uav_log_prob,
             RatioScope::Joint => loss::joint(&per_uav_log_prob, self.layout().num_uavs),
@@ -574,6 +621,27 @@ impl Trainer {
             values,
             returns,
         }
+    }
+
+    /// The rollout's values `[samples]` and per-UAV log-probabilities
+    /// `[samples, N]` under the current parameters, `chunk` samples at a
+    /// time through `full`.
+    fn evaluate_in_chunks(
+        &mut self,
+        r: &Rollout,
+        full: &mut Batch,
+        chunk: usize,
+    ) -> (Vec<f32>, Vec<f32>) {
+        let mut values = Vec::with_capacity(r.samples);
+        let mut log_probs = Vec::with_capacity(r.samples * self.layout().num_uavs);
+        let all: Vec<usize> = (0..r.samples).collect();
+        for idx in all.chunks(chunk.max(1)) {
+            self.gather(r, idx, full);
+            let (v, lp) = self.engine.evaluate(&self.params, full);
+            values.extend_from_slice(&v);
+            log_probs.extend_from_slice(&lp);
+        }
+        (values, log_probs)
     }
 
     /// The critic's outputs in return units (value normalization undone).
@@ -734,6 +802,65 @@ impl RolloutTargets {
             advantage: adv,
             ret: idx.iter().map(|&s| self.value_targets[s]).collect(),
             teacher_action: Vec::new(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The old log-probabilities and values of a rollout evaluated in
+    /// chunks are bit for bit those of one pass, for every architecture,
+    /// with dead UAVs (whose rows the fused engine skips) among the rows.
+    #[test]
+    fn chunked_evaluation_has_the_bits_of_one_pass() {
+        for architecture in Architecture::ALL {
+            let mut cfg = TrainConfig {
+                architecture,
+                threads: 1,
+                ..TrainConfig::default()
+            };
+            (cfg.scenario.uavs, cfg.scenario.mines, cfg.scenario.targets) =
+                (Some(3), Some(2), Some(2));
+            cfg.ppo.hidden = vec![24, 16];
+            let mut t = Trainer::new(cfg).unwrap();
+            let l = t.layout().clone();
+            let (n, samples) = (l.num_uavs, 301);
+            let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+            let mut next = || {
+                rng ^= rng << 13;
+                rng ^= rng >> 7;
+                rng ^= rng << 17;
+                (rng >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+            };
+            let mut r = Rollout {
+                samples,
+                global: (0..samples * l.global_dim).map(|_| next()).collect(),
+                local: (0..samples * n * l.local_dim).map(|_| next()).collect(),
+                actions: (0..samples * 3 * n).map(|_| 2.0 * next()).collect(),
+                ..Rollout::default()
+            };
+            // Every fourth UAV-sample dead, its three components masked.
+            r.mask = (0..samples * n)
+                .flat_map(|k| [f32::from(k % 4 != 1); 3])
+                .collect();
+            let mut full = Batch::default();
+            let whole = t.evaluate_in_chunks(&r, &mut full, usize::MAX);
+            for chunk in [1, 7, 64, 300] {
+                let chunked = t.evaluate_in_chunks(&r, &mut full, chunk);
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&whole.0),
+                    bits(&chunked.0),
+                    "{architecture:?} values, chunk {chunk}"
+                );
+                assert_eq!(
+                    bits(&whole.1),
+                    bits(&chunked.1),
+                    "{architecture:?} log-probs, chunk {chunk}"
+                );
+            }
         }
     }
 }

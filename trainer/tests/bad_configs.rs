@@ -1,19 +1,54 @@
-//! Whatever a configuration file says, `glide train --config` starts or
-//! exits with a message naming the field: never a panic (exit code 101), an
-//! abort or an overflow. Random files are built from a small valid one with
-//! one to four fields set to edge values (zero, negative, huge, NaN,
-//! infinities, wrong types, unknown names).
+//! Whatever a configuration file says, `glide train --config` trains its
+//! first update or exits with a message naming the field by its full TOML
+//! path (`ppo.gamma`): never a panic (exit code 101), an abort, a hang or an
+//! overflow. Random files are built from a small valid one with one to four
+//! fields set to edge values (zero, negative, huge, NaN, infinities, wrong
+//! types, unknown names).
+//!
+//! Overflow is a panic only in a build with overflow checks: the test
+//! command builds the `release-checked` profile and names its binary in
+//! `GLIDE_CHECKED_BIN`, which CI requires; without it the release binary
+//! runs, and the test says so.
 
 use std::io::Read;
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use proptest::prelude::*;
 
-const GLIDE: &str = env!("CARGO_BIN_EXE_glide");
+/// Longer than any valid case's one update takes (the largest rollout the
+/// fuzz can draw is 4096 x 4096 samples, which validation refuses; the
+/// largest it accepts trains in seconds): a case still running then hangs.
+const HANG_AFTER: Duration = Duration::from_secs(120);
 
-/// A run that is still going after this has started: it is killed and passes.
-const STARTED_AFTER: Duration = Duration::from_secs(5);
+/// The binary under test: the overflow-checked build where the test
+/// command built one.
+fn glide() -> PathBuf {
+    match std::env::var_os("GLIDE_CHECKED_BIN") {
+        Some(path) => {
+            let path = PathBuf::from(path);
+            assert!(
+                path.components()
+                    .any(|c| c.as_os_str() == "release-checked"),
+                "GLIDE_CHECKED_BIN={} is not a build of the release-checked profile",
+                path.display()
+            );
+            path
+        }
+        None => {
+            assert!(
+                std::env::var("CI").as_deref() != Ok("true"),
+                "CI needs GLIDE_CHECKED_BIN: the README's test command builds it"
+            );
+            eprintln!(
+                "bad_configs: GLIDE_CHECKED_BIN unset, fuzzing the release binary \
+                 (overflow wraps silently there); scripts/test.sh builds the checked one"
+            );
+            PathBuf::from(env!("CARGO_BIN_EXE_glide"))
+        }
+    }
+}
 
 const BASE: &str = r#"
 name = "fuzz"
@@ -153,22 +188,44 @@ fn config_text(mutations: &[(String, String)]) -> String {
     toml::to_string(&doc).unwrap()
 }
 
+/// Whether `message` holds `path` whole: not inside a longer name
+/// (`ppo.num_steps` is not named by `ppo.num_steps_x`, nor `seed` by
+/// `teacher.seed`).
+fn names(message: &str, path: &str) -> bool {
+    let part = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '.';
+    message.match_indices(path).any(|(at, _)| {
+        let before = message[..at].chars().next_back();
+        let after = message[at + path.len()..].chars().next();
+        !before.is_some_and(part) && !after.is_some_and(|c| c.is_ascii_alphanumeric() || c == '_')
+    })
+}
+
+#[test]
+fn a_name_is_found_only_whole() {
+    assert!(names("glide: error: ppo.gamma: must be", "ppo.gamma"));
+    assert!(names("field `ppo.num_envs`: TOML", "ppo.num_envs"));
+    assert!(!names("ppo.num_steps_x: bad", "ppo.num_steps"));
+    assert!(!names("teacher.seed: bad", "seed"));
+    assert!(!names("unknown field `unknown_knob`", "ppo.unknown_knob"));
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
-    fn a_config_starts_or_names_the_field(mutations in prop::collection::vec(mutation(), 1..=4)) {
+    fn a_config_trains_or_names_the_field(mutations in prop::collection::vec(mutation(), 1..=4)) {
         let dir = std::env::temp_dir().join(format!("glide-badcfg-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let text = config_text(&mutations);
         let path = dir.join("fuzz.toml");
         std::fs::write(&path, &text).unwrap();
-        let mut child = Command::new(GLIDE)
+        let runs = dir.join("runs");
+        let mut child = Command::new(glide())
             .args(["train", "--quiet", "--max-updates", "1", "--config"])
             .arg(&path)
             .arg("--runs-dir")
-            .arg(dir.join("runs"))
+            .arg(&runs)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
@@ -178,26 +235,32 @@ proptest! {
             if let Some(status) = child.try_wait().unwrap() {
                 break Some(status);
             }
-            if start.elapsed() > STARTED_AFTER {
+            if start.elapsed() > HANG_AFTER {
                 let _ = child.kill();
                 child.wait().unwrap();
-                break None; // still training: it started
+                break None;
             }
-            std::thread::sleep(Duration::from_millis(20));
+            std::thread::sleep(Duration::from_millis(10));
         };
         let mut stderr = String::new();
         child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
+        // The run's metrics: one row per update trained.
+        let rows = std::fs::read_dir(&runs).ok().and_then(|mut d| d.next()).and_then(|e| {
+            std::fs::read_to_string(e.ok()?.path().join("metrics.csv")).ok()
+        }).map_or(0, |m| m.lines().count().saturating_sub(1));
         let _ = std::fs::remove_dir_all(&dir);
-        let Some(status) = status else { return Ok(()) };
+        let Some(status) = status else {
+            return Err(TestCaseError::fail(format!("no exit after {HANG_AFTER:?} on\n{text}\n{stderr}")));
+        };
         match status.code() {
-            Some(0) => {}
+            Some(0) => prop_assert_eq!(rows, 1, "exit 0 without its one update on\n{}\n{}", text, stderr),
             Some(1) => {
-                let named = mutations.iter().any(|(path, _)| {
-                    stderr.contains(path.rsplit('.').next().unwrap())
-                });
-                prop_assert!(named, "the message names no field set in\n{text}\n{stderr}");
+                // The message names the full path of a field the case set
+                // (a valid value may sit beside the faulty one).
+                let named = mutations.iter().any(|(path, _)| names(&stderr, path));
+                prop_assert!(named, "the message names no field set in\n{}\n{}", text, stderr);
             }
-            other => prop_assert!(false, "exit {other:?} on\n{text}\n{stderr}"),
+            other => prop_assert!(false, "exit {:?} on\n{}\n{}", other, text, stderr),
         }
     }
 }

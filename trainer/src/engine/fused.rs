@@ -169,6 +169,10 @@ impl Fused {
             let (actions, obs) = (&mut live.actions[net], &mut live.obs[net]);
             actions.clear();
             obs.clear();
+            // Room for every row: pushed one by one, they would grow the
+            // buffers by doubling (`TrainConfig::update_memory_bytes`).
+            actions.reserve_exact(actor_rows);
+            obs.reserve_exact(actor_rows * din);
             let block = &batch.actor_obs[net * actor_rows * din..(net + 1) * actor_rows * din];
             for (r, x) in block.chunks_exact(din).enumerate() {
                 // The shared actor's rows are sample-major (sample * N + UAV),
@@ -230,7 +234,7 @@ impl Fused {
                 let (done, rest) = acts.split_at_mut(l);
                 let x = if l == 0 { x0 } else { &done[l - 1][..] };
                 let out = &mut rest[0];
-                out.resize(rows * d.d_out, 0.0);
+                resize_exact(out, rows * d.d_out);
                 products.push(Gemm {
                     a: MatRef::new(x, rows, d.d_in),
                     b: MatRef::new(&params[d.weight..], d.d_in, d.d_out),
@@ -313,7 +317,7 @@ impl Fused {
                 bias_sums.push((dy, rows, d.d_out, db));
                 if l > 0 {
                     let dx = &mut below[l - 1];
-                    dx.resize(rows * d.d_in, 0.0);
+                    resize_exact(dx, rows * d.d_in);
                     products.push(Gemm {
                         a: MatRef::new(dy, rows, d.d_out),
                         b: MatRef::new(&params[d.weight..], d.d_in, d.d_out).t(),
@@ -390,7 +394,7 @@ impl Fused {
                 out.clear();
                 out.extend_from_slice(&g.means);
             } else {
-                out.resize(rows * 3, 0.0);
+                resize_exact(out, rows * 3);
                 for r in 0..rows {
                     let at = r * n3 + 3 * net;
                     out[r * 3..r * 3 + 3].copy_from_slice(&g.means[at..at + 3]);
@@ -405,6 +409,14 @@ impl Fused {
 }
 
 /// Disjoint mutable slices `(offset, len)` of `buf`, in the order asked.
+/// `v` resized to `len`, growing to exactly `len` where it must grow: the
+/// number of live rows changes from pass to pass, and `Vec::resize`'s
+/// doubling would keep up to twice the largest.
+fn resize_exact(v: &mut Vec<f32>, len: usize) {
+    v.reserve_exact(len.saturating_sub(v.len()));
+    v.resize(len, 0.0);
+}
+
 fn carve<'a>(buf: &'a mut [f32], ranges: &[(usize, usize)]) -> Vec<&'a mut [f32]> {
     let mut order: Vec<usize> = (0..ranges.len()).collect();
     order.sort_by_key(|&i| ranges[i].0);
