@@ -185,9 +185,9 @@ impl Planner {
     /// Each cell's cost factor: 1, or [`THREAT_COST`] inside a known live
     /// mine's keep-out (shifted to the right of the way to `goal` by the side
     /// shift, and widened by it).
-    fn costs(&self, view: &LocalView, goal: Goal) -> Vec<f32> {
+    fn costs(&self, view: &LocalView, goal: Goal, mines_known: bool) -> Vec<f32> {
         let mut cost = vec![1.0f32; self.nx * self.ny];
-        if self.keep_out <= 0.0 {
+        if self.keep_out <= 0.0 || !mines_known {
             return cost;
         }
         let [gx, gy] = Self::goal_point(goal);
@@ -327,6 +327,17 @@ impl Planner {
 
     /// Normalized acceleration command in [-1, 1]^3 for this view's UAV.
     pub fn act(&self, view: &LocalView) -> [f32; 3] {
+        self.command(view, true)
+    }
+
+    /// The command [`Self::act`] would give if the view held no known mine:
+    /// where the two differ, the known mines are what the UAV reacts to
+    /// (the teacher's swerve weight, `teacher.swerve_weight`).
+    pub fn act_unaware(&self, view: &LocalView) -> [f32; 3] {
+        self.command(view, false)
+    }
+
+    fn command(&self, view: &LocalView, mines_known: bool) -> [f32; 3] {
         let own = view.own();
         if !own.is_flying() {
             return [0.0; 3];
@@ -334,7 +345,7 @@ impl Planner {
         let (p, v) = (own.position, own.velocity);
         let mut desired = Vec3::new(0.0, 0.0, 0.0);
         if let Some(goal) = self.goal(view) {
-            let cost = self.costs(view, goal);
+            let cost = self.costs(view, goal, mines_known);
             let path = self.path(self.cell_of(p.x, p.y), goal, &cost);
             // String pulling: the farthest path cell in clear line of sight,
             // braking to arrive there (where the path turns, or ends).
@@ -396,7 +407,7 @@ mod tests {
         };
         view.sense(&bytes);
         let goal = Goal::Target(view.target_centres()[0]);
-        let cost = planner.costs(&view, goal);
+        let cost = planner.costs(&view, goal, true);
         let p = view.own().position;
         let path = planner.path(planner.cell_of(p.x, p.y), goal, &cost);
         assert!(planner.is_goal(*path.last().unwrap(), goal));
@@ -415,6 +426,11 @@ mod tests {
             len2(x, y) <= planner.keep_out
         }));
         assert!(path.len() > open.len());
+        // The command unaware of the mine is the command of a view that never
+        // found it: the one before sensing.
+        let unaware = m.view(0).clone();
+        assert_eq!(planner.act_unaware(&view), planner.act(&unaware));
+        assert_eq!(planner.act_unaware(&unaware), planner.act(&unaware));
     }
 
     /// Which side of a known mine the path passes, for a mine `q` metres to
@@ -440,7 +456,11 @@ mod tests {
             .unwrap();
         view.sense(&r);
         let goal = Goal::Target(t);
-        let path = planner.path(planner.cell_of(p.x, p.y), goal, &planner.costs(&view, goal));
+        let path = planner.path(
+            planner.cell_of(p.x, p.y),
+            goal,
+            &planner.costs(&view, goal, true),
+        );
         assert!(planner.is_goal(*path.last().unwrap(), goal));
         // The path cell nearest the mine, across the mine's line to the goal.
         let nearest = path

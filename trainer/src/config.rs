@@ -563,7 +563,15 @@ pub struct TeacherConfig {
     /// its way, so that the side it picks does not flip where a mine lies on
     /// the straight line; 0 is the planner as flown.
     pub side_shift_m: f64,
+    /// How much more the term weighs where the UAV's known mines bend the
+    /// teacher's command: each UAV's components weigh `1 + swerve_weight d`,
+    /// `d` in [0, 2] the largest change those mines make to it
+    /// (`Planner::act_unaware`); 0 weighs every state alike.
+    pub swerve_weight: f64,
 }
+
+/// The largest swerve weight.
+pub const MAX_SWERVE_WEIGHT: f64 = 1e4;
 
 /// The largest side shift, metres.
 pub const MAX_SIDE_SHIFT_M: f64 = 10_000.0;
@@ -575,6 +583,7 @@ impl Default for TeacherConfig {
             coef: 1.0,
             decay_steps: 0,
             side_shift_m: 0.0,
+            swerve_weight: 0.0,
         }
     }
 }
@@ -803,6 +812,18 @@ impl TrainConfig {
                 format!("must be a number of metres in [0, {MAX_SIDE_SHIFT_M}]"),
             ));
         }
+        if !(0.0..=MAX_SWERVE_WEIGHT).contains(&t.swerve_weight) {
+            return Err(bad(
+                "teacher.swerve_weight",
+                format!("must be a number in [0, {MAX_SWERVE_WEIGHT}]"),
+            ));
+        }
+        if t.policy == TeacherChoice::None && t.swerve_weight != 0.0 {
+            return Err(bad(
+                "teacher.swerve_weight",
+                "weighs the planner teacher's swerves; set policy = \"planner\" or remove it",
+            ));
+        }
         if t.policy == TeacherChoice::None && t.side_shift_m != 0.0 {
             return Err(bad(
                 "teacher.side_shift_m",
@@ -961,10 +982,10 @@ impl TrainConfig {
         } else {
             0
         };
-        let teacher = if self.teacher.policy == TeacherChoice::None {
-            0
-        } else {
-            6 * n
+        let teacher = match (self.teacher.policy, self.teacher.swerve_weight > 0.0) {
+            (TeacherChoice::None, _) => 0,
+            (_, false) => 6 * n, // actions collected and flattened
+            (_, true) => 12 * n, // and their weights
         };
         let per_sample = 2 * (dg + local) + 6 * n + 3 * n + n + 2 + 1 + teacher // rollout
             + 6 + 1 + n + 2 // targets

@@ -142,6 +142,10 @@ pub struct EnvRollout {
     /// The teacher's actions on the same local views, `[T, 3N]` (empty
     /// without a teacher).
     pub teacher: Vec<f32>,
+    /// Each teacher component's weight, `[T, 3N]`: `1 + swerve_weight d`,
+    /// `d` the largest change the UAV's known mines make to the teacher's
+    /// command (empty without a teacher or a swerve weight).
+    pub teacher_weight: Vec<f32>,
     /// 1 for UAVs live when they acted, `[T, N]`.
     pub live: Vec<f32>,
     /// Rewards, `[T]`.
@@ -200,6 +204,9 @@ pub struct RolloutSpec<'a> {
     pub run_seed: u64,
     /// The planner whose actions the actor is taught, if any.
     pub teacher: Option<&'a Planner>,
+    /// The teacher's swerve weight (`teacher.swerve_weight`); 0 records no
+    /// weights.
+    pub swerve_weight: f32,
 }
 
 /// Steps a thread's environments in lockstep, so that each actor's forward
@@ -213,11 +220,12 @@ fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -
         steps,
         run_seed,
         teacher,
+        swerve_weight,
     } = *spec;
     let n = layout.num_uavs;
     let std: Vec<f32> = log_std.iter().map(|l| libm::expf(*l)).collect();
     for out in outs.iter_mut() {
-        out.allocate(layout, steps, teacher.is_some());
+        out.allocate(layout, steps, teacher.is_some(), swerve_weight > 0.0);
     }
     let actors: Vec<_> = (0..n)
         .map(|i| policy.actor_for_uav(i).map_err(TrainError::from))
@@ -229,8 +237,27 @@ fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -
             out.observe(env, layout, t)?;
             if let Some(planner) = teacher {
                 let at = &mut out.teacher[t * 3 * n..(t + 1) * 3 * n];
-                for (view, a) in env.mission.views().iter().zip(at.chunks_exact_mut(3)) {
+                for (i, (view, a)) in env
+                    .mission
+                    .views()
+                    .iter()
+                    .zip(at.chunks_exact_mut(3))
+                    .enumerate()
+                {
                     a.copy_from_slice(&planner.act(view));
+                    if swerve_weight > 0.0 {
+                        // How much the known mines bend the command: the
+                        // rare swerves weigh in the term as the teacher's
+                        // whole flight does.
+                        let unaware = planner.act_unaware(view);
+                        let d = a
+                            .iter()
+                            .zip(unaware)
+                            .map(|(x, y)| (x - y).abs())
+                            .fold(0.0, f32::max);
+                        let w = 1.0 + swerve_weight * d;
+                        out.teacher_weight[(t * n + i) * 3..(t * n + i + 1) * 3].fill(w);
+                    }
                 }
             }
         }
@@ -250,7 +277,7 @@ fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -
 impl EnvRollout {
     /// Room for `steps` steps of `layout`'s observations and actions (and
     /// the teacher's, when `teacher`).
-    fn allocate(&mut self, layout: &NetLayout, steps: usize, teacher: bool) {
+    fn allocate(&mut self, layout: &NetLayout, steps: usize, teacher: bool, weighted: bool) {
         let (n, dg, dl) = (layout.num_uavs, layout.global_dim, layout.local_dim);
         self.global = vec![0.0; steps * dg];
         self.local = if layout.architecture.is_decentralized() {
@@ -260,6 +287,11 @@ impl EnvRollout {
         };
         self.actions = vec![0.0; steps * 3 * n];
         self.teacher = if teacher {
+            vec![0.0; steps * 3 * n]
+        } else {
+            Vec::new()
+        };
+        self.teacher_weight = if teacher && weighted {
             vec![0.0; steps * 3 * n]
         } else {
             Vec::new()
@@ -454,21 +486,24 @@ mod tests {
             .map(|e| Env::new(scenario, cfg.scenario.links(), cfg.seed, e).unwrap())
             .collect();
         let steps = 12;
-        let spec = |teacher| RolloutSpec {
+        let spec = |teacher, swerve_weight| RolloutSpec {
             layout: &layout,
             policy: &policy,
             log_std: &log_std,
             steps,
             run_seed: cfg.seed,
             teacher,
+            swerve_weight,
         };
-        let taught = collect(&mut envs.clone(), &spec(Some(&planner)), 2).unwrap();
-        let alone = collect(&mut envs.clone(), &spec(None), 2).unwrap();
+        let taught = collect(&mut envs.clone(), &spec(Some(&planner), 0.0), 2).unwrap();
+        let weighted = collect(&mut envs.clone(), &spec(Some(&planner), 2.5), 2).unwrap();
+        let alone = collect(&mut envs.clone(), &spec(None, 0.0), 2).unwrap();
         let n3 = 3 * layout.num_uavs;
-        for ((t, a), env) in taught.iter().zip(&alone).zip(&envs) {
+        for (((t, w), a), env) in taught.iter().zip(&weighted).zip(&alone).zip(&envs) {
             assert_eq!(t.actions, a.actions);
             assert_eq!(t.reward, a.reward);
-            assert!(a.teacher.is_empty());
+            assert!(a.teacher.is_empty() && t.teacher_weight.is_empty());
+            assert_eq!((&w.actions, &w.teacher), (&t.actions, &t.teacher));
             assert!(
                 t.episodes.is_empty(),
                 "an episode ended: replay below assumes none"
@@ -483,6 +518,19 @@ mod tests {
                     .flat_map(|v| planner.act(v))
                     .collect();
                 assert_eq!(&t.teacher[step * n3..(step + 1) * n3], &expected[..]);
+                // Each UAV's weight: 1 + 2.5 x the largest change its known
+                // mines make to the planner's command.
+                let weights: Vec<f32> = replay
+                    .mission
+                    .views()
+                    .iter()
+                    .flat_map(|v| {
+                        let (a, b) = (planner.act(v), planner.act_unaware(v));
+                        let d = (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f32::max);
+                        [1.0 + 2.5 * d; 3]
+                    })
+                    .collect();
+                assert_eq!(&w.teacher_weight[step * n3..(step + 1) * n3], &weights[..]);
                 moved += usize::from(expected.iter().any(|&x| x != 0.0));
                 replay
                     .mission

@@ -174,6 +174,8 @@ struct Rollout {
     mask: Vec<f32>,
     /// The teacher's actions (empty without a teacher this update).
     teacher: Vec<f32>,
+    /// Their weights (empty without a swerve weight).
+    teacher_weight: Vec<f32>,
 }
 
 impl Trainer {
@@ -372,6 +374,7 @@ impl Trainer {
         r.actions.clear();
         r.mask.clear();
         r.teacher.clear();
+        r.teacher_weight.clear();
         // Exactly what the rollout needs: growth by doubling would hold up
         // to twice that (`TrainConfig::update_memory_bytes` counts on it).
         let total = |f: fn(&EnvRollout) -> usize| outs.iter().map(f).sum::<usize>();
@@ -379,6 +382,8 @@ impl Trainer {
         r.local.reserve_exact(total(|o| o.local.len()));
         r.actions.reserve_exact(total(|o| o.actions.len()));
         r.teacher.reserve_exact(total(|o| o.teacher.len()));
+        r.teacher_weight
+            .reserve_exact(total(|o| o.teacher_weight.len()));
         r.mask.reserve_exact(3 * total(|o| o.live.len()));
         for o in outs {
             r.samples += o.reward.len();
@@ -386,6 +391,7 @@ impl Trainer {
             r.local.extend_from_slice(&o.local);
             r.actions.extend_from_slice(&o.actions);
             r.teacher.extend_from_slice(&o.teacher);
+            r.teacher_weight.extend_from_slice(&o.teacher_weight);
             for live in o.live.chunks_exact(n) {
                 for &x in live {
                     r.mask.extend_from_slice(&[x, x, x]);
@@ -466,6 +472,7 @@ impl Trainer {
             steps: p.num_steps,
             run_seed: self.cfg.seed,
             teacher: self.teacher.as_ref().filter(|_| teacher_coef > 0.0),
+            swerve_weight: self.cfg.teacher.swerve_weight as f32,
         };
         let outs = rollout::collect(&mut self.envs, &spec, self.threads)?;
         let rollout_s = start.elapsed().as_secs_f64();
@@ -730,6 +737,13 @@ impl Trainer {
                         .flat_map(|&s| &r.teacher[s * n3..(s + 1) * n3])
                         .copied()
                         .collect();
+                    if !r.teacher_weight.is_empty() {
+                        targets.teacher_weight = idx
+                            .iter()
+                            .flat_map(|&s| &r.teacher_weight[s * n3..(s + 1) * n3])
+                            .copied()
+                            .collect();
+                    }
                 }
                 let stats =
                     self.engine
@@ -802,6 +816,7 @@ impl RolloutTargets {
             advantage: adv,
             ret: idx.iter().map(|&s| self.value_targets[s]).collect(),
             teacher_action: Vec::new(),
+            teacher_weight: Vec::new(),
         }
     }
 }

@@ -68,6 +68,7 @@ fn targets(e: &mut dyn Engine, p: &[f32], b: &Batch, per_uav: bool) -> Targets {
         advantage: pseudo(b.rows, 6),
         ret: pseudo(b.rows, 7),
         teacher_action: Vec::new(),
+        teacher_weight: Vec::new(),
     }
 }
 
@@ -139,15 +140,23 @@ fn fused_gradients_match_burns_on_every_architecture() {
         }
 
         let cases = [
-            (true, false, 0.0),
-            (false, false, 0.0),
-            (true, true, 0.0),
-            (true, false, 0.7),
+            (true, false, 0.0, false),
+            (false, false, 0.0, false),
+            (true, true, 0.0, false),
+            (true, false, 0.7, false),
+            (true, false, 0.7, true),
         ];
-        for (clip_value, per_uav_ratio, teacher_coef) in cases {
+        for (clip_value, per_uav_ratio, teacher_coef, weighted) in cases {
             let mut t = targets(burn.as_mut(), &p, &b, per_uav_ratio);
             if teacher_coef > 0.0 {
                 t.teacher_action = pseudo(b.actions.len(), 9);
+            }
+            if weighted {
+                // Swerve weights: 1 to 3.
+                t.teacher_weight = pseudo(b.actions.len(), 10)
+                    .iter()
+                    .map(|x| 2.0 + x)
+                    .collect();
             }
             let cfg = LossConfig {
                 clip_value,

@@ -119,6 +119,7 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
         advantage: pseudo(6, 6),
         ret: pseudo(6, 7),
         teacher_action: pseudo(6 * n3, 8),
+        teacher_weight: pseudo(6 * n3, 9).iter().map(|x| 2.0 + x).collect(),
     };
     let cfg = LossConfig {
         clip: 0.2,
@@ -142,7 +143,7 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
                 );
                 ent += ppo::gaussian_entropy(log_std[k] as f64);
                 let d = means[r * n3 + k] as f64 - targets.teacher_action[r * n3 + k] as f64;
-                teach += 0.5 * d * d;
+                teach += 0.5 * targets.teacher_weight[r * n3 + k] as f64 * d * d;
             }
         }
         let ratio = (logp - targets.old_log_prob[r] as f64).exp();

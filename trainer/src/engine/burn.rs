@@ -229,7 +229,7 @@ impl Model {
         (grad, stats)
     }
 
-    /// `sum(m (mu - a*)^2) / (2 rows)`, the teacher term before its
+    /// `sum(w m (mu - a*)^2) / (2 rows)`, the teacher term before its
     /// coefficient; None without teacher actions.
     fn teacher_loss(
         &self,
@@ -244,7 +244,12 @@ impl Model {
         let teacher = tensor(&targets.teacher_action, shape, &self.device);
         let mask = tensor(&batch.mask, shape, &self.device);
         let d = (means - teacher) * mask;
-        Some(d.square().sum().div_scalar(2.0 * batch.rows.max(1) as f32))
+        let squares = if targets.teacher_weight.is_empty() {
+            d.square()
+        } else {
+            d.square() * tensor(&targets.teacher_weight, shape, &self.device)
+        };
+        Some(squares.sum().div_scalar(2.0 * batch.rows.max(1) as f32))
     }
 
     /// The clipped surrogate over the ratio's samples: one per row (joint),

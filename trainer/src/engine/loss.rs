@@ -12,9 +12,11 @@
 //! (sample, UAV) pairs.
 //!
 //! With a teacher ([`Targets::teacher_action`], `a*`), the loss adds
-//! `teacher_coef mean_i sum_j m (mu_ij - a*_ij)^2 / 2`: the means are pulled
-//! towards the teacher's actions on the learner's own states (DAgger's data,
-//! kickstarting's decaying term), the stds left to PPO.
+//! `teacher_coef mean_i sum_j w_ij m (mu_ij - a*_ij)^2 / 2`: the means are
+//! pulled towards the teacher's actions on the learner's own states
+//! (DAgger's data, kickstarting's decaying term), the stds left to PPO; the
+//! weights `w` ([`Targets::teacher_weight`]) are 1 unless the swerve weight
+//! makes the states where known mines bend the teacher's command count more.
 
 use super::{Batch, LossConfig, LossStats, Targets};
 
@@ -128,8 +130,16 @@ pub fn ppo_loss(
         row.gradients(&d_logp, entropy_weight, &mut g, i, &mut st);
         if !targets.teacher_action.is_empty() {
             let teacher = &targets.teacher_action[i * n3..(i + 1) * n3];
+            let weights = (!targets.teacher_weight.is_empty())
+                .then(|| &targets.teacher_weight[i * n3..(i + 1) * n3]);
             let weight = cfg.teacher_coef * inv_rows;
-            row.teach(teacher, weight, &mut g.means[i * n3..(i + 1) * n3], &mut st);
+            row.teach(
+                teacher,
+                weights,
+                weight,
+                &mut g.means[i * n3..(i + 1) * n3],
+                &mut st,
+            );
         }
         let old_value = if cfg.clip_value {
             targets.old_value[i]
@@ -184,13 +194,29 @@ impl RowInputs<'_> {
 }
 
 impl RowInputs<'_> {
-    /// Adds the teacher term's gradient `weight m (mu - a*)` to the row's
-    /// mean gradients, and its value `sum_j m (mu - a*)^2 / 2` to `st`.
-    fn teach(&self, teacher: &[f32], weight: f32, g_means: &mut [f32], st: &mut LossStats) {
+    /// Adds the teacher term's gradient `weight w_j m (mu - a*)` to the
+    /// row's mean gradients, and its value `sum_j w_j m (mu - a*)^2 / 2` to
+    /// `st` (`w_j` = 1 without `weights`).
+    fn teach(
+        &self,
+        teacher: &[f32],
+        weights: Option<&[f32]>,
+        weight: f32,
+        g_means: &mut [f32],
+        st: &mut LossStats,
+    ) {
         for (j, (g, &target)) in g_means.iter_mut().zip(teacher).enumerate() {
             let d = self.mask[j] * (self.means[j] - target);
-            *g += weight * d;
-            st.teacher_loss += 0.5 * (d * d) as f64;
+            match weights {
+                None => {
+                    *g += weight * d;
+                    st.teacher_loss += 0.5 * (d * d) as f64;
+                }
+                Some(w) => {
+                    *g += weight * (w[j] * d);
+                    st.teacher_loss += 0.5 * (w[j] * (d * d)) as f64;
+                }
+            }
         }
     }
 }

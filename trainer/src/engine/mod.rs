@@ -52,6 +52,9 @@ pub struct Targets {
     /// are pulled towards with [`LossConfig::teacher_coef`]; empty without a
     /// teacher.
     pub teacher_action: Vec<f32>,
+    /// Each teacher component's weight `[rows, 3N]` in that term; empty:
+    /// all 1 (`teacher.swerve_weight`).
+    pub teacher_weight: Vec<f32>,
 }
 
 /// Loss coefficients.
