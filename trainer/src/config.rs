@@ -78,8 +78,8 @@ fn load_with(
 
 /// The full TOML path (`ppo.gamma`) of the field a deserialization error
 /// is about: serde's messages name only the key and toml's only the line,
-/// and a key alone does not say which table it is in (`seed` is a field of
-/// the top level and of `[teacher]`-less files alike).
+/// and a key alone does not say which table it is in (`coef` is a field of
+/// `[teacher]` and of `[shaping]`).
 fn field_path(e: &serde_path_to_error::Error<toml::de::Error>) -> String {
     match e.path().to_string() {
         p if p == "." => "(top level)".to_owned(),
@@ -502,7 +502,7 @@ impl Default for TrainConfig {
 pub enum PotentialChoice {
     /// No shaping: the reward as the kernel pays it.
     None,
-    /// Progress (`crate::shaping::progress`): minus the operational targets
+    /// Progress (`crate::shaping::Progress`): minus the operational targets
     /// and the UAVs' mean distance to their next goal.
     Progress,
 }
@@ -542,6 +542,8 @@ pub enum TeacherChoice {
     None,
     /// The planner baseline (`glide_eval::planner`), on each UAV's local view.
     Planner,
+    /// The scripted pilot (`glide_kernel::scripted`), on each UAV's local view.
+    Scripted,
 }
 
 /// The teacher term (`[teacher]`): the loss adds `coef(t) mean_i sum_j
@@ -555,9 +557,13 @@ pub struct TeacherConfig {
     pub policy: TeacherChoice,
     /// The term's weight at the first update (> 0 with a teacher).
     pub coef: f64,
-    /// Environment steps over which the weight falls linearly to 0 (then the
-    /// teacher is no longer asked); 0 keeps it constant.
+    /// Environment steps over which the weight falls linearly to
+    /// `final_coef` (at 0 the teacher is no longer asked); 0 keeps it constant.
     pub decay_steps: u64,
+    /// The weight the decay ends at and keeps, in [0, coef]: a floor that
+    /// keeps the teacher's pull while PPO improves on it (0: the teacher
+    /// lets go); set only with `decay_steps`.
+    pub final_coef: f64,
     /// The planner's side shift, metres (`Planner::with_side_shift`): it passes
     /// known mines on their left unless they lie more than this to the left of
     /// its way, so that the side it picks does not flip where a mine lies on
@@ -582,6 +588,7 @@ impl Default for TeacherConfig {
             policy: TeacherChoice::None,
             coef: 1.0,
             decay_steps: 0,
+            final_coef: 0.0,
             side_shift_m: 0.0,
             swerve_weight: 0.0,
         }
@@ -594,9 +601,11 @@ impl TeacherConfig {
     pub fn coef_at(&self, env_steps: u64) -> f64 {
         match self.policy {
             TeacherChoice::None => 0.0,
-            TeacherChoice::Planner if self.decay_steps == 0 => self.coef,
-            TeacherChoice::Planner => {
-                self.coef * (1.0 - env_steps as f64 / self.decay_steps as f64).max(0.0)
+            TeacherChoice::Planner | TeacherChoice::Scripted if self.decay_steps == 0 => self.coef,
+            TeacherChoice::Planner | TeacherChoice::Scripted => {
+                let left = (1.0 - env_steps as f64 / self.decay_steps as f64).max(0.0);
+                // With final_coef = 0: coef * left, bit for bit.
+                self.final_coef + (self.coef - self.final_coef) * left
             }
         }
     }
@@ -617,11 +626,13 @@ pub const MAX_EPOCHS: usize = 10_000;
 /// Most threads (`threads`).
 pub const MAX_THREADS: usize = 1024;
 /// How much resident memory the allocator may hold per byte of live
-/// buffers: mimalloc keeps freed pages for reuse instead of returning them
-/// (on the shapes of `tests/update_memory.rs` the peak resident set was up
-/// to 1.3 times the heap's peak, which heaptrack put within 1% of the
-/// buffers [`TrainConfig::update_memory_bytes`] counts). Two is the bound
-/// of an allocator that retains no more than it has live.
+/// buffers: mimalloc keeps freed pages for reuse instead of returning them.
+/// Measured once while writing this (not held by a test): on a shape of
+/// `tests/update_memory.rs` the peak resident set was 1.3 times the heap's
+/// peak, and heaptrack (on a glibc build) put that peak within 1% of the
+/// buffers [`TrainConfig::update_memory_bytes`] counts. Two is the bound of
+/// an allocator that retains no more than it has live; the test measures
+/// that it holds.
 pub const ALLOCATOR_FACTOR: u64 = 2;
 
 /// Most memory an update may need ([`TrainConfig::update_memory_bytes`]),
@@ -812,19 +823,31 @@ impl TrainConfig {
                 format!("must be a number of metres in [0, {MAX_SIDE_SHIFT_M}]"),
             ));
         }
+        if t.final_coef != 0.0 && !(t.final_coef > 0.0 && t.final_coef <= t.coef) {
+            return Err(bad(
+                "teacher.final_coef",
+                "must be a number in [0, teacher.coef]",
+            ));
+        }
+        if t.final_coef != 0.0 && t.decay_steps == 0 {
+            return Err(bad(
+                "teacher.final_coef",
+                "is where teacher.decay_steps ends; set decay_steps or remove it",
+            ));
+        }
         if !(0.0..=MAX_SWERVE_WEIGHT).contains(&t.swerve_weight) {
             return Err(bad(
                 "teacher.swerve_weight",
                 format!("must be a number in [0, {MAX_SWERVE_WEIGHT}]"),
             ));
         }
-        if t.policy == TeacherChoice::None && t.swerve_weight != 0.0 {
+        if t.policy != TeacherChoice::Planner && t.swerve_weight != 0.0 {
             return Err(bad(
                 "teacher.swerve_weight",
                 "weighs the planner teacher's swerves; set policy = \"planner\" or remove it",
             ));
         }
-        if t.policy == TeacherChoice::None && t.side_shift_m != 0.0 {
+        if t.policy != TeacherChoice::Planner && t.side_shift_m != 0.0 {
             return Err(bad(
                 "teacher.side_shift_m",
                 "shifts the planner teacher's passing side; set policy = \"planner\" or remove it",
@@ -925,6 +948,19 @@ impl TrainConfig {
                 format!("widths from 1 to {}", glide_policy_runtime::MAX_WIDTH),
             ));
         }
+        let s = self.scenario.scenario();
+        if p.num_envs as u64 * Self::env_bytes(&s) > MAX_UPDATE_BYTES {
+            return Err(bad(
+                "scenario.max_steps",
+                format!(
+                    "ppo.num_envs = {} environments of scenario.max_steps = {} steps need more \
+                     than {} GiB for their missions and episode actions",
+                    p.num_envs,
+                    s.max_steps,
+                    MAX_UPDATE_BYTES >> 30
+                ),
+            ));
+        }
         let bytes = self.update_memory_bytes();
         if bytes > MAX_UPDATE_BYTES {
             return Err(bad(
@@ -1003,14 +1039,19 @@ impl TrainConfig {
         let per_minibatch_row = per_row + activations + (n + 4 + 3 * n);
         let batch = p.batch_size() as u64;
         let chunk = batch.min(crate::train::EVAL_CHUNK_ROWS as u64);
-        // An environment: its mission (the kernel's capacities, whatever
-        // the counts) and its episode's actions, grown by doubling.
-        let max_steps = self.scenario.scenario().max_steps as u64;
-        let per_env = std::mem::size_of::<crate::rollout::Env>() as u64 + 2 * 4 * 3 * n * max_steps;
-        let buffers = 4
-            * (batch * per_sample + chunk * per_row + p.minibatch_size as u64 * per_minibatch_row)
-            + p.num_envs as u64 * per_env;
+        // A minibatch larger than the batch (refused later) holds the batch.
+        let minibatch = (p.minibatch_size as u64).min(batch);
+        let buffers = 4 * (batch * per_sample + chunk * per_row + minibatch * per_minibatch_row)
+            + p.num_envs as u64 * Self::env_bytes(&self.scenario.scenario());
         ALLOCATOR_FACTOR * buffers
+    }
+
+    /// Bytes of one environment: its mission (the kernel's capacities,
+    /// whatever the counts: `size_of::<Env>()`) and its episode's actions,
+    /// grown by doubling.
+    fn env_bytes(s: &glide_kernel::Scenario) -> u64 {
+        let n = s.num_uavs as u64;
+        std::mem::size_of::<crate::rollout::Env>() as u64 + 2 * 4 * 3 * n * u64::from(s.max_steps)
     }
 
     fn validate_ppo_numbers(&self) -> Result<(), ConfigError> {
@@ -1082,6 +1123,12 @@ mod tests {
         assert_eq!(t.coef_at(250), 1.5);
         assert_eq!(t.coef_at(1000), 0.0);
         assert_eq!(t.coef_at(5000), 0.0);
+        t.final_coef = 0.5;
+        assert_eq!(t.coef_at(0), 2.0);
+        assert_eq!(t.coef_at(500), 1.25);
+        assert_eq!(t.coef_at(1000), 0.5);
+        assert_eq!(t.coef_at(u64::MAX), 0.5);
+        t.final_coef = 0.0;
         t.decay_steps = 0;
         assert_eq!(t.coef_at(u64::MAX), 2.0);
         t.policy = TeacherChoice::None;
@@ -1095,6 +1142,20 @@ mod tests {
             ..TrainConfig::default()
         };
         assert_eq!(cfg.validate().unwrap_err().field, "teacher.coef");
+        cfg.teacher.coef = 1.0;
+        cfg.teacher.final_coef = 0.5;
+        assert_eq!(cfg.validate().unwrap_err().field, "teacher.final_coef"); // no decay
+        cfg.teacher.decay_steps = 10;
+        cfg.validate().unwrap();
+        for bad in [2.0, -0.5, f64::NAN] {
+            cfg.teacher.final_coef = bad;
+            assert_eq!(
+                cfg.validate().unwrap_err().field,
+                "teacher.final_coef",
+                "{bad}"
+            );
+        }
+        cfg.teacher.final_coef = 0.0;
         cfg.teacher.coef = f64::NAN;
         assert_eq!(cfg.validate().unwrap_err().field, "teacher.coef");
         cfg.teacher.coef = 1.0;
@@ -1257,6 +1318,40 @@ mod tests {
         c.validate().unwrap();
         assert_eq!(TrainConfig::from_toml(&c.to_toml()).unwrap(), c);
         assert_eq!(c.ppo.batch_size(), 3072);
+    }
+
+    #[test]
+    fn a_potential_needs_a_weight() {
+        let mut c = TrainConfig::default();
+        c.shaping.coef = 0.0;
+        c.validate().unwrap(); // no potential: the weight is not read
+        c.shaping.potential = PotentialChoice::Progress;
+        for coef in [0.0, -1.0, f64::NAN, f64::INFINITY, 2.0 * MAX_SHAPING_COEF] {
+            c.shaping.coef = coef;
+            assert_eq!(c.validate().unwrap_err().field, "shaping.coef", "{coef}");
+        }
+        c.shaping.coef = MAX_SHAPING_COEF;
+        c.validate().unwrap();
+    }
+
+    #[test]
+    fn the_planners_options_need_the_planner() {
+        let mut c = TrainConfig::default();
+        c.teacher.policy = TeacherChoice::Scripted;
+        c.validate().unwrap();
+        assert_eq!(c.teacher.coef_at(0), c.teacher.coef);
+        c.teacher.swerve_weight = 1.0;
+        assert_eq!(c.validate().unwrap_err().field, "teacher.swerve_weight");
+        c.teacher.swerve_weight = 0.0;
+        c.teacher.side_shift_m = 10.0;
+        assert_eq!(c.validate().unwrap_err().field, "teacher.side_shift_m");
+        c.teacher.policy = TeacherChoice::Planner;
+        c.validate().unwrap();
+        let text = "[teacher]\npolicy = \"scripted\"\n";
+        assert_eq!(
+            TrainConfig::from_toml(text).unwrap().teacher.policy,
+            TeacherChoice::Scripted
+        );
     }
 
     #[test]

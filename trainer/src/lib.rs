@@ -27,5 +27,6 @@ pub mod run;
 pub mod shaping;
 pub mod simulate;
 pub mod sweep;
+pub mod teacher;
 pub mod train;
 pub mod watch;

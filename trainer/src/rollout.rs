@@ -3,7 +3,7 @@
 //! counter-based randomness (so results do not depend on the thread count),
 //! episodes auto-reset with fresh seeded layouts.
 
-use glide_eval::planner::Planner;
+use crate::teacher::Teacher;
 use glide_kernel::comm::Links;
 use glide_kernel::{LinkedMission, Scenario};
 use glide_policy_runtime::{Actor, ObsLayout, Policy};
@@ -202,8 +202,8 @@ pub struct RolloutSpec<'a> {
     pub steps: usize,
     /// The run's seed (noise and layouts).
     pub run_seed: u64,
-    /// The planner whose actions the actor is taught, if any.
-    pub teacher: Option<&'a Planner>,
+    /// The pilot whose actions the actor is taught, if any.
+    pub teacher: Option<&'a Teacher>,
     /// The teacher's swerve weight (`teacher.swerve_weight`); 0 records no
     /// weights.
     pub swerve_weight: f32,
@@ -235,7 +235,7 @@ fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -
     for t in 0..steps {
         for (env, out) in envs.iter().zip(outs.iter_mut()) {
             out.observe(env, layout, t)?;
-            if let Some(planner) = teacher {
+            if let Some(teacher) = teacher {
                 let at = &mut out.teacher[t * 3 * n..(t + 1) * 3 * n];
                 for (i, (view, a)) in env
                     .mission
@@ -244,12 +244,12 @@ fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -
                     .zip(at.chunks_exact_mut(3))
                     .enumerate()
                 {
-                    a.copy_from_slice(&planner.act(view));
-                    if swerve_weight > 0.0 {
+                    a.copy_from_slice(&teacher.act(view));
+                    if let (true, Some(unaware)) = (swerve_weight > 0.0, teacher.act_unaware(view))
+                    {
                         // How much the known mines bend the command: the
                         // rare swerves weigh in the term as the teacher's
                         // whole flight does.
-                        let unaware = planner.act_unaware(view);
                         let d = a
                             .iter()
                             .zip(unaware)
@@ -481,7 +481,8 @@ mod tests {
         .unwrap();
         let policy = Policy::parse(&bytes).unwrap();
         let log_std = params[layout.log_std_range()].to_vec();
-        let planner = Planner::new(&scenario);
+        let planner = glide_eval::planner::Planner::new(&scenario);
+        let teacher = Teacher::Planner(planner.clone());
         let envs: Vec<Env> = (0..3)
             .map(|e| Env::new(scenario, cfg.scenario.links(), cfg.seed, e).unwrap())
             .collect();
@@ -495,8 +496,8 @@ mod tests {
             teacher,
             swerve_weight,
         };
-        let taught = collect(&mut envs.clone(), &spec(Some(&planner), 0.0), 2).unwrap();
-        let weighted = collect(&mut envs.clone(), &spec(Some(&planner), 2.5), 2).unwrap();
+        let taught = collect(&mut envs.clone(), &spec(Some(&teacher), 0.0), 2).unwrap();
+        let weighted = collect(&mut envs.clone(), &spec(Some(&teacher), 2.5), 2).unwrap();
         let alone = collect(&mut envs.clone(), &spec(None, 0.0), 2).unwrap();
         let n3 = 3 * layout.num_uavs;
         for (((t, w), a), env) in taught.iter().zip(&weighted).zip(&alone).zip(&envs) {

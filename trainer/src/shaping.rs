@@ -22,7 +22,8 @@ const SPAN: f64 = 3.464_101_615_137_754_6;
 /// `Phi = -(operational targets + mean_i d_i / SPAN)`, where `d_i` is UAV
 /// `i`'s horizontal distance to the nearest operational target or, once
 /// every target has fallen, under the mission rules its distance to the
-/// base (0 landed), all in the observation's normalized units. A falling
+/// base's centre (0 once landed, so landing pays), all in the observation's
+/// normalized units. A falling
 /// target raises `Phi` by 1 and a UAV's new goal lowers it by at most 1, so
 /// destroying a target never looks like a loss. A destroyed UAV keeps its
 /// frozen position: losing one pays nothing either.
@@ -60,6 +61,8 @@ impl Progress {
                 operational()
                     .map(|g| (x - f64::from(g[0])).hypot(y - f64::from(g[1])))
                     .fold(f64::INFINITY, f64::min)
+            } else if self.mission && block[5 * i + 4] > 0.5 {
+                0.0 // landed
             } else if self.mission {
                 let b = &block[5 * i..5 * i + 3];
                 let (dx, dy, dz) = (f64::from(b[0]), f64::from(b[1]), f64::from(b[2]));
@@ -111,6 +114,10 @@ impl Shaping {
         let steps = done.len();
         let dim = global.len() / steps.max(1);
         let phi = |g: &[f32]| self.potential.potential(g);
+        debug_assert!(
+            truncated.windows(2).all(|w| w[0].0 < w[1].0),
+            "cuts in step order"
+        );
         let mut cut = truncated.iter().peekable();
         (0..steps)
             .map(|t| {
@@ -167,7 +174,9 @@ mod tests {
         out
     }
 
-    /// Over every episode of a rollout, `sum_k gamma^k F_k` is
+    /// Over every episode of a rollout (one that ends, one of one step, one
+    /// cut at the step limit, one cut at the rollout's last step, and one
+    /// still flying after it), `sum_k gamma^k F_k` is
     /// `gamma^L Phi(s_end) - Phi(s_start)`: `Phi(s_end)` 0 where it ended,
     /// the stopped-in state where truncated, the state after the rollout
     /// where it still flies. Each side is a sum of at most `2L + 2` f64
@@ -189,40 +198,59 @@ mod tests {
             .unwrap();
             let steps = 97;
             let global = observations(&layout, steps, 7);
-            // Episodes end at 10 (terminal), 40 (truncated), 41 (terminal,
-            // one step long), 80 (truncated); the last flies on.
-            let mut done = vec![false; steps];
-            for t in [10, 40, 41, 80] {
-                done[t] = true;
-            }
-            let finals = observations(&layout, 2, 99);
             let dim = layout.global_dim;
-            let truncated = vec![(40, finals[..dim].to_vec()), (80, finals[dim..].to_vec())];
+            let finals = observations(&layout, 4, 99);
+            let last = |k: usize| finals[k * dim..(k + 1) * dim].to_vec();
             let next_global = observations(&layout, 1, 123);
-            let f = shaping.terms(&global, &done, &truncated, &next_global);
             let phi = |g: &[f32]| shaping.potential.potential(g);
             let at = |t: usize| &global[t * dim..(t + 1) * dim];
-            let episodes = [
-                (0, 10, 0.0),
-                (11, 40, phi(&finals[..dim])),
-                (41, 41, 0.0),
-                (42, 80, phi(&finals[dim..])),
-                (81, steps - 1, phi(&next_global)),
+            // (ends, truncated ends): episodes that end at step 0 and 10,
+            // one cut at 40, one a step long (41), cut at 80; then either
+            // one still flying after the rollout, or cuts at 95 and at the
+            // rollout's last step, 96.
+            let cases = [
+                (vec![0, 10, 40, 41, 80], vec![40, 80]),
+                (vec![0, 10, 40, 41, 80, 95, 96], vec![40, 80, 95, 96]),
             ];
-            for (start, end, phi_end) in episodes {
-                let len = end - start + 1;
-                let (mut sum, mut scale) = (0.0, 0.0);
-                for (k, t) in (start..=end).enumerate() {
-                    sum += gamma.powi(k as i32) * f[t];
-                    scale += coef * phi(at(t)).abs();
+            for (ends, cuts) in cases {
+                let mut done = vec![false; steps];
+                for &t in &ends {
+                    done[t] = true;
                 }
-                let want = coef * (gamma.powi(len as i32) * phi_end - phi(at(start)));
-                scale += coef * (phi_end.abs() + phi(at(start)).abs());
-                let bound = 8.0 * (len + 2) as f64 * f64::EPSILON * scale;
-                assert!(
-                    (sum - want).abs() <= bound,
-                    "{preset:?} steps {start}..={end}: {sum} against {want} (bound {bound:e})"
-                );
+                let truncated: Vec<(usize, Vec<f32>)> = cuts
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &t)| (t, last(k)))
+                    .collect();
+                let f = shaping.terms(&global, &done, &truncated, &next_global);
+                let mut episodes = Vec::new();
+                let mut start = 0;
+                for &end in &ends {
+                    let phi_end = match cuts.iter().position(|&c| c == end) {
+                        Some(k) => phi(&last(k)),
+                        None => 0.0,
+                    };
+                    episodes.push((start, end, phi_end));
+                    start = end + 1;
+                }
+                if start < steps {
+                    episodes.push((start, steps - 1, phi(&next_global)));
+                }
+                for (start, end, phi_end) in episodes {
+                    let len = end - start + 1;
+                    let (mut sum, mut scale) = (0.0, 0.0);
+                    for (k, t) in (start..=end).enumerate() {
+                        sum += gamma.powi(k as i32) * f[t];
+                        scale += coef * phi(at(t)).abs();
+                    }
+                    let want = coef * (gamma.powi(len as i32) * phi_end - phi(at(start)));
+                    scale += coef * (phi_end.abs() + phi(at(start)).abs());
+                    let bound = 8.0 * (len + 2) as f64 * f64::EPSILON * scale;
+                    assert!(
+                        (sum - want).abs() <= bound,
+                        "{preset:?} steps {start}..={end}: {sum} against {want} (bound {bound:e})"
+                    );
+                }
             }
         }
     }
@@ -250,5 +278,10 @@ mod tests {
         }
         let d = (0.3f32 as f64).hypot(0.4f32 as f64);
         assert!((p.potential(&g) + d / SPAN).abs() <= 4.0 * f64::EPSILON);
+        // Landed, whatever the offset: 0.
+        for k in 0..n {
+            g[3 * t + 3 * m + 7 * n + 5 * k + 4] = 1.0;
+        }
+        assert_eq!(p.potential(&g), 0.0);
     }
 }

@@ -6,7 +6,6 @@
 
 use std::time::Instant;
 
-use glide_eval::planner::Planner;
 use glide_kernel::Scenario;
 use glide_policy_runtime::{Architecture, EncodeError, Policy, Precision};
 
@@ -21,6 +20,7 @@ use crate::ppo::{self, Adam, RunningMeanStd};
 use crate::rng;
 use crate::rollout::{self, Env, EnvRollout};
 use crate::shaping::Shaping;
+use crate::teacher::Teacher;
 
 /// One row of `metrics.csv`: what one update did.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -132,7 +132,7 @@ pub struct Trainer {
     /// faulted in zeroed pages every update (5-10% of an update, measured).
     scratch: Scratch,
     /// The teacher, when the configuration names one.
-    teacher: Option<Planner>,
+    teacher: Option<Teacher>,
     /// The learner's reward shaping, when the configuration names a potential.
     shaping: Option<Shaping>,
 }
@@ -148,11 +148,12 @@ fn exactly(count: usize, mut make: impl FnMut(usize) -> Result<Env>) -> Result<V
     Ok(envs)
 }
 
-/// Samples a rollout is evaluated in at a time (old log-probabilities and
-/// values): the engine's activations then hold at most this many rows
-/// however long the rollout. A row's outputs do not depend on the rows
-/// evaluated beside it (`chunked_evaluation_has_the_bits_of_one_pass`), so
-/// the chunks change no bit.
+/// Samples a rollout is evaluated in at a time by the fused engine (old
+/// log-probabilities and values): its activations then hold at most this
+/// many rows however long the rollout. A row's outputs do not depend on the
+/// rows evaluated beside it (`chunked_evaluation_has_the_bits_of_one_pass`),
+/// so the chunks change no bit. burn's do, by an ulp or so: it evaluates
+/// the rollout in one pass, as before.
 pub const EVAL_CHUNK_ROWS: usize = 4096;
 
 /// The update's reusable buffers (their contents never outlive one update).
@@ -228,9 +229,13 @@ impl Trainer {
             scratch: Scratch::default(),
             teacher: match cfg.teacher.policy {
                 TeacherChoice::None => None,
-                TeacherChoice::Planner => {
-                    Some(Planner::new(&scenario).with_side_shift(cfg.teacher.side_shift_m as f32))
-                }
+                TeacherChoice::Planner => Some(Teacher::Planner(
+                    glide_eval::planner::Planner::new(&scenario)
+                        .with_side_shift(cfg.teacher.side_shift_m as f32),
+                )),
+                TeacherChoice::Scripted => Some(Teacher::Scripted(
+                    glide_kernel::scripted::ScriptedPilot::for_scenario(&scenario),
+                )),
             },
             shaping: Shaping::new(&cfg.shaping, &layout, cfg.ppo.gamma),
             cfg,
@@ -586,8 +591,13 @@ impl Trainer {
         let p = self.cfg.ppo.clone();
         let (steps, gamma) = (p.num_steps, p.gamma as f32);
         let r = &scratch.rollout;
-        let (raw_values, per_uav_log_prob) =
-            self.evaluate_in_chunks(r, &mut scratch.full, EVAL_CHUNK_ROWS);
+        // burn's products sum a row differently beside other rows: it keeps
+        // its one pass (and its bits).
+        let chunk = match self.cfg.engine {
+            engine::EngineKind::Fused => EVAL_CHUNK_ROWS,
+            engine::EngineKind::Burn => usize::MAX,
+        };
+        let (raw_values, per_uav_log_prob) = self.evaluate_in_chunks(r, &mut scratch.full, chunk);
         let old_log_prob = match p.ratio {
             RatioScope::PerUav => per_uav_log_prob,
             RatioScope::Joint => loss::joint(&per_uav_log_prob, self.layout().num_uavs),
@@ -825,9 +835,9 @@ impl RolloutTargets {
 mod tests {
     use super::*;
 
-    /// The old log-probabilities and values of a rollout evaluated in
-    /// chunks are bit for bit those of one pass, for every architecture,
-    /// with dead UAVs (whose rows the fused engine skips) among the rows.
+    /// The fused engine's old log-probabilities and values of a rollout
+    /// evaluated in chunks are bit for bit those of one pass, for every
+    /// architecture, with dead UAVs (whose rows it skips) among the rows.
     #[test]
     fn chunked_evaluation_has_the_bits_of_one_pass() {
         for architecture in Architecture::ALL {

@@ -17,10 +17,34 @@ use std::time::{Duration, Instant};
 
 use proptest::prelude::*;
 
-/// Longer than any valid case's one update takes (the largest rollout the
-/// fuzz can draw is 4096 x 4096 samples, which validation refuses; the
-/// largest it accepts trains in seconds): a case still running then hangs.
+/// Longer than any case's one update takes (the largest rollout the fuzz
+/// can draw is 4096 x 4096 samples, which validation refuses; cases whose
+/// update would pass over more than [`MAX_SAMPLE_PASSES`] samples or take
+/// more than [`MAX_MINIBATCHES`] gradient steps are valid but slow, and not
+/// drawn): a case still running then hangs.
 const HANG_AFTER: Duration = Duration::from_secs(120);
+
+/// Most `num_envs x num_steps x update_epochs` a drawn case may ask for.
+const MAX_SAMPLE_PASSES: u64 = 1 << 22;
+/// Most minibatches (`num_envs x num_steps / minibatch_size x update_epochs`).
+const MAX_MINIBATCHES: u64 = 1 << 14;
+
+/// Whether the update `text` asks for is small enough to wait for: its
+/// sizes as integers where they are (others are refused anyway).
+fn quick(text: &str) -> bool {
+    let doc: toml::Table = text.parse().unwrap();
+    let ppo = doc["ppo"].as_table().unwrap();
+    let int = |k: &str| {
+        ppo.get(k)
+            .and_then(|v| v.as_integer())
+            .map_or(1, |v| v.max(1) as u64)
+    };
+    let passes = int("num_envs")
+        .saturating_mul(int("num_steps"))
+        .saturating_mul(int("update_epochs"));
+    let minibatches = passes / int("minibatch_size");
+    passes <= MAX_SAMPLE_PASSES && minibatches <= MAX_MINIBATCHES
+}
 
 /// The binary under test: the overflow-checked build where the test
 /// command built one.
@@ -92,6 +116,11 @@ const FLOAT_FIELDS: &[&str] = &[
     "ppo.max_grad_norm",
     "ppo.init_log_std",
     "ppo.max_log_std",
+    "teacher.coef",
+    "teacher.final_coef",
+    "teacher.side_shift_m",
+    "teacher.swerve_weight",
+    "shaping.coef",
 ];
 const OTHER_FIELDS: &[(&str, &[&str])] = &[
     (
@@ -127,6 +156,14 @@ const OTHER_FIELDS: &[(&str, &[&str])] = &[
     ("ppo.anneal_lr", &["true", "false", "1"]),
     ("ppo.ratio", &[r#""joint""#, r#""per_uav""#, r#""each""#]),
     ("ppo.unknown_knob", &["1"]),
+    (
+        "teacher.policy",
+        &[r#""none""#, r#""planner""#, r#""scripted""#, r#""oracle""#],
+    ),
+    (
+        "shaping.potential",
+        &[r#""none""#, r#""progress""#, r#""bogus""#],
+    ),
     (
         "name",
         &[r#""""#, r#""../up""#, r#"".hidden""#, r#""ok-name""#, "7"],
@@ -214,10 +251,11 @@ proptest! {
 
     #[test]
     fn a_config_trains_or_names_the_field(mutations in prop::collection::vec(mutation(), 1..=4)) {
+        let text = config_text(&mutations);
+        prop_assume!(quick(&text));
         let dir = std::env::temp_dir().join(format!("glide-badcfg-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let text = config_text(&mutations);
         let path = dir.join("fuzz.toml");
         std::fs::write(&path, &text).unwrap();
         let runs = dir.join("runs");

@@ -705,3 +705,28 @@ fn links_and_mission_rules_reach_training() {
         glide_kernel::comm::local_obs_dim(2, 2, 2) + 5 * 2 + 1
     );
 }
+
+/// The shaping reaches the learner and only the learner: the first
+/// update's rollout, flown before any learning, reports the same episodes
+/// (the kernel's reward) with and without it, and the update after it
+/// moves the parameters differently.
+#[test]
+fn shaping_changes_what_the_learner_sees_not_the_metrics() {
+    use glide_trainer::config::{PotentialChoice, ShapingConfig};
+    let mut cfg = small(Architecture::Shared);
+    cfg.scenario.preset = Preset::PaperMission;
+    cfg.scenario.max_steps = Some(20);
+    let mut shaped = cfg.clone();
+    shaped.shaping = ShapingConfig {
+        potential: PotentialChoice::Progress,
+        coef: 5.0,
+    };
+    let (mut plain, mut taught) = (Trainer::new(cfg).unwrap(), Trainer::new(shaped).unwrap());
+    let (a, b) = (plain.update().unwrap(), taught.update().unwrap());
+    assert!(
+        a.episodes.episodes > 0,
+        "no episode ended in the first rollout"
+    );
+    assert_eq!(a.episodes, b.episodes);
+    assert_ne!(plain.params(), taught.params());
+}

@@ -29,26 +29,24 @@ struct Shape {
 impl Shape {
     /// Its configuration file.
     fn config(&self) -> String {
-        let Shape {
-            architecture,
-            preset,
-            counts,
-            envs,
-            steps,
-            minibatch,
-            hidden,
-            teacher,
-        } = self;
-        let teacher = if *teacher {
+        let teacher = if self.teacher {
             "[teacher]\npolicy = \"planner\"\ncoef = 1.0\n"
         } else {
             ""
         };
+        let Shape {
+            architecture: a,
+            preset: p,
+            counts: c,
+            hidden: h,
+            ..
+        } = self;
+        let (e, s, m) = (self.envs, self.steps, self.minibatch);
         format!(
-            "name = \"mem\"\narchitecture = \"{architecture}\"\ntotal_steps = 1\nthreads = 1\n\
-             [scenario]\npreset = \"{preset}\"\nuavs = {counts}\nmines = {counts}\ntargets = {counts}\n\
-             [ppo]\nnum_envs = {envs}\nnum_steps = {steps}\nminibatch_size = {minibatch}\n\
-             update_epochs = 1\nhidden = {hidden}\n{teacher}"
+            "name = \"mem\"\narchitecture = \"{a}\"\ntotal_steps = 1\nthreads = 1\n\
+             [scenario]\npreset = \"{p}\"\nuavs = {c}\nmines = {c}\ntargets = {c}\n\
+             [ppo]\nnum_envs = {e}\nnum_steps = {s}\nminibatch_size = {m}\n\
+             update_epochs = 1\nhidden = {h}\n{teacher}"
         )
     }
 }

@@ -408,7 +408,6 @@ impl Fused {
     }
 }
 
-/// Disjoint mutable slices `(offset, len)` of `buf`, in the order asked.
 /// `v` resized to `len`, growing to exactly `len` where it must grow: the
 /// number of live rows changes from pass to pass, and `Vec::resize`'s
 /// doubling would keep up to twice the largest.
@@ -417,6 +416,7 @@ fn resize_exact(v: &mut Vec<f32>, len: usize) {
     v.resize(len, 0.0);
 }
 
+/// Disjoint mutable slices `(offset, len)` of `buf`, in the order asked.
 fn carve<'a>(buf: &'a mut [f32], ranges: &[(usize, usize)]) -> Vec<&'a mut [f32]> {
     let mut order: Vec<usize> = (0..ranges.len()).collect();
     order.sort_by_key(|&i| ranges[i].0);
