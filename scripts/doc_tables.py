@@ -382,6 +382,34 @@ def seeded(rel_dir, prefix):
     return sorted(out)
 
 
+PAPER_TEACHER = [("dglide-scripted-teacher-3m", "taught, 3M"),
+                 ("dglide-scripted-teacher-floor-6m", "taught, floor 1, 6M")]
+
+
+@table("paper-teacher",
+       "docs/results/paper-teacher/dglide-scripted-teacher-{3m,floor-6m}-s*/eval.json, "
+       "docs/results/{scripted,planner}-eval.json")
+def paper_teacher():
+    rows = []
+    for prefix, label in PAPER_TEACHER:
+        runs = seeded("paper-teacher", prefix)
+        evs = [load(f"paper-teacher/{d}/eval.json") for _, d in runs]
+        rows += [eval_row(f"D-GLIDE {label}, s{seed}", ev, 3) for (seed, _), ev in zip(runs, evs)]
+        if len(evs) > 1:
+            def over(key, decimals):
+                return spread([metric(ev, key)["mean"] for ev in evs], decimals)
+            rows.append([f"**D-GLIDE {label}, {len(evs)} seeds**", over("success_rate", 3),
+                         over("targets_destroyed", 2), over("mines_triggered", 2),
+                         over("mines_discovered", 2), over("live_uavs", 2),
+                         over("task_time_s", 1), over("return", 1)])
+    if not rows:
+        raise DocError("docs/results/paper-teacher/: no evaluated run")
+    rows.append(["goal (issue 24)", "", "", "", "", "", "<= 11.4", ">= -9.9"])
+    rows += [eval_row("scripted pilot", load("scripted-eval.json"), 3),
+             eval_row("planner", load("planner-eval.json"), 3)]
+    return markdown(["run"] + EVAL_COLUMNS, rows)
+
+
 TEACHER_LINK = "drop0.3-delay2"
 
 
