@@ -482,7 +482,8 @@ impl Default for TrainConfig {
             // the return's gap to the scripted pilot.
             architecture: Architecture::Shared,
             // About 20 minutes of D-GLIDE on the 2-core development machine
-            // (the main job).
+            // (the main job's budget before it trained the taught
+            // configuration, `job::MAIN_JOB_CONFIG`).
             total_steps: 9_000_000,
             seed: 1,
             threads: 0,

@@ -1,6 +1,8 @@
-//! The main job, `glide` without arguments: train D-GLIDE with the defaults
-//! on the paper's scenario (or continue the run), evaluate it against the
-//! scripted pilot and random play, and say where the published policies are.
+//! The main job, `glide` without arguments: train D-GLIDE on the paper's
+//! scenario, taught by the scripted pilot and then past it
+//! ([`MAIN_JOB_CONFIG`]; or continue the run), evaluate it against the
+//! scripted pilot, the planner and random play, and say where the published
+//! policies are.
 
 use std::path::{Path, PathBuf};
 
@@ -15,21 +17,40 @@ use crate::error::{Result, TrainError};
 use crate::eval::{Report, evaluate, table};
 use crate::run::{self, RunDir, TrainOptions};
 
-/// D-GLIDE training throughput of the default configuration on the 2-core
-/// development machine, for the time estimate: the main job's 9M steps took
-/// 19.5 min there, evaluation included (2026-12-15).
-const STEPS_PER_S: u64 = 7_700;
+/// D-GLIDE training throughput of the main job's configuration on the
+/// 2-core development machine, for the time estimate: 7,358 steps/s over
+/// its first 50 updates on two threads (AMD EPYC with AVX-512, 2026-12-24),
+/// so 6M steps in about 14 minutes.
+const STEPS_PER_S: u64 = 7_300;
+
+/// The main job's configuration: `configs/dglide-scripted-teacher-floor-6m.toml`,
+/// the seed 1 of whose published runs (`docs/results/paper-teacher/`) the
+/// main job trains: D-GLIDE (shared actor) on the paper's 4/4/4 scenario,
+/// taught by the scripted pilot with a weight falling from 10 to 1 over 4M
+/// of its 6M steps.
+pub const MAIN_JOB_CONFIG: &str =
+    include_str!("../../configs/dglide-scripted-teacher-floor-6m.toml");
+
+/// [`MAIN_JOB_CONFIG`], for `total_steps` if given.
+pub fn main_job_config(total_steps: Option<u64>) -> Result<TrainConfig> {
+    let mut cfg =
+        TrainConfig::from_toml(MAIN_JOB_CONFIG).map_err(|message| TrainError::ConfigFile {
+            path: None,
+            message,
+        })?;
+    if let Some(steps) = total_steps {
+        cfg.total_steps = steps;
+    }
+    Ok(cfg)
+}
 
 /// The evaluation layouts' first seed (training draws its layouts from
 /// hashed keys, so these are disjoint from them).
 const EVAL_SEED: u64 = 1_000_000;
 
 /// Trains `total_steps` in `runs_dir`, then evaluates over `episodes` episodes.
-pub fn main_job(runs_dir: &Path, total_steps: u64, episodes: u32) -> Result<()> {
-    let cfg = TrainConfig {
-        total_steps,
-        ..TrainConfig::default()
-    };
+pub fn main_job(runs_dir: &Path, total_steps: Option<u64>, episodes: u32) -> Result<()> {
+    let cfg = main_job_config(total_steps)?;
     let run = RunDir::new(runs_dir, &cfg.name);
     let resume = run.checkpoint().exists();
     let saved = if resume {
@@ -45,7 +66,7 @@ pub fn main_job(runs_dir: &Path, total_steps: u64, episodes: u32) -> Result<()> 
         println!("{} is already trained; evaluating it", run.dir.display());
     } else {
         println!(
-            "glide: training D-GLIDE on the paper's 4/4/4 scenario for {} steps{} (about {} min on a 2-core machine; Ctrl-C is safe: run `glide` again to continue)",
+            "glide: training D-GLIDE on the paper's 4/4/4 scenario for {} steps, taught by the scripted pilot{} (about {} min on a 2-core machine; Ctrl-C is safe: run `glide` again to continue)",
             cfg.total_steps,
             if resume {
                 ", continuing the existing run"
@@ -92,7 +113,7 @@ fn refuse_other_settings(cfg: &TrainConfig, run: &RunDir, ckpt: &Checkpoint) -> 
     Err(TrainError::Run {
         dir: run.dir.clone(),
         problem: format!(
-            "holds a run trained with other settings than this glide's defaults ({}), \
+            "holds a run trained with other settings than this glide's main job ({}), \
              perhaps by an earlier glide; move it away or pass --runs-dir to train afresh",
             fields.join(", ")
         ),

@@ -30,9 +30,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// The main job (the default command): train D-GLIDE on the default
-    /// scenario (or continue the run), then evaluate it against random play and
-    /// the scripted baseline.
+    /// The main job (the default command): train D-GLIDE on the paper's
+    /// scenario, taught by the scripted pilot and then past it (or continue the
+    /// run), then evaluate it against the scripted pilot, the planner and random
+    /// play.
     Run(RunArgs),
     /// Simulate one episode and print what happened.
     Simulate(simulate::Args),
@@ -310,9 +311,10 @@ struct RunArgs {
     /// Directory that holds the runs.
     #[arg(long, default_value = "runs")]
     runs_dir: PathBuf,
-    /// Environment steps of training.
-    #[arg(long, default_value_t = TrainConfig::default().total_steps)]
-    total_steps: u64,
+    /// Environment steps of training (default: the main job's configuration's,
+    /// 6M).
+    #[arg(long)]
+    total_steps: Option<u64>,
     /// Evaluation episodes per policy (at least 1).
     #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..))]
     episodes: u32,
@@ -528,7 +530,7 @@ fn main() -> ExitCode {
         Some(Command::Replay(args)) => cmd_replay(args),
         None => cmd_run(RunArgs {
             runs_dir: "runs".into(),
-            total_steps: TrainConfig::default().total_steps,
+            total_steps: None,
             episodes: 100,
         }),
     };

@@ -215,7 +215,7 @@ fn sigkill_anywhere_then_resume_equals_an_uninterrupted_run() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The main job as a newcomer meets it (the 4/4/4 defaults): interrupted in
+/// The main job as a newcomer meets it (its 4/4/4 configuration): interrupted in
 /// its first minutes, `glide` again continues and ends where an uninterrupted
 /// one does, byte for byte.
 #[test]
@@ -235,7 +235,7 @@ fn the_main_job_continues_after_sigkill() {
     // Inside the final export: the run is finished, its per-UAV files stale.
     kill_at_pause(job(&split)(Some("export:1")));
     finish(job(&split)(None));
-    let name = glide_trainer::config::TrainConfig::default().name;
+    let name = glide_trainer::job::main_job_config(None).unwrap().name;
     let (a, b) = (straight.join(&name), split.join(&name));
     assert_eq!(
         common::rows_without_timing(&a.join("metrics.csv")),

@@ -383,16 +383,13 @@ fn a_run_saved_before_max_log_std_resumes_unbounded() {
 }
 
 /// The main job does not continue a run that an earlier glide trained with
-/// other defaults (here, the unbounded log stds): it names the field and
+/// other settings (here, the unbounded log stds): it names the field and
 /// says what to do, and leaves the run as it was.
 #[test]
 fn the_main_job_refuses_a_run_of_other_defaults() {
     let dir = std::env::temp_dir().join(format!("glide-old-main-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let mut cfg = TrainConfig {
-        total_steps: 3072,
-        ..TrainConfig::default()
-    };
+    let mut cfg = glide_trainer::job::main_job_config(Some(3072)).unwrap();
     cfg.ppo.max_log_std = f64::INFINITY;
     let opts = TrainOptions {
         resume: false,
@@ -729,4 +726,23 @@ fn shaping_changes_what_the_learner_sees_not_the_metrics() {
     );
     assert_eq!(a.episodes, b.episodes);
     assert_ne!(plain.params(), taught.params());
+}
+
+/// The main job trains the published configuration it names, seed 1.
+#[test]
+fn the_main_job_trains_the_published_taught_configuration() {
+    let cfg = glide_trainer::job::main_job_config(None).unwrap();
+    cfg.validate().unwrap();
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../configs/dglide-scripted-teacher-floor-6m.toml");
+    assert_eq!(cfg, glide_trainer::config::load(&file).unwrap());
+    assert_eq!((cfg.seed, cfg.total_steps), (1, 6_000_000));
+    assert_eq!(cfg.teacher.policy, TeacherChoice::Scripted);
+    let published = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../docs/results/paper-teacher/dglide-scripted-teacher-floor-6m-s1/config.toml");
+    let mut saved = glide_trainer::config::load_saved(&published).unwrap();
+    // Neither enters training (`the_run_name_does_not_enter_training`,
+    // `resume_equals_uninterrupted_training` on other thread counts).
+    (saved.name, saved.threads) = (cfg.name.clone(), cfg.threads);
+    assert_eq!(saved, cfg);
 }
