@@ -420,6 +420,8 @@ TEACHER_RUNS = [
     ("dglide-teacher-std0.5-3m", "D-GLIDE taught, std <= 0.5", (None, TEACHER_LINK)),
     ("dglide-teacher-lossy-3m", "D-GLIDE taught, std <= 0.5, trained on the failing link",
      (TEACHER_LINK,)),
+    ("dglide-teacher-std0.5-floor-3m", "D-GLIDE taught, std <= 0.5, weight 10 to a floor of 1",
+     (None, TEACHER_LINK)),
 ]
 
 
@@ -438,7 +440,7 @@ def teacher_rows(link):
 
 
 @table("mission-teacher",
-       "docs/results/teacher/{baseline-*.json,dglide-teacher-{3m,std0.5-3m}-s*/eval.json}")
+       "docs/results/teacher/{baseline-*.json,dglide-teacher-{3m,std0.5-3m,std0.5-floor-3m}-s*/eval.json}")
 def mission_teacher():
     return markdown(MISSION_HEADER, teacher_rows(None))
 
