@@ -166,6 +166,16 @@ EVAL_COLUMNS = ["success", "targets", "mines triggered", "mines found", "live UA
 GOAL_ROW = ["goal (issue 8)", ">= 0.95", "", "<= 0.15", "", ">= 3.8", "", ">= -20"]
 
 
+def seeds_row(name, evs):
+    """A row of the training results over several seeds: each metric's mean over the
+    seeds' means, then the lowest and the highest."""
+    def over(key, decimals):
+        return spread([metric(ev, key)["mean"] for ev in evs], decimals)
+    return [name, over("success_rate", 3), over("targets_destroyed", 2),
+            over("mines_triggered", 2), over("mines_discovered", 2), over("live_uavs", 2),
+            over("task_time_s", 1), over("return", 1)]
+
+
 def eval_row(name, ev, success_decimals):
     """A row of the training results: success with its Wilson interval, the rest
     `mean ±half-width`."""
@@ -251,12 +261,7 @@ def results_25m():
         evs = [load(f"{arch}-25m-s{seed}/eval.json") for seed in (1, 2, 3)]
         rows += [eval_row(f"{label} s{seed}, 25M", ev, 3) for seed, ev in zip((1, 2, 3), evs)]
 
-        def over(key, decimals):
-            return spread([metric(ev, key)["mean"] for ev in evs], decimals)
-        rows.append([f"**{label}, 3 seeds**", over("success_rate", 3),
-                     over("targets_destroyed", 2), over("mines_triggered", 2),
-                     over("mines_discovered", 2), over("live_uavs", 2),
-                     over("task_time_s", 1), over("return", 1)])
+        rows.append(seeds_row(f"**{label}, 3 seeds**", evs))
     rows.append(GOAL_ROW)
     rows += [eval_row("scripted pilot", load("scripted-eval.json"), 3),
              eval_row("planner", load("planner-eval.json"), 3),
@@ -396,12 +401,7 @@ def paper_teacher():
         evs = [load(f"paper-teacher/{d}/eval.json") for _, d in runs]
         rows += [eval_row(f"D-GLIDE {label}, s{seed}", ev, 3) for (seed, _), ev in zip(runs, evs)]
         if len(evs) > 1:
-            def over(key, decimals):
-                return spread([metric(ev, key)["mean"] for ev in evs], decimals)
-            rows.append([f"**D-GLIDE {label}, {len(evs)} seeds**", over("success_rate", 3),
-                         over("targets_destroyed", 2), over("mines_triggered", 2),
-                         over("mines_discovered", 2), over("live_uavs", 2),
-                         over("task_time_s", 1), over("return", 1)])
+            rows.append(seeds_row(f"**D-GLIDE {label}, {len(evs)} seeds**", evs))
     if not rows:
         raise DocError("docs/results/paper-teacher/: no evaluated run")
     rows.append(["goal (issue 24)", "", "", "", "", "", "<= 11.4", ">= -9.9"])
