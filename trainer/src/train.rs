@@ -591,11 +591,12 @@ impl Trainer {
         let p = self.cfg.ppo.clone();
         let (steps, gamma) = (p.num_steps, p.gamma as f32);
         let r = &scratch.rollout;
-        // burn's products sum a row differently beside other rows: it keeps
-        // its one pass (and its bits).
-        let chunk = match self.cfg.engine {
-            engine::EngineKind::Fused => EVAL_CHUNK_ROWS,
-            engine::EngineKind::Burn => usize::MAX,
+        // An engine whose rows depend on their neighbours keeps its one
+        // pass (and its bits).
+        let chunk = if self.engine.rows_independent() {
+            EVAL_CHUNK_ROWS
+        } else {
+            usize::MAX
         };
         let (raw_values, per_uav_log_prob) = self.evaluate_in_chunks(r, &mut scratch.full, chunk);
         let old_log_prob = match p.ratio {

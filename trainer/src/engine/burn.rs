@@ -386,6 +386,10 @@ impl Engine for Model {
         Model::evaluate(self, params, batch)
     }
 
+    fn rows_independent(&self) -> bool {
+        false // its matrix products moved a row's values by an ulp when chunked
+    }
+
     fn values_of(&mut self, params: &[f32], global_obs: &[f32]) -> Vec<f32> {
         Model::values_of(self, params, global_obs)
     }

@@ -455,6 +455,10 @@ impl Engine for Fused {
         (self.values(), per_uav)
     }
 
+    fn rows_independent(&self) -> bool {
+        true // each output sums over its own row in a fixed order
+    }
+
     fn values_of(&mut self, params: &[f32], global_obs: &[f32]) -> Vec<f32> {
         let batch = Batch {
             rows: global_obs.len() / self.layout.global_dim,

@@ -115,6 +115,11 @@ pub trait Engine: Send {
     /// Values of global observations `[rows, global_dim]`.
     fn values_of(&mut self, params: &[f32], global_obs: &[f32]) -> Vec<f32>;
 
+    /// Whether a row's outputs of [`Engine::evaluate`] are the same bits
+    /// whatever rows are evaluated beside it (so a rollout may be evaluated
+    /// in chunks).
+    fn rows_independent(&self) -> bool;
+
     /// Actor means `[rows, 3N]` of a batch.
     fn means_of(&mut self, params: &[f32], batch: &Batch) -> Vec<f32>;
 
