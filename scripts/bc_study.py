@@ -16,8 +16,17 @@ reference input. Layout of the local view: the paper mission's 4/4/4 (74 values)
 """
 import sys, os, numpy as np
 D = 74
-raw = np.fromfile(sys.argv[1], dtype='<f4').reshape(-1, D + 5)
+raw = np.fromfile(sys.argv[1], dtype='<f4').reshape(-1, D + 8)
 obs, uav, act, alert = raw[:, :D], raw[:, D].astype(int), raw[:, D+1:D+4], raw[:, D+4] > 0.5
+# TARGET=velocity: fit the planner's desired velocity over the speed limit
+# instead, and fly it as the planner does: the command is that velocity's
+# difference from the UAV's (obs[4:7], also over the limit) times GAIN =
+# V / (a dt) (1.8 on the paper mission: 90 m/s, 50 m/s^2, 1 s), clipped.
+VELOCITY = os.environ.get("TARGET") == "velocity"
+GAIN = 90.0 / (50.0 * 1.0)
+desired = raw[:, D+5:D+8]
+to_command = lambda y, o: np.clip(GAIN * (y - o[:, 4:7]), -1, 1)
+print("planner's command from its velocity: max |error|", np.abs(to_command(desired, obs) - act).max())
 n = len(obs); cut = int(0.8 * n)
 print("samples", n, "alert fraction", alert.mean())
 onehot = np.eye(4, dtype=np.float32)[uav]
@@ -62,7 +71,7 @@ for name, X in variants.items():
         perm = rng.permutation(cut)
         for k in range(0, cut, 512):
             idx = perm[k:k+512]
-            hs = fwd(Xn[idx]); y = act[idx]
+            hs = fwd(Xn[idx]); y = (desired if VELOCITY else act)[idx]
             wts = np.where(alert[idx], WEIGHT, 1.0)[:, None].astype(np.float32)
             g = wts * (hs[-1] - y) / len(idx)
             gW, gB = [None]*3, [None]*3
@@ -76,6 +85,8 @@ for name, X in variants.items():
                 step = lr * (m1[i]/(1-0.9**t)) / (np.sqrt(m2[i]/(1-0.999**t)) + 1e-8)
                 (W + B)[i] -= step
         pred = fwd(Xn[cut:])[-1]; y = act[cut:]; a = alert[cut:]
+        if VELOCITY:
+            pred = to_command(pred, obs[cut:])
         err = np.sqrt(((pred - y)**2).sum(1))
         # Across-velocity components (left positive).
         v = obs[cut:, 4:6]; vn = np.sqrt((v**2).sum(1)) + 1e-6

@@ -44,8 +44,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let mut episodes_metrics = Vec::new();
     // MINE_HITS_DUMP=FILE: every flying UAV-step as little-endian f32s: the
-    // local observation, the UAV index, the planner's action (3), and 1 within
-    // 3 steps of finding a mine ahead on its path (else 0), for offline study.
+    // local observation, the UAV index, the planner's action (3), 1 within 3
+    // steps of finding a mine ahead on its path (else 0), and the planner's
+    // desired velocity over the speed limit (3), for offline study.
     let mut dump = std::env::var_os("MINE_HITS_DUMP")
         .map(|p| std::fs::File::create(p).map(std::io::BufWriter::new))
         .transpose()?;
@@ -111,7 +112,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                             .copied()
                             .chain([i as f32])
                             .chain(p)
-                            .chain([f32::from(u8::from(alert))]);
+                            .chain([f32::from(u8::from(alert))])
+                            .chain(
+                                planner
+                                    .desired_velocity(view)
+                                    .to_array()
+                                    .map(|c| c / scenario.max_speed_mps),
+                            );
                         for x in row {
                             w.write_all(&x.to_le_bytes())?;
                         }

@@ -337,12 +337,35 @@ impl Planner {
         self.command(view, false)
     }
 
+    /// The velocity [`Self::act`] steers towards, m/s (each axis within the
+    /// speed limit; zero for a UAV that is not flying): its command is this
+    /// velocity's difference from the UAV's, over one step of the largest
+    /// acceleration, clipped to [-1, 1].
+    pub fn desired_velocity(&self, view: &LocalView) -> Vec3 {
+        self.desired(view, true)
+    }
+
     fn command(&self, view: &LocalView, mines_known: bool) -> [f32; 3] {
         let own = view.own();
         if !own.is_flying() {
             return [0.0; 3];
         }
-        let (p, v) = (own.position, own.velocity);
+        let desired = self.desired(view, mines_known);
+        let v = own.velocity;
+        let mut cmd = [0.0; 3];
+        for (axis, c) in cmd.iter_mut().enumerate() {
+            let dv = desired[axis] - v[axis];
+            *c = (dv / (self.max_accel * self.dt)).clamp(-1.0, 1.0);
+        }
+        cmd
+    }
+
+    fn desired(&self, view: &LocalView, mines_known: bool) -> Vec3 {
+        let own = view.own();
+        if !own.is_flying() {
+            return Vec3::ZERO;
+        }
+        let p = own.position;
         let mut desired = Vec3::new(0.0, 0.0, 0.0);
         if let Some(goal) = self.goal(view) {
             let cost = self.costs(view, goal, mines_known);
@@ -367,14 +390,9 @@ impl Planner {
                 desired = d * (speed / dist);
             }
         }
-        desired.z =
-            ((self.cruise_z - p.z) / (2.0 * self.dt)).clamp(-self.max_speed, self.max_speed);
-        let mut cmd = [0.0; 3];
-        for (axis, c) in cmd.iter_mut().enumerate() {
-            let dv = desired[axis].clamp(-self.max_speed, self.max_speed) - v[axis];
-            *c = (dv / (self.max_accel * self.dt)).clamp(-1.0, 1.0);
-        }
-        cmd
+        desired.z = (self.cruise_z - p.z) / (2.0 * self.dt);
+        let limit = |c: f32| c.clamp(-self.max_speed, self.max_speed);
+        Vec3::new(limit(desired.x), limit(desired.y), limit(desired.z))
     }
 }
 

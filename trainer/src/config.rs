@@ -7,7 +7,9 @@
 use std::fmt;
 
 use glide_kernel::comm::{LinkModel, Links, MAX_LINK_DELAY_STEPS};
-use glide_kernel::{Battery, Fidelity, Homecoming, MissionRules, Scenario, ThreatModel};
+use glide_kernel::{
+    Battery, Fidelity, Homecoming, MissionRules, RewardWeights, Scenario, ThreatModel,
+};
 pub use glide_policy_runtime::Architecture;
 use serde::{Deserialize, Serialize};
 
@@ -170,6 +172,68 @@ pub struct ScenarioConfig {
     pub broadcast_drop_probability: Option<f32>,
     /// Steps a broadcast takes (default 0; at most 4).
     pub broadcast_delay_steps: Option<u32>,
+    /// Weights of the reward's eight terms (default: every weight 1, the
+    /// reference's reward). The reported return is the weighted one.
+    pub reward_weights: Option<RewardWeightsConfig>,
+}
+
+/// `[scenario.reward_weights]`: the kernel's [`RewardWeights`], each weight
+/// 1 unless set (dimensionless; finite, any sign).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardWeightsConfig {
+    /// Weight of the lost-UAV term (`-(UAVs destroyed this step) / N`).
+    pub uav_destroyed: f32,
+    /// Weight of the distance-to-target term.
+    pub target_proximity: f32,
+    /// Weight of the closeness-to-mines term.
+    pub mine_proximity: f32,
+    /// Weight of the destroyed-targets term.
+    pub targets_destroyed: f32,
+    /// Weight of the found-mines term.
+    pub mines_found: f32,
+    /// Weight of the per-step time penalty.
+    pub time: f32,
+    /// Weight of the live-UAVs term.
+    pub live_uavs: f32,
+    /// Weight of the return-to-base term.
+    pub home: f32,
+}
+
+impl Default for RewardWeightsConfig {
+    fn default() -> Self {
+        Self::from(RewardWeights::UNIT)
+    }
+}
+
+impl From<RewardWeights> for RewardWeightsConfig {
+    fn from(w: RewardWeights) -> Self {
+        Self {
+            uav_destroyed: w.uav_destroyed,
+            target_proximity: w.target_proximity,
+            mine_proximity: w.mine_proximity,
+            targets_destroyed: w.targets_destroyed,
+            mines_found: w.mines_found,
+            time: w.time,
+            live_uavs: w.live_uavs,
+            home: w.home,
+        }
+    }
+}
+
+impl From<RewardWeightsConfig> for RewardWeights {
+    fn from(w: RewardWeightsConfig) -> Self {
+        Self {
+            uav_destroyed: w.uav_destroyed,
+            target_proximity: w.target_proximity,
+            mine_proximity: w.mine_proximity,
+            targets_destroyed: w.targets_destroyed,
+            mines_found: w.mines_found,
+            time: w.time,
+            live_uavs: w.live_uavs,
+            home: w.home,
+        }
+    }
 }
 
 impl Default for ScenarioConfig {
@@ -191,6 +255,7 @@ impl Default for ScenarioConfig {
             report_delay_steps: None,
             broadcast_drop_probability: None,
             broadcast_delay_steps: None,
+            reward_weights: None,
         }
     }
 }
@@ -211,6 +276,9 @@ impl ScenarioConfig {
             .broadcast_period_steps
             .unwrap_or(s.broadcast_period_steps);
         s.max_steps = self.max_steps.unwrap_or(s.max_steps);
+        if let Some(w) = self.reward_weights {
+            s.reward_weights = w.into();
+        }
         s.fidelity = match self.fidelity {
             FidelityChoice::Reference => Fidelity::REFERENCE,
             FidelityChoice::Corrected => Fidelity::CORRECTED,
@@ -913,6 +981,7 @@ impl TrainConfig {
                 Some(f @ ("broadcast_period_steps" | "max_steps")) => f,
                 Some("rules.battery.capacity_j") => "battery_capacity_j",
                 Some("rules.battery.hover_power_w") => "hover_power_w",
+                Some(f) if f.starts_with("reward_weights.") => f,
                 _ => "preset",
             };
             bad(&format!("scenario.{field}"), e.to_string())
@@ -1262,6 +1331,40 @@ mod tests {
             let err = c.validate().unwrap_err();
             assert_eq!(err.field, field, "{toml}: {err}");
         }
+    }
+
+    /// The reward's weights: each 1 unless set, carried to the kernel, kept
+    /// by a round trip, and a non-finite one refused by its full name.
+    #[test]
+    fn reward_weights() {
+        let c = TrainConfig::from_toml(
+            "[scenario]\npreset = \"paper-mission\"\n[scenario.reward_weights]\nuav_destroyed = 40.0\n",
+        )
+        .unwrap();
+        c.validate().unwrap();
+        let w = c.scenario.scenario().reward_weights;
+        assert_eq!(
+            w,
+            RewardWeights {
+                uav_destroyed: 40.0,
+                ..RewardWeights::UNIT
+            }
+        );
+        assert_eq!(TrainConfig::from_toml(&c.to_toml()).unwrap(), c);
+        assert_eq!(
+            TrainConfig::default().scenario.scenario().reward_weights,
+            RewardWeights::UNIT
+        );
+        let c = TrainConfig::from_toml("[scenario.reward_weights]\ntime = inf\n").unwrap();
+        assert_eq!(
+            c.validate().unwrap_err().field,
+            "scenario.reward_weights.time"
+        );
+        let e = TrainConfig::from_toml("[scenario.reward_weights]\nspeed = 1.0\n").unwrap_err();
+        assert!(
+            e.to_string().contains("scenario.reward_weights.speed"),
+            "{e}"
+        );
     }
 
     #[test]
