@@ -65,6 +65,11 @@ elif [ ! -f "$(arm-none-eabi-gcc -print-file-name=libc.a)" ]; then
     debian_missing+=(libnewlib-arm-none-eabi)
 fi
 command -v chromium >/dev/null || debian_missing+=(chromium)
+# aarch64: a cross linker and user-mode emulation, for the NEON kernels' tests.
+command -v qemu-aarch64 >/dev/null || debian_missing+=(qemu-user)
+if ! command -v aarch64-linux-gnu-gcc >/dev/null || [ ! -d /usr/aarch64-linux-gnu/lib ]; then
+    debian_missing+=(gcc-aarch64-linux-gnu libc6-dev-arm64-cross)
+fi
 if [ ${#debian_missing[@]} -gt 0 ] && ! $can_apt; then
     missing+=("${debian_missing[*]} (not root with apt-get, so not installed here: sudo apt-get install ${debian_missing[*]})")
 fi
@@ -96,10 +101,12 @@ if ! command -v rustup >/dev/null; then
     echo "error: rustup is needed to add the $TARGET target; install Rust with rustup" >&2
     exit 1
 fi
-if ! rustup target list --installed | grep -qx "$TARGET"; then
-    echo "installing the $TARGET target (rustup target add $TARGET)"
-    bounded 600 "rustup target add" rustup target add "$TARGET"
-fi
+for t in "$TARGET" aarch64-unknown-linux-gnu; do
+    if ! rustup target list --installed | grep -qx "$t"; then
+        echo "installing the $t target (rustup target add $t)"
+        bounded 600 "rustup target add $t" rustup target add "$t"
+    fi
+done
 
 # The Ray executor's test starts a real (local) Ray cluster.
 RAY_VERSION=2.61.0
@@ -199,5 +206,26 @@ if grep -rn "extern crate alloc" kernel/src policy-runtime/src pilot/src ffi/src
     exit 1
 fi
 echo "kernel, runtime, pilot and the C ABI build for $TARGET without alloc"
+
+step "aarch64 under qemu-aarch64: the NEON kernels (GEMM, runtime) against the portable ones, the kernel's pinned hashes"
+arm64=(env CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_LINKER=aarch64-linux-gnu-gcc
+    CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUNNER="qemu-aarch64 -L /usr/aarch64-linux-gnu"
+    cargo test --release --target aarch64-unknown-linux-gnu)
+bounded 1800 "cargo clippy for aarch64" cargo clippy --release --target aarch64-unknown-linux-gnu \
+    -p glide-gemm -p glide-policy-runtime --all-targets --all-features -- -D warnings
+log=$(mktemp)
+(
+    bounded 1800 "the aarch64 GEMM tests" "${arm64[@]}" -p glide-gemm -- --nocapture &&
+    bounded 1800 "the aarch64 runtime tests" "${arm64[@]}" -p glide --test policy_runtime -- --nocapture &&
+    bounded 900 "the aarch64 kernel hashes" "${arm64[@]}" -p glide-kernel --test determinism
+) > "$log" 2>&1 || { cat "$log"; exit 1; }
+grep -E 'compared|test result' "$log"
+# The NEON kernels must have been compared, not skipped as absent.
+for what in products epilogues 'with the portable kernel'; do
+    if ! grep -E "$what.*compared.*\[Portable, Neon\]|compared $what.*\[Portable, Neon\]" "$log" >/dev/null; then
+        echo "error: the aarch64 run did not compare the NEON kernels ($what)" >&2
+        exit 1
+    fi
+done
 
 step "all checks passed"

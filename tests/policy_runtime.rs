@@ -944,7 +944,9 @@ fn cpu_has(isa: glide::runtime::Isa) -> bool {
         Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
-        #[cfg(not(target_arch = "x86_64"))]
+        #[cfg(target_arch = "aarch64")]
+        Isa::Neon => std::arch::is_aarch64_feature_detected!("neon"),
+        #[allow(unreachable_patterns)]
         _ => false,
     }
 }

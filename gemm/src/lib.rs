@@ -4,9 +4,10 @@
 //! Every output `C[i][j]` starts at +0 and takes `fma(A[i][k], B[k][j], acc)`
 //! for k = 0, 1, ... in turn (one rounding each), then the epilogue (bias,
 //! ReLU, gate) in plain f32. The AVX-512 and AVX2 kernels vectorize across
-//! outputs only, never across k, and the portable kernel uses
+//! outputs only, never across k, as does the NEON kernel on aarch64
+//! (`vfmaq_n_f32`, one rounding per term), and the portable kernel uses
 //! `f32::mul_add`, which is the same correctly rounded fused operation, so all
-//! three give the same bits. Work is split between threads by blocks of
+//! four give the same bits. Work is split between threads by blocks of
 //! output rows, never inside a sum, so the thread count changes only who
 //! computes a block.
 //!
@@ -23,6 +24,8 @@
 //! within bounds checked by the callers of the kernels, and calling the
 //! kernels compiled for an instruction set after checking that the CPU has it.
 #![allow(unsafe_code)]
+
+pub mod profile;
 
 use rayon::prelude::*;
 
@@ -45,16 +48,18 @@ pub enum Isa {
     Avx2,
     /// x86_64 AVX-512F (512-bit vectors).
     Avx512,
+    /// aarch64 Advanced SIMD (NEON, 128-bit vectors; every aarch64 CPU has it).
+    Neon,
 }
 
 impl Isa {
-    /// Every instruction set with kernels here, narrowest first (whether or
-    /// not this CPU has them).
-    pub const ALL: [Self; 3] = [Self::Portable, Self::Avx2, Self::Avx512];
+    /// Every instruction set with kernels here (whether or not this CPU has
+    /// them).
+    pub const ALL: [Self; 4] = [Self::Portable, Self::Avx2, Self::Avx512, Self::Neon];
 
     /// The widest instruction set this CPU offers.
     pub fn detect() -> Self {
-        [Self::Avx512, Self::Avx2]
+        [Self::Avx512, Self::Avx2, Self::Neon]
             .into_iter()
             .find(|i| i.available())
             .unwrap_or(Self::Portable)
@@ -68,7 +73,9 @@ impl Isa {
             Self::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
             #[cfg(target_arch = "x86_64")]
             Self::Avx512 => is_x86_feature_detected!("avx512f"),
-            #[cfg(not(target_arch = "x86_64"))]
+            #[cfg(target_arch = "aarch64")]
+            Self::Neon => std::arch::is_aarch64_feature_detected!("neon"),
+            #[allow(unreachable_patterns)]
             _ => false,
         }
     }
@@ -527,6 +534,86 @@ mod x86 {
     }
 }
 
+/// The aarch64 kernel.
+#[cfg(target_arch = "aarch64")]
+mod neon {
+    use super::{MR, NR};
+    use core::arch::aarch64::*;
+
+    /// [`super::tile_portable`] as `MR x 8` sub-tiles of 24 q-register
+    /// accumulators (of NEON's 32), as many column eighths of the tile as
+    /// `cols` needs; a packed panel's strides `(1, MR)` are made constants.
+    ///
+    /// # Safety
+    /// The CPU has NEON; `a` holds rows `0..MR` and terms `0..k` at
+    /// `i * rs + p * ks`; `b` holds rows `0..k` of `NR` values, `ldb` apart.
+    #[target_feature(enable = "neon")]
+    pub(super) unsafe fn tile_neon(
+        k: usize,
+        a: &[f32],
+        strides: (usize, usize),
+        (b, ldb): (&[f32], usize),
+        acc: &mut [f32; MR * NR],
+        cols: usize,
+        zero: bool,
+    ) {
+        // SAFETY (both): the function's contract.
+        if strides == (1, MR) {
+            unsafe { body(k, a, (1, MR), (b, ldb), acc, cols, zero) }
+        } else {
+            unsafe { body(k, a, strides, (b, ldb), acc, cols, zero) }
+        }
+    }
+
+    /// # Safety
+    /// As [`tile_neon`].
+    #[inline(always)]
+    unsafe fn body(
+        k: usize,
+        a: &[f32],
+        (rs, ks): (usize, usize),
+        (b, ldb): (&[f32], usize),
+        acc: &mut [f32; MR * NR],
+        cols: usize,
+        zero: bool,
+    ) {
+        let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
+        for jq in 0..cols.div_ceil(8) {
+            // SAFETY (every block below): in bounds by the function's
+            // contract; `acc` holds MR * NR values.
+            let mut c = [[unsafe { vdupq_n_f32(0.0) }; 2]; MR];
+            for (i, ci) in c.iter_mut().enumerate().filter(|_| !zero) {
+                unsafe {
+                    let o = out.add(i * NR + jq * 8);
+                    ci[0] = vld1q_f32(o);
+                    ci[1] = vld1q_f32(o.add(4));
+                }
+            }
+            for p in 0..k {
+                unsafe {
+                    let brow = bp.add(p * ldb + jq * 8);
+                    let b0 = vld1q_f32(brow);
+                    let b1 = vld1q_f32(brow.add(4));
+                    let arow = ap.add(p * ks);
+                    for (i, ci) in c.iter_mut().enumerate() {
+                        let ai = *arow.add(i * rs);
+                        // ci + b * ai, one rounding: `ai.mul_add(b, ci)`.
+                        ci[0] = vfmaq_n_f32(ci[0], b0, ai);
+                        ci[1] = vfmaq_n_f32(ci[1], b1, ai);
+                    }
+                }
+            }
+            for (i, ci) in c.iter().enumerate() {
+                unsafe {
+                    let o = out.add(i * NR + jq * 8);
+                    vst1q_f32(o, ci[0]);
+                    vst1q_f32(o.add(4), ci[1]);
+                }
+            }
+        }
+    }
+}
+
 #[inline(always)]
 fn tile(
     isa: Isa,
@@ -552,8 +639,13 @@ fn tile(
             Isa::Avx2 => {
                 return unsafe { x86::tile_avx2(k, a.data, strides, (b, ldb), acc, cols, zero) };
             }
-            Isa::Portable => {}
+            Isa::Portable | Isa::Neon => {}
         }
+    }
+    #[cfg(target_arch = "aarch64")]
+    if isa == Isa::Neon {
+        // SAFETY: `run` checked `isa.available()`; bounds asserted above.
+        return unsafe { neon::tile_neon(k, a.data, (a.rs, a.ks), (b, ldb), acc, cols, zero) };
     }
     let _ = isa;
     tile_portable(k, a, b, ldb, acc, cols, zero);
@@ -582,9 +674,20 @@ impl Item<'_, '_> {
             Isa::Avx512 => return unsafe { self.run_avx512(packed) },
             // SAFETY: as above.
             Isa::Avx2 => return unsafe { self.run_avx2(packed) },
-            Isa::Portable => {}
+            Isa::Portable | Isa::Neon => {}
+        }
+        #[cfg(target_arch = "aarch64")]
+        if isa == Isa::Neon {
+            // SAFETY: `run` (the module's) checked `isa.available()`.
+            return unsafe { self.run_neon(packed) };
         }
         self.run_on(Isa::Portable, packed)
+    }
+
+    #[cfg(target_arch = "aarch64")]
+    #[target_feature(enable = "neon")]
+    unsafe fn run_neon(self, packed: &mut Vec<f32>) {
+        self.run_on(Isa::Neon, packed)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -679,6 +782,10 @@ impl Item<'_, '_> {
 }
 
 /// A full `MR x NR` tile of C: `c` from its first value, rows `ldc` apart.
+#[cfg_attr(
+    not(target_arch = "x86_64"),
+    expect(dead_code, reason = "only the AVX-512 kernel writes C directly")
+)]
 struct DirectTile<'c> {
     c: &'c mut [f32],
     ldc: usize,
@@ -771,25 +878,25 @@ static PACKED_B: std::sync::Mutex<Vec<Vec<f32>>> = std::sync::Mutex::new(Vec::ne
 
 /// Runs independent products in one parallel region (the current rayon
 /// pool), as blocks of output rows. Same bits for every `isa` and thread
-/// count. Timed by [`super::profile`] when it is on.
+/// count. Timed by [`profile`] when it is on.
 ///
 /// # Panics
 /// Where this CPU lacks `isa`: callers choose it with [`Isa::detect`] or
-/// [`Isa::check`] (as [`super::fused::Fused::with_isa`] does).
+/// [`Isa::check`] (as the trainer's `Fused::with_isa` does).
 pub fn run(isa: Isa, products: Vec<Gemm<'_>>) {
-    let timed = super::profile::enabled().then(|| {
+    let timed = profile::enabled().then(|| {
         let shapes = products.iter().map(|g| g.shape()).collect::<Vec<_>>();
         (shapes, std::time::Instant::now())
     });
     run_products(isa, products);
     if let Some((shapes, start)) = timed {
-        super::profile::record(shapes, start.elapsed().as_secs_f64());
+        profile::record(shapes, start.elapsed().as_secs_f64());
     }
 }
 
 impl Gemm<'_> {
-    fn shape(&self) -> super::profile::Shape {
-        super::profile::Shape {
+    fn shape(&self) -> profile::Shape {
+        profile::Shape {
             m: self.a.rows,
             k: self.a.cols,
             n: self.b.cols,
@@ -920,7 +1027,9 @@ mod tests {
             Isa::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
             #[cfg(target_arch = "x86_64")]
             Isa::Avx512 => is_x86_feature_detected!("avx512f"),
-            #[cfg(not(target_arch = "x86_64"))]
+            #[cfg(target_arch = "aarch64")]
+            Isa::Neon => std::arch::is_aarch64_feature_detected!("neon"),
+            #[allow(unreachable_patterns)]
             _ => false,
         };
         let (ran, absent): (Vec<Isa>, Vec<Isa>) = Isa::ALL.into_iter().partition(|&i| has(i));
@@ -953,10 +1062,17 @@ mod tests {
         assert_eq!(c, [0.0], "nothing was computed");
     }
 
+    /// SplitMix64's finalizer.
+    fn mix(mut z: u64) -> u64 {
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
     fn pseudo(n: usize, seed: u64) -> Vec<f32> {
         (0..n)
             .map(|i| {
-                let z = crate::rng::mix(seed ^ (i as u64).wrapping_mul(0x9e37_79b9));
+                let z = mix(seed ^ (i as u64).wrapping_mul(0x9e37_79b9));
                 (z >> 40) as f32 / 8_388_608.0 - 1.0
             })
             .collect()

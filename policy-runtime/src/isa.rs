@@ -1,8 +1,9 @@
 //! Instruction sets the forward pass can run on.
 //!
 //! The kernels are written once, as plain Rust with a fixed summation order;
-//! on x86_64 with the `std` feature they are also compiled for AVX2 and
-//! AVX-512 and chosen at run time. Vector width changes how many outputs are
+//! with the `std` feature they are also compiled for AVX2 and AVX-512 on
+//! x86_64 and for NEON on aarch64 (with wider blocks of outputs: 32 vector
+//! registers), and chosen at run time. Vector width changes how many outputs are
 //! computed at once, never the sequence of rounded operations of any output
 //! (there is no fused multiply-add), so every instruction set gives the same
 //! bits as [`Isa::Portable`], which is what runs on a microcontroller.
@@ -22,12 +23,14 @@ pub enum Isa {
     Avx2,
     /// x86_64 AVX-512F (512-bit vectors).
     Avx512,
+    /// aarch64 Advanced SIMD (NEON: 128-bit vectors, 32 registers).
+    Neon,
 }
 
 impl Isa {
-    /// Every instruction set the runtime has kernels for, narrowest first
-    /// (whether or not this CPU or target has them).
-    pub const ALL: [Self; 3] = [Self::Portable, Self::Avx2, Self::Avx512];
+    /// Every instruction set the runtime has kernels for (whether or not
+    /// this CPU or target has them).
+    pub const ALL: [Self; 4] = [Self::Portable, Self::Avx2, Self::Avx512, Self::Neon];
 
     /// The widest instruction set this CPU offers (cached by std after the first call).
     pub fn detect() -> Self {
@@ -40,6 +43,10 @@ impl Isa {
                 return Self::Avx2;
             }
         }
+        #[cfg(all(feature = "std", target_arch = "aarch64"))]
+        if std::arch::is_aarch64_feature_detected!("neon") {
+            return Self::Neon;
+        }
         Self::Portable
     }
 
@@ -51,7 +58,9 @@ impl Isa {
             Self::Avx2 => std::is_x86_feature_detected!("avx2"),
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
             Self::Avx512 => std::is_x86_feature_detected!("avx512f"),
-            #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
+            #[cfg(all(feature = "std", target_arch = "aarch64"))]
+            Self::Neon => std::arch::is_aarch64_feature_detected!("neon"),
+            #[allow(unreachable_patterns)]
             _ => false,
         }
     }
@@ -80,6 +89,11 @@ pub(crate) fn forward(isa: Isa, actor: &Actor<'_>, obs: &[f32], out: &mut [f32])
             // SAFETY: the CPU supports AVX2, checked just above.
             return unsafe { x86::forward_avx2(actor, obs, out) };
         }
+    }
+    #[cfg(all(feature = "std", target_arch = "aarch64"))]
+    if isa == Isa::Neon && isa.available() {
+        // SAFETY: the CPU supports NEON, checked just above.
+        return unsafe { neon::forward(actor, obs, out) };
     }
     let _ = isa;
     actor.forward::<PORTABLE_BLOCK, PORTABLE_INT8_BLOCK>(obs, out);
@@ -114,6 +128,11 @@ pub(crate) fn forward_batch(isa: Isa, actor: &Actor<'_>, obs: &[f32], out: &mut 
             return unsafe { x86::forward_batch_avx2(actor, obs, out) };
         }
     }
+    #[cfg(all(feature = "std", target_arch = "aarch64"))]
+    if isa == Isa::Neon && isa.available() {
+        // SAFETY: the CPU supports NEON, checked just above.
+        return unsafe { neon::forward_batch(actor, obs, out) };
+    }
     let _ = isa;
     actor.forward_batch::<32, 8>(obs, out);
 }
@@ -143,6 +162,24 @@ mod x86 {
 
     #[target_feature(enable = "avx2")]
     pub(super) fn forward_batch_avx2(a: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
+        a.forward_batch::<64, 16>(obs, out)
+    }
+}
+
+/// The same kernels for aarch64's NEON: 32 registers of 4 lanes, so 16
+/// accumulator vectors for one input, 4 x 4 for a tile (block sizes chosen
+/// from the register count, not measured on an ARM CPU).
+#[cfg(all(feature = "std", target_arch = "aarch64"))]
+mod neon {
+    use crate::policy::Actor;
+
+    #[target_feature(enable = "neon")]
+    pub(super) fn forward(a: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
+        a.forward::<64, 64>(obs, out)
+    }
+
+    #[target_feature(enable = "neon")]
+    pub(super) fn forward_batch(a: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
         a.forward_batch::<64, 16>(obs, out)
     }
 }

@@ -561,16 +561,24 @@ fn fused_training_runs_have_pinned_bits() {
         cfg.ppo.normalize_value = true;
         cfg.ppo.anneal_lr = false;
         cfg.ppo.max_log_std = f64::INFINITY;
-        for (isa, threads) in [(Isa::Avx512, 2), (Isa::Avx2, 1), (Isa::Portable, 3)] {
+        for (isa, threads) in [
+            (Isa::Avx512, 2),
+            (Isa::Avx2, 1),
+            (Isa::Neon, 2),
+            (Isa::Portable, 3),
+        ] {
             // Whether the CPU has it, asked of the CPU: a set it has must run.
-            #[cfg(target_arch = "x86_64")]
             let has = match isa {
                 Isa::Portable => true,
+                #[cfg(target_arch = "x86_64")]
                 Isa::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
+                #[cfg(target_arch = "x86_64")]
                 Isa::Avx512 => is_x86_feature_detected!("avx512f"),
+                #[cfg(target_arch = "aarch64")]
+                Isa::Neon => std::arch::is_aarch64_feature_detected!("neon"),
+                #[allow(unreachable_patterns)]
+                _ => false,
             };
-            #[cfg(not(target_arch = "x86_64"))]
-            let has = isa == Isa::Portable;
             if !has {
                 println!("{architecture} {isa:?}: not on this CPU, not compared");
                 continue;

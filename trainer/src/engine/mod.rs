@@ -5,17 +5,17 @@
 //!
 //! - [`fused::Fused`] (the default): a forward and backward pass written for
 //!   the fixed MLP architecture on [`gemm`], both cores, one fixed sequence of
-//!   rounded operations, so a run gives the same bits on every x86_64 CPU and
-//!   thread count.
+//!   rounded operations, so a run gives the same bits on every CPU (x86_64,
+//!   aarch64) and thread count.
 //! - [`burn::Model`]: burn's autodiff on its flex CPU backend, the reference
 //!   the fused engine's gradients are tested against, and the starting point
 //!   for models the fused engine does not cover.
 
 pub mod burn;
 pub mod fused;
-pub mod gemm;
+pub use glide_gemm as gemm;
 pub mod loss;
-pub mod profile;
+pub use glide_gemm::profile;
 
 use serde::{Deserialize, Serialize};
 
