@@ -328,13 +328,15 @@ def curves_25m():
     return markdown(["training"] + [f"{p / 1e6:g}M" for p in points], rows)
 
 
-@table("int8-behaviour", "docs/results/int8/abl-{shared-anneal-s2,baseline-s1}/eval{,-int8}.json")
+@table("int8-behaviour",
+       "docs/results/int8/abl-{shared-anneal-s2,baseline-s1}/eval{,-int8,-int8-act16}.json")
 def int8_behaviour():
     rows = []
     for run, label in [("abl-shared-anneal-s2", "D-GLIDE shared + annealed lr, seed 2 (3M steps)"),
                        ("abl-baseline-s1", "D-GLIDE separate actors, seed 1 (3M steps)")]:
-        for precision, name in [("f32", f"{label}, f32"), ("int8", "the same, int8")]:
-            ev = load(f"int8/{run}/eval{'' if precision == 'f32' else '-int8'}.json")
+        for suffix, name in [("", f"{label}, f32"), ("-int8", "the same, int8"),
+                             ("-int8-act16", "the same, int8 with int16 activations")]:
+            ev = load(f"int8/{run}/eval{suffix}.json")
             rows.append([name, pm(ev["success_rate"], 3), pm(ev["targets_destroyed"], 2),
                          pm(metric(ev, "mines_triggered"), 2), pm(ev["mines_discovered"], 2),
                          pm(ev["live_uavs"], 2), pm(ev["task_time_s"], 1), pm(ev["return"], 1)])

@@ -155,6 +155,20 @@ fn host_and_cortex_m4f_fly_the_same_int8_episode() {
     fly_on_host_and_board(Precision::Int8);
 }
 
+/// The same episode with int8 weights and int16 activations: host and board
+/// agree bit for bit (exact integer sums, then the same f32 operations), and
+/// the DSP kernel (SMLAD, two multiply-adds per instruction) keeps the worst
+/// of 1000 random observations at 2 instructions per multiply-add or fewer,
+/// quantization of every layer's input included.
+#[test]
+fn host_and_cortex_m4f_fly_the_same_int8_act16_episode() {
+    let (macs, worst) = fly_on_host_and_board(Precision::Int8Act16);
+    assert!(
+        worst <= 2 * macs,
+        "{worst} instructions for {macs} multiply-adds"
+    );
+}
+
 /// The published mission policy the board flies: D-GLIDE taught by the
 /// planner, seed 1 (docs/mission.md).
 const MISSION_POLICY: &str = "docs/results/teacher/dglide-teacher-3m-s1/policy.glpf";

@@ -453,7 +453,7 @@ fn one_error_per_defect() {
             Box::new(|v| v[14] = 5),
             true,
         ),
-        ("flags", bad("flags"), Box::new(|v| v[15] |= 4), true),
+        ("flags", bad("flags"), Box::new(|v| v[15] |= 8), true),
         (
             "20 bytes",
             FormatError::Truncated {
@@ -1156,6 +1156,124 @@ fn int8_files_run_their_stated_arithmetic_bit_for_bit() {
         nan_spec.encode(&mut out),
         Err(EncodeError::Invalid(FormatError::NonFiniteWeight { .. }))
     ));
+}
+
+/// The int8 forward pass with int16 activations as docs/policy-format.md
+/// states it, written independently of the runtime: per layer, `m = max |x|`,
+/// `x_q = round(x * (32767 / m))` (ties to even; all 0 where `32767 / m`
+/// is not finite, the step then 0), the exact integer sums (in i64 here, in
+/// input order), then `y = b + (s * (m / 32767)) * f32(sum)`.
+fn int8_act16_reference_forward(w: &Weights, x: &[f32]) -> Vec<f32> {
+    let mut v = x.to_vec();
+    for (l, (weight, bias)) in w.iter().enumerate() {
+        let d_out = bias.len();
+        let (q, s) = quantized(weight, d_out);
+        let m = v.iter().map(|a| a.abs()).fold(0.0f32, f32::max);
+        let r = 32767.0 / m;
+        let (xq, t): (Vec<i64>, f32) = if r.is_finite() {
+            (
+                v.iter()
+                    .map(|&a| (a * r).round_ties_even() as i64)
+                    .collect(),
+                m / 32767.0,
+            )
+        } else {
+            (vec![0; v.len()], 0.0)
+        };
+        let y: Vec<f32> = (0..d_out)
+            .map(|j| {
+                let sum: i64 = (0..v.len()).map(|i| xq[i] * q[i * d_out + j] as i64).sum();
+                let y = bias[j] + (s[j] * t) * sum as f32;
+                if l + 1 < w.len() && y <= 0.0 { 0.0 } else { y }
+            })
+            .collect();
+        v = y;
+    }
+    v
+}
+
+/// Int8 weights with int16 activations: the stated arithmetic bit for bit on
+/// every instruction set and in batches, widths that are not multiples of 4
+/// (row padding), a non-zero padding byte refused, and flag bits 1 and 2
+/// together refused.
+#[test]
+fn int8_act16_files_run_their_stated_arithmetic_bit_for_bit() {
+    use glide::runtime::{Isa, Precision};
+    let (dim, hidden) = (17usize, [24usize, 21]);
+    let mut state = 5u64;
+    let weights = random_weights(&[dim, hidden[0], hidden[1], 6], 1.0, 0.1, &mut state);
+    let layers: Vec<LayerSpec> = weights
+        .iter()
+        .map(|(w, b)| LayerSpec { weight: w, bias: b })
+        .collect();
+    let actors = [ActorSpec {
+        uav: 255,
+        layers: &layers,
+    }];
+    let spec = PolicySpec {
+        precision: Precision::Int8Act16,
+        architecture: Architecture::Joint,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::Global,
+        obs_dim: dim,
+        num_uavs: 2,
+        num_targets: ObsLayout::Global.entity_count(dim, 2).unwrap_or(1),
+        num_mines: 0,
+        hidden: &hidden,
+        action_scale: 50.0,
+        normalization: None,
+        actors: &actors,
+    };
+    let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
+    let n = spec.encode(&mut bytes).unwrap();
+    bytes.truncate(n);
+    let policy = Policy::parse(&bytes).unwrap();
+    let h = policy.header();
+    assert_eq!(h.precision, Precision::Int8Act16);
+    // Rows of 20, 24 and 24 bytes (17, 24 and 21 inputs, padded to words).
+    assert_eq!(h.layer_bytes(0), 20 * 24 + 8 * 24);
+    assert_eq!(h.layer_bytes(2), 24 * 6 + 8 * 6);
+    let actor = policy.actor(0).unwrap();
+    let mut xs = obs(dim * 9, 6);
+    xs[dim..2 * dim].fill(0.0); // an all-zero input: the step is 0
+    xs[2 * dim] = 1e-36; // r = 32767 / m overflows: quantized to 0
+    let mut batch = vec![0.0f32; 6 * 9];
+    actor
+        .mean_batch(ObsLayout::Global, &xs, &mut batch)
+        .unwrap();
+    let mut compared = Vec::new();
+    for (x, b) in xs.chunks_exact(dim).zip(batch.chunks_exact(6)) {
+        let want = int8_act16_reference_forward(&weights, x);
+        for isa in Isa::ALL.into_iter().filter(|&i| cpu_has(i)) {
+            let mut got = [0.0f32; 6];
+            actor.mean_on(isa, ObsLayout::Global, x, &mut got).unwrap();
+            assert_eq!(bits(&got), bits(&want), "{isa:?}");
+            if !compared.contains(&isa) {
+                compared.push(isa);
+            }
+        }
+        assert_eq!(bits(b), bits(&want), "batch");
+    }
+    println!("int8-act16 compared with the reference on {compared:?}");
+    // Row 0 of layer 0: 17 weights, then 3 zero bytes.
+    let at = h.body_offset + 17;
+    assert_eq!(&bytes[at..at + 3], &[0, 0, 0]);
+    let mut v = bytes.clone();
+    v[at + 2] = 1;
+    refix_crc(&mut v);
+    assert_eq!(
+        Policy::parse(&v).map(|_| ()).unwrap_err(),
+        FormatError::BadField {
+            field: "weight padding"
+        }
+    );
+    let mut v = bytes.clone();
+    v[15] |= 2;
+    refix_crc(&mut v);
+    assert_eq!(
+        Policy::parse(&v).map(|_| ()).unwrap_err(),
+        FormatError::BadField { field: "flags" }
+    );
 }
 
 /// An int8 layer whose weights do not fill a multiple of 4 bytes is padded

@@ -12,7 +12,8 @@
 //! 12      1         number of UAVs N of the scenario
 //! 13      1         number of actors A in this file
 //! 14      1         number of hidden layers H (1..=4)
-//! 15      1         flags: bit 0 observation normalization present, bit 1 int8 weights
+//! 15      1         flags: bit 0 observation normalization present, bit 1 int8 weights,
+//!                   bit 2 int8 weights with int16 activations (not with bit 1)
 //! 16      2 H       hidden layer widths
 //! ..      2         action dimension per actor (3N joint, 3 otherwise)
 //! ..      4         action scale: m/s^2 that a normalized action of 1 means (f32)
@@ -25,6 +26,11 @@
 //! per actor, per layer, int8 weights: weights d_in x d_out i8 (row-major), zero bytes up to
 //!                   a multiple of 4, one f32 scale per output, bias d_out f32;
 //!                   y[j] = b[j] + s[j] * (x q)[j], the sum from 0 in input order
+//! per actor, per layer, int8 weights with int16 activations: weights d_out rows of d_in i8
+//!                   (output-major: row j holds q[0][j], q[1][j], ...), each row zero-padded
+//!                   to a multiple of 4, one f32 scale per output, bias d_out f32; the input
+//!                   quantized to i16 with a step t, y[j] = b[j] + (s[j] * t) * f32(sum of
+//!                   the integer products) (docs/policy-format.md)
 //! end-4   4         CRC-32 (IEEE 802.3, zlib's crc32) of every byte before it
 //! ```
 //!
@@ -57,6 +63,25 @@ pub enum Precision {
     /// Every weight an i8; an output is its bias plus its f32 scale times
     /// the sum of `x[i] * q[i][j]`. A quarter of the weight bytes.
     Int8,
+    /// Every weight an i8, stored output-major, and each layer's input
+    /// quantized to i16 by its largest magnitude: the sums are exact 32-bit
+    /// integer sums (two multiply-adds per instruction on a Cortex-M4's DSP
+    /// extension). The weights and scales of [`Precision::Int8`], stored in
+    /// another order.
+    Int8Act16,
+}
+
+impl Precision {
+    /// Whether the weights are stored as i8 (either int8 precision).
+    pub fn is_int8(self) -> bool {
+        self != Self::F32
+    }
+
+    /// Bytes one stored row of `d_in` int8 weights takes in an
+    /// [`Precision::Int8Act16`] layer (rows padded to 4-byte words).
+    pub fn act16_row(d_in: usize) -> usize {
+        d_in.next_multiple_of(4)
+    }
 }
 
 /// How the actors of a file relate to the UAVs.
@@ -427,6 +452,7 @@ impl Header {
         match self.precision {
             Precision::F32 => 4 * (d_in + 1) * d_out,
             Precision::Int8 => (d_in * d_out).next_multiple_of(4) + 8 * d_out,
+            Precision::Int8Act16 => Precision::act16_row(d_in) * d_out + 8 * d_out,
         }
     }
 
@@ -507,7 +533,7 @@ fn parse_fixed(b: &[u8]) -> Result<Header, FormatError> {
         n if n > MAX_HIDDEN_LAYERS => return too_many("hidden layers", n, MAX_HIDDEN_LAYERS),
         _ => {}
     }
-    if flags & !3 != 0 {
+    if flags & !7 != 0 || flags & 6 == 6 {
         return bad("flags");
     }
     Ok(Header {
@@ -525,10 +551,10 @@ fn parse_fixed(b: &[u8]) -> Result<Header, FormatError> {
         action_scale: 0.0,
         actor_uav: [NO_UAV; MAX_ACTORS],
         normalized: flags & 1 != 0,
-        precision: if flags & 2 != 0 {
-            Precision::Int8
-        } else {
-            Precision::F32
+        precision: match flags & 6 {
+            2 => Precision::Int8,
+            4 => Precision::Int8Act16,
+            _ => Precision::F32,
         },
         body_offset: 0,
     })
@@ -747,6 +773,16 @@ fn check_values(h: &Header, b: &[u8]) -> Result<(), FormatError> {
                     }
                     padded
                 }
+                Precision::Int8Act16 => {
+                    let row = Precision::act16_row(d_in);
+                    let padding = (0..d_out).flat_map(|j| at + j * row + d_in..at + (j + 1) * row);
+                    if padding.into_iter().any(|k| b[k] != 0) {
+                        return Err(FormatError::BadField {
+                            field: "weight padding",
+                        });
+                    }
+                    at + row * d_out
+                }
             };
             let end = at + h.layer_bytes(l);
             finite(weights_end, end)?;
@@ -830,7 +866,7 @@ fn put(
 /// Writes `w` (row-major, `d_out` columns) as int8: the weights rounded to
 /// multiples of their column's scale `max |w| / 127`, zero padding to a
 /// multiple of 4, then the scales. Returns the bytes written.
-fn quantize(w: &[f32], d_out: usize, out: &mut [u8]) -> usize {
+fn quantize(w: &[f32], d_out: usize, output_major: bool, out: &mut [u8]) -> usize {
     let d_in = w.len() / d_out;
     let mut scales = [0.0f32; MAX_WIDTH];
     for (j, s) in scales.iter_mut().enumerate().take(d_out) {
@@ -840,13 +876,27 @@ fn quantize(w: &[f32], d_out: usize, out: &mut [u8]) -> usize {
         *s = max / 127.0;
     }
     let scale = |j: usize| scales[j];
+    // Row-major [d_in][d_out], or output-major rows of `row` bytes.
+    let row = Precision::act16_row(d_in);
+    let at = |i: usize, j: usize| {
+        if output_major {
+            j * row + i
+        } else {
+            i * d_out + j
+        }
+    };
+    let padded = if output_major {
+        row * d_out
+    } else {
+        w.len().next_multiple_of(4)
+    };
+    out[..padded].fill(0);
     for (k, &v) in w.iter().enumerate() {
-        let s = scale(k % d_out);
+        let (i, j) = (k / d_out, k % d_out);
+        let s = scale(j);
         let q = if s > 0.0 { libm::roundf(v / s) } else { 0.0 };
-        out[k] = (q.clamp(-127.0, 127.0) as i8) as u8;
+        out[at(i, j)] = (q.clamp(-127.0, 127.0) as i8) as u8;
     }
-    let padded = w.len().next_multiple_of(4);
-    out[w.len()..padded].fill(0);
     for j in 0..d_out {
         out[padded + 4 * j..padded + 4 * j + 4].copy_from_slice(&scale(j).to_le_bytes());
     }
@@ -996,10 +1046,10 @@ impl PolicySpec<'_> {
         h[13] = self.actors.len() as u8;
         h[14] = num_hidden as u8;
         h[15] = self.normalization.is_some() as u8
-            | if self.precision == Precision::Int8 {
-                2
-            } else {
-                0
+            | match self.precision {
+                Precision::F32 => 0,
+                Precision::Int8 => 2,
+                Precision::Int8Act16 => 4,
             };
         let mut at = 16;
         for &w in self.hidden {
@@ -1077,7 +1127,7 @@ impl PolicySpec<'_> {
                     Precision::F32 => {
                         put(out, &mut at, layer.weight, "layer weight", d_in * d_out)?
                     }
-                    Precision::Int8 => {
+                    Precision::Int8 | Precision::Int8Act16 => {
                         if layer.weight.len() != d_in * d_out {
                             return Err(EncodeError::WrongLength {
                                 what: "layer weight",
@@ -1091,7 +1141,12 @@ impl PolicySpec<'_> {
                                 offset: at,
                             }));
                         }
-                        at += quantize(layer.weight, d_out, &mut out[at..]);
+                        at += quantize(
+                            layer.weight,
+                            d_out,
+                            self.precision == Precision::Int8Act16,
+                            &mut out[at..],
+                        );
                     }
                 }
                 put(out, &mut at, layer.bias, "layer bias", d_out)?;

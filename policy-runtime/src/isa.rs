@@ -9,7 +9,8 @@
 //! bits as [`Isa::Portable`], which is what runs on a microcontroller.
 //!
 //! This module holds the crate's only `unsafe`: calling a function compiled
-//! for an instruction set after checking that the CPU has it.
+//! for an instruction set after checking that the CPU has it, and (on
+//! Armv7E-M) two DSP instructions as inline assembly.
 #![allow(unsafe_code)]
 
 use crate::policy::{Actor, InferenceError};
@@ -181,5 +182,115 @@ mod neon {
     #[target_feature(enable = "neon")]
     pub(super) fn forward_batch(a: &Actor<'_>, obs: &[f32], out: &mut [f32]) {
         a.forward_batch::<64, 16>(obs, out)
+    }
+}
+
+/// The Armv7E-M DSP instructions of the int8 layers with int16 activations
+/// ([`crate::Precision::Int8Act16`]), one instruction each, on registers
+/// only (no memory, no flags). Stable Rust has no intrinsics for them.
+#[cfg(arm_dsp)]
+pub(crate) mod dsp {
+    use core::arch::asm;
+
+    /// `acc + x.lo * w.lo + x.hi * w.hi`, the halves signed 16-bit (SMLAD;
+    /// the operands here never overflow it: `docs/policy-format.md`).
+    #[inline(always)]
+    pub(crate) fn smlad(x: u32, w: u32, acc: i32) -> i32 {
+        let out: i32;
+        // SAFETY: an arithmetic instruction of the target, registers only.
+        unsafe {
+            asm!("smlad {o}, {x}, {w}, {a}", o = lateout(reg) out, x = in(reg) x,
+                 w = in(reg) w, a = in(reg) acc, options(pure, nomem, nostack));
+        }
+        out
+    }
+
+    /// `(a0, a1)` plus the sums of rows `r0` and `r1` of int8 weights against
+    /// the quantized input `x` (two words per four inputs, as
+    /// `mlp::quantize_act16` lays them out), eight inputs per iteration:
+    /// per row and four inputs one LDR, two SXTB16 and two SMLAD, the input
+    /// words loaded once (LDRD) for both rows; 24 instructions per 16
+    /// multiply-adds. Takes the first `8 * (x.len() / 4)` inputs; the caller
+    /// adds the rest.
+    #[inline(always)]
+    pub(crate) fn rows2(x: &[u32], r0: &[u8], r1: &[u8], (a0, a1): (i32, i32)) -> (i32, i32) {
+        let n = x.len() / 4;
+        // The loads below stay inside these slices.
+        assert!(r0.len() >= 8 * n && r1.len() >= 8 * n);
+        if n == 0 {
+            return (a0, a1);
+        }
+        let (mut a0, mut a1) = (a0, a1);
+        let (mut xp, mut p0, mut p1) = (x.as_ptr(), r0.as_ptr(), r1.as_ptr());
+        // SAFETY: reads 16 n bytes from `x` (4-byte aligned, as LDRD needs)
+        // and 8 n bytes from each row, all in bounds (asserted above); writes
+        // only registers.
+        unsafe {
+            let end = xp.add(4 * n);
+            asm!(
+                "2:",
+                "ldrd {x0}, {x1}, [{xp}], #8",
+                "ldr {w}, [{p0}], #4",
+                "sxtb16 {t}, {w}",
+                "smlad {a0}, {x0}, {t}, {a0}",
+                "sxtb16 {t}, {w}, ror #8",
+                "smlad {a0}, {x1}, {t}, {a0}",
+                "ldr {w}, [{p1}], #4",
+                "sxtb16 {t}, {w}",
+                "smlad {a1}, {x0}, {t}, {a1}",
+                "sxtb16 {t}, {w}, ror #8",
+                "smlad {a1}, {x1}, {t}, {a1}",
+                "ldrd {x0}, {x1}, [{xp}], #8",
+                "ldr {w}, [{p0}], #4",
+                "sxtb16 {t}, {w}",
+                "smlad {a0}, {x0}, {t}, {a0}",
+                "sxtb16 {t}, {w}, ror #8",
+                "smlad {a0}, {x1}, {t}, {a0}",
+                "ldr {w}, [{p1}], #4",
+                "sxtb16 {t}, {w}",
+                "smlad {a1}, {x0}, {t}, {a1}",
+                "sxtb16 {t}, {w}, ror #8",
+                "smlad {a1}, {x1}, {t}, {a1}",
+                "cmp {xp}, {end}",
+                "bne 2b",
+                xp = inout(reg) xp,
+                p0 = inout(reg) p0,
+                p1 = inout(reg) p1,
+                a0 = inout(reg) a0,
+                a1 = inout(reg) a1,
+                end = in(reg) end,
+                x0 = out(reg) _,
+                x1 = out(reg) _,
+                w = out(reg) _,
+                t = out(reg) _,
+                options(readonly, nostack),
+            );
+        }
+        let _ = (xp, p0, p1);
+        (a0, a1)
+    }
+
+    /// Bytes 0 and 2 of `w`, sign-extended to the two halves (SXTB16).
+    #[inline(always)]
+    pub(crate) fn sxtb16(w: u32) -> u32 {
+        let out: u32;
+        // SAFETY: as above.
+        unsafe {
+            asm!("sxtb16 {o}, {w}", o = lateout(reg) out, w = in(reg) w,
+                 options(pure, nomem, nostack, preserves_flags));
+        }
+        out
+    }
+
+    /// Bytes 1 and 3 of `w`, sign-extended to the two halves (SXTB16, ROR #8).
+    #[inline(always)]
+    pub(crate) fn sxtb16_ror8(w: u32) -> u32 {
+        let out: u32;
+        // SAFETY: as above.
+        unsafe {
+            asm!("sxtb16 {o}, {w}, ror #8", o = lateout(reg) out, w = in(reg) w,
+                 options(pure, nomem, nostack, preserves_flags));
+        }
+        out
     }
 }

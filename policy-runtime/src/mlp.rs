@@ -236,3 +236,185 @@ pub(crate) fn activate(v: &mut [f32], activation: Activation) {
         }
     }
 }
+
+/// Largest magnitude of an int16 activation: inputs are scaled so that the
+/// largest reaches it (not -32768, so the range is symmetric).
+const ACT16_MAX: f32 = 32767.0;
+
+/// An int8 layer with int16 activations ([`crate::Precision::Int8Act16`]):
+/// `d_out` rows of `row` bytes, row `j` holding `q[0][j], q[1][j], ...` and
+/// zeros up to `row`, then the per-output scales and f32 biases.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Act16<'a> {
+    /// The weight rows, `d_out * row` bytes.
+    pub q: &'a [u8],
+    /// Bytes per row: the input width rounded up to a multiple of 4.
+    pub row: usize,
+    /// The scales and biases, as [`Int8Bias`].
+    pub out: Int8Bias<'a>,
+}
+
+/// Quantizes `x` to int16 into `words`, two per group of four inputs: group
+/// `g`'s word `2g` holds inputs `4g` (low half) and `4g + 2` (high half),
+/// word `2g + 1` inputs `4g + 1` and `4g + 3` (the order SXTB16 unpacks a
+/// word of four int8 weights in), missing inputs 0. Each input becomes
+/// `x[i] * r` rounded to the nearest integer, ties to even, with
+/// `r = 32767 / m` and `m` the largest `|x[i]|`; returns the step
+/// `t = m / 32767` that an integer sum is multiplied back by. Every input 0,
+/// or `r` not finite (`m` below about 1e-34): every value 0 and `t = 0`. A
+/// non-finite input: `None`.
+#[inline(always)]
+fn quantize_act16(x: &[f32], words: &mut [u32]) -> Option<f32> {
+    // The largest magnitude by its bits: for non-negative floats the bit
+    // patterns order as the values; NaN and infinities lie above 0x7f80_0000.
+    let top = x
+        .iter()
+        .map(|v| v.to_bits() & 0x7fff_ffff)
+        .fold(0u32, u32::max);
+    if top >= 0x7f80_0000 {
+        return None;
+    }
+    let m = f32::from_bits(top);
+    let r = ACT16_MAX / m;
+    if !r.is_finite() {
+        words.fill(0);
+        return Some(0.0);
+    }
+    // |x r| <= 32767 (1 + 2^-24) < 2^22, where adding and taking away
+    // 1.5 * 2^23 rounds to the nearest integer, ties to even (one rounding
+    // in the addition; the subtraction and the conversion are exact), and
+    // the result lies in [-32767, 32767].
+    const ROUND: f32 = 12_582_912.0;
+    let q = |i: usize| -> u32 {
+        let Some(&v) = x.get(i) else { return 0 };
+        let n = ((v * r + ROUND) - ROUND) as i32;
+        u32::from(n as i16 as u16)
+    };
+    for (g, pair) in words.chunks_exact_mut(2).enumerate() {
+        let i = 4 * g;
+        pair[0] = q(i) | (q(i + 2) << 16);
+        pair[1] = q(i + 1) | (q(i + 3) << 16);
+    }
+    Some(m / ACT16_MAX)
+}
+
+/// The integer sums of every weight row against the quantized input, into
+/// `sums`: exact, so their order is free (`|sum| <= 512 * 32767 * 128 <
+/// 2^31`).
+#[cfg(not(arm_dsp))]
+#[inline(always)]
+fn sums_act16(words: &[u32], q: &[u8], row: usize, sums: &mut [i32]) {
+    let lo = |w: u32| i32::from(w as u16 as i16);
+    let hi = |w: u32| i32::from((w >> 16) as u16 as i16);
+    let b = |b: u8| i32::from(b as i8);
+    for (sum, r) in sums.iter_mut().zip(q.chunks_exact(row)) {
+        let mut s = 0i32;
+        for (pair, w) in words.chunks_exact(2).zip(r.chunks_exact(4)) {
+            let (x, y) = (pair[0], pair[1]);
+            let group = lo(x) * b(w[0]) + hi(x) * b(w[2]) + lo(y) * b(w[1]) + hi(y) * b(w[3]);
+            s = s.wrapping_add(group);
+        }
+        *sum = s;
+    }
+}
+
+/// The same with the DSP extension, two rows at a time, eight inputs per
+/// step in assembly (`isa::dsp::rows2`), a last group of four after it.
+#[cfg(arm_dsp)]
+#[inline(always)]
+fn sums_act16(words: &[u32], q: &[u8], row: usize, sums: &mut [i32]) {
+    use crate::isa::dsp::{rows2, smlad, sxtb16, sxtb16_ror8};
+    let word = |w: &[u8]| u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+    // One group of four inputs into an accumulator.
+    let group = |a: i32, x: u32, y: u32, w: u32| smlad(y, sxtb16_ror8(w), smlad(x, sxtb16(w), a));
+    let (eights, fours) = words.split_at(words.len() / 4 * 4);
+    let k = 2 * eights.len(); // bytes of a row the eights cover
+    let mut rows = q.chunks_exact(2 * row);
+    let mut out = sums.chunks_exact_mut(2);
+    for (s, r) in out.by_ref().zip(rows.by_ref()) {
+        let (r0, r1) = r.split_at(row);
+        let (mut a0, mut a1) = rows2(eights, r0, r1, (0, 0));
+        if let [x, y] = *fours {
+            a0 = group(a0, x, y, word(&r0[k..k + 4]));
+            a1 = group(a1, x, y, word(&r1[k..k + 4]));
+        }
+        s[0] = a0;
+        s[1] = a1;
+    }
+    for (s, r) in out
+        .into_remainder()
+        .iter_mut()
+        .zip(rows.remainder().chunks_exact(row))
+    {
+        let mut a = 0i32;
+        for (pair, w) in words.chunks_exact(2).zip(r.chunks_exact(4)) {
+            a = group(a, pair[0], pair[1], word(w));
+        }
+        *s = a;
+    }
+}
+
+/// `y[j] = b[j] + (s[j] * t) * f32(sum_j)` for an int8 layer with int16
+/// activations (`words`: scratch of at least `row / 2` values); every output
+/// NaN where an input is not finite (as a NaN would spread through an f32
+/// layer).
+#[inline(always)]
+pub(crate) fn dense_act16(x: &[f32], layer: Act16<'_>, words: &mut [u32], y: &mut [f32]) {
+    let words = &mut words[..layer.row / 2];
+    let Some(t) = quantize_act16(x, words) else {
+        y.fill(f32::NAN);
+        return;
+    };
+    let d_out = y.len();
+    let mut sums = [0i32; crate::MAX_WIDTH];
+    let sums = &mut sums[..d_out];
+    sums_act16(words, &layer.q[..d_out * layer.row], layer.row, sums);
+    let scales = layer.out.scales[..4 * d_out].chunks_exact(4);
+    let bias = layer.out.bias[..4 * d_out].chunks_exact(4);
+    for (((yj, &sum), s), b) in y.iter_mut().zip(sums.iter()).zip(scales).zip(bias) {
+        *yj = le(b) + (le(s) * t) * sum as f32;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A non-finite value inside the network (a hidden sum that overflowed)
+    /// makes every output NaN, so the call fails with `NonFiniteOutput`
+    /// rather than return the biases; an input whose largest magnitude makes
+    /// `32767 / m` overflow quantizes to 0 (the outputs are the biases).
+    #[test]
+    fn act16_spreads_non_finite_inputs_and_zeroes_vanishing_ones() {
+        let q = [1u8, 2, 3, 0, 5, 6, 7, 0];
+        let scales: Vec<u8> = [0.5f32, 0.25]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        let bias: Vec<u8> = [1.0f32, -2.0]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        let layer = Act16 {
+            q: &q,
+            row: 4,
+            out: Int8Bias {
+                scales: &scales,
+                bias: &bias,
+            },
+        };
+        let mut y = [0.0f32; 2];
+        let mut w = [0u32; 2];
+        dense_act16(&[1.0, f32::INFINITY, 0.0], layer, &mut w, &mut y);
+        assert!(y.iter().all(|v| v.is_nan()), "{y:?}");
+        dense_act16(&[1.0, f32::NAN, 0.0], layer, &mut w, &mut y);
+        assert!(y.iter().all(|v| v.is_nan()), "{y:?}");
+        dense_act16(&[1e-36, -1e-37, 0.0], layer, &mut w, &mut y);
+        assert_eq!(y, [1.0, -2.0]);
+        // x = (1, -0.5, 0.25): m = 1, x_q = (32767, -16384, 8192) (-16383.5
+        // to even), row 0 = (1, 2, 3): sum = 32767 - 32768 + 24576 = 24575.
+        dense_act16(&[1.0, -0.5, 0.25], layer, &mut w, &mut y);
+        let t = 1.0f32 / 32767.0;
+        assert_eq!(y[0].to_bits(), (1.0 + (0.5 * t) * 24575.0f32).to_bits());
+    }
+}

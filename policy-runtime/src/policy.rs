@@ -229,7 +229,7 @@ impl<'a> Policy<'a> {
             weights,
             values: match h.precision {
                 Precision::F32 => as_values(weights),
-                Precision::Int8 => None,
+                Precision::Int8 | Precision::Int8Act16 => None,
             },
             agent,
         })
@@ -404,6 +404,54 @@ impl Actor<'_> {
         (mlp::Int8 { q }, mlp::Int8Bias { scales, bias: b })
     }
 
+    /// Layer `l` of an int8 file with int16 activations.
+    #[inline(always)]
+    fn layer_act16(&self, l: usize) -> mlp::Act16<'_> {
+        let (at, d_in, d_out) = (
+            self.layer_at(l),
+            self.header.layer_in(l),
+            self.header.layer_out(l),
+        );
+        let row = Precision::act16_row(d_in);
+        let q = &self.weights[at..at + row * d_out];
+        let scales = &self.weights[at + row * d_out..at + row * d_out + 4 * d_out];
+        let b = &self.weights[at + row * d_out + 4 * d_out..at + row * d_out + 8 * d_out];
+        mlp::Act16 {
+            q,
+            row,
+            out: mlp::Int8Bias { scales, bias: b },
+        }
+    }
+
+    /// One forward pass of an int8 file with int16 activations (every
+    /// instruction set the same code: integer sums are exact). The layers
+    /// ping-pong between two buffers by reference (swapping the arrays
+    /// themselves would copy 4 KiB a layer).
+    #[inline(always)]
+    fn forward_act16(&self, obs: &[f32], out: &mut [f32]) {
+        let h = &self.header;
+        let (mut a, mut b) = ([0.0f32; MAX_WIDTH], [0.0f32; MAX_WIDTH]);
+        let mut words = [0u32; MAX_WIDTH / 2];
+        let (mut x, mut y) = (&mut a, &mut b);
+        self.input(obs, x);
+        let mut width = h.input_dim();
+        for l in 0..=h.num_hidden {
+            let d_out = h.layer_out(l);
+            mlp::dense_act16(
+                &x[..width],
+                self.layer_act16(l),
+                &mut words,
+                &mut y[..d_out],
+            );
+            if l < h.num_hidden {
+                mlp::activate(&mut y[..d_out], h.activation);
+            }
+            core::mem::swap(&mut x, &mut y);
+            width = d_out;
+        }
+        out.copy_from_slice(&x[..width]);
+    }
+
     /// The Gaussian means for one observation of kind `layout`, on the best
     /// instruction set of this machine ([`Isa::detect`]). Every mean is
     /// finite, or the call returns [`InferenceError::NonFiniteOutput`] with
@@ -444,6 +492,7 @@ impl Actor<'_> {
             (Precision::Int8, _) => {
                 self.forward_on::<INT8_BLOCK, _, _>(|l| self.layer_int8(l), obs, out)
             }
+            (Precision::Int8Act16, _) => self.forward_act16(obs, out),
             (Precision::F32, Some(v)) => {
                 self.forward_on::<BLOCK, _, _>(|l| self.layer_values(v, l), obs, out)
             }
@@ -536,6 +585,14 @@ impl Actor<'_> {
             }
             Precision::Int8 => {
                 self.forward_batch_on::<BLOCK, TILE_BLOCK, _, _>(|l| self.layer_int8(l), obs, out)
+            }
+            // One observation at a time: a flight-controller format, whose
+            // batch is the sum of its single passes.
+            Precision::Int8Act16 => {
+                let (d, da) = (self.header.obs_dim, self.header.action_dim);
+                for (o, y) in obs.chunks_exact(d).zip(out.chunks_exact_mut(da)) {
+                    self.forward_act16(o, y);
+                }
             }
         }
     }

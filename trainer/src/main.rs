@@ -326,7 +326,10 @@ struct ExportArgs {
     run: PathBuf,
     /// Weight precision. `int8` writes `policy.int8.glpf` (and, for separate
     /// D-GLIDE actors, `policy-uav<i>.int8.glpf`) beside the f32 files: a
-    /// quarter of the weight bytes, one scale per output column.
+    /// quarter of the weight bytes, one scale per output column. `int8-act16`
+    /// writes `policy.int8-act16.glpf` (and `policy-uav<i>.int8-act16.glpf`):
+    /// the same weights, each layer's input quantized to int16, integer sums
+    /// (two multiply-adds per instruction on a Cortex-M4).
     #[arg(long, value_enum, default_value_t = PrecisionChoice::F32)]
     precision: PrecisionChoice,
     /// Instead of exporting: rewrite the run's policy files of format version 1
@@ -343,6 +346,9 @@ enum PrecisionChoice {
     F32,
     /// 8-bit integers, a scale per output column.
     Int8,
+    /// 8-bit weights as `int8`, with 16-bit integer activations.
+    #[value(name = "int8-act16")]
+    Int8Act16,
 }
 
 #[derive(Args)]
@@ -460,6 +466,7 @@ fn cmd_export(a: ExportArgs) -> Result<(), TrainError> {
     let precision = match a.precision {
         PrecisionChoice::F32 => Precision::F32,
         PrecisionChoice::Int8 => Precision::Int8,
+        PrecisionChoice::Int8Act16 => Precision::Int8Act16,
     };
     for p in run::export_from_checkpoint(&RunDir::at(&a.run), precision)? {
         println!("wrote {}", p.display());

@@ -62,11 +62,25 @@ impl RunDir {
     }
     /// `policy.int8.glpf`: the policy with int8 weights (`glide export --precision int8`).
     pub fn int8_policy(&self) -> PathBuf {
-        self.dir.join("policy.int8.glpf")
+        self.quantized_policy(Precision::Int8, None)
     }
     /// `policy-uav<i>.int8.glpf`: UAV i's actor alone, int8 weights.
     pub fn int8_uav_policy(&self, i: usize) -> PathBuf {
-        self.dir.join(format!("policy-uav{i}.int8.glpf"))
+        self.quantized_policy(Precision::Int8, Some(i))
+    }
+    /// The int8 file at `precision` (`policy.int8.glpf`, or
+    /// `policy.int8-act16.glpf` with int16 activations), or UAV `uav`'s alone
+    /// (`policy-uav<i>.int8.glpf`, `policy-uav<i>.int8-act16.glpf`).
+    pub fn quantized_policy(&self, precision: Precision, uav: Option<usize>) -> PathBuf {
+        let kind = if precision == Precision::Int8Act16 {
+            "int8-act16"
+        } else {
+            "int8"
+        };
+        match uav {
+            None => self.dir.join(format!("policy.{kind}.glpf")),
+            Some(i) => self.dir.join(format!("policy-uav{i}.{kind}.glpf")),
+        }
     }
 }
 
@@ -89,7 +103,8 @@ pub fn export(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>> {
 
 /// Writes the run's policy file(s) again from its checkpoint (`glide export`);
 /// at int8, beside the f32 ones under their own names (`policy.int8.glpf`,
-/// `policy-uav<i>.int8.glpf`), which training never touches.
+/// `policy-uav<i>.int8.glpf`, or `.int8-act16.glpf` with int16 activations),
+/// which training never touches.
 pub fn export_from_checkpoint(run: &RunDir, precision: Precision) -> Result<Vec<PathBuf>> {
     let ckpt = Checkpoint::load(&run.checkpoint())?;
     let cfg = TrainConfig::from_saved_toml(&ckpt.config_toml).map_err(|problem| {
@@ -101,7 +116,7 @@ pub fn export_from_checkpoint(run: &RunDir, precision: Precision) -> Result<Vec<
     let trainer = Trainer::resume(cfg, ckpt)?;
     match precision {
         Precision::F32 => export(&trainer, run),
-        Precision::Int8 => export_int8(&trainer, run),
+        Precision::Int8 | Precision::Int8Act16 => export_int8(&trainer, run, precision),
     }
 }
 
@@ -167,15 +182,15 @@ pub fn upgrade_policies(run: &RunDir) -> Result<Vec<Upgrade>> {
     Ok(done)
 }
 
-fn export_int8(trainer: &Trainer, run: &RunDir) -> Result<Vec<PathBuf>> {
-    let mut files = vec![(run.int8_policy(), None)];
+fn export_int8(trainer: &Trainer, run: &RunDir, precision: Precision) -> Result<Vec<PathBuf>> {
+    let mut files = vec![(run.quantized_policy(precision, None), None)];
     let l = trainer.layout();
     if l.architecture == Architecture::PerUav {
-        files.extend((0..l.num_uavs).map(|i| (run.int8_uav_policy(i), Some(i))));
+        files.extend((0..l.num_uavs).map(|i| (run.quantized_policy(precision, Some(i)), Some(i))));
     }
     for (path, only) in &files {
         let bytes = trainer
-            .policy_bytes_as(*only, Precision::Int8)
+            .policy_bytes_as(*only, precision)
             .map_err(|e| TrainError::Run {
                 dir: run.dir.clone(),
                 problem: format!("its weights do not encode as int8: {e}"),

@@ -69,6 +69,11 @@ fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
             args[3] = dir.join("policy.int8.glpf").into();
             return Some(args);
         }
+        // With int16 activations (`glide export --precision int8-act16`).
+        if name == "eval-int8-act16.json" {
+            args[3] = dir.join("policy.int8-act16.glpf").into();
+            return Some(args);
+        }
         // eval-drop<p>-delay<k>.json: both links at drop probability p and k steps of delay.
         args.extend(link_args(name.strip_prefix("eval-drop")?)?);
         return Some(args);
