@@ -32,9 +32,9 @@ const QEMU_TIMEOUT: Duration = Duration::from_secs(300);
 /// view (with the mission block where the scenario has one), seeded uniform
 /// weights scaled by sqrt(3 / fan_in) (unit variance per layer), stored at
 /// `precision`.
-fn dglide_policy(s: &Scenario, precision: Precision, seed: u64) -> Vec<u8> {
+fn dglide_policy(s: &Scenario, precision: Precision, hidden: [usize; 2], seed: u64) -> Vec<u8> {
     let obs_dim = s.local_obs_dim();
-    let dims = [obs_dim, 256, 256, 3];
+    let dims = [obs_dim, hidden[0], hidden[1], 3];
     let mut state = seed;
     let weights: Vec<Weights> = (0..s.num_uavs)
         .map(|_| random_weights(&dims, 3f32.sqrt(), 0.05, &mut state))
@@ -49,7 +49,7 @@ fn dglide_policy(s: &Scenario, precision: Precision, seed: u64) -> Vec<u8> {
         num_uavs: s.num_uavs,
         num_targets: s.num_targets,
         num_mines: s.num_mines,
-        hidden: &[256, 256],
+        hidden: &hidden,
         action_scale: s.max_accel_mps2,
         normalization: None,
         actors: &[],
@@ -139,7 +139,7 @@ fn run_qemu(elf: &Path) -> String {
 /// multiply-add).
 #[test]
 fn host_and_cortex_m4f_fly_the_same_episode() {
-    let (macs, worst) = fly_on_host_and_board(Precision::F32);
+    let (macs, worst) = fly_on_host_and_board(Precision::F32, [256, 256]);
     assert!(
         worst <= 3 * macs,
         "{worst} instructions for {macs} multiply-adds"
@@ -152,21 +152,24 @@ fn host_and_cortex_m4f_fly_the_same_episode() {
 /// a conversion and a multiply more.
 #[test]
 fn host_and_cortex_m4f_fly_the_same_int8_episode() {
-    fly_on_host_and_board(Precision::Int8);
+    fly_on_host_and_board(Precision::Int8, [256, 256]);
 }
 
 /// The same episode with int8 weights and int16 activations: host and board
 /// agree bit for bit (exact integer sums, then the same f32 operations), and
 /// the DSP kernel (SMLAD, two multiply-adds per instruction) keeps the worst
 /// of 1000 random observations at 2 instructions per multiply-add or fewer,
-/// quantization of every layer's input included.
+/// quantization of every layer's input included. Then once more with a
+/// first hidden layer of 252, whose 252-byte rows leave a group of four
+/// inputs after the assembly's steps of eight: that tail's bits too.
 #[test]
 fn host_and_cortex_m4f_fly_the_same_int8_act16_episode() {
-    let (macs, worst) = fly_on_host_and_board(Precision::Int8Act16);
+    let (macs, worst) = fly_on_host_and_board(Precision::Int8Act16, [256, 256]);
     assert!(
         worst <= 2 * macs,
         "{worst} instructions for {macs} multiply-adds"
     );
+    fly_on_host_and_board(Precision::Int8Act16, [252, 256]);
 }
 
 /// The published mission policy the board flies: D-GLIDE taught by the
@@ -175,9 +178,9 @@ const MISSION_POLICY: &str = "docs/results/teacher/dglide-teacher-3m-s1/policy.g
 
 /// Flies the episode on the host and in QEMU, requires the same lines, and
 /// returns (multiply-adds per inference, the most instructions of 1000
-/// random observations). The firmware directory is shared, so the two
-/// precisions take turns.
-fn fly_on_host_and_board(precision: Precision) -> (u64, u64) {
+/// random observations), for a policy with hidden layers `hidden` wide. The
+/// firmware directory is shared, so the tests take turns.
+fn fly_on_host_and_board(precision: Precision, hidden: [usize; 2]) -> (u64, u64) {
     static FIRMWARE: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _turn = FIRMWARE.lock().unwrap_or_else(|e| e.into_inner());
     require(
@@ -185,8 +188,8 @@ fn fly_on_host_and_board(precision: Precision) -> (u64, u64) {
         &["--version"],
         "install it (Debian: apt-get install qemu-system-arm) or run ./scripts/test.sh",
     );
-    let policy = dglide_policy(&episode::scenario(), precision, 42);
-    let name = format!("onboard-policy-{precision:?}.glpf").to_lowercase();
+    let policy = dglide_policy(&episode::scenario(), precision, hidden, 42);
+    let name = format!("onboard-policy-{precision:?}-{}.glpf", hidden[0]).to_lowercase();
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     std::fs::write(&path, &policy).unwrap();
 

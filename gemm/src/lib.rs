@@ -20,7 +20,7 @@
 //! the last (parking an f32 and reloading it changes no bit). Buffers are
 //! reused, never freed between products.
 //!
-//! This module holds the trainer's only `unsafe`: SIMD loads and stores
+//! This crate's only `unsafe` is here: SIMD loads and stores
 //! within bounds checked by the callers of the kernels, and calling the
 //! kernels compiled for an instruction set after checking that the CPU has it.
 #![allow(unsafe_code)]

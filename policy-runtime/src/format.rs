@@ -72,11 +72,6 @@ pub enum Precision {
 }
 
 impl Precision {
-    /// Whether the weights are stored as i8 (either int8 precision).
-    pub fn is_int8(self) -> bool {
-        self != Self::F32
-    }
-
     /// Bytes one stored row of `d_in` int8 weights takes in an
     /// [`Precision::Int8Act16`] layer (rows padded to 4-byte words).
     pub fn act16_row(d_in: usize) -> usize {

@@ -10,7 +10,7 @@
 //!
 //! This module holds the crate's only `unsafe`: calling a function compiled
 //! for an instruction set after checking that the CPU has it, and (on
-//! Armv7E-M) two DSP instructions as inline assembly.
+//! Armv7E-M) the DSP instructions of the integer sums as inline assembly.
 #![allow(unsafe_code)]
 
 use crate::policy::{Actor, InferenceError};
@@ -186,8 +186,10 @@ mod neon {
 }
 
 /// The Armv7E-M DSP instructions of the int8 layers with int16 activations
-/// ([`crate::Precision::Int8Act16`]), one instruction each, on registers
-/// only (no memory, no flags). Stable Rust has no intrinsics for them.
+/// ([`crate::Precision::Int8Act16`]) as inline assembly (stable Rust has no
+/// intrinsics for them): SMLAD and SXTB16 alone, on registers only, and
+/// [`rows2`], a loop of them over two weight rows that reads memory and sets
+/// the condition flags.
 #[cfg(arm_dsp)]
 pub(crate) mod dsp {
     use core::arch::asm;

@@ -280,10 +280,10 @@ fn quantize_act16(x: &[f32], words: &mut [u32]) -> Option<f32> {
         words.fill(0);
         return Some(0.0);
     }
-    // |x r| <= 32767 (1 + 2^-24) < 2^22, where adding and taking away
-    // 1.5 * 2^23 rounds to the nearest integer, ties to even (one rounding
-    // in the addition; the subtraction and the conversion are exact), and
-    // the result lies in [-32767, 32767].
+    // |x r| <= 32767 (1 + 2^-24) exactly, 32767 + 2^-9 once rounded: below
+    // 2^22, where adding and taking away 1.5 * 2^23 rounds to the nearest
+    // integer, ties to even (one rounding in the addition; the subtraction
+    // and the conversion are exact), and the result lies in [-32767, 32767].
     const ROUND: f32 = 12_582_912.0;
     let q = |i: usize| -> u32 {
         let Some(&v) = x.get(i) else { return 0 };
