@@ -424,6 +424,10 @@ TEACHER_RUNS = [
      (TEACHER_LINK,)),
     ("dglide-teacher-std0.5-floor-3m", "D-GLIDE taught, std <= 0.5, weight 10 to a floor of 1",
      (None, TEACHER_LINK)),
+    ("dglide-teacher-std0.5-floor-priced20-3m", "the same, a lost UAV priced 20 times",
+     (None, TEACHER_LINK)),
+    ("dglide-teacher-std0.5-floor-priced80-3m", "the same, a lost UAV priced 80 times",
+     (None, TEACHER_LINK)),
 ]
 
 
@@ -442,7 +446,8 @@ def teacher_rows(link):
 
 
 @table("mission-teacher",
-       "docs/results/teacher/{baseline-*.json,dglide-teacher-{3m,std0.5-3m,std0.5-floor-3m}-s*/eval.json}")
+       "docs/results/teacher/{baseline-*.json,"
+       "dglide-teacher-{3m,std0.5-3m,std0.5-floor-3m,std0.5-floor-priced{20,80}-3m}-s*/eval.json}")
 def mission_teacher():
     return markdown(MISSION_HEADER, teacher_rows(None))
 
