@@ -1063,6 +1063,41 @@ fn int8_reference_forward(w: &Weights, x: &[f32]) -> Vec<f32> {
     v
 }
 
+/// The file of one joint actor (`dim` inputs, 2 UAVs, ReLU, no
+/// normalization) with `weights` at `precision`.
+fn joint_file(
+    precision: glide::runtime::Precision,
+    dim: usize,
+    hidden: &[usize],
+    weights: &Weights,
+) -> Vec<u8> {
+    let layers: Vec<LayerSpec> = weights
+        .iter()
+        .map(|(w, b)| LayerSpec { weight: w, bias: b })
+        .collect();
+    let spec = PolicySpec {
+        precision,
+        architecture: Architecture::Joint,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::Global,
+        obs_dim: dim,
+        num_uavs: 2,
+        num_targets: ObsLayout::Global.entity_count(dim, 2).unwrap_or(1),
+        num_mines: 0,
+        hidden,
+        action_scale: 50.0,
+        normalization: None,
+        actors: &[ActorSpec {
+            uav: 255,
+            layers: &layers,
+        }],
+    };
+    let mut out = vec![0u8; spec.encoded_len().unwrap()];
+    let n = spec.encode(&mut out).unwrap();
+    out.truncate(n);
+    out
+}
+
 #[test]
 fn int8_files_run_their_stated_arithmetic_bit_for_bit() {
     use glide::runtime::{Isa, Precision};
@@ -1091,13 +1126,7 @@ fn int8_files_run_their_stated_arithmetic_bit_for_bit() {
         normalization: None,
         actors: &actors,
     };
-    let encode = |precision| {
-        let s = spec(precision);
-        let mut out = vec![0u8; s.encoded_len().unwrap()];
-        let n = s.encode(&mut out).unwrap();
-        out.truncate(n);
-        out
-    };
+    let encode = |precision| joint_file(precision, dim, &hidden, &weights);
     let (f32_bytes, int8_bytes) = (encode(Precision::F32), encode(Precision::Int8));
     // One byte per weight instead of four, plus one f32 scale per output
     // column (none of these layers needs padding).
@@ -1202,31 +1231,7 @@ fn int8_act16_files_run_their_stated_arithmetic_bit_for_bit() {
     let (dim, hidden) = (17usize, [24usize, 21]);
     let mut state = 5u64;
     let weights = random_weights(&[dim, hidden[0], hidden[1], 6], 1.0, 0.1, &mut state);
-    let layers: Vec<LayerSpec> = weights
-        .iter()
-        .map(|(w, b)| LayerSpec { weight: w, bias: b })
-        .collect();
-    let actors = [ActorSpec {
-        uav: 255,
-        layers: &layers,
-    }];
-    let spec = PolicySpec {
-        precision: Precision::Int8Act16,
-        architecture: Architecture::Joint,
-        activation: Activation::Relu,
-        obs_layout: ObsLayout::Global,
-        obs_dim: dim,
-        num_uavs: 2,
-        num_targets: ObsLayout::Global.entity_count(dim, 2).unwrap_or(1),
-        num_mines: 0,
-        hidden: &hidden,
-        action_scale: 50.0,
-        normalization: None,
-        actors: &actors,
-    };
-    let mut bytes = vec![0u8; spec.encoded_len().unwrap()];
-    let n = spec.encode(&mut bytes).unwrap();
-    bytes.truncate(n);
+    let bytes = joint_file(Precision::Int8Act16, dim, &hidden, &weights);
     let policy = Policy::parse(&bytes).unwrap();
     let h = policy.header();
     assert_eq!(h.precision, Precision::Int8Act16);

@@ -229,30 +229,28 @@ pub(crate) mod dsp {
         // only registers.
         unsafe {
             let end = xp.add(4 * n);
+            // Four inputs into both rows: the loop body twice over.
+            macro_rules! four_inputs {
+                () => {
+                    concat!(
+                        "ldrd {x0}, {x1}, [{xp}], #8\n",
+                        "ldr {w}, [{p0}], #4\n",
+                        "sxtb16 {t}, {w}\n",
+                        "smlad {a0}, {x0}, {t}, {a0}\n",
+                        "sxtb16 {t}, {w}, ror #8\n",
+                        "smlad {a0}, {x1}, {t}, {a0}\n",
+                        "ldr {w}, [{p1}], #4\n",
+                        "sxtb16 {t}, {w}\n",
+                        "smlad {a1}, {x0}, {t}, {a1}\n",
+                        "sxtb16 {t}, {w}, ror #8\n",
+                        "smlad {a1}, {x1}, {t}, {a1}\n",
+                    )
+                };
+            }
             asm!(
                 "2:",
-                "ldrd {x0}, {x1}, [{xp}], #8",
-                "ldr {w}, [{p0}], #4",
-                "sxtb16 {t}, {w}",
-                "smlad {a0}, {x0}, {t}, {a0}",
-                "sxtb16 {t}, {w}, ror #8",
-                "smlad {a0}, {x1}, {t}, {a0}",
-                "ldr {w}, [{p1}], #4",
-                "sxtb16 {t}, {w}",
-                "smlad {a1}, {x0}, {t}, {a1}",
-                "sxtb16 {t}, {w}, ror #8",
-                "smlad {a1}, {x1}, {t}, {a1}",
-                "ldrd {x0}, {x1}, [{xp}], #8",
-                "ldr {w}, [{p0}], #4",
-                "sxtb16 {t}, {w}",
-                "smlad {a0}, {x0}, {t}, {a0}",
-                "sxtb16 {t}, {w}, ror #8",
-                "smlad {a0}, {x1}, {t}, {a0}",
-                "ldr {w}, [{p1}], #4",
-                "sxtb16 {t}, {w}",
-                "smlad {a1}, {x0}, {t}, {a1}",
-                "sxtb16 {t}, {w}, ror #8",
-                "smlad {a1}, {x1}, {t}, {a1}",
+                four_inputs!(),
+                four_inputs!(),
                 "cmp {xp}, {end}",
                 "bne 2b",
                 xp = inout(reg) xp,

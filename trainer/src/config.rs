@@ -206,35 +206,31 @@ impl Default for RewardWeightsConfig {
     }
 }
 
-impl From<RewardWeights> for RewardWeightsConfig {
-    fn from(w: RewardWeights) -> Self {
-        Self {
-            uav_destroyed: w.uav_destroyed,
-            target_proximity: w.target_proximity,
-            mine_proximity: w.mine_proximity,
-            targets_destroyed: w.targets_destroyed,
-            mines_found: w.mines_found,
-            time: w.time,
-            live_uavs: w.live_uavs,
-            home: w.home,
+/// Both ways between the kernel's weights and the file's, field by field.
+macro_rules! reward_weights_both_ways {
+    ($($field:ident),*) => {
+        impl From<RewardWeights> for RewardWeightsConfig {
+            fn from(w: RewardWeights) -> Self {
+                Self { $($field: w.$field),* }
+            }
         }
-    }
-}
-
-impl From<RewardWeightsConfig> for RewardWeights {
-    fn from(w: RewardWeightsConfig) -> Self {
-        Self {
-            uav_destroyed: w.uav_destroyed,
-            target_proximity: w.target_proximity,
-            mine_proximity: w.mine_proximity,
-            targets_destroyed: w.targets_destroyed,
-            mines_found: w.mines_found,
-            time: w.time,
-            live_uavs: w.live_uavs,
-            home: w.home,
+        impl From<RewardWeightsConfig> for RewardWeights {
+            fn from(w: RewardWeightsConfig) -> Self {
+                Self { $($field: w.$field),* }
+            }
         }
-    }
+    };
 }
+reward_weights_both_ways!(
+    uav_destroyed,
+    target_proximity,
+    mine_proximity,
+    targets_destroyed,
+    mines_found,
+    time,
+    live_uavs,
+    home
+);
 
 impl Default for ScenarioConfig {
     fn default() -> Self {
