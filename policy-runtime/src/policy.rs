@@ -508,21 +508,23 @@ impl Actor<'_> {
         out: &mut [f32],
     ) {
         let h = &self.header;
-        let mut a = [0.0f32; MAX_WIDTH];
-        let mut b = [0.0f32; MAX_WIDTH];
-        self.input(obs, &mut a);
+        let (mut a, mut b) = ([0.0f32; MAX_WIDTH], [0.0f32; MAX_WIDTH]);
+        // The layers ping-pong between the buffers by reference (swapping
+        // the arrays themselves would copy 4 KiB a layer).
+        let (mut x, mut y) = (&mut a, &mut b);
+        self.input(obs, x);
         let mut width = h.input_dim();
         for l in 0..=h.num_hidden {
             let (w, bias) = layer(l);
             let d_out = h.layer_out(l);
-            mlp::dense::<BLOCK, V, B>(&a[..width], w, bias, &mut b[..d_out]);
+            mlp::dense::<BLOCK, V, B>(&x[..width], w, bias, &mut y[..d_out]);
             if l < h.num_hidden {
-                mlp::activate(&mut b[..d_out], h.activation);
+                mlp::activate(&mut y[..d_out], h.activation);
             }
-            core::mem::swap(&mut a, &mut b);
+            core::mem::swap(&mut x, &mut y);
             width = d_out;
         }
-        out.copy_from_slice(&a[..width]);
+        out.copy_from_slice(&x[..width]);
     }
 
     /// The deterministic action for one observation: the mean clipped to
@@ -613,6 +615,8 @@ impl Actor<'_> {
         let (d, da) = (h.obs_dim, h.action_dim);
         let mut a = [[0.0f32; MAX_WIDTH]; BATCH_TILE];
         let mut b = [[0.0f32; MAX_WIDTH]; BATCH_TILE];
+        // By reference, as in `forward_on` (the arrays are 8 KiB each).
+        let (mut x, mut y) = (&mut a, &mut b);
         for (obs_tile, out_tile) in obs
             .chunks(BATCH_TILE * d)
             .zip(out.chunks_mut(BATCH_TILE * da))
@@ -622,7 +626,7 @@ impl Actor<'_> {
                 self.forward::<BLOCK, BLOCK>(obs_tile, out_tile);
                 continue;
             }
-            for (t, row) in a.iter_mut().enumerate() {
+            for (t, row) in x.iter_mut().enumerate() {
                 let at = t.min(live - 1) * d;
                 self.input(&obs_tile[at..at + d], row);
             }
@@ -630,17 +634,17 @@ impl Actor<'_> {
             for l in 0..=h.num_hidden {
                 let (w, bias) = layer(l);
                 let d_out = h.layer_out(l);
-                mlp::dense_tile::<MAX_WIDTH, TILE_BLOCK, V, B>(&a, width, w, bias, &mut b, d_out);
+                mlp::dense_tile::<MAX_WIDTH, TILE_BLOCK, V, B>(x, width, w, bias, y, d_out);
                 if l < h.num_hidden {
-                    for row in b.iter_mut() {
+                    for row in y.iter_mut() {
                         mlp::activate(&mut row[..d_out], h.activation);
                     }
                 }
-                core::mem::swap(&mut a, &mut b);
+                core::mem::swap(&mut x, &mut y);
                 width = d_out;
             }
             for (t, o) in out_tile.chunks_exact_mut(da).enumerate() {
-                o.copy_from_slice(&a[t][..width]);
+                o.copy_from_slice(&x[t][..width]);
             }
         }
     }
