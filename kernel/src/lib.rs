@@ -49,7 +49,7 @@ pub use scenario::fidelity::{ContactResponse, Fidelity, MineProximity, StartSlot
 pub use scenario::geometry::Geometry;
 pub use scenario::layout::{Entity, Layout, LayoutError};
 pub use scenario::rules::{Battery, GRAVITY_MPS2, Homecoming, MissionRules, ThreatModel};
-pub use scenario::{ConfigError, RewardWeights, Scenario};
+pub use scenario::{ConfigError, MAX_REWARD_WEIGHT, RewardWeights, Scenario};
 pub use state::{Mine, MineStatus, Target, TargetStatus, Uav, UavStatus};
 pub use step::episode::{EndReason, EpisodeStats};
 pub use step::events::{EntitySet, Events, Sensed};

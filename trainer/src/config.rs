@@ -178,7 +178,8 @@ pub struct ScenarioConfig {
 }
 
 /// `[scenario.reward_weights]`: the kernel's [`RewardWeights`], each weight
-/// 1 unless set (dimensionless; finite, any sign).
+/// 1 unless set (dimensionless; finite, any sign, at most
+/// [`glide_kernel::MAX_REWARD_WEIGHT`] = 1e6 in magnitude).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RewardWeightsConfig {
@@ -1355,6 +1356,11 @@ mod tests {
         assert_eq!(
             c.validate().unwrap_err().field,
             "scenario.reward_weights.time"
+        );
+        let c = TrainConfig::from_toml("[scenario.reward_weights]\nhome = -2e6\n").unwrap();
+        assert_eq!(
+            c.validate().unwrap_err().field,
+            "scenario.reward_weights.home"
         );
         let e = TrainConfig::from_toml("[scenario.reward_weights]\nspeed = 1.0\n").unwrap_err();
         assert!(

@@ -121,6 +121,8 @@ const FLOAT_FIELDS: &[&str] = &[
     "teacher.side_shift_m",
     "teacher.swerve_weight",
     "shaping.coef",
+    "scenario.reward_weights.uav_destroyed",
+    "scenario.reward_weights.time",
 ];
 const OTHER_FIELDS: &[(&str, &[&str])] = &[
     (
@@ -186,7 +188,7 @@ const INTEGERS: &[&str] = &[
 ];
 const FLOATS: &[&str] = &[
     "nan", "inf", "-inf", "0.0", "-0.0", "1e300", "-1e300", "1e-300", "0.5", "2.0", "3.5e38",
-    "-25.0", "1", r#""x""#,
+    "-25.0", "2e6", "1", r#""x""#,
 ];
 
 /// One field set to one literal.
@@ -210,17 +212,19 @@ fn config_text(mutations: &[(String, String)]) -> String {
     for (path, literal) in mutations {
         let value: toml::Table = format!("v = {literal}").parse().unwrap();
         let value = value["v"].clone();
-        match path.split_once('.') {
-            Some((table, key)) => {
-                let t = doc
-                    .entry(table)
-                    .or_insert_with(|| toml::Table::new().into());
-                t.as_table_mut().unwrap().insert(key.into(), value);
-            }
-            None => {
-                doc.insert(path.clone(), value);
-            }
+        // `a.b.c`: key `c` of table `b` inside table `a`, made where missing.
+        let (tables, key) = path
+            .rsplit_once('.')
+            .map_or(("", path.as_str()), |(t, k)| (t, k));
+        let mut t = &mut doc;
+        for name in tables.split('.').filter(|n| !n.is_empty()) {
+            t = t
+                .entry(name)
+                .or_insert_with(|| toml::Table::new().into())
+                .as_table_mut()
+                .unwrap();
         }
+        t.insert(key.into(), value);
     }
     toml::to_string(&doc).unwrap()
 }

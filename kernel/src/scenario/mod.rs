@@ -7,6 +7,7 @@ pub(crate) mod geometry;
 pub(crate) mod layout;
 pub(crate) mod rules;
 mod validate;
+pub use validate::MAX_REWARD_WEIGHT;
 mod weights;
 
 pub use weights::RewardWeights;
@@ -280,6 +281,15 @@ pub enum ConfigError {
         /// Capacity compiled into the kernel.
         capacity: usize,
     },
+    /// The field's magnitude exceeds its bound.
+    TooLarge {
+        /// Offending field.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+        /// The largest magnitude allowed.
+        max: f32,
+    },
     /// The start grid needs at least two UAVs per plane.
     UavsPerPlaneTooSmall {
         /// Requested `uavs_per_plane`.
@@ -320,6 +330,7 @@ impl ConfigError {
             Self::NotFinite { field, .. }
             | Self::NotPositive { field, .. }
             | Self::Negative { field, .. }
+            | Self::TooLarge { field, .. }
             | Self::ArenaTooSmall { field, .. }
             | Self::Zero { field }
             | Self::OverCapacity { field, .. }
@@ -340,6 +351,9 @@ impl fmt::Display for ConfigError {
             }
             Self::Negative { field, value } => {
                 write!(f, "{field} must not be negative, got {value}")
+            }
+            Self::TooLarge { field, value, max } => {
+                write!(f, "{field} must be at most {max} in magnitude, got {value}")
             }
             Self::ArenaTooSmall { field, value } => {
                 write!(f, "{field} must be at least 2 m, got {value}")
@@ -564,6 +578,19 @@ mod tests {
             s.validate(),
             Err(ConfigError::NotFinite {
                 field: "reward_weights.time",
+                ..
+            })
+        ));
+        // Bounded, so that no step's reward overflows f32: at the bound it is
+        // valid, just beyond it (either sign) refused by name.
+        s.reward_weights.time = -MAX_REWARD_WEIGHT;
+        s.reward_weights.home = MAX_REWARD_WEIGHT;
+        assert_eq!(s.validate(), Ok(()));
+        s.reward_weights.home = 1.000_001e6;
+        assert!(matches!(
+            s.validate(),
+            Err(ConfigError::TooLarge {
+                field: "reward_weights.home",
                 ..
             })
         ));

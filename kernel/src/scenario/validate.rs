@@ -7,6 +7,12 @@ use super::geometry::Geometry;
 use super::{ConfigError, Scenario};
 use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
 
+/// Largest magnitude of a reward weight. Each of the eight terms lies in
+/// [-1, 1] per step, so a step's reward stays within 8e6 in magnitude,
+/// finite in f32 with room for any episode's return (an unbounded weight,
+/// 3e38 on two terms, would sum to an infinite reward).
+pub const MAX_REWARD_WEIGHT: f32 = 1e6;
+
 impl Scenario {
     /// Checks every field; the error names the first offending one.
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -15,6 +21,13 @@ impl Scenario {
         self.validate_start_grid()?;
         for (term, weight) in self.reward_weights.named() {
             finite(term, weight)?;
+            if weight.abs() > MAX_REWARD_WEIGHT {
+                return Err(ConfigError::TooLarge {
+                    field: term,
+                    value: weight,
+                    max: MAX_REWARD_WEIGHT,
+                });
+            }
         }
         if let Some(b) = self.rules.battery {
             let battery = [
