@@ -1064,13 +1064,13 @@ fn int8_reference_forward(w: &Weights, x: &[f32]) -> Vec<f32> {
 }
 
 /// The file of one joint actor (`dim` inputs, 2 UAVs, ReLU, no
-/// normalization) with `weights` at `precision`.
-fn joint_file(
+/// normalization) with `weights` at `precision`, or the encoder's refusal.
+fn joint_encoding(
     precision: glide::runtime::Precision,
     dim: usize,
     hidden: &[usize],
     weights: &Weights,
-) -> Vec<u8> {
+) -> Result<Vec<u8>, EncodeError> {
     let layers: Vec<LayerSpec> = weights
         .iter()
         .map(|(w, b)| LayerSpec { weight: w, bias: b })
@@ -1092,10 +1092,20 @@ fn joint_file(
             layers: &layers,
         }],
     };
-    let mut out = vec![0u8; spec.encoded_len().unwrap()];
-    let n = spec.encode(&mut out).unwrap();
+    let mut out = vec![0u8; spec.encoded_len()?];
+    let n = spec.encode(&mut out)?;
     out.truncate(n);
-    out
+    Ok(out)
+}
+
+/// [`joint_encoding`] of valid weights.
+fn joint_file(
+    precision: glide::runtime::Precision,
+    dim: usize,
+    hidden: &[usize],
+    weights: &Weights,
+) -> Vec<u8> {
+    joint_encoding(precision, dim, hidden, weights).unwrap()
 }
 
 #[test]
@@ -1104,28 +1114,6 @@ fn int8_files_run_their_stated_arithmetic_bit_for_bit() {
     let (dim, hidden) = (17usize, [24usize, 20]);
     let mut state = 3u64;
     let weights = random_weights(&[dim, hidden[0], hidden[1], 6], 1.0, 0.1, &mut state);
-    let layers: Vec<LayerSpec> = weights
-        .iter()
-        .map(|(w, b)| LayerSpec { weight: w, bias: b })
-        .collect();
-    let actors = [ActorSpec {
-        uav: 255,
-        layers: &layers,
-    }];
-    let spec = |precision| PolicySpec {
-        precision,
-        architecture: Architecture::Joint,
-        activation: Activation::Relu,
-        obs_layout: ObsLayout::Global,
-        obs_dim: dim,
-        num_uavs: 2,
-        num_targets: ObsLayout::Global.entity_count(dim, 2).unwrap_or(1),
-        num_mines: 0,
-        hidden: &hidden,
-        action_scale: 50.0,
-        normalization: None,
-        actors: &actors,
-    };
     let encode = |precision| joint_file(precision, dim, &hidden, &weights);
     let (f32_bytes, int8_bytes) = (encode(Precision::F32), encode(Precision::Int8));
     // One byte per weight instead of four, plus one f32 scale per output
@@ -1168,21 +1156,8 @@ fn int8_files_run_their_stated_arithmetic_bit_for_bit() {
     );
     let mut nan = weights.clone();
     nan[0].0[3] = f32::NAN;
-    let nan_layers: Vec<LayerSpec> = nan
-        .iter()
-        .map(|(w, b)| LayerSpec { weight: w, bias: b })
-        .collect();
-    let nan_actors = [ActorSpec {
-        uav: 255,
-        layers: &nan_layers,
-    }];
-    let nan_spec = PolicySpec {
-        actors: &nan_actors,
-        ..spec(Precision::Int8)
-    };
-    let mut out = vec![0u8; nan_spec.encoded_len().unwrap()];
     assert!(matches!(
-        nan_spec.encode(&mut out),
+        joint_encoding(Precision::Int8, dim, &hidden, &nan),
         Err(EncodeError::Invalid(FormatError::NonFiniteWeight { .. }))
     ));
 }

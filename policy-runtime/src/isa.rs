@@ -223,12 +223,11 @@ pub(crate) mod dsp {
             return (a0, a1);
         }
         let (mut a0, mut a1) = (a0, a1);
-        let (mut xp, mut p0, mut p1) = (x.as_ptr(), r0.as_ptr(), r1.as_ptr());
         // SAFETY: reads 16 n bytes from `x` (4-byte aligned, as LDRD needs)
         // and 8 n bytes from each row, all in bounds (asserted above); writes
         // only registers.
         unsafe {
-            let end = xp.add(4 * n);
+            let end = x.as_ptr().add(4 * n);
             // Four inputs into both rows: the loop body twice over.
             macro_rules! four_inputs {
                 () => {
@@ -253,9 +252,9 @@ pub(crate) mod dsp {
                 four_inputs!(),
                 "cmp {xp}, {end}",
                 "bne 2b",
-                xp = inout(reg) xp,
-                p0 = inout(reg) p0,
-                p1 = inout(reg) p1,
+                xp = inout(reg) x.as_ptr() => _,
+                p0 = inout(reg) r0.as_ptr() => _,
+                p1 = inout(reg) r1.as_ptr() => _,
                 a0 = inout(reg) a0,
                 a1 = inout(reg) a1,
                 end = in(reg) end,
@@ -266,7 +265,6 @@ pub(crate) mod dsp {
                 options(readonly, nostack),
             );
         }
-        let _ = (xp, p0, p1);
         (a0, a1)
     }
 
