@@ -63,6 +63,7 @@ fn policy_bytes(
         layers: &layers,
     }];
     let spec = PolicySpec {
+        input: glide_policy_runtime::ActorInput::Observation,
         precision: glide::runtime::Precision::F32,
         architecture,
         activation: Activation::Relu,

@@ -41,6 +41,7 @@ fn dglide_policy(s: &Scenario, precision: Precision, hidden: [usize; 2], seed: u
         .collect();
     let uavs: Vec<u8> = (0..s.num_uavs as u8).collect();
     let base = PolicySpec {
+        input: glide::runtime::ActorInput::Observation,
         precision,
         architecture: Architecture::PerUav,
         activation: Activation::Relu,

@@ -23,6 +23,7 @@ fn policy_bytes(architecture: Architecture, s: &Scenario) -> Vec<u8> {
         _ => vec![255],
     };
     let spec = PolicySpec {
+        input: glide::runtime::ActorInput::Observation,
         precision: glide::runtime::Precision::F32,
         architecture,
         activation: Activation::Relu,

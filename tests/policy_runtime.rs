@@ -73,6 +73,7 @@ fn build_with_gain(
     let mean: Vec<f32> = (0..obs_dim).map(|_| splitmix(&mut s) * 0.1).collect();
     let inv_std: Vec<f32> = (0..obs_dim).map(|_| 1.0 + splitmix(&mut s).abs()).collect();
     let spec = PolicySpec {
+        input: glide::runtime::ActorInput::Observation,
         precision: glide::runtime::Precision::F32,
         architecture,
         activation,
@@ -390,8 +391,8 @@ fn one_error_per_defect() {
         ),
         (
             "version",
-            FormatError::UnsupportedVersion { found: 3 },
-            Box::new(|v| v[4] = 3),
+            FormatError::UnsupportedVersion { found: 4 },
+            Box::new(|v| v[4] = 4),
             true,
         ),
         (
@@ -734,6 +735,7 @@ fn one_error_per_defect() {
         },
     ];
     let spec = PolicySpec {
+        input: glide::runtime::ActorInput::Observation,
         precision: glide::runtime::Precision::F32,
         architecture: Architecture::Joint,
         activation: Activation::Relu,
@@ -808,6 +810,7 @@ fn a_nan_inside_the_network_is_an_error_not_the_output_bias() {
     w0[1] = -3e38;
     let actors: Vec<Weights> = vec![vec![(w0, vec![0.0]), (vec![1.0; 3], vec![0.5; 3])]];
     let spec = PolicySpec {
+        input: glide::runtime::ActorInput::Observation,
         precision: glide::runtime::Precision::F32,
         architecture: Architecture::Joint,
         activation: Activation::Relu,
@@ -1076,6 +1079,7 @@ fn joint_encoding(
         .map(|(w, b)| LayerSpec { weight: w, bias: b })
         .collect();
     let spec = PolicySpec {
+        input: glide::runtime::ActorInput::Observation,
         precision,
         architecture: Architecture::Joint,
         activation: Activation::Relu,
@@ -1269,6 +1273,7 @@ fn int8_weight_padding_must_be_zero() {
         .map(|(w, b)| LayerSpec { weight: w, bias: b })
         .collect();
     let spec = PolicySpec {
+        input: glide::runtime::ActorInput::Observation,
         precision: Precision::Int8,
         architecture: Architecture::Joint,
         activation: Activation::Relu,
@@ -1360,6 +1365,7 @@ fn version_1_files_are_read_and_upgraded() {
         .collect();
     for hidden_actors in [&[0u8, 1][..], &[1]] {
         let spec = PolicySpec {
+            input: glide::runtime::ActorInput::Observation,
             precision: glide::runtime::Precision::F32,
             architecture: Architecture::PerUav,
             activation: Activation::Tanh,
@@ -1437,6 +1443,7 @@ fn a_policy_refuses_a_scenario_it_was_not_made_for() {
     let obs_dim = made_for.local_obs_dim();
     let actors = vec![random_weights(&[obs_dim + 4, 8, 3], 1.0, 0.1, &mut 3)];
     let spec = PolicySpec {
+        input: glide::runtime::ActorInput::Observation,
         precision: glide::runtime::Precision::F32,
         architecture: Architecture::Shared,
         activation: Activation::Relu,

@@ -474,6 +474,7 @@ fn self_test_bits() -> Option<[u32; 3]> {
         },
     ];
     let spec = PolicySpec {
+        input: glide_policy_runtime::ActorInput::Observation,
         precision: glide_policy_runtime::Precision::F32,
         architecture: Architecture::PerUav,
         activation: Activation::Tanh,

@@ -82,6 +82,7 @@ fn per_uav_policy() -> Vec<u8> {
         })
         .collect();
     let spec = PolicySpec {
+        input: glide_policy_runtime::ActorInput::Observation,
         precision: glide_policy_runtime::Precision::F32,
         architecture: Architecture::PerUav,
         activation: Activation::Relu,

@@ -178,6 +178,7 @@ fn policy_bytes(s: &Scenario) -> Vec<u8> {
         })
         .collect();
     let spec = PolicySpec {
+        input: glide_policy_runtime::ActorInput::Observation,
         precision: glide_policy_runtime::Precision::F32,
         architecture: Architecture::PerUav,
         activation: Activation::Relu,

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::EngineKind;
 pub use crate::error::ConfigError;
+use crate::nets::InputChoice;
 pub use crate::scenario::ScenarioConfig;
 
 /// The architecture by its name (`cglide`, `dglide`, `dglide-shared`) in
@@ -237,6 +238,11 @@ pub struct TrainConfig {
     /// with a centralized critic over the global state.
     #[serde(with = "architecture_name")]
     pub architecture: Architecture,
+    /// The actors' input: `observation` (the observation alone, as the
+    /// paper) or `egocentric` (D-GLIDE: the local view, then each target and
+    /// mine seen from the UAV in its direction of flight; `docs/policy-format.md`,
+    /// "Input stages").
+    pub actor_input: InputChoice,
     /// Total environment steps (one step of one environment moves all its UAVs).
     pub total_steps: u64,
     /// Seed of the initial weights, the layouts, the action noise and the minibatches.
@@ -265,6 +271,7 @@ impl Default for TrainConfig {
             // The D-GLIDE ablations (docs/training.md): a shared actor halves
             // the return's gap to the scripted pilot.
             architecture: Architecture::Shared,
+            actor_input: InputChoice::Observation,
             // About 20 minutes of D-GLIDE on the 2-core development machine
             // (the main job's budget before it trained the taught
             // configuration, `job::MAIN_JOB_CONFIG`).
@@ -435,11 +442,17 @@ fn bad(field: &str, problem: impl Into<String>) -> ConfigError {
 impl TrainConfig {
     /// The network layout this configuration asks for.
     pub fn net_layout(&self) -> crate::nets::NetLayout {
-        crate::nets::NetLayout::new(
+        crate::nets::NetLayout::with_input(
             &self.scenario.scenario(),
             self.architecture,
+            self.actor_input,
             &self.ppo.hidden,
         )
+    }
+
+    /// The model this configuration trains.
+    pub fn model(&self) -> Box<dyn crate::model::Model> {
+        Box::new(crate::model::Mlp::new(self.net_layout()))
     }
 
     /// Parses a TOML document; unknown keys are errors.
@@ -704,6 +717,31 @@ impl TrainConfig {
                 "ppo.hidden",
                 format!("widths from 1 to {}", glide_policy_runtime::MAX_WIDTH),
             ));
+        }
+        if self.actor_input != InputChoice::Observation {
+            if !self.architecture.is_decentralized() {
+                return Err(bad(
+                    "actor_input",
+                    format!(
+                        "`{}` reads a D-GLIDE local view; architecture `{}` reads the global \
+                         state (use `observation`, or dglide / dglide-shared)",
+                        self.actor_input.name(),
+                        self.architecture
+                    ),
+                ));
+            }
+            let width = self.net_layout().actor_in;
+            if width > glide_policy_runtime::MAX_WIDTH {
+                return Err(bad(
+                    "actor_input",
+                    format!(
+                        "`{}` makes the actors' input {width} values wide, more than the \
+                         runtime's {} (fewer UAVs, mines or targets, or `observation`)",
+                        self.actor_input.name(),
+                        glide_policy_runtime::MAX_WIDTH
+                    ),
+                ));
+            }
         }
         let s = self.scenario.scenario();
         if p.num_envs as u64 * Self::env_bytes(&s) > MAX_UPDATE_BYTES {
@@ -1080,6 +1118,51 @@ mod tests {
         assert!(err.contains("cglide, dglide, dglide-shared"), "{err}");
         let err = TrainConfig::from_toml("algorithm = \"dglide\"").unwrap_err();
         assert!(err.contains("architecture = "), "{err}");
+    }
+
+    /// `actor_input` reads by name, defaults to the observation (so every
+    /// configuration saved before it reads as what it trained), and is
+    /// refused where it cannot be: on C-GLIDE's global state, and where it
+    /// would make the input wider than the runtime's layers.
+    #[test]
+    fn the_actor_input_is_chosen_by_name_and_checked() {
+        let c = TrainConfig::from_toml("actor_input = \"egocentric\"").unwrap();
+        assert_eq!(c.actor_input, InputChoice::Egocentric);
+        assert!(c.validate().is_ok());
+        // 4/4/4 shared: 53-value views, 3T + 4M + 1 = 29 features, a 4-value id.
+        assert_eq!(c.net_layout().actor_in, 53 + 29 + 4);
+        assert_eq!(TrainConfig::default().actor_input, InputChoice::Observation);
+        let err = TrainConfig::from_toml("actor_input = \"ego\"").unwrap_err();
+        assert!(
+            err.contains("actor_input") && err.contains("egocentric"),
+            "{err}"
+        );
+        let joint = TrainConfig {
+            architecture: Architecture::Joint,
+            ..c.clone()
+        };
+        let err = joint.validate().unwrap_err();
+        assert_eq!(err.field, "actor_input");
+        assert!(err.problem.contains("global state"), "{}", err.problem);
+        let mut wide = c.clone();
+        for (field, count) in [("uavs", 28), ("mines", 28), ("targets", 28)] {
+            wide.scenario
+                .set(field, glide_kernel::spec::Value::Int(count))
+                .unwrap();
+        }
+        // 28/28/28: 3T + 3M + 7N + 1 = 365 values of view (the observation
+        // alone, with the id, fits: 393), 3T + 4M + 1 = 197 features, 28 of id.
+        assert!(
+            TrainConfig {
+                actor_input: InputChoice::Observation,
+                ..wide.clone()
+            }
+            .validate()
+            .is_ok()
+        );
+        let err = wide.validate().unwrap_err();
+        assert_eq!(err.field, "actor_input");
+        assert!(err.problem.contains("590 values wide"), "{}", err.problem);
     }
 
     /// What checkpoints and run directories saved before `architecture`

@@ -71,6 +71,7 @@ pub fn policy_bytes(
         hidden: &l.hidden,
         action_scale,
         normalization: None,
+        input: l.input,
         actors: &actors,
     };
     let mut bytes = vec![0u8; spec.encoded_len()?];

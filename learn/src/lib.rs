@@ -3,7 +3,8 @@
 //! GLIDE's learning core: the run configuration ([`config`], with the
 //! scenario's [`scenario`] table), PPO ([`train`]: one rollout, then the
 //! advantages, then the epochs of minibatches; [`ppo`]'s formulas) on the
-//! fused CPU engine or burn ([`engine`], the parameter layout in [`nets`]),
+//! fused CPU engine or burn ([`engine`]) for a [`model`] (the parameter
+//! layout in [`nets`]),
 //! rollouts through the policy runtime ([`rollout`]: the policy that
 //! collects the data is the exported one), the planner as a teacher
 //! (`teacher.rs`), potential-based shaping (`shaping.rs`), checkpoints and the
@@ -20,6 +21,7 @@ pub mod config;
 pub mod engine;
 pub mod error;
 pub mod export;
+pub mod model;
 pub mod nets;
 pub mod onnx;
 mod pause;

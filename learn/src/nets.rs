@@ -10,12 +10,45 @@
 use glide_kernel::Scenario;
 
 use crate::rng;
-use glide_policy_runtime::{Architecture, ObsLayout};
+use glide_policy_runtime::{ActorInput, Architecture, Egocentric, ObsLayout};
 
 impl NetLayout {
     /// The observation layout its actors read.
     pub fn obs_layout(&self) -> ObsLayout {
         self.architecture.obs_layout_for(self.mission)
+    }
+}
+
+/// How the actors' input extends their observation (`actor_input` in a
+/// configuration; [`glide_policy_runtime::input`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InputChoice {
+    /// The observation alone, as the paper.
+    #[default]
+    Observation,
+    /// The local view and its targets and mines seen from the UAV, in its
+    /// direction of flight ([`Egocentric`]; D-GLIDE only).
+    Egocentric,
+}
+
+impl InputChoice {
+    /// Its name in configurations.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Observation => "observation",
+            Self::Egocentric => "egocentric",
+        }
+    }
+
+    /// The input stage for scenario `s`'s arena.
+    pub fn stage(self, s: &Scenario) -> ActorInput {
+        match self {
+            Self::Observation => ActorInput::Observation,
+            Self::Egocentric => {
+                ActorInput::Egocentric(Egocentric::for_arena(s.length_m, s.breadth_m))
+            }
+        }
     }
 }
 
@@ -49,6 +82,8 @@ pub struct NetLayout {
     pub local_dim: usize,
     /// Whether observations carry the kernel's mission block.
     pub mission: bool,
+    /// How an actor's input extends its observation (the policy file's input stage).
+    pub input: ActorInput,
     /// Stacked actors.
     pub stacks: usize,
     /// Input width of one actor.
@@ -68,8 +103,20 @@ pub struct NetLayout {
 }
 
 impl NetLayout {
-    /// The layout of `architecture`'s networks for a scenario.
+    /// The layout of `architecture`'s networks for a scenario, its actors
+    /// reading the observation alone.
     pub fn new(s: &Scenario, architecture: Architecture, hidden: &[usize]) -> Self {
+        Self::with_input(s, architecture, InputChoice::Observation, hidden)
+    }
+
+    /// The same, with the actor input `input` (for the scenario's arena).
+    pub fn with_input(
+        s: &Scenario,
+        architecture: Architecture,
+        input: InputChoice,
+        hidden: &[usize],
+    ) -> Self {
+        let input = input.stage(s);
         let n = s.num_uavs;
         let (global_dim, local_dim) = (s.global_obs_dim(), s.local_obs_dim());
         let mission = s.rules.extends_observation();
@@ -79,7 +126,8 @@ impl NetLayout {
             global_dim
         };
         let stacks = architecture.actor_count(n);
-        let actor_in = architecture.input_dim(obs_dim, n);
+        let actor_in =
+            architecture.input_dim(obs_dim + input.extra_width(s.num_targets, s.num_mines), n);
         let actor_out = architecture.action_dim(n);
         let mut at = 0;
         let mut layers = |stacks: usize, dims: &[usize]| {
@@ -126,6 +174,7 @@ impl NetLayout {
             global_dim,
             local_dim,
             mission,
+            input,
             stacks,
             actor_in,
             actor_out,

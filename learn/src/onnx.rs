@@ -77,6 +77,9 @@ pub fn export_policy_file(path: &Path) -> Result<Vec<PathBuf>> {
 pub enum OnnxError {
     /// The file stores int8 weights, which the pass computes otherwise.
     NotF32(Precision),
+    /// The actor's input has features of an input stage (named) that this
+    /// exporter does not write as ONNX operators.
+    InputStage(&'static str),
 }
 
 impl std::fmt::Display for OnnxError {
@@ -85,6 +88,10 @@ impl std::fmt::Display for OnnxError {
             Self::NotF32(p) => write!(
                 f,
                 "ONNX export reads f32 policy files; this one stores {p:?} weights (export the run's f32 policy.glpf)"
+            ),
+            Self::InputStage(name) => write!(
+                f,
+                "ONNX export writes actors whose input is the observation; this one's input stage is `{name}` (docs/onnx.md)"
             ),
         }
     }
@@ -97,6 +104,9 @@ pub fn actor_model(actor: &Actor<'_>, name: &str) -> Result<Vec<u8>, OnnxError> 
     let h = *actor.header();
     if h.precision != Precision::F32 {
         return Err(OnnxError::NotF32(h.precision));
+    }
+    if h.input != glide_policy_runtime::ActorInput::Observation {
+        return Err(OnnxError::InputStage(h.input.name()));
     }
     let d = h.obs_dim;
     let mut g = Graph::default();
@@ -282,6 +292,7 @@ mod tests {
         }];
         let (mean, inv) = (vec![0.1f32; d], vec![2.0f32; d]);
         let spec = PolicySpec {
+            input: glide_policy_runtime::ActorInput::Observation,
             precision: Precision::F32,
             architecture: Architecture::Shared,
             activation: Activation::Tanh,
@@ -324,5 +335,27 @@ mod tests {
                 .count(),
             1
         );
+    }
+
+    /// An actor with the egocentric input stage is refused by name, not
+    /// written without its features.
+    #[test]
+    fn an_egocentric_actor_is_refused() {
+        use crate::model::{Mlp, Model};
+        use crate::nets::{InputChoice, NetLayout};
+        let s = glide_kernel::Scenario::paper_mission();
+        let model = Mlp::new(NetLayout::with_input(
+            &s,
+            Architecture::PerUav,
+            InputChoice::Egocentric,
+            &[8],
+        ));
+        let bytes = model
+            .export(&model.init(1, -1.0), 50.0, None, Precision::F32)
+            .unwrap();
+        let policy = Policy::parse(&bytes).unwrap();
+        let err = actor_model(&policy.actor_for_uav(0).unwrap(), "t").unwrap_err();
+        assert_eq!(err, OnnxError::InputStage("egocentric"));
+        assert!(err.to_string().contains("`egocentric`"), "{err}");
     }
 }

@@ -7,14 +7,14 @@
 use std::time::Instant;
 
 use glide_kernel::Scenario;
-use glide_policy_runtime::{Architecture, EncodeError, Policy, Precision};
+use glide_policy_runtime::{EncodeError, Policy, Precision};
 
 use crate::checkpoint::{Checkpoint, EnvCheckpoint};
 use crate::config::{ClipScope, RatioScope, TeacherChoice, TrainConfig};
-use crate::engine::{self, Batch, Engine, LossConfig, LossStats, Targets, loss};
+use crate::engine::{Batch, Engine, LossConfig, LossStats, Targets, loss};
 use crate::error::{Result, TrainError};
 use crate::eval::{EpisodeMetrics, Summary};
-use crate::export;
+use crate::model::{Model, Observations};
 use crate::nets::NetLayout;
 use crate::ppo::{self, Adam, RunningMeanStd};
 use crate::rng;
@@ -117,6 +117,9 @@ impl UpdateRow {
 pub struct Trainer {
     cfg: TrainConfig,
     scenario: Scenario,
+    /// The networks: their layout, inputs and export.
+    model: Box<dyn Model>,
+    /// The backend of the model's passes.
     engine: Box<dyn Engine>,
     pool: std::sync::Arc<rayon::ThreadPool>,
     params: Vec<f32>,
@@ -183,8 +186,8 @@ impl Trainer {
     /// A fresh run of a valid configuration.
     pub fn new(cfg: TrainConfig) -> Result<Self> {
         cfg.validate()?;
-        let layout = cfg.net_layout();
-        Self::with_engine(cfg.clone(), engine::new(cfg.engine, layout))
+        let engine = cfg.model().engine(cfg.engine);
+        Self::with_engine(cfg, engine)
     }
 
     /// A fresh run whose batched passes run on `engine` (built for
@@ -193,13 +196,14 @@ impl Trainer {
     pub fn with_engine(cfg: TrainConfig, engine: Box<dyn Engine>) -> Result<Self> {
         cfg.validate()?;
         let scenario = cfg.scenario.scenario();
-        let layout = cfg.net_layout();
+        let model = cfg.model();
+        let layout = model.layout().clone();
         if *engine.layout() != layout {
             return Err(TrainError::Other(
                 "the engine's networks do not match the configuration".into(),
             ));
         }
-        let params = layout.init(cfg.seed, cfg.ppo.init_log_std as f32);
+        let params = model.init(cfg.seed, cfg.ppo.init_log_std as f32);
         let envs = exactly(cfg.ppo.num_envs, |e| {
             Env::new(scenario, cfg.scenario.links(), cfg.seed, e)
         })?;
@@ -210,6 +214,7 @@ impl Trainer {
         Ok(Self {
             adam: Adam::new(layout.len, cfg.ppo.adam_eps as f32),
             reward_returns: vec![0.0; cfg.ppo.num_envs],
+            model,
             engine,
             pool: std::sync::Arc::new(
                 rayon::ThreadPoolBuilder::new()
@@ -344,7 +349,7 @@ impl Trainer {
 
     /// The network layout.
     pub fn layout(&self) -> &NetLayout {
-        self.engine.layout()
+        self.model.layout()
     }
 
     /// The f32 policy file of the current weights (all actors, or UAV
@@ -361,13 +366,8 @@ impl Trainer {
         only: Option<usize>,
         precision: Precision,
     ) -> Result<Vec<u8>, EncodeError> {
-        export::policy_bytes(
-            self.layout(),
-            &self.params,
-            self.scenario.max_accel_mps2,
-            only,
-            precision,
-        )
+        self.model
+            .export(&self.params, self.scenario.max_accel_mps2, only, precision)
     }
 
     /// Flattens the environments' rollouts into `r` (its buffers reused).
@@ -418,46 +418,16 @@ impl Trainer {
                 .for_each(|(d, &s)| d.copy_from_slice(&src[s * width..(s + 1) * width]));
         }
         let l = self.layout();
-        let (n, dg, dl) = (l.num_uavs, l.global_dim, l.local_dim);
+        let (n, dg) = (l.num_uavs, l.global_dim);
         b.rows = idx.len();
         rows_of(&r.global, dg, idx, &mut b.global_obs);
         rows_of(&r.actions, 3 * n, idx, &mut b.actions);
         rows_of(&r.mask, 3 * n, idx, &mut b.mask);
-        match l.architecture {
-            Architecture::Joint => {
-                b.actor_obs.clear();
-                b.actor_obs.extend_from_slice(&b.global_obs);
-            }
-            Architecture::PerUav => {
-                // UAV-major: each actor's rows side by side.
-                b.actor_obs.resize(n * idx.len() * dl, 0.0);
-                b.actor_obs
-                    .par_chunks_mut(idx.len() * dl)
-                    .enumerate()
-                    .for_each(|(i, block)| {
-                        for (d, &s) in block.chunks_exact_mut(dl).zip(idx) {
-                            let at = (s * n + i) * dl;
-                            d.copy_from_slice(&r.local[at..at + dl]);
-                        }
-                    });
-            }
-            Architecture::Shared => {
-                // Sample-major: every UAV's view, then its one-hot id.
-                let width = dl + n;
-                b.actor_obs.resize(idx.len() * n * width, 0.0);
-                b.actor_obs
-                    .par_chunks_mut(n * width)
-                    .zip(idx)
-                    .with_min_len(64)
-                    .for_each(|(d, &s)| {
-                        for (i, row) in d.chunks_exact_mut(width).enumerate() {
-                            let at = (s * n + i) * dl;
-                            row[..dl].copy_from_slice(&r.local[at..at + dl]);
-                            Architecture::write_agent_id(i, &mut row[dl..]);
-                        }
-                    });
-            }
-        }
+        let obs = Observations {
+            global: &r.global,
+            local: &r.local,
+        };
+        self.model.actor_inputs(obs, idx, &mut b.actor_obs);
     }
 
     /// One rollout and one PPO update.
@@ -835,6 +805,7 @@ impl RolloutTargets {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glide_policy_runtime::Architecture;
 
     /// The fused engine's old log-probabilities and values of a rollout
     /// evaluated in chunks are bit for bit those of one pass, for every

@@ -1,4 +1,5 @@
-//! The fused engine against burn's autodiff, on every architecture: values,
+//! The fused engine against burn's autodiff, on every model (each
+//! architecture, and the D-GLIDE ones with the egocentric input): values,
 //! log-probabilities, the loss statistics and every gradient. And its own
 //! promise: the same bits on every instruction set and thread count.
 
@@ -10,14 +11,30 @@ use glide_learn::config::{Architecture, TrainConfig};
 use glide_learn::engine::fused::Fused;
 use glide_learn::engine::gemm::Isa;
 use glide_learn::engine::{self, Batch, Engine, EngineKind, LossConfig, LossStats, Targets, loss};
-use glide_learn::nets::NetLayout;
+use glide_learn::nets::{InputChoice, NetLayout};
 
-fn layout(architecture: Architecture) -> NetLayout {
+fn layout(architecture: Architecture, input: InputChoice) -> NetLayout {
     let mut c = TrainConfig::default();
     c.scenario.set("uavs", Value::Int(3)).unwrap();
     c.scenario.set("mines", Value::Int(2)).unwrap();
     c.scenario.set("targets", Value::Int(2)).unwrap();
-    NetLayout::new(&c.scenario.scenario(), architecture, &[40, 36])
+    NetLayout::with_input(&c.scenario.scenario(), architecture, input, &[40, 36])
+}
+
+/// Every model: each architecture reading the observation, and the two
+/// D-GLIDE ones with the egocentric input; named for the messages.
+fn models() -> Vec<(String, NetLayout)> {
+    let mut m: Vec<_> = Architecture::ALL
+        .into_iter()
+        .map(|a| (a.to_string(), layout(a, InputChoice::Observation)))
+        .collect();
+    for a in [Architecture::PerUav, Architecture::Shared] {
+        m.push((
+            format!("{a} egocentric"),
+            layout(a, InputChoice::Egocentric),
+        ));
+    }
+    m
 }
 
 /// Parameters away from their initialization: random weights, log-stds around -0.5.
@@ -123,8 +140,7 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 
 #[test]
 fn fused_gradients_match_burns_on_every_architecture() {
-    for architecture in Architecture::ALL {
-        let l = layout(architecture);
+    for (architecture, l) in models() {
         let p = params(&l);
         let b = batch(&l, 90);
         let mut burn = engine::new(EngineKind::Burn, l.clone());
@@ -247,8 +263,7 @@ fn cpu_has(isa: Isa) -> bool {
 #[test]
 fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
     use glide_learn::engine::gemm::UnavailableIsa;
-    for architecture in Architecture::ALL {
-        let l = layout(architecture);
+    for (architecture, l) in models() {
         let (v, lp, g) = fused_run(&l, Isa::Portable, 1);
         let (mut ran, mut absent) = (Vec::new(), Vec::new());
         for isa in Isa::ALL {
@@ -302,8 +317,7 @@ fn leaving_out_dead_uavs_rows_changes_no_bit() {
         ]
         .map(f64::to_bits)
     };
-    for architecture in Architecture::ALL {
-        let l = layout(architecture);
+    for (architecture, l) in models() {
         let p = params(&l);
         let n = l.num_uavs;
         let mut reference = Fused::new(l.clone()).with_dead_rows_skipped(false);
@@ -352,8 +366,7 @@ fn leaving_out_dead_uavs_rows_changes_no_bit() {
 #[test]
 fn the_teacher_term_alone_clones_the_teacher() {
     for kind in [EngineKind::Fused, EngineKind::Burn] {
-        for architecture in Architecture::ALL {
-            let l = layout(architecture);
+        for (architecture, l) in models() {
             let mut p = params(&l);
             let b = batch(&l, 48);
             let mut e = engine::new(kind, l.clone());

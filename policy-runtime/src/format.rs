@@ -3,7 +3,8 @@
 //! ```text
 //! offset  size      field
 //! 0       4         magic "GLPF"
-//! 4       2         format version (2; version 1 files are read too)
+//! 4       2         format version (3; written only for an input stage other than 1,
+//!                   so a plain MLP is still a version 2 file; versions 1 and 2 are read)
 //! 6       1         architecture: 1 joint, 2 per-UAV, 3 shared
 //! 7       1         activation of the hidden layers: 1 ReLU, 2 tanh
 //! 8       2         observation layout id: 1 global state, 2 D-GLIDE local view,
@@ -18,9 +19,13 @@
 //! ..      2         action dimension per actor (3N joint, 3 otherwise)
 //! ..      4         action scale: m/s^2 that a normalized action of 1 means (f32)
 //! ..      A         UAV index of each actor (255 for joint and shared actors)
-//! ..      1         version 2 only: T, targets of the scenario (>= 1)
-//! ..      1         version 2 only: M, mines of the scenario
+//! ..      1         version 2 and 3: T, targets of the scenario (>= 1)
+//! ..      1         version 2 and 3: M, mines of the scenario
+//! ..      1         version 3 only: input stage (1 the observation, 2 egocentric; `input.rs`)
+//! ..      1         version 3 only: body (1 dense layers of the widths above)
+//! ..      1         version 3 only: P, the input stage's f32 parameters
 //! ..      pad       zero bytes up to a multiple of 4
+//! ..      4 P       version 3 only: the input stage's parameters (f32)
 //! [normalization: obs_dim f32 mean, obs_dim f32 inverse std, f32 clip (0: none)]
 //! per actor, per layer, f32 weights: weights d_in x d_out f32 (row-major, y = x W + b), bias d_out f32
 //! per actor, per layer, int8 weights: weights d_in x d_out i8 (row-major), zero bytes up to
@@ -34,20 +39,29 @@
 //! end-4   4         CRC-32 (IEEE 802.3, zlib's crc32) of every byte before it
 //! ```
 //!
-//! The actor input is the observation, plus for the shared architecture a
-//! one-hot agent id of N values appended after it.
+//! The actor input is the observation, then its input stage's features
+//! (none for stage 1), then for the shared architecture a one-hot agent id of
+//! N values ([`crate::input`]).
 
 use core::fmt;
 
 use crc::{CRC_32_ISO_HDLC, Crc};
 
+use crate::input::{ActorInput, MAX_INPUT_PARAMS};
 use crate::{MAX_ACTORS, MAX_HIDDEN_LAYERS, MAX_WIDTH};
 
 pub(crate) const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
 /// The magic bytes that start a policy file.
 pub const MAGIC: [u8; 4] = *b"GLPF";
-/// The format version this code writes (and the newest it reads).
-pub const VERSION: u16 = 2;
+/// The newest format version this code reads and writes (version 3 adds the
+/// network's input stage and body; a network that version 2 can describe is
+/// written as version 2, so that older readers still load it).
+pub const VERSION: u16 = 3;
+/// The version of a file whose input is the observation alone: the layout
+/// that flight software built before version 3 reads.
+pub const PLAIN_VERSION: u16 = 2;
+/// The only body code yet: dense layers of the header's widths.
+pub const DENSE_BODY: u8 = 1;
 /// The oldest format version this code reads: version 1 files lack the
 /// scenario's target and mine counts (their sum alone follows from the
 /// observation dimension).
@@ -286,6 +300,16 @@ pub enum FormatError {
         /// Id found.
         found: u16,
     },
+    /// Unknown input stage code (version 3).
+    BadInputStage {
+        /// Code found.
+        found: u8,
+    },
+    /// Unknown body code (version 3).
+    BadBody {
+        /// Code found.
+        found: u8,
+    },
     /// A field that must be positive is zero, or a count is inconsistent.
     BadField {
         /// Which field.
@@ -341,6 +365,13 @@ impl fmt::Display for FormatError {
             Self::BadArchitecture { found } => write!(f, "unknown architecture {found}"),
             Self::BadActivation { found } => write!(f, "unknown activation {found}"),
             Self::BadObsLayout { found } => write!(f, "unknown observation layout {found}"),
+            Self::BadInputStage { found } => write!(
+                f,
+                "unknown input stage {found} (this build reads 1 observation, 2 egocentric)"
+            ),
+            Self::BadBody { found } => {
+                write!(f, "unknown network body {found} (this build reads 1 dense)")
+            }
             Self::BadField { field } => write!(f, "invalid header field {field}"),
             Self::LayerTooWide { layer, width, max } => {
                 write!(
@@ -389,8 +420,11 @@ pub struct Header {
     pub obs_dim: usize,
     /// UAVs of the scenario.
     pub num_uavs: usize,
-    /// Targets and mines of the scenario (version 2; `None` in a version 1 file).
+    /// Targets and mines of the scenario (versions 2 and 3; `None` in a version 1 file).
     pub entities: Option<EntityCounts>,
+    /// How the actor input extends the observation (version 3; else
+    /// [`ActorInput::Observation`]).
+    pub input: ActorInput,
     /// Actors in the file.
     pub num_actors: usize,
     /// Hidden layers.
@@ -412,9 +446,30 @@ pub struct Header {
 }
 
 impl Header {
-    /// Input width of every actor: the observation, plus N for the shared one-hot id.
+    /// Input width of every actor: the observation, its input stage's
+    /// features, plus N for the shared one-hot id.
     pub fn input_dim(&self) -> usize {
-        self.architecture.input_dim(self.obs_dim, self.num_uavs)
+        self.architecture
+            .input_dim(self.obs_dim + self.input_extra(), self.num_uavs)
+    }
+
+    /// Values the input stage adds after the observation.
+    pub fn input_extra(&self) -> usize {
+        let c = self.entity_counts();
+        self.input.extra_width(c.targets, c.mines)
+    }
+
+    /// The targets and mines the actor input is laid out for: as recorded,
+    /// or for a version 1 file (whose stage is the observation, which needs
+    /// neither) all `T + M` counted as targets.
+    pub fn entity_counts(&self) -> EntityCounts {
+        self.entities.unwrap_or(EntityCounts {
+            targets: self
+                .obs_layout
+                .entity_count(self.obs_dim, self.num_uavs)
+                .unwrap_or(0),
+            mines: 0,
+        })
     }
 
     /// Width of layer `l`'s input (0: the actor input) for `l` in `0..=num_hidden`.
@@ -539,6 +594,7 @@ fn parse_fixed(b: &[u8]) -> Result<Header, FormatError> {
         obs_dim,
         num_uavs,
         entities: None,
+        input: ActorInput::Observation,
         num_actors,
         num_hidden,
         hidden: [0; MAX_HIDDEN_LAYERS],
@@ -579,7 +635,8 @@ fn parse_codes(b: &[u8]) -> Result<(Architecture, Activation, ObsLayout), Format
 }
 
 /// The bytes after the fixed header: widths, action dimension and scale,
-/// actor indices, the entity counts (version 2), padding.
+/// actor indices, the entity counts (versions 2 and 3), the network codes
+/// (version 3), padding, the input stage's parameters (version 3).
 fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
     let need = |at: usize| {
         if b.len() < at {
@@ -593,7 +650,8 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
     };
     let mut at = FIXED_HEADER;
     let counts = if h.version >= 2 { 2 } else { 0 };
-    need(at + 2 * h.num_hidden + 2 + 4 + h.num_actors + counts)?;
+    let codes = if h.version >= 3 { 3 } else { 0 };
+    need(at + 2 * h.num_hidden + 2 + 4 + h.num_actors + counts + codes)?;
     for w in h.hidden.iter_mut().take(h.num_hidden) {
         *w = u16_at(b, at) as usize;
         at += 2;
@@ -624,10 +682,38 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
         }
         h.entities = Some(EntityCounts { targets, mines });
     }
-    h.body_offset = at.next_multiple_of(4);
+    let mut params = 0;
+    let stage = if codes > 0 {
+        let (stage, body, count) = (b[at], b[at + 1], b[at + 2] as usize);
+        at += 3;
+        let expected =
+            ActorInput::param_count(stage).ok_or(FormatError::BadInputStage { found: stage })?;
+        if body != DENSE_BODY {
+            return Err(FormatError::BadBody { found: body });
+        }
+        if count != expected {
+            return Err(FormatError::BadField {
+                field: "input parameters",
+            });
+        }
+        params = count;
+        Some(stage)
+    } else {
+        None
+    };
+    let padded = at.next_multiple_of(4);
+    h.body_offset = padded + 4 * params;
     need(h.body_offset)?;
-    if b[at..h.body_offset].iter().any(|&p| p != 0) {
+    if b[at..padded].iter().any(|&p| p != 0) {
         return Err(FormatError::BadField { field: "padding" });
+    }
+    if let Some(stage) = stage {
+        let mut values = [0.0f32; MAX_INPUT_PARAMS];
+        for (k, v) in values.iter_mut().enumerate().take(params) {
+            let i = padded + 4 * k;
+            *v = f32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+        }
+        h.input = ActorInput::from_code(stage, &values[..params])?;
     }
     Ok(h)
 }
@@ -635,7 +721,8 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
 /// Bytes of the fixed part of the header.
 const FIXED_HEADER: usize = 16;
 /// The longest header the encoder writes, with room for its padding.
-const HEADER_CAPACITY: usize = FIXED_HEADER + 2 * MAX_HIDDEN_LAYERS + 6 + MAX_ACTORS + 2 + 3;
+const HEADER_CAPACITY: usize =
+    FIXED_HEADER + 2 * MAX_HIDDEN_LAYERS + 6 + MAX_ACTORS + 2 + 3 + 3 + 4 * MAX_INPUT_PARAMS;
 
 fn check_consistency(h: &Header) -> Result<(), FormatError> {
     if h.action_dim != h.architecture.action_dim(h.num_uavs) {
@@ -652,6 +739,9 @@ fn check_consistency(h: &Header) -> Result<(), FormatError> {
     };
     if !fits {
         return Err(FormatError::BadField { field: "obs_dim" });
+    }
+    if !h.input.reads(h.obs_layout.is_local()) {
+        return Err(FormatError::BadField { field: "input" });
     }
     match h.architecture {
         Architecture::Joint | Architecture::Shared => {
@@ -825,7 +915,7 @@ pub fn upgrade_v1(
         });
     }
     out[..end].copy_from_slice(&v1[..end]);
-    out[4..6].copy_from_slice(&VERSION.to_le_bytes());
+    out[4..6].copy_from_slice(&PLAIN_VERSION.to_le_bytes());
     out[end] = targets as u8;
     out[end + 1] = mines as u8;
     out[end + 2..body].fill(0);
@@ -950,6 +1040,9 @@ pub struct PolicySpec<'a> {
     pub action_scale: f32,
     /// Optional observation normalization.
     pub normalization: Option<Normalization<'a>>,
+    /// How the actor input extends the observation: anything but
+    /// [`ActorInput::Observation`] makes a version 3 file.
+    pub input: ActorInput,
     /// The actors.
     pub actors: &'a [ActorSpec<'a>],
     /// How to store the weights: as given, or quantized to int8 with one
@@ -1031,8 +1124,13 @@ impl PolicySpec<'_> {
         }
         let action_dim = self.architecture.action_dim(self.num_uavs);
         let mut h = [0u8; HEADER_CAPACITY];
+        // The oldest version that describes the network (module docs).
+        let version = match self.input {
+            ActorInput::Observation => PLAIN_VERSION,
+            _ => VERSION,
+        };
         h[..4].copy_from_slice(&MAGIC);
-        h[4..6].copy_from_slice(&VERSION.to_le_bytes());
+        h[4..6].copy_from_slice(&version.to_le_bytes());
         h[6] = self.architecture as u8;
         h[7] = self.activation as u8;
         h[8..10].copy_from_slice(&(self.obs_layout as u16).to_le_bytes());
@@ -1065,6 +1163,17 @@ impl PolicySpec<'_> {
         h[at] = self.num_targets as u8;
         h[at + 1] = self.num_mines as u8;
         at += 2;
+        if version >= 3 {
+            let (params, count) = self.input.params();
+            h[at] = self.input.code();
+            h[at + 1] = DENSE_BODY;
+            h[at + 2] = count as u8;
+            at = (at + 3).next_multiple_of(4);
+            for p in &params[..count] {
+                h[at..at + 4].copy_from_slice(&p.to_le_bytes());
+                at += 4;
+            }
+        }
         let len = at.next_multiple_of(4);
         let header = parse_header(&h[..len]).map_err(EncodeError::Invalid)?;
         if out.len() < len {

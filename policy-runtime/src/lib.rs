@@ -18,6 +18,7 @@
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 
 pub mod format;
+pub mod input;
 pub mod isa;
 mod mlp;
 pub mod policy;
@@ -26,6 +27,7 @@ pub use format::{
     Activation, ActorSpec, Architecture, EncodeError, EntityCounts, FormatError, LayerSpec,
     Normalization, ObsLayout, PolicySpec, Precision,
 };
+pub use input::{ActorInput, Egocentric};
 pub use isa::Isa;
 pub use policy::{Actor, InferenceError, Policy, ScenarioShape, Vec32};
 
@@ -46,7 +48,9 @@ pub const BATCH_TILE: usize = 4;
 /// smaller), then the CRC. A reader needs no more bytes than this to refuse a
 /// file (`glide_eval::read_policy_file` stops after one more).
 pub const MAX_FILE_LEN: usize = {
-    let header = 22 + 2 * MAX_HIDDEN_LAYERS + MAX_ACTORS + 3;
+    // Version 3's: T and M, the 3 network codes, up to 3 of padding, the
+    // input stage's parameters.
+    let header = 22 + 2 * MAX_HIDDEN_LAYERS + MAX_ACTORS + 2 + 3 + 3 + 4 * input::MAX_INPUT_PARAMS;
     let normalization = 4 * (2 * MAX_WIDTH + 1);
     let layer = 4 * (MAX_WIDTH * MAX_WIDTH + MAX_WIDTH);
     header + normalization + MAX_ACTORS * (MAX_HIDDEN_LAYERS + 1) * layer + 4

@@ -432,10 +432,12 @@ impl Actor<'_> {
     }
 
     /// Writes the actor input for `obs` into `x`: normalized observation, then
-    /// the one-hot agent id for shared actors.
+    /// the input stage's features and the one-hot agent id for shared actors
+    /// ([`crate::input`], which the trainer's batches use too).
     #[inline(always)]
     fn input(&self, obs: &[f32], x: &mut [f32]) {
-        let d = self.header.obs_dim;
+        let h = &self.header;
+        let d = h.obs_dim;
         if self.normalization.is_empty() {
             x[..d].copy_from_slice(obs);
         } else {
@@ -446,9 +448,32 @@ impl Actor<'_> {
                 *xi = if clip > 0.0 { v.clamp(-clip, clip) } else { v };
             }
         }
-        if let Some(agent) = self.agent {
-            Architecture::write_agent_id(agent, &mut x[d..d + self.header.num_uavs]);
+        let c = h.entity_counts();
+        let agent = self.agent.map(|uav| (uav, h.num_uavs));
+        h.input
+            .write_rest(obs, c.targets, c.mines, agent, &mut x[..h.input_dim()]);
+    }
+
+    /// Writes the actor's input for the observation `obs` into `x`, as its
+    /// forward pass builds it: the observation (normalized where the file
+    /// says so), its input stage's features, the shared actor's one-hot id
+    /// ([`crate::input`]). `x` must be [`Header::input_dim`] long.
+    pub fn write_input(&self, obs: &[f32], x: &mut [f32]) -> Result<(), InferenceError> {
+        let h = &self.header;
+        if obs.len() != h.obs_dim {
+            return Err(InferenceError::WrongObsLength {
+                expected: h.obs_dim,
+                got: obs.len(),
+            });
         }
+        if x.len() != h.input_dim() {
+            return Err(InferenceError::WrongOutputLength {
+                expected: h.input_dim(),
+                got: x.len(),
+            });
+        }
+        self.input(obs, x);
+        Ok(())
     }
 
     /// Byte offset of layer `l` within the actor block.

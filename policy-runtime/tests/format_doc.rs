@@ -52,6 +52,7 @@ fn encode_joint(
     }];
     let mean = [0.0f32; 10];
     let spec = PolicySpec {
+        input: glide_policy_runtime::ActorInput::Observation,
         architecture: Architecture::Joint,
         activation,
         obs_layout: ObsLayout::Global,
@@ -360,6 +361,7 @@ fn spec_header<'a>(
     actors: &'a [ActorSpec<'a>],
 ) -> PolicySpec<'a> {
     PolicySpec {
+        input: glide_policy_runtime::ActorInput::Observation,
         architecture,
         activation: Activation::Relu,
         obs_layout,

@@ -46,6 +46,7 @@ pub fn encode(base: PolicySpec<'_>, actors: &[Weights], uavs: &[u8]) -> Vec<u8> 
         .map(|(layers, &uav)| ActorSpec { uav, layers })
         .collect();
     let spec = PolicySpec {
+        input: glide::runtime::ActorInput::Observation,
         actors: &specs,
         ..base
     };

@@ -1,8 +1,8 @@
 //! Helpers shared by the integration tests of glide-learn and glide-tools.
 #![allow(dead_code)] // each test binary uses its own subset
 
-use glide_learn::config::Architecture;
 use glide_learn::engine::Batch;
+use glide_learn::model::{Mlp, Model, Observations};
 use glide_learn::nets::NetLayout;
 use glide_learn::train::UpdateRow;
 
@@ -21,35 +21,20 @@ pub fn local_views(l: &NetLayout, rows: usize) -> Vec<f32> {
     pseudo(rows * l.num_uavs * l.local_dim, 2)
 }
 
-/// A batch of `rows` pseudo-random observations laid out for `l`'s actors;
-/// UAVs marked dead where `dead(row, uav)`.
+/// A batch of `rows` pseudo-random observations laid out for `l`'s actors
+/// (by its model, as training lays them out); UAVs marked dead where
+/// `dead(row, uav)`.
 pub fn batch(l: &NetLayout, rows: usize, dead: impl Fn(usize, usize) -> bool) -> Batch {
     let n = l.num_uavs;
     let global = pseudo(rows * l.global_dim, 1);
     let local = local_views(l, rows);
     let mut actor_obs = Vec::new();
-    match l.architecture {
-        Architecture::Joint => actor_obs = global.clone(),
-        Architecture::PerUav => {
-            for i in 0..n {
-                for r in 0..rows {
-                    let at = (r * n + i) * l.local_dim;
-                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
-                }
-            }
-        }
-        Architecture::Shared => {
-            for r in 0..rows {
-                for i in 0..n {
-                    let at = (r * n + i) * l.local_dim;
-                    actor_obs.extend_from_slice(&local[at..at + l.local_dim]);
-                    actor_obs.extend(std::iter::repeat_n(0.0, n));
-                    let at = actor_obs.len() - n;
-                    Architecture::write_agent_id(i, &mut actor_obs[at..]);
-                }
-            }
-        }
-    }
+    let obs = Observations {
+        global: &global,
+        local: &local,
+    };
+    let samples: Vec<usize> = (0..rows).collect();
+    Mlp::new(l.clone()).actor_inputs(obs, &samples, &mut actor_obs);
     let mask = (0..rows * 3 * n)
         .map(|k| {
             if dead(k / (3 * n), (k / 3) % n) {
