@@ -115,7 +115,7 @@ impl ByteReader<'_> {
 
 impl Checkpoint {
     /// The encoded bytes.
-    pub fn to_bytes(&self) -> Vec<u8> {
+    pub(crate) fn to_bytes(&self) -> Vec<u8> {
         let mut w = ByteWriter(MAGIC.to_vec());
         w.u32(VERSION);
         w.u32(self.config_toml.len() as u32);
@@ -296,7 +296,7 @@ pub fn replace_atomically(
 const TEMPORARY_SUFFIX: &str = ".tmp";
 
 /// Removes the temporary files an interrupted [`write_atomic`] left in `dir`.
-pub fn remove_temporaries(dir: &Path) -> std::io::Result<()> {
+pub(crate) fn remove_temporaries(dir: &Path) -> std::io::Result<()> {
     let Ok(entries) = fs::read_dir(dir) else {
         return Ok(());
     };

@@ -23,7 +23,7 @@ mod architecture_name {
         s.serialize_str(a.name())
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Architecture, D::Error> {
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Architecture, D::Error> {
         let name = String::deserialize(d)?;
         super::parse_architecture(&name).map_err(D::Error::custom)
     }
@@ -315,7 +315,7 @@ pub struct ShapingConfig {
 }
 
 /// The largest shaping weight.
-pub const MAX_SHAPING_COEF: f64 = 1e4;
+pub(crate) const MAX_SHAPING_COEF: f64 = 1e4;
 
 impl Default for ShapingConfig {
     fn default() -> Self {
@@ -369,10 +369,10 @@ pub struct TeacherConfig {
 }
 
 /// The largest swerve weight.
-pub const MAX_SWERVE_WEIGHT: f64 = 1e4;
+pub(crate) const MAX_SWERVE_WEIGHT: f64 = 1e4;
 
 /// The largest side shift, metres.
-pub const MAX_SIDE_SHIFT_M: f64 = 10_000.0;
+pub(crate) const MAX_SIDE_SHIFT_M: f64 = 10_000.0;
 
 impl Default for TeacherConfig {
     fn default() -> Self {
@@ -390,7 +390,7 @@ impl Default for TeacherConfig {
 impl TeacherConfig {
     /// The term's weight for an update that starts after `env_steps`
     /// environment steps; 0 without a teacher or once decayed.
-    pub fn coef_at(&self, env_steps: u64) -> f64 {
+    pub(crate) fn coef_at(&self, env_steps: u64) -> f64 {
         match self.policy {
             TeacherChoice::None => 0.0,
             TeacherChoice::Planner | TeacherChoice::Scripted if self.decay_steps == 0 => self.coef,
@@ -406,17 +406,17 @@ impl TeacherConfig {
 /// The longest run name, bytes: a run names a directory and the files
 /// `<name>.log` and `<name>.lock` beside it, and a file name has at most 255
 /// bytes on the common file systems; the rest is margin for suffixes.
-pub const MAX_NAME_LEN: usize = 200;
+pub(crate) const MAX_NAME_LEN: usize = 200;
 /// Most environment steps a run may ask for (`total_steps`).
 pub const MAX_TOTAL_STEPS: u64 = 1_000_000_000_000_000;
 /// Most parallel environments (`ppo.num_envs`).
-pub const MAX_ENVS: usize = 4096;
+pub(crate) const MAX_ENVS: usize = 4096;
 /// Most steps per environment per rollout (`ppo.num_steps`).
-pub const MAX_ROLLOUT_STEPS: usize = 1_000_000;
+pub(crate) const MAX_ROLLOUT_STEPS: usize = 1_000_000;
 /// Most passes over one rollout (`ppo.update_epochs`).
-pub const MAX_EPOCHS: usize = 10_000;
+pub(crate) const MAX_EPOCHS: usize = 10_000;
 /// Most threads (`threads`).
-pub const MAX_THREADS: usize = 1024;
+pub(crate) const MAX_THREADS: usize = 1024;
 /// How much resident memory the allocator may hold per byte of live
 /// buffers: mimalloc keeps freed pages for reuse instead of returning them.
 /// Measured once while writing this (not held by a test): on a shape of
@@ -425,7 +425,7 @@ pub const MAX_THREADS: usize = 1024;
 /// buffers [`TrainConfig::update_memory_bytes`] counts. Two is the bound of
 /// an allocator that retains no more than it has live; the test measures
 /// that it holds.
-pub const ALLOCATOR_FACTOR: u64 = 2;
+pub(crate) const ALLOCATOR_FACTOR: u64 = 2;
 
 /// Most memory an update may need ([`TrainConfig::update_memory_bytes`]),
 /// bytes (8 GiB): a larger `num_envs x num_steps` is refused before it
@@ -787,7 +787,7 @@ impl TrainConfig {
 
     /// An upper bound on the memory an update of the fused engine holds at
     /// its peak, bytes, beyond what the process holds with a tiny batch
-    /// (`tools/tests/update_memory.rs` measures both): [`ALLOCATOR_FACTOR`]
+    /// (`tools/tests/update_memory.rs` measures both): `ALLOCATOR_FACTOR`
     /// times the buffers live at the peak, counted buffer by buffer in f32s
     /// (a `usize` or `f64` as two):
     /// - per sample: the rollout as collected and flattened (observations

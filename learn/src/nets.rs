@@ -42,7 +42,7 @@ impl InputChoice {
     }
 
     /// The input stage for scenario `s`'s arena.
-    pub fn stage(self, s: &Scenario) -> ActorInput {
+    pub(crate) fn stage(self, s: &Scenario) -> ActorInput {
         match self {
             Self::Observation => ActorInput::Observation,
             Self::Egocentric => {
@@ -222,7 +222,7 @@ impl NetLayout {
     }
 
     /// Where the log standard deviations of the action noise lie (3 per UAV).
-    pub fn log_std_range(&self) -> std::ops::Range<usize> {
+    pub(crate) fn log_std_range(&self) -> std::ops::Range<usize> {
         self.log_std..self.log_std + 3 * self.num_uavs
     }
 

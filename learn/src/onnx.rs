@@ -74,7 +74,7 @@ pub fn export_policy_file(path: &Path) -> Result<Vec<PathBuf>> {
 
 /// Why an actor cannot be written as ONNX.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum OnnxError {
+pub(crate) enum OnnxError {
     /// The file stores int8 weights, which the pass computes otherwise.
     NotF32(Precision),
     /// The actor's input has features of an input stage (named) that this
@@ -100,7 +100,7 @@ impl std::fmt::Display for OnnxError {
 impl std::error::Error for OnnxError {}
 
 /// The ONNX model of `actor`, named `name` (its graph's name).
-pub fn actor_model(actor: &Actor<'_>, name: &str) -> Result<Vec<u8>, OnnxError> {
+pub(crate) fn actor_model(actor: &Actor<'_>, name: &str) -> Result<Vec<u8>, OnnxError> {
     let h = *actor.header();
     if h.precision != Precision::F32 {
         return Err(OnnxError::NotF32(h.precision));

@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A place in the code a crash test can stop at.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Point {
+pub(crate) enum Point {
     /// Inside an update, between its rollout and its optimization.
     Update,
     /// Inside a checkpoint write, with half the temporary file on disk.

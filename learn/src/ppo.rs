@@ -151,7 +151,7 @@ impl Adam {
 
 /// Scales `grad` so its global L2 norm is at most `max_norm` (PyTorch's
 /// `clip_grad_norm_`); returns the norm before clipping.
-pub fn clip_grad_norm(grad: &mut [f32], max_norm: f32) -> f32 {
+pub(crate) fn clip_grad_norm(grad: &mut [f32], max_norm: f32) -> f32 {
     let norm = grad
         .iter()
         .map(|g| (*g as f64) * (*g as f64))
@@ -166,7 +166,7 @@ pub fn clip_grad_norm(grad: &mut [f32], max_norm: f32) -> f32 {
 
 /// [`clip_grad_norm`] for each group of ranges on its own; returns the
 /// global norm before clipping.
-pub fn clip_grad_norm_per_group(
+pub(crate) fn clip_grad_norm_per_group(
     grad: &mut [f32],
     groups: &[Vec<std::ops::Range<usize>>],
     max_norm: f32,

@@ -26,7 +26,7 @@ pub fn layout_seed(run_seed: u64, env: usize, episode: u64) -> u64 {
 /// update of the whole updates trained (`total_steps` rounded up to a
 /// batch), so the episodes checked cover every layout the run can ever fly.
 /// About 0.1 s for a 25M-step run.
-pub fn training_layout_among(
+pub(crate) fn training_layout_among(
     cfg: &crate::config::TrainConfig,
     first: u64,
     episodes: u32,
@@ -97,7 +97,7 @@ impl Env {
     }
 
     /// Rebuilds an environment mid-episode by replaying its episode's actions.
-    pub fn restore(
+    pub(crate) fn restore(
         scenario: Scenario,
         links: Links,
         run_seed: u64,

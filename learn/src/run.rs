@@ -59,7 +59,7 @@ impl RunDir {
         self.dir.join("policy.glpf")
     }
     /// `policy-uav<i>.glpf`, UAV i's actor alone (D-GLIDE, separate actors).
-    pub fn uav_policy(&self, i: usize) -> PathBuf {
+    pub(crate) fn uav_policy(&self, i: usize) -> PathBuf {
         self.dir.join(format!("policy-uav{i}.glpf"))
     }
     /// `policy.int8.glpf`: the policy with int8 weights (`glide export --precision int8`).
@@ -73,7 +73,7 @@ impl RunDir {
     /// The int8 file at `precision` (`policy.int8.glpf`, or
     /// `policy.int8-act16.glpf` with int16 activations), or UAV `uav`'s alone
     /// (`policy-uav<i>.int8.glpf`, `policy-uav<i>.int8-act16.glpf`).
-    pub fn quantized_policy(&self, precision: Precision, uav: Option<usize>) -> PathBuf {
+    pub(crate) fn quantized_policy(&self, precision: Precision, uav: Option<usize>) -> PathBuf {
         let kind = if precision == Precision::Int8Act16 {
             "int8-act16"
         } else {

@@ -99,7 +99,7 @@ impl ScenarioConfig {
     /// From a `[scenario]` table: `preset` first, then the other keys in
     /// the specification's order (`[scenario.reward_weights]` as
     /// `reward_weights.<term>`).
-    pub fn from_table(table: &toml::Table) -> Result<Self, ConfigError> {
+    pub(crate) fn from_table(table: &toml::Table) -> Result<Self, ConfigError> {
         let mut config = match table.get("preset") {
             None => Self::default(),
             Some(toml::Value::String(name)) => Self::preset(name)?,
@@ -158,7 +158,7 @@ impl ScenarioConfig {
         Ok(config)
     }
 
-    /// The table [`Self::from_table`] reads back to this: the preset and
+    /// The table `Self::from_table` reads back to this: the preset and
     /// every field that applies, reals at their shortest f32 spelling.
     pub fn to_table(&self) -> toml::Table {
         let mut table = toml::Table::new();

@@ -78,7 +78,7 @@ impl Progress {
 
 /// The configured shaping of a run's rollouts.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Shaping {
+pub(crate) struct Shaping {
     potential: Progress,
     coef: f64,
     gamma: f64,

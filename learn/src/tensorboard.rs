@@ -20,7 +20,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use crate::protobuf::{bytes, fixed32, fixed64, string, varint_field};
 
 /// An open event file.
-pub struct EventWriter {
+pub(crate) struct EventWriter {
     file: File,
     path: PathBuf,
 }
@@ -77,7 +77,7 @@ impl EventWriter {
 
     /// Each numeric cell of a `metrics.csv` row under its column's name, at
     /// the row's `env_steps`; empty cells (means of no episodes) are left out.
-    pub fn csv_row(&mut self, columns: &[&str], row: &str) -> io::Result<()> {
+    pub(crate) fn csv_row(&mut self, columns: &[&str], row: &str) -> io::Result<()> {
         let cells: Vec<&str> = row.split(',').collect();
         let step = columns
             .iter()

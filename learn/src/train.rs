@@ -157,7 +157,7 @@ fn exactly(count: usize, mut make: impl FnMut(usize) -> Result<Env>) -> Result<V
 /// rows evaluated beside it (`chunked_evaluation_has_the_bits_of_one_pass`),
 /// so the chunks change no bit. burn's do, by an ulp or so: it evaluates
 /// the rollout in one pass, as before.
-pub const EVAL_CHUNK_ROWS: usize = 4096;
+pub(crate) const EVAL_CHUNK_ROWS: usize = 4096;
 
 /// The update's reusable buffers (their contents never outlive one update).
 #[derive(Default)]
@@ -361,7 +361,7 @@ impl Trainer {
 
     /// The policy file of the current weights at `precision`; int8 refuses
     /// non-finite weights.
-    pub fn policy_bytes_as(
+    pub(crate) fn policy_bytes_as(
         &self,
         only: Option<usize>,
         precision: Precision,

@@ -4,7 +4,7 @@
 //! on the host for the trainer's rollouts and evaluation, and on board
 //! (Cortex-M) where each UAV runs its own D-GLIDE actor.
 //!
-//! - [`format`]: the versioned little-endian policy file (`docs/policy-format.md`):
+//! - [`format`](mod@format): the versioned little-endian policy file (`docs/policy-format.md`):
 //!   parsing `&[u8] -> Result<Policy, FormatError>` with one error per defect,
 //!   and the encoder the trainer exports with.
 //! - [`Policy`] / [`Actor`]: zero-copy views over the file's bytes; inference

@@ -9,7 +9,7 @@
 //! operations ([`gemm`], [`loss`]), so the gradient has the same bits on
 //! every x86_64 CPU and for every thread count.
 //!
-//! D-GLIDE's actors run on the live UAVs' rows only ([`LiveRows`]): a dead
+//! D-GLIDE's actors run on the live UAVs' rows only (`LiveRows`): a dead
 //! UAV's action is masked out of the loss, so its row would contribute only
 //! zero products to every gradient, and leaving it out changes no value.
 
@@ -48,7 +48,7 @@ pub struct Fused {
 }
 
 /// Whether the fused engine runs `layout`'s actors on the live UAVs' rows
-/// only (see [`LiveRows`]): D-GLIDE, whose actor rows hold one UAV each.
+/// only (see `LiveRows`): D-GLIDE, whose actor rows hold one UAV each.
 pub fn runs_live_rows_only(layout: &NetLayout) -> bool {
     layout.architecture.is_decentralized()
 }

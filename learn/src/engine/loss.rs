@@ -35,7 +35,7 @@ pub struct LossGrad {
 
 /// Per-UAV log-probabilities `[rows, N]` of the batch's actions (0 for a
 /// UAV that was dead), each the sum of its 3 components in order.
-pub fn log_probs(means: &[f32], log_std: &[f32], batch: &Batch) -> Vec<f32> {
+pub(crate) fn log_probs(means: &[f32], log_std: &[f32], batch: &Batch) -> Vec<f32> {
     let n3 = log_std.len();
     let inv_std: Vec<f32> = log_std.iter().map(|&l| libm::expf(-l)).collect();
     let mut out = Vec::with_capacity(batch.rows * n3 / 3);
@@ -66,7 +66,7 @@ pub fn joint(per_uav: &[f32], num_uavs: usize) -> Vec<f32> {
 ///
 /// Longer than most functions on purpose: it is the whole PPO objective and
 /// its derivative, to be read against the formulas in one place (CleanRL's
-/// style); the per-sample pieces are [`Surrogate`], `RowInputs` and `value_loss`.
+/// style); the per-sample pieces are `Surrogate`, `RowInputs` and `value_loss`.
 pub fn ppo_loss(
     means: &[f32],
     values: &[f32],
