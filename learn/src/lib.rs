@@ -33,5 +33,5 @@ pub mod run;
 pub mod scenario;
 mod shaping;
 mod teacher;
-pub mod tensorboard;
+mod tensorboard;
 pub mod train;
