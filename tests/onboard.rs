@@ -173,6 +173,25 @@ fn host_and_cortex_m4f_fly_the_same_int8_act16_episode() {
     fly_on_host_and_board(Precision::Int8Act16, [252, 256]);
 }
 
+/// An actor trained elsewhere: `tests/fixtures/sb3-actor-dglide.onnx`, an
+/// MLP as `torch.onnx.export` writes a Stable-Baselines3 policy (64-64 ReLU,
+/// a baked-in normalization), and `sb3-actor-dglide.glpf`, what `glide
+/// import --architecture dglide` made of it (`python/tests/test_onnx_import.py`
+/// checks both fixtures are what the model and the import write, and the
+/// actions against ONNX Runtime's). The board flies it as the host does.
+#[test]
+fn host_and_cortex_m4f_fly_an_imported_onnx_actor() {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/sb3-actor-dglide.glpf");
+    let policy = std::fs::read(&path).unwrap();
+    let h = *Policy::parse(&policy).unwrap().header();
+    assert_eq!(
+        (h.architecture, h.normalized, h.num_hidden),
+        (Architecture::PerUav, true, 2)
+    );
+    fly_on_host_and_board_with(&policy, "onboard-policy-imported.glpf", "imported");
+}
+
 /// The published mission policy the board flies: D-GLIDE taught by the
 /// planner, seed 1 (docs/mission.md).
 const MISSION_POLICY: &str = "docs/results/teacher/dglide-teacher-3m-s1/policy.glpf";
@@ -182,6 +201,14 @@ const MISSION_POLICY: &str = "docs/results/teacher/dglide-teacher-3m-s1/policy.g
 /// random observations), for a policy with hidden layers `hidden` wide. The
 /// firmware directory is shared, so the tests take turns.
 fn fly_on_host_and_board(precision: Precision, hidden: [usize; 2]) -> (u64, u64) {
+    let policy = dglide_policy(&episode::scenario(), precision, hidden, 42);
+    let name = format!("onboard-policy-{precision:?}-{}.glpf", hidden[0]).to_lowercase();
+    fly_on_host_and_board_with(&policy, &name, &format!("{precision:?}"))
+}
+
+/// [`fly_on_host_and_board`] for the policy file `policy`, written to `name`
+/// for the firmware build; `what` names it in the report.
+fn fly_on_host_and_board_with(policy: &[u8], name: &str, what: &str) -> (u64, u64) {
     static FIRMWARE: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _turn = FIRMWARE.lock().unwrap_or_else(|e| e.into_inner());
     require(
@@ -189,10 +216,8 @@ fn fly_on_host_and_board(precision: Precision, hidden: [usize; 2]) -> (u64, u64)
         &["--version"],
         "install it (Debian: apt-get install qemu-system-arm) or run ./scripts/test.sh",
     );
-    let policy = dglide_policy(&episode::scenario(), precision, hidden, 42);
-    let name = format!("onboard-policy-{precision:?}-{}.glpf", hidden[0]).to_lowercase();
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    std::fs::write(&path, &policy).unwrap();
+    std::fs::write(&path, policy).unwrap();
 
     // The published mission policy (docs/mission.md), flown as trained.
     let mission_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(MISSION_POLICY);
@@ -200,7 +225,7 @@ fn fly_on_host_and_board(precision: Precision, hidden: [usize; 2]) -> (u64, u64)
 
     let mut host = String::new();
     let mut slot = Box::new(glide::kernel::MissionSlot::new());
-    episode::run(&Policy::parse(&policy).unwrap(), &mut slot, &mut host).unwrap();
+    episode::run(&Policy::parse(policy).unwrap(), &mut slot, &mut host).unwrap();
     episode::run_missions(&Policy::parse(&mission).unwrap(), &mut slot, &mut host).unwrap();
     print!("host:\n{host}");
     // The missions ran: the policy's and the scripted pilot's, both home.
@@ -277,7 +302,7 @@ fn fly_on_host_and_board(precision: Precision, hidden: [usize; 2]) -> (u64, u64)
     let macs = field(timed, "multiply_adds");
     let worst = field(random, "max");
     println!(
-        "{precision:?} weights: {:.2} instructions per multiply-add (worst of 1000 random observations)",
+        "{what} weights: {:.2} instructions per multiply-add (worst of 1000 random observations)",
         worst as f64 / macs as f64
     );
     (macs, worst)

@@ -21,6 +21,8 @@
 //! The protobuf is written by hand (`protobuf.rs`): seven message types, a
 //! few fields each, rather than a code generator and the `onnx.proto` schema.
 
+pub mod import;
+
 use std::path::{Path, PathBuf};
 
 use glide_policy_runtime::{Activation, Actor, Architecture, Policy, Precision};

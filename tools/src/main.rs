@@ -40,6 +40,10 @@ enum Command {
     Train(TrainArgs),
     /// Write a run's policy file(s) from its checkpoint.
     Export(ExportArgs),
+    /// Turn an MLP actor trained elsewhere (ONNX: Gemm or MatMul + Add, Relu
+    /// or Tanh, an optional normalization) into a policy file for a scenario
+    /// (docs/onnx.md, "ONNX in").
+    Import(ImportArgs),
     /// Evaluate a policy file, random play or the scripted baseline.
     Eval(EvalArgs),
     /// Measure training throughput (rollout and update) without writing a run.
@@ -288,6 +292,69 @@ struct ExportArgs {
     upgrade: bool,
 }
 
+#[derive(Args)]
+struct ImportArgs {
+    /// ONNX models: one (C-GLIDE, the shared actor, or an actor that every UAV
+    /// flies), or for `dglide` one per UAV in UAV order.
+    #[arg(required = true)]
+    models: Vec<PathBuf>,
+    /// How the network flies the fleet: `cglide` (the global state in, 3N
+    /// accelerations out), `dglide` (a UAV's local view in, its 3 out) or
+    /// `dglide-shared` (the local view and the N-value one-hot UAV id in).
+    #[arg(long, value_parser = parse_architecture)]
+    architecture: Architecture,
+    /// The policy file to write.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    scenario: ScenarioFlags,
+}
+
+/// The largest ONNX model `glide import` reads: four times the largest
+/// policy file (a model's weights as raw float32s, with room for its graph).
+const MAX_ONNX_LEN: usize = 4 * glide_policy_runtime::MAX_FILE_LEN;
+
+fn cmd_import(a: ImportArgs) -> Result<(), TrainError> {
+    use glide_learn::onnx::import;
+    let (scenario, _) = evaluation_scenario(None, &a.scenario, 0, 1)?;
+    let mut mlps = Vec::new();
+    for path in &a.models {
+        let bytes = glide_learn::eval::read_bounded(path, MAX_ONNX_LEN, "ONNX model")
+            .map_err(|e| TrainError::io(path, e))?;
+        let mlp = import::read_mlp(&bytes)
+            .map_err(|e| TrainError::Other(format!("{}: {e}", path.display())))?;
+        mlps.push(mlp);
+    }
+    let file = import::policy_file(&mlps, &scenario, a.architecture)
+        .map_err(|e| TrainError::Other(e.to_string()))?;
+    glide_learn::checkpoint::write_atomic(&a.out, &file).map_err(|e| TrainError::io(&a.out, e))?;
+    let m = &mlps[0];
+    println!(
+        "wrote {} ({} bytes): {} on {}/{}/{} (UAVs/mines/targets){}, {} -> {:?} {:?} -> {}{}",
+        a.out.display(),
+        file.len(),
+        a.architecture,
+        scenario.num_uavs,
+        scenario.num_mines,
+        scenario.num_targets,
+        if scenario.rules.extends_observation() {
+            " with the mission block"
+        } else {
+            ""
+        },
+        m.input_dim,
+        m.hidden,
+        m.activation,
+        m.output_dim,
+        if m.normalization.is_some() {
+            ", normalized input"
+        } else {
+            ""
+        }
+    );
+    Ok(())
+}
+
 /// Weight precision of an exported policy file.
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum PrecisionChoice {
@@ -494,6 +561,7 @@ fn main() -> ExitCode {
         Some(Command::Simulate(args)) => simulate::run(&args),
         Some(Command::Train(args)) => cmd_train(args),
         Some(Command::Export(args)) => cmd_export(args),
+        Some(Command::Import(args)) => cmd_import(args),
         Some(Command::Eval(args)) => cmd_eval(args),
         Some(Command::BenchTrain(args)) => cmd_bench(args),
         Some(Command::Plot(args)) => cmd_plot(args),
