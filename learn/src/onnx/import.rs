@@ -8,7 +8,8 @@
 //! then a symmetric `Clip`), then dense layers (`Gemm`, or `MatMul` then
 //! `Add`) with one kind of activation (`Relu` or `Tanh`) between them, the
 //! last one linear, optionally followed by `Clip(-1, 1)` (what the runtime's
-//! action does anyway). `Identity` and `Flatten` are passed over. Every
+//! action does anyway). `Identity`, `Flatten` and a `Cast` to float32 are
+//! passed over. Every
 //! other operator, a branch, a non-float or external tensor, or a `Gemm`
 //! attribute the format cannot hold is refused, naming it.
 //!
@@ -60,7 +61,7 @@ impl std::fmt::Display for ImportError {
                 f,
                 "operator {op} (node {node}) is not one of an MLP actor: glide imports \
                  Gemm, MatMul + Add, Relu, Tanh, a Sub/Mul/Div/Clip normalization, a final \
-                 Clip(-1, 1), Identity and Flatten (docs/onnx.md)"
+                 Clip(-1, 1), Identity, Flatten and Cast to float32 (docs/onnx.md)"
             ),
             Self::Graph(why) => write!(f, "the ONNX graph is not a chain of MLP layers: {why}"),
             Self::Tensor(why) => write!(f, "ONNX tensor: {why}"),
@@ -366,6 +367,8 @@ fn walk(
         let first = n.inputs.first().map(String::as_str) == Some(current.as_str());
         let op = match n.op.as_str() {
             "Identity" | "Flatten" => None,
+            // To float32, what the observation already is (SB3's `obs.float()`).
+            "Cast" if n.ints.get("to") == Some(&(FLOAT as i64)) => None,
             "Relu" => Some(Op::Act(Activation::Relu)),
             "Tanh" => Some(Op::Act(Activation::Tanh)),
             "Sub" if first && others.len() == 1 => {
@@ -989,6 +992,18 @@ mod tests {
                 .unwrap_err()
                 .to_string()
                 .contains("alpha = 2")
+        );
+        // A Cast to float32 (SB3's `obs.float()`) is passed over; to int64 it is refused.
+        let (to_float, _, _) =
+            torch_actor(d, |t| t.node("Cast", &["mean_out"], "y", &[("to", 1)], &[]));
+        assert!(read_mlp(&to_float).is_ok());
+        let (to_int, _, _) =
+            torch_actor(d, |t| t.node("Cast", &["mean_out"], "y", &[("to", 7)], &[]));
+        assert!(
+            read_mlp(&to_int)
+                .unwrap_err()
+                .to_string()
+                .contains("operator Cast")
         );
         assert!(matches!(
             read_mlp(&[0x0a, 0x05, 1]),
