@@ -425,6 +425,9 @@ pub struct Header {
     /// How the actor input extends the observation (version 3; else
     /// [`ActorInput::Observation`]).
     pub input: ActorInput,
+    /// Width of every actor's input ([`Header::input_dim`]), worked out once
+    /// by the parser: the inference reads it per layer.
+    pub input_width: usize,
     /// Actors in the file.
     pub num_actors: usize,
     /// Hidden layers.
@@ -449,8 +452,7 @@ impl Header {
     /// Input width of every actor: the observation, its input stage's
     /// features, plus N for the shared one-hot id.
     pub fn input_dim(&self) -> usize {
-        self.architecture
-            .input_dim(self.obs_dim + self.input_extra(), self.num_uavs)
+        self.input_width
     }
 
     /// Values the input stage adds after the observation.
@@ -595,6 +597,7 @@ fn parse_fixed(b: &[u8]) -> Result<Header, FormatError> {
         num_uavs,
         entities: None,
         input: ActorInput::Observation,
+        input_width: 0,
         num_actors,
         num_hidden,
         hidden: [0; MAX_HIDDEN_LAYERS],
@@ -715,6 +718,9 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
         }
         h.input = ActorInput::from_code(stage, &values[..params])?;
     }
+    h.input_width = h
+        .architecture
+        .input_dim(h.obs_dim + h.input_extra(), h.num_uavs);
     Ok(h)
 }
 

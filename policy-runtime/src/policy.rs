@@ -3,6 +3,7 @@
 use core::fmt;
 
 use crate::format::{self, Architecture, FormatError, Header, NO_UAV, ObsLayout, Precision};
+use crate::input::ActorInput;
 use crate::isa::{self, Isa, Passes};
 use crate::mlp;
 use crate::{BATCH_TILE, MAX_WIDTH};
@@ -448,10 +449,17 @@ impl Actor<'_> {
                 *xi = if clip > 0.0 { v.clamp(-clip, clip) } else { v };
             }
         }
-        let c = h.entity_counts();
+        // The counts only matter to a stage that reads the entities.
+        let (targets, mines) = match h.input {
+            ActorInput::Observation => (0, 0),
+            _ => {
+                let c = h.entity_counts();
+                (c.targets, c.mines)
+            }
+        };
         let agent = self.agent.map(|uav| (uav, h.num_uavs));
         h.input
-            .write_rest(obs, c.targets, c.mines, agent, &mut x[..h.input_dim()]);
+            .write_rest(obs, targets, mines, agent, &mut x[..h.input_dim()]);
     }
 
     /// Writes the actor's input for the observation `obs` into `x`, as its
