@@ -88,7 +88,7 @@ static uint32_t peak_stack(void) {
 }
 
 static _Alignas(16) uint8_t uav[1 << 14];
-static _Alignas(4) uint8_t policy[1 << 18]; /* aligned: the weights are then read as floats */
+static _Alignas(4) uint8_t policy[1 << 20]; /* aligned: the weights are then read as floats */
 static uint8_t message[2048];
 
 int main(void) {
