@@ -5,8 +5,9 @@
 //! checkpoint; rows written after it are dropped first.
 
 use std::fs::{self, OpenOptions};
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use glide_policy_runtime::{Architecture, Precision};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -226,7 +227,9 @@ pub struct TrainOptions {
     /// (a policy, metrics rows, an evaluation): those files are removed
     /// first. Without it such a directory is refused, never overwritten.
     pub overwrite: bool,
-    /// Show a progress bar.
+    /// Show progress: a bar where standard output is a terminal, else (a
+    /// log file, a pipe) a line on standard output every
+    /// [`PROGRESS_LINE_EVERY`] and at the end.
     pub progress: bool,
     /// Stop after this many updates in this call (tests); None: until `total_steps`.
     pub max_updates: Option<u64>,
@@ -297,6 +300,13 @@ pub fn train(cfg: TrainConfig, runs_dir: &Path, opts: TrainOptions) -> Result<Ve
     } else {
         ProgressBar::hidden()
     };
+    // Redirected (`glide train > log`), the bar would draw on the terminal
+    // (stderr) and leave the log silent until the end: lines instead.
+    let mut lines = (opts.progress && !std::io::stdout().is_terminal()).then(|| ProgressLines {
+        start: Instant::now(),
+        last: Instant::now(),
+        first_update: trainer.updates(),
+    });
     let mut rows = Vec::new();
     let mut last_return = None;
     while !trainer.finished() && opts.max_updates.is_none_or(|m| (rows.len() as u64) < m) {
@@ -313,6 +323,9 @@ pub fn train(cfg: TrainConfig, runs_dir: &Path, opts: TrainOptions) -> Result<Ve
         if let Some(r) = last_return {
             bar.set_message(format!("mean return {r:.1}"));
         }
+        if let Some(l) = &mut lines {
+            l.after(&row, &cfg, last_return, trainer.finished());
+        }
         if row.update.is_multiple_of(cfg.checkpoint_every) && !trainer.finished() {
             save(&trainer, &run, &metrics)?;
         }
@@ -323,6 +336,51 @@ pub fn train(cfg: TrainConfig, runs_dir: &Path, opts: TrainOptions) -> Result<Ve
     save(&trainer, &run, &metrics)?;
     bar.finish_and_clear();
     Ok(rows)
+}
+
+/// How often a redirected run prints its progress line.
+pub const PROGRESS_LINE_EVERY: Duration = Duration::from_secs(30);
+
+/// Progress as lines, for a run whose output is not a terminal.
+struct ProgressLines {
+    start: Instant,
+    last: Instant,
+    /// The update the run started (or resumed) at.
+    first_update: u64,
+}
+
+impl ProgressLines {
+    /// Prints the line after `row` when [`PROGRESS_LINE_EVERY`] has passed
+    /// since the last one, and at the end.
+    fn after(&mut self, row: &UpdateRow, cfg: &TrainConfig, mean_return: Option<f64>, done: bool) {
+        if !done && self.last.elapsed() < PROGRESS_LINE_EVERY {
+            return;
+        }
+        self.last = Instant::now();
+        let (updates, batch) = (cfg.num_updates(), cfg.ppo.batch_size() as f64);
+        let elapsed = self.start.elapsed().as_secs_f64();
+        let rate = (row.update - self.first_update) as f64 * batch / elapsed.max(1e-9);
+        let left = (updates - row.update) as f64 * batch / rate.max(1e-9);
+        let ret = mean_return.map_or(String::new(), |r| format!(", mean return {r:.1}"));
+        println!(
+            "update {}/{updates}: {} of {} steps ({:.0}%), {rate:.0} steps/s, {} left{ret}",
+            row.update,
+            row.env_steps,
+            updates * cfg.ppo.batch_size() as u64,
+            100.0 * row.update as f64 / updates as f64,
+            format_duration(left)
+        );
+    }
+}
+
+/// `seconds` as `1h02m`, `3m05s` or `42s`.
+fn format_duration(seconds: f64) -> String {
+    let s = seconds.round() as u64;
+    match (s / 3600, s % 3600 / 60, s % 60) {
+        (0, 0, sec) => format!("{sec}s"),
+        (0, m, sec) => format!("{m}m{sec:02}s"),
+        (h, m, _) => format!("{h}h{m:02}m"),
+    }
 }
 
 /// The lock file of a run directory, beside its files.

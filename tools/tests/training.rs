@@ -771,3 +771,41 @@ fn the_main_job_trains_the_published_taught_configuration() {
     (saved.name, saved.threads) = (cfg.name.clone(), cfg.threads);
     assert_eq!(saved, cfg);
 }
+
+/// Redirected to a file or a pipe, `glide train` prints its progress as
+/// lines on standard output (the bar would draw on the terminal and leave a
+/// log silent until the end): at least the last update's, with the rate and
+/// the time left.
+#[test]
+fn a_redirected_run_prints_its_progress_as_lines() {
+    let dir = std::env::temp_dir().join(format!("glide-progress-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = TrainConfig {
+        name: "progress".into(),
+        total_steps: 2 * 3072,
+        threads: 1,
+        ..TrainConfig::default()
+    };
+    let config = dir.join("progress.toml");
+    std::fs::write(&config, cfg.to_toml()).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
+        .args(["train", "--config"])
+        .arg(&config)
+        .arg("--runs-dir")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("update 2/2: 6144 of 6144 steps (100%), "))
+        .unwrap_or_else(|| panic!("no progress line for the last update:\n{stdout}"));
+    assert!(line.contains(" steps/s, 0s left"), "{line}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
