@@ -59,6 +59,7 @@ pub fn build_firmware() -> PathBuf {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let target = "thumbv7em-none-eabihf";
     let status = Command::new(cargo)
+        .current_dir(root)
         .args([
             "build",
             "--release",
