@@ -165,9 +165,7 @@ impl Architecture {
     /// runtime appends it to every shared actor's input, and the trainer to
     /// its training batches.
     pub fn write_agent_id(uav: usize, out: &mut [f32]) {
-        for (k, x) in out.iter_mut().enumerate() {
-            *x = if k == uav { 1.0 } else { 0.0 };
-        }
+        crate::input::write_one_hot(uav, out);
     }
 
     /// Inputs of one actor: the observation, plus the one-hot UAV id of the
@@ -716,7 +714,10 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
             let i = padded + 4 * k;
             *v = f32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
         }
-        h.input = ActorInput::from_code(stage, &values[..params])?;
+        // The code and the count were checked above: only a parameter can fail.
+        h.input = ActorInput::from_code(stage, &values[..params]).ok_or(FormatError::BadField {
+            field: "input parameters",
+        })?;
     }
     h.input_width = h
         .architecture

@@ -5,9 +5,8 @@
 //!
 //! An input is the observation (normalized where the file says so), then
 //! the features of the file's [`ActorInput`] stage, then, for the shared
-//! actor, the one-hot UAV id ([`Architecture::write_agent_id`]).
-
-use crate::format::{Architecture, FormatError};
+//! actor, the one-hot UAV id ([`write_one_hot`]). This module reads no other
+//! of the crate's: the policy format (`format.rs`) builds on it.
 
 /// Most f32 parameters an input stage carries in a policy file.
 pub const MAX_INPUT_PARAMS: usize = 2;
@@ -151,15 +150,13 @@ impl ActorInput {
     }
 
     /// The stage of `code` with `params` (as many as [`Self::param_count`]
-    /// says; each finite and positive).
-    pub fn from_code(code: u8, params: &[f32]) -> Result<Self, FormatError> {
-        let count = Self::param_count(code).ok_or(FormatError::BadInputStage { found: code })?;
+    /// says; each finite and positive), or `None`.
+    pub fn from_code(code: u8, params: &[f32]) -> Option<Self> {
+        let count = Self::param_count(code)?;
         if params.len() != count || params.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
-            return Err(FormatError::BadField {
-                field: "input parameters",
-            });
+            return None;
         }
-        Ok(match code {
+        Some(match code {
             1 => Self::Observation,
             _ => Self::Egocentric(Egocentric {
                 x_scale: params[0],
@@ -204,7 +201,16 @@ impl ActorInput {
             ego.write(obs, targets, mines, &mut x[d..d + e]);
         }
         if let Some((uav, n)) = agent {
-            Architecture::write_agent_id(uav, &mut x[d + e..d + e + n]);
+            write_one_hot(uav, &mut x[d + e..d + e + n]);
         }
+    }
+}
+
+/// Writes the shared actor's UAV id for UAV `uav` into `out` (one value per
+/// UAV): 1 at `uav`, 0 elsewhere. The one place the id is encoded
+/// (`Architecture::write_agent_id` is this).
+pub fn write_one_hot(uav: usize, out: &mut [f32]) {
+    for (k, x) in out.iter_mut().enumerate() {
+        *x = if k == uav { 1.0 } else { 0.0 };
     }
 }

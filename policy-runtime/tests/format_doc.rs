@@ -475,7 +475,7 @@ fn header_rows_and_error_fields() {
         Policy::parse(&bytes[..3]).unwrap_err(),
         FormatError::Truncated { needed: 4, got: 3 }
     );
-    assert_eq!(with(4, 3), FormatError::UnsupportedVersion { found: 3 });
+    assert_eq!(with(4, 4), FormatError::UnsupportedVersion { found: 4 });
     assert_eq!(with(6, 9), FormatError::BadArchitecture { found: 9 });
     assert_eq!(with(7, 0), FormatError::BadActivation { found: 0 });
     assert_eq!(with(9, 1), FormatError::BadObsLayout { found: 257 });
