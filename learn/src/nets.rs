@@ -110,6 +110,12 @@ impl NetLayout {
     }
 
     /// The same, with the actor input `input` (for the scenario's arena).
+    ///
+    /// # Panics
+    ///
+    /// Where `input` reads a local view and `architecture` the global state
+    /// (C-GLIDE with the egocentric input), which `TrainConfig::validate`
+    /// refuses by name.
     pub fn with_input(
         s: &Scenario,
         architecture: Architecture,
@@ -117,6 +123,11 @@ impl NetLayout {
         hidden: &[usize],
     ) -> Self {
         let input = input.stage(s);
+        assert!(
+            input.reads(architecture.obs_layout().is_local()),
+            "the {} input reads a local view; {architecture} reads the global state",
+            input.name()
+        );
         let n = s.num_uavs;
         let (global_dim, local_dim) = (s.global_obs_dim(), s.local_obs_dim());
         let mission = s.rules.extends_observation();

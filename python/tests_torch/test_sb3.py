@@ -3,8 +3,8 @@ scripts/test_torch.sh, which installs PyTorch): its PPO on
 ``glide.sb3.GlideVecEnv`` learns to reach a target within a bounded time; the
 trained policy, exported by ``torch.onnx.export`` and brought in by ``glide
 import``, flies glide's runtime with PyTorch's actions within the bound of
-python/tests/test_onnx_import.py, and ``glide eval`` flies it as well as
-PyTorch did."""
+python/tests/test_onnx_import.py, and ``glide eval`` of it beats the
+untrained policy as PyTorch's does."""
 
 import json
 import subprocess

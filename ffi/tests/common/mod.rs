@@ -1,5 +1,5 @@
 //! The firmware in the loop, shared by `firmware.rs` (its budgets) and
-//! `tutorial.rs` (docs/tutorial.md's flight): the C firmware of
+//! `ffi/examples/fly_firmware.rs` (docs/tutorial.md's flight): the C firmware of
 //! `ffi/firmware/` built for the Cortex-M4F, QEMU driven over its UART, and
 //! the host's side of the episode.
 #![allow(dead_code)] // each test binary uses its own subset

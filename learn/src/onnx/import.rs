@@ -124,7 +124,7 @@ pub fn read_mlp(bytes: &[u8]) -> Result<ImportedMlp, ImportError> {
             _ => None,
         })
         .ok_or_else(|| ImportError::Malformed("the model has no graph".into()))?;
-    let (nodes, mut constants, inputs) = read_graph(graph)?;
+    let (nodes, mut constants, inputs, outputs) = read_graph(graph)?;
     // Constant nodes are tensors too.
     let mut chain_nodes = Vec::new();
     for n in nodes {
@@ -153,15 +153,28 @@ pub fn read_mlp(bytes: &[u8]) -> Result<ImportedMlp, ImportError> {
                 .join(", ")
         )));
     };
-    let ops = walk(&chain_nodes, &constants, input)?;
+    let (ops, end) = walk(&chain_nodes, &constants, input)?;
+    if !outputs.contains(&end) {
+        return Err(ImportError::Graph(format!(
+            "the chain ends at {end}, which is not among the graph's outputs ({})",
+            outputs.join(", ")
+        )));
+    }
     assemble(ops)
 }
 
-/// The graph's nodes, its initializers (float tensors by name) and its input names.
-type GraphParts = (Vec<Node>, BTreeMap<String, Tensor>, Vec<String>);
+/// The graph's nodes, its initializers (float tensors by name), its input
+/// names and its output names.
+type GraphParts = (
+    Vec<Node>,
+    BTreeMap<String, Tensor>,
+    Vec<String>,
+    Vec<String>,
+);
 
 fn read_graph(graph: &[u8]) -> Result<GraphParts, ImportError> {
-    let (mut nodes, mut inits, mut inputs) = (Vec::new(), BTreeMap::new(), Vec::new());
+    let (mut nodes, mut inits, mut inputs, mut outputs) =
+        (Vec::new(), BTreeMap::new(), Vec::new(), Vec::new());
     for (f, v) in fields(graph)? {
         match (f, v) {
             (1, Wire::Bytes(n)) => nodes.push(read_node(n)?),
@@ -169,17 +182,18 @@ fn read_graph(graph: &[u8]) -> Result<GraphParts, ImportError> {
                 let (name, t) = read_tensor(t)?;
                 inits.insert(name, t);
             }
-            (11, Wire::Bytes(v)) => {
-                for (f, x) in fields(v)? {
-                    if let (1, Wire::Bytes(name)) = (f, x) {
-                        inputs.push(text(name)?);
+            (11 | 12, Wire::Bytes(v)) => {
+                for (g, x) in fields(v)? {
+                    if let (1, Wire::Bytes(name)) = (g, x) {
+                        let list = if f == 11 { &mut inputs } else { &mut outputs };
+                        list.push(text(name)?);
                     }
                 }
             }
             _ => {}
         }
     }
-    Ok((nodes, inits, inputs))
+    Ok((nodes, inits, inputs, outputs))
 }
 
 fn text(b: &[u8]) -> Result<String, ImportError> {
@@ -286,7 +300,14 @@ fn read_tensor(b: &[u8]) -> Result<(String, Tensor), ImportError> {
         None => floats,
     };
     let dims: Vec<usize> = dims.into_iter().map(|d| d as usize).collect();
-    let count: usize = dims.iter().product();
+    let count = dims
+        .iter()
+        .try_fold(1usize, |n, &d| n.checked_mul(d))
+        .ok_or_else(|| {
+            ImportError::Tensor(format!(
+                "{name}'s shape {dims:?} has more values than an index holds"
+            ))
+        })?;
     if count != values.len() {
         return Err(ImportError::Tensor(format!(
             "{name} has shape {dims:?} but {} values",
@@ -316,11 +337,12 @@ enum Op {
 }
 
 /// Follows the chain from `input` through every node, in order.
+/// Returns the operators and the tensor the chain ends at.
 fn walk(
     nodes: &[Node],
     constants: &BTreeMap<String, Tensor>,
     input: &str,
-) -> Result<Vec<Op>, ImportError> {
+) -> Result<(Vec<Op>, String), ImportError> {
     let mut ops = Vec::new();
     let mut current = input.to_string();
     let mut used = vec![false; nodes.len()];
@@ -343,6 +365,12 @@ fn walk(
                 )));
             }
         };
+        if used[k] {
+            return Err(ImportError::Graph(format!(
+                "it has a cycle through node {} ({})",
+                nodes[k].name, nodes[k].op
+            )));
+        }
         used[k] = true;
         let n = &nodes[k];
         let unsupported = || ImportError::Unsupported {
@@ -372,13 +400,13 @@ fn walk(
             "Relu" => Some(Op::Act(Activation::Relu)),
             "Tanh" => Some(Op::Act(Activation::Tanh)),
             "Sub" if first && others.len() == 1 => {
-                Some(Op::Sub(constant(others[0])?.values.clone()))
+                Some(Op::Sub(vector(constant(others[0])?, others[0])?))
             }
-            "Mul" if others.len() == 1 => Some(Op::Mul(constant(others[0])?.values.clone())),
+            "Mul" if others.len() == 1 => Some(Op::Mul(vector(constant(others[0])?, others[0])?)),
             "Div" if first && others.len() == 1 => {
-                Some(Op::Div(constant(others[0])?.values.clone()))
+                Some(Op::Div(vector(constant(others[0])?, others[0])?))
             }
-            "Add" if others.len() == 1 => Some(Op::Add(constant(others[0])?.values.clone())),
+            "Add" if others.len() == 1 => Some(Op::Add(vector(constant(others[0])?, others[0])?)),
             "Clip" if first => {
                 let bound = |k: usize, attr: &str, default: f32| -> Result<f32, ImportError> {
                     match n.inputs.get(k).filter(|s| !s.is_empty()) {
@@ -431,7 +459,22 @@ fn walk(
             nodes[k].name, nodes[k].op
         )));
     }
-    Ok(ops)
+    Ok((ops, current))
+}
+
+/// A constant that broadcasts along the last axis: one value, or a shape of
+/// ones but its last dimension (`[d]`, `[1, d]`); a `[d, 1]` constant would
+/// broadcast across the batch instead, and is refused.
+fn vector(t: &Tensor, name: &str) -> Result<Vec<f32>, ImportError> {
+    let leading = t.dims.len().saturating_sub(1);
+    if t.values.len() == 1 || t.dims[..leading].iter().all(|&d| d == 1) {
+        Ok(t.values.clone())
+    } else {
+        Err(ImportError::Tensor(format!(
+            "{name} has shape {:?}: a per-input constant is [d] or [1, d]",
+            t.dims
+        )))
+    }
 }
 
 /// A `Gemm` node as a dense layer: `alpha = beta = 1`, `transA = 0`; a
@@ -487,7 +530,7 @@ fn gemm<'a>(
         w.values.clone()
     };
     let bias = match b {
-        Some(b) if b.values.len() == d_out => Some(b.values.clone()),
+        Some(b) if b.values.len() == d_out => Some(vector(b, "Gemm's bias")?),
         Some(b) if b.values.len() == 1 => Some(vec![b.values[0]; d_out]),
         Some(_) => {
             return Err(ImportError::Tensor(format!(
@@ -508,10 +551,12 @@ fn assemble(ops: Vec<Op>) -> Result<ImportedMlp, ImportError> {
     let (mut mean, mut scale, mut clip) = (None, None, 0.0f32);
     while let Some(op) = ops.next_if(|o| !matches!(o, Op::Dense(..))) {
         match op {
-            Op::Sub(m) if mean.is_none() && scale.is_none() => mean = Some(m),
-            Op::Mul(s) if scale.is_none() => scale = Some(s),
+            Op::Sub(m) if mean.is_none() && scale.is_none() && clip == 0.0 => mean = Some(m),
+            Op::Mul(s) if scale.is_none() && clip == 0.0 => scale = Some(s),
             // The runtime multiplies by an inverse std: one rounded division each.
-            Op::Div(s) if scale.is_none() => scale = Some(s.iter().map(|x| 1.0 / x).collect()),
+            Op::Div(s) if scale.is_none() && clip == 0.0 => {
+                scale = Some(s.iter().map(|x| 1.0 / x).collect())
+            }
             Op::Clip(lo, hi) if clip == 0.0 && lo == -hi && hi > 0.0 && hi.is_finite() => clip = hi,
             other => {
                 return Err(graph(format!(
@@ -799,6 +844,8 @@ mod tests {
         nodes: Vec<u8>,
         inits: Vec<u8>,
         count: usize,
+        /// The last node's output: the graph's.
+        last: String,
     }
 
     impl Torch {
@@ -807,6 +854,7 @@ mod tests {
                 nodes: Vec::new(),
                 inits: Vec::new(),
                 count: 0,
+                last: String::new(),
             }
         }
 
@@ -853,6 +901,7 @@ mod tests {
                 bytes(&mut n, 5, &a);
             }
             self.count += 1;
+            self.last = output.to_string();
             bytes(&mut self.nodes, 1, &n);
         }
 
@@ -862,6 +911,9 @@ mod tests {
             let mut input = Vec::new();
             string(&mut input, 1, "obs");
             bytes(&mut g, 11, &input);
+            let mut output = Vec::new();
+            string(&mut output, 1, &self.last);
+            bytes(&mut g, 12, &output);
             let mut m = Vec::new();
             varint_field(&mut m, 1, 8);
             bytes(&mut m, 7, &g);
@@ -1009,5 +1061,116 @@ mod tests {
             read_mlp(&[0x0a, 0x05, 1]),
             Err(ImportError::Malformed(_))
         ));
+    }
+
+    /// A small chain by hand: `nodes` (op, inputs, output) after the input
+    /// `obs` of 2 values, with a 2 x 2 weight `w`, biases `b`, and `m` of
+    /// `m_dims`.
+    fn chain(nodes: &[(&str, &[&str], &str)], m_dims: &[u64]) -> Vec<u8> {
+        let mut t = Torch::new();
+        t.tensor("w", &[2, 2], &[1.0, 0.5, -0.5, 1.0]);
+        t.tensor("b", &[2], &[0.0, 0.25]);
+        t.tensor("m", m_dims, &[0.5, -0.5]);
+        t.tensor("lo", &[], &[-3.0]);
+        t.tensor("hi", &[], &[3.0]);
+        for (op, ins, out) in nodes {
+            t.node(op, ins, out, &[], &[]);
+        }
+        t.model()
+    }
+
+    /// What the reviewer of the import found it took wrongly, now refused:
+    /// a clip before the rest of the normalization, a cycle, a constant that
+    /// would broadcast across the batch, a shape whose count overflows, and a
+    /// chain that does not end at the graph's output.
+    #[test]
+    fn malformed_and_misordered_graphs_are_refused() {
+        let dense: [(&str, &[&str], &str); 3] = [
+            ("Gemm", &["x", "w", "b"], "z0"),
+            ("Relu", &["z0"], "h0"),
+            ("Gemm", &["h0", "w", "b"], "out"),
+        ];
+        let with = |prefix: &[(&'static str, &'static [&'static str], &'static str)], m: &[u64]| {
+            let mut nodes = prefix.to_vec();
+            nodes.extend_from_slice(&dense);
+            read_mlp(&chain(&nodes, m))
+        };
+        assert!(
+            with(
+                &[
+                    ("Sub", &["obs", "m"], "c"),
+                    ("Clip", &["c", "lo", "hi"], "x")
+                ],
+                &[2]
+            )
+            .is_ok()
+        );
+        assert!(
+            with(
+                &[
+                    ("Sub", &["obs", "m"], "c"),
+                    ("Clip", &["c", "lo", "hi"], "x")
+                ],
+                &[1, 2]
+            )
+            .is_ok()
+        );
+        let err = with(
+            &[
+                ("Clip", &["obs", "lo", "hi"], "c"),
+                ("Sub", &["c", "m"], "x"),
+            ],
+            &[2],
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("Sub before the first layer is not a normalization"),
+            "{err}"
+        );
+        let err = with(
+            &[
+                ("Sub", &["obs", "m"], "c"),
+                ("Clip", &["c", "lo", "hi"], "x"),
+            ],
+            &[2, 1],
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("[2, 1]"), "{err}");
+        let cycle = read_mlp(&chain(
+            &[("Identity", &["obs"], "x"), ("Identity", &["x"], "x")],
+            &[2],
+        ))
+        .unwrap_err();
+        assert!(cycle.to_string().contains("cycle"), "{cycle}");
+        // A shape whose count overflows an index.
+        let mut t = Torch::new();
+        let mut huge = Vec::new();
+        for d in [2u64, 1 << 62, 8] {
+            varint_field(&mut huge, 1, d);
+        }
+        varint_field(&mut huge, 2, FLOAT);
+        string(&mut huge, 8, "w");
+        bytes(&mut huge, 9, &[0u8; 8]);
+        bytes(&mut t.inits, 5, &huge);
+        t.node("MatMul", &["obs", "w"], "y", &[], &[]);
+        let err = read_mlp(&t.model()).unwrap_err();
+        assert!(
+            err.to_string().contains("more values than an index holds"),
+            "{err}"
+        );
+        // The graph's output is an intermediate tensor.
+        let mut t = Torch::new();
+        t.tensor("w", &[2, 2], &[1.0; 4]);
+        t.node("MatMul", &["obs", "w"], "z", &[], &[]);
+        t.node("Relu", &["z"], "h", &[], &[]);
+        t.node("MatMul", &["h", "w"], "y", &[], &[]);
+        t.last = "z".into();
+        let err = read_mlp(&t.model()).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("not among the graph's outputs (z)"),
+            "{err}"
+        );
     }
 }
