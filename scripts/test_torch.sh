@@ -14,18 +14,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-step() { printf '\n==> %s\n' "$*"; }
-bounded() {
-    local limit=$1 what=$2
-    shift 2
-    local rc=0
-    timeout --kill-after=30 "$limit" "$@" || rc=$?
-    if [ "$rc" = 124 ] || [ "$rc" = 137 ]; then
-        echo "error: $what did not finish within $((limit / 60)) min and was stopped (a stalled download, build or process?)" >&2
-        exit 1
-    fi
-    return "$rc"
-}
+. scripts/lib/bounded.sh
 
 command -v python3 >/dev/null && python3 -c "import venv, ensurepip" 2>/dev/null || {
     echo "error: needs python3 (3.9-3.13) with venv and pip (Debian: python3 python3-venv)" >&2

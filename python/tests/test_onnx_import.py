@@ -135,7 +135,13 @@ def exact_and_bound(params, obs):
     c = (obs - mean).astype(np.float32).astype(np.float64)  # one float32 subtraction, as both do
     x = c / std.astype(np.float64)
     e = (2 * U + U * U) * np.abs(x)
-    x = np.clip(x, -10, 10)
+    return dense_bound(layers, np.clip(x, -10, 10), e)
+
+
+def dense_bound(layers, x, e):
+    """The exact mean (float64) of a ReLU MLP of PyTorch-layout `layers`
+    ([(W [out, in], b)]) on `x`, and the bound on each value, from the bound
+    `e` on `x` (the module's docs)."""
     for k, (w, b) in enumerate(layers):
         w, b = w.T.astype(np.float64), b.astype(np.float64)
         aw = np.abs(w)

@@ -16,7 +16,7 @@ from stable_baselines3 import PPO
 
 import glide
 from glide.sb3 import GlideVecEnv
-from test_onnx import gamma
+from test_onnx_import import dense_bound
 
 SCENARIO = dict(uavs=1, mines=0, targets=1, max_steps=60)
 FLAGS = ["--uavs", "1", "--mines", "0", "--targets", "1", "--max-steps", "60"]
@@ -51,16 +51,8 @@ class Actor(torch.nn.Module):
 
 
 def bound(layers, obs):
-    """The exact mean (float64) and the bound e on each value (test_onnx_import.py)."""
-    x, e = obs.astype(np.float64), np.zeros(obs.shape)
-    for k, (w, b) in enumerate(layers):
-        w, b = w.T.astype(np.float64), b.astype(np.float64)
-        aw = np.abs(w)
-        e = e @ aw + gamma(w.shape[0] + 1) * ((np.abs(x) + e) @ aw + np.abs(b))
-        x = x @ w + b
-        if k < len(layers) - 1:
-            x = np.maximum(x, 0.0)
-    return x, e
+    """The exact mean (float64) and the bound e on each value, from an exact input."""
+    return dense_bound(layers, obs.astype(np.float64), np.zeros(obs.shape))
 
 
 def test_sb3_ppo_learns_on_glide_and_its_policy_flies_on_glides_runtime(glide_binary, tmp_path):
