@@ -5,11 +5,13 @@
 # trains on glide.sb3.GlideVecEnv (python/tests_torch/test_sb3.py: it must lift
 # the return on a one-UAV scenario within 10 minutes), its policy goes out
 # through torch.onnx.export and back in through `glide import`, and flies
-# glide's runtime and `glide eval`.
+# glide's runtime and `glide eval`; RLlib's multi-agent PPO trains on
+# glide.pettingzoo.ParallelEnv (test_rllib.py: a two-UAV scenario's return up
+# by more than 40 within 10 minutes).
 #
 # Needs what scripts/test.sh needs (Rust, Python 3.9-3.13 with venv and pip) and
 # about 6 GB of disk for <target dir>/py-torch; installs PyTorch,
-# Stable-Baselines3, ONNX and the Python test dependencies there from PyPI
+# Stable-Baselines3, RLlib, ONNX and the Python test dependencies there from PyPI
 # (GLIDE_TORCH_VENV names another virtual environment to use instead).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,9 +27,10 @@ command -v cargo >/dev/null || { echo "error: needs Rust through rustup (https:/
 TARGET_DIR=${CARGO_TARGET_DIR:-target}
 VENV=${GLIDE_TORCH_VENV:-$TARGET_DIR/py-torch}
 # Pinned: the versions these tests were written and measured with.
-DEPS="torch==2.16.0 stable-baselines3==2.9.2 onnx==1.24.0 pytest==9.2.0 numpy==2.4.6 gymnasium==1.4.0 pettingzoo==1.28.0 maturin==1.16.0 onnxruntime==1.32.0"
+# (RLlib pins Gymnasium 1.2.2, which the other packages accept.)
+DEPS="torch==2.16.0 stable-baselines3==2.9.2 ray[rllib]==2.61.0 onnx==1.24.0 pytest==9.2.0 numpy==2.4.6 gymnasium==1.2.2 pettingzoo==1.28.0 maturin==1.16.0 onnxruntime==1.32.0"
 
-step "PyTorch and Stable-Baselines3 in $VENV"
+step "PyTorch, Stable-Baselines3 and RLlib in $VENV"
 if [ ! -x "$VENV/bin/python" ]; then
     echo "creating $VENV (python3 -m venv); installing $DEPS from PyPI (about 6 GB with CUDA's libraries)"
     python3 -m venv "$VENV"

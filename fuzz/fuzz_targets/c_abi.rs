@@ -59,6 +59,7 @@ fn policy() -> &'static [u8] {
             })
             .collect();
         let spec = PolicySpec {
+            input: glide::runtime::ActorInput::Observation,
             precision: Precision::F32,
             architecture: Architecture::PerUav,
             activation: Activation::Relu,
