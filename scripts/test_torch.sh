@@ -6,8 +6,9 @@
 # the return on a one-UAV scenario within 10 minutes), its policy goes out
 # through torch.onnx.export and back in through `glide import`, and flies
 # glide's runtime and `glide eval`; RLlib's multi-agent PPO trains on
-# glide.pettingzoo.ParallelEnv (test_rllib.py: a two-UAV scenario's return up
-# by more than 40 within 10 minutes).
+# glide.pettingzoo.ParallelEnv (test_rllib.py: on a two-UAV scenario RLlib's
+# mean episode return, last 3 of 20 iterations against the first 3, up by more
+# than 40, the iterations within 10 minutes).
 #
 # Needs what scripts/test.sh needs (Rust, Python 3.9-3.13 with venv and pip) and
 # about 6 GB of disk for <target dir>/py-torch; installs PyTorch,

@@ -530,7 +530,7 @@ fn gemm<'a>(
         w.values.clone()
     };
     let bias = match b {
-        Some(b) if b.values.len() == d_out => Some(vector(b, "Gemm's bias")?),
+        Some(b) if b.values.len() == d_out => Some(vector(b, &format!("Gemm {}'s bias", n.name))?),
         Some(b) if b.values.len() == 1 => Some(vec![b.values[0]; d_out]),
         Some(_) => {
             return Err(ImportError::Tensor(format!(
@@ -1115,6 +1115,18 @@ mod tests {
             )
             .is_ok()
         );
+        for op in ["Mul", "Div"] {
+            let err = with(
+                &[("Clip", &["obs", "lo", "hi"], "c"), (op, &["c", "m"], "x")],
+                &[2],
+            )
+            .unwrap_err();
+            assert!(
+                err.to_string()
+                    .contains(&format!("{op} before the first layer")),
+                "{err}"
+            );
+        }
         let err = with(
             &[
                 ("Clip", &["obs", "lo", "hi"], "c"),
