@@ -16,7 +16,8 @@ and across the velocity, the lateral miss distance of mines ahead, the speed),
 back). Prints the held-out error per epoch (all steps, alert steps), the
 command's magnitude across the line of flight at the alert steps against the
 planner's, and how often it is on the planner's side; every fifth epoch the
-training views' error too. Needs NumPy; the 4/4/4 paper mission's 74-value view.
+training views' error too. HIDDEN=512,512,512 sets the hidden widths (default
+256,256, the actor's). Needs NumPy; the 4/4/4 paper mission's 74-value view.
 """
 import sys, os, numpy as np
 D = 74
@@ -61,6 +62,8 @@ variants = {
   "vframe-in-out": (np.hstack([obs, onehot, entity_feats(True), vn[:, None]]), True),
 }
 only = os.environ.get("ONLY")
+# HIDDEN=512,512,512: the hidden widths (default the actor's 256-256).
+HIDDEN = [int(w) for w in os.environ.get("HIDDEN", "256,256").split(",")]
 rng = np.random.default_rng(0)
 EPOCHS = int(sys.argv[2]) if len(sys.argv) > 2 else 10
 for name, (X, out_frame) in variants.items():
@@ -68,7 +71,8 @@ for name, (X, out_frame) in variants.items():
     Y = ax if out_frame else act
     mu, sd = X[:cut].mean(0), X[:cut].std(0) + 1e-4
     Xn = np.clip((X - mu) / sd, -10, 10).astype(np.float32)
-    sizes = [X.shape[1], 256, 256, 3]
+    sizes = [X.shape[1], *HIDDEN, 3]
+    L = len(sizes) - 1
     W = [(rng.standard_normal((a, b)) * np.sqrt(2.0 / a)).astype(np.float32) for a, b in zip(sizes, sizes[1:])]
     B = [np.zeros(b, np.float32) for b in sizes[1:]]
     P = W + B
@@ -76,17 +80,17 @@ for name, (X, out_frame) in variants.items():
     lr, t = 1e-3, 0
     def fwd(x):
         hs = [x]
-        for l in range(3):
+        for l in range(L):
             z = hs[-1] @ W[l] + B[l]
-            hs.append(np.maximum(z, 0) if l < 2 else z)
+            hs.append(np.maximum(z, 0) if l < L - 1 else z)
         return hs
     for epoch in range(EPOCHS):
         perm = rng.permutation(cut)
         for k in range(0, cut, 512):
             idx = perm[k:k+512]
             hs = fwd(Xn[idx]); g = (hs[-1] - Y[idx]) / len(idx)
-            gW, gB = [None]*3, [None]*3
-            for l in (2, 1, 0):
+            gW, gB = [None]*L, [None]*L
+            for l in reversed(range(L)):
                 gW[l] = hs[l].T @ g; gB[l] = g.sum(0)
                 if l > 0: g = (g @ W[l].T) * (hs[l] > 0)
             t += 1
