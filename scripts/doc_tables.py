@@ -428,6 +428,8 @@ TEACHER_RUNS = [
      (None, TEACHER_LINK)),
     ("dglide-teacher-std0.5-floor-priced80-3m", "the same, a lost UAV priced 80 times",
      (None, TEACHER_LINK)),
+    ("dglide-teacher-std0.5-egocentric-3m", "D-GLIDE taught, std <= 0.5, egocentric input",
+     (None, TEACHER_LINK)),
 ]
 
 
@@ -447,7 +449,8 @@ def teacher_rows(link):
 
 @table("mission-teacher",
        "docs/results/teacher/{baseline-*.json,"
-       "dglide-teacher-{3m,std0.5-3m,std0.5-floor-3m,std0.5-floor-priced{20,80}-3m}-s*/eval.json}")
+       "dglide-teacher-{3m,std0.5-3m,std0.5-floor-3m,std0.5-floor-priced{20,80}-3m,"
+       "std0.5-egocentric-3m}-s*/eval.json}")
 def mission_teacher():
     return markdown(MISSION_HEADER, teacher_rows(None))
 
