@@ -160,14 +160,6 @@ impl Architecture {
         }
     }
 
-    /// Writes the shared actor's UAV id for UAV `uav` into `out` (one value
-    /// per UAV): 1 at `uav`, 0 elsewhere. The one place the id is encoded: the
-    /// runtime appends it to every shared actor's input, and the trainer to
-    /// its training batches.
-    pub fn write_agent_id(uav: usize, out: &mut [f32]) {
-        crate::input::write_one_hot(uav, out);
-    }
-
     /// Inputs of one actor: the observation, plus the one-hot UAV id of the
     /// shared actor.
     pub const fn input_dim(self, obs_dim: usize, num_uavs: usize) -> usize {

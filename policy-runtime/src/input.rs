@@ -207,8 +207,9 @@ impl ActorInput {
 }
 
 /// Writes the shared actor's UAV id for UAV `uav` into `out` (one value per
-/// UAV): 1 at `uav`, 0 elsewhere. The one place the id is encoded
-/// (`Architecture::write_agent_id` is this).
+/// UAV): 1 at `uav`, 0 elsewhere. The one place the id is encoded: every
+/// shared actor's input on board, in the rollouts and in the training batches
+/// (through [`ActorInput::write_rest`]).
 pub fn write_one_hot(uav: usize, out: &mut [f32]) {
     for (k, x) in out.iter_mut().enumerate() {
         *x = if k == uav { 1.0 } else { 0.0 };
