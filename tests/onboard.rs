@@ -192,6 +192,68 @@ fn host_and_cortex_m4f_fly_an_imported_onnx_actor() {
     fly_on_host_and_board_with(&policy, "onboard-policy-imported.glpf", "imported");
 }
 
+/// A mean-field set policy (the set body, `docs/policy-format.md`: entity
+/// encoders 64 wide pooled by their mean, then 256-256 ReLU; one actor every
+/// UAV runs) with seeded weights, flown on host and board: the same bits, at
+/// most 3 instructions per multiply-add (every entity slot counted as present).
+#[test]
+fn host_and_cortex_m4f_fly_the_same_set_policy_episode() {
+    use glide::runtime::{ActorSpec, Egocentric, Entities, EntityKind, LayerSpec};
+    let s = episode::scenario();
+    let mission = s.rules.extends_observation();
+    let e = 64;
+    let mut state = 7;
+    let mut weights: Weights = EntityKind::ALL
+        .iter()
+        .flat_map(|&k| {
+            random_weights(
+                &[Entities::width(k, mission), e],
+                3f32.sqrt(),
+                0.05,
+                &mut state,
+            )
+        })
+        .collect();
+    let dense_in = Entities::own_width(mission) + 3 * e;
+    weights.extend(random_weights(
+        &[dense_in, 256, 256, 3],
+        3f32.sqrt(),
+        0.05,
+        &mut state,
+    ));
+    let layers: Vec<LayerSpec> = weights
+        .iter()
+        .map(|(w, b)| LayerSpec { weight: w, bias: b })
+        .collect();
+    let actors = [ActorSpec {
+        uav: glide::runtime::format::NO_UAV,
+        layers: &layers,
+    }];
+    let spec = PolicySpec {
+        input: glide::runtime::ActorInput::Entities(Egocentric::for_arena(s.length_m, s.breadth_m)),
+        precision: Precision::F32,
+        architecture: Architecture::Shared,
+        activation: Activation::Relu,
+        obs_layout: ObsLayout::LocalView.with_mission(mission),
+        obs_dim: s.local_obs_dim(),
+        num_uavs: s.num_uavs,
+        num_targets: s.num_targets,
+        num_mines: s.num_mines,
+        hidden: &[256, 256],
+        action_scale: s.max_accel_mps2,
+        normalization: None,
+        actors: &actors,
+    };
+    let mut policy = vec![0u8; spec.encoded_len().unwrap()];
+    spec.encode(&mut policy).unwrap();
+    let (macs, worst) =
+        fly_on_host_and_board_with(&policy, "onboard-policy-set.glpf", "set body f32");
+    assert!(
+        worst <= 3 * macs,
+        "{worst} instructions for {macs} multiply-adds"
+    );
+}
+
 /// The published mission policy the board flies: D-GLIDE taught by the
 /// planner, seed 1 (docs/mission.md).
 const MISSION_POLICY: &str = "docs/results/teacher/dglide-teacher-3m-s1/policy.glpf";

@@ -165,6 +165,9 @@ pub struct PpoConfig {
     pub normalize_reward: bool,
     /// Hidden widths of the actor and the critic (Table 4: 256, 256).
     pub hidden: Vec<usize>,
+    /// Width of each entity encoder of the set body (`actor_input =
+    /// "entities"`; unused otherwise).
+    pub encoder_width: usize,
     /// Initial log standard deviation of the action noise.
     pub init_log_std: f64,
     /// Upper bound of the log standard deviations, kept by projecting them
@@ -201,6 +204,7 @@ impl Default for PpoConfig {
             norm_adv: true,
             normalize_reward: true,
             hidden: vec![256, 256],
+            encoder_width: crate::nets::DEFAULT_ENCODER_WIDTH,
             init_log_std: 0.0,
             max_log_std: 0.0,
         }
@@ -252,6 +256,13 @@ pub struct TrainConfig {
     /// The engine of the batched passes: `fused` (fast, the same bits on every
     /// x86_64 CPU) or `burn` (its autodiff on the flex CPU backend).
     pub engine: EngineKind,
+    /// The arithmetic of the fused engine's loss ([`ENGINE_VERSION`]): 1, the
+    /// runs published up to 2026-12-24; 2, the clipped value loss's exact
+    /// gradient. The default is the current one; a saved configuration
+    /// without the field was trained with version 1 and is read so
+    /// ([`Self::from_saved_toml`]), and every published configuration says
+    /// which it trained with.
+    pub engine_version: u32,
     /// Write a checkpoint every this many updates (and at the end).
     pub checkpoint_every: u64,
     /// The scenario.
@@ -279,6 +290,7 @@ impl Default for TrainConfig {
             seed: 1,
             threads: 0,
             engine: EngineKind::Fused,
+            engine_version: ENGINE_VERSION,
             checkpoint_every: 10,
             scenario: ScenarioConfig::default(),
             ppo: PpoConfig::default(),
@@ -439,20 +451,32 @@ fn bad(field: &str, problem: impl Into<String>) -> ConfigError {
     }
 }
 
+/// The newest arithmetic of the loss (`TrainConfig::engine_version`).
+///
+/// - **1**: a clipped value loss (`ppo.clip_vloss`) gives a sample no value
+///   gradient wherever its clipped term is the larger. Inside the clip range
+///   the clipped value `v_old + (v - v_old)` is `v` rounded, so where rounding
+///   puts that term an ulp above the unclipped one (values of both signs or
+///   near zero), the sample's gradient was dropped.
+/// - **2**: there the gradient is the clipped term's, `v_old + (v - v_old) - R`,
+///   as autodiff gives it (burn's engine computes that in both versions).
+pub const ENGINE_VERSION: u32 = 2;
+
 impl TrainConfig {
     /// The network layout this configuration asks for.
     pub fn net_layout(&self) -> crate::nets::NetLayout {
-        crate::nets::NetLayout::with_input(
+        crate::nets::NetLayout::with_encoders(
             &self.scenario.scenario(),
             self.architecture,
             self.actor_input,
             &self.ppo.hidden,
+            self.ppo.encoder_width,
         )
     }
 
     /// The model this configuration trains.
     pub fn model(&self) -> Box<dyn crate::model::Model> {
-        Box::new(crate::model::Mlp::new(self.net_layout()))
+        crate::model::for_layout(self.net_layout())
     }
 
     /// Parses a TOML document; unknown keys are errors.
@@ -484,7 +508,9 @@ impl TrainConfig {
     /// - without `ppo.max_log_std` (glide saves it now, `inf` included; before,
     ///   it did not exist or was left out when unbounded): those runs trained
     ///   with unbounded log stds, so they are read with `max_log_std = inf`,
-    ///   not with the bounded default.
+    ///   not with the bounded default;
+    /// - without `engine_version` (saved before engine version 2): read as
+    ///   version 1, the arithmetic they trained with.
     pub fn from_saved_toml(text: &str) -> Result<Self, String> {
         let Ok(mut table) = text.parse::<toml::Table>() else {
             return Self::from_toml(text);
@@ -502,6 +528,7 @@ impl TrainConfig {
             };
             table.insert("architecture".into(), architecture.into());
         }
+        table.entry("engine_version").or_insert(1.into());
         let ppo = table
             .entry("ppo")
             .or_insert_with(|| toml::Table::new().into());
@@ -569,6 +596,12 @@ impl TrainConfig {
     /// TOML file writes it. Every limit below keeps the run's arithmetic
     /// free of overflow and its memory within reach.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        if !(1..=ENGINE_VERSION).contains(&self.engine_version) {
+            return Err(bad(
+                "engine_version",
+                format!("1 or {ENGINE_VERSION} (this build's arithmetic)"),
+            ));
+        }
         self.validate_run()?;
         self.validate_scenario()?;
         self.validate_ppo_sizes()?;
@@ -730,8 +763,36 @@ impl TrainConfig {
                     ),
                 ));
             }
+            if self.actor_input == InputChoice::Entities {
+                if self.architecture != Architecture::Shared {
+                    return Err(bad(
+                        "actor_input",
+                        format!(
+                            "`entities` feeds the set body, whose one actor every UAV runs: \
+                             use architecture `dglide-shared` (not `{}`)",
+                            self.architecture
+                        ),
+                    ));
+                }
+                let own = glide_policy_runtime::Entities::own_width(
+                    self.scenario.scenario().rules.extends_observation(),
+                );
+                let max = (glide_policy_runtime::MAX_WIDTH - own) / 3;
+                if p.encoder_width == 0 || p.encoder_width > max {
+                    return Err(bad(
+                        "ppo.encoder_width",
+                        format!(
+                            "from 1 to {max} (the dense layers read the own {own} values and \
+                             3 pooled encodings, at most {} values)",
+                            glide_policy_runtime::MAX_WIDTH
+                        ),
+                    ));
+                }
+            }
             let width = self.net_layout().actor_in;
-            if width > glide_policy_runtime::MAX_WIDTH {
+            // A batch row, not a layer's input, where the set body reads it.
+            if self.actor_input != InputChoice::Entities && width > glide_policy_runtime::MAX_WIDTH
+            {
                 return Err(bad(
                     "actor_input",
                     format!(

@@ -31,19 +31,30 @@ pub fn policy_bytes(
         Some(uav) if architecture == Architecture::PerUav => vec![uav],
         _ => (0..l.stacks).collect(),
     };
+    // The set body's encoders first (`ActorSpec::layers`).
+    let encoders: Vec<LayerSpec> = l
+        .set
+        .iter()
+        .flat_map(|set| set.encoders.iter())
+        .map(|d| LayerSpec {
+            weight: &flat[d.weight..d.bias],
+            bias: &flat[d.bias..d.bias + d.d_out],
+        })
+        .collect();
     let layers: Vec<Vec<LayerSpec>> = stacks
         .iter()
         .map(|&s| {
-            l.actor
+            encoders
                 .iter()
-                .map(|d| {
+                .copied()
+                .chain(l.actor.iter().map(|d| {
                     let w = d.weight + s * d.d_in * d.d_out;
                     let b = d.bias + s * d.d_out;
                     LayerSpec {
                         weight: &flat[w..w + d.d_in * d.d_out],
                         bias: &flat[b..b + d.d_out],
                     }
-                })
+                }))
                 .collect()
         })
         .collect();

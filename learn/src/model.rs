@@ -16,7 +16,7 @@
 //! passes on both backends, export), and its part of the policy format in
 //! the runtime (`docs/architecture.md`, "How to add").
 
-use glide_policy_runtime::{ActorInput, Architecture, EncodeError, Precision};
+use glide_policy_runtime::{ActorInput, Architecture, EncodeError, Entities, Precision};
 use rayon::prelude::*;
 
 use crate::engine::{self, Engine, EngineKind};
@@ -58,6 +58,15 @@ pub trait Model: Send + Sync + std::fmt::Debug {
         only: Option<usize>,
         precision: Precision,
     ) -> Result<Vec<u8>, EncodeError>;
+}
+
+/// The model of `layout`: [`MeanField`] where it has the set body, else [`Mlp`].
+pub fn for_layout(layout: NetLayout) -> Box<dyn Model> {
+    if layout.set.is_some() {
+        Box::new(MeanField::new(layout))
+    } else {
+        Box::new(Mlp::new(layout))
+    }
 }
 
 /// The paper's MLP: dense layers with ReLU between them, in any of the three
@@ -136,6 +145,79 @@ impl Model for Mlp {
                     });
             }
         }
+    }
+
+    fn engine(&self, kind: EngineKind) -> Box<dyn Engine> {
+        engine::new(kind, self.layout.clone())
+    }
+
+    fn export(
+        &self,
+        flat: &[f32],
+        action_scale: f32,
+        only: Option<usize>,
+        precision: Precision,
+    ) -> Result<Vec<u8>, EncodeError> {
+        crate::export::policy_bytes(&self.layout, flat, action_scale, only, precision)
+    }
+}
+
+/// The set body (mean-field): each UAV's local view as sets of targets,
+/// mines and teammates, each kind through its own encoder and pooled by the
+/// mean, then the paper's dense layers; one shared actor for every UAV,
+/// whose parameters do not depend on the counts
+/// ([`glide_policy_runtime::Entities`], `docs/policy-format.md`).
+///
+/// A batch row is a UAV's entity table ([`glide_policy_runtime::Entities::write_table`]):
+/// the same rows the runtime streams on board.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeanField {
+    layout: NetLayout,
+}
+
+impl MeanField {
+    /// The model of `layout`, which must have the set body.
+    ///
+    /// # Panics
+    ///
+    /// Where `layout` has none (`TrainConfig::model` builds it only with one).
+    pub fn new(layout: NetLayout) -> Self {
+        assert!(
+            layout.set.is_some(),
+            "the mean-field model needs the set body"
+        );
+        Self { layout }
+    }
+}
+
+impl Model for MeanField {
+    fn layout(&self) -> &NetLayout {
+        &self.layout
+    }
+
+    fn init(&self, seed: u64, init_log_std: f32) -> Vec<f32> {
+        self.layout.init(seed, init_log_std)
+    }
+
+    fn actor_inputs(&self, obs: Observations<'_>, idx: &[usize], out: &mut Vec<f32>) {
+        let l = &self.layout;
+        let ActorInput::Entities(scales) = l.input else {
+            unreachable!("the set body reads the entities (MeanField::new)")
+        };
+        let (n, dl, din) = (l.num_uavs, l.local_dim, l.actor_in);
+        // Sample-major, as the shared actor's.
+        out.resize(idx.len() * n * din, 0.0);
+        out.par_chunks_mut(n * din)
+            .zip(idx)
+            .with_min_len(64)
+            .for_each(|(d, &s)| {
+                for (i, row) in d.chunks_exact_mut(din).enumerate() {
+                    let at = (s * n + i) * dl;
+                    let view = &obs.local[at..at + dl];
+                    Entities::of(&scales, view, n, l.num_mines, l.num_targets, l.mission)
+                        .write_table(row);
+                }
+            });
     }
 
     fn engine(&self, kind: EngineKind) -> Box<dyn Engine> {

@@ -10,7 +10,8 @@
 use glide_kernel::Scenario;
 
 use crate::rng;
-use glide_policy_runtime::{ActorInput, Architecture, Egocentric, ObsLayout};
+use glide_policy_runtime::input::ENTITY_KINDS;
+use glide_policy_runtime::{ActorInput, Architecture, Egocentric, Entities, EntityKind, ObsLayout};
 
 impl NetLayout {
     /// The observation layout its actors read.
@@ -30,6 +31,10 @@ pub enum InputChoice {
     /// The local view and its targets and mines seen from the UAV, in its
     /// direction of flight ([`Egocentric`]; D-GLIDE only).
     Egocentric,
+    /// The local view's targets, mines and teammates as sets, read by the
+    /// set body (entity encoders pooled by their mean; [`SetLayout`];
+    /// the shared D-GLIDE actor only).
+    Entities,
 }
 
 impl InputChoice {
@@ -38,6 +43,7 @@ impl InputChoice {
         match self {
             Self::Observation => "observation",
             Self::Egocentric => "egocentric",
+            Self::Entities => "entities",
         }
     }
 
@@ -48,6 +54,7 @@ impl InputChoice {
             Self::Egocentric => {
                 ActorInput::Egocentric(Egocentric::for_arena(s.length_m, s.breadth_m))
             }
+            Self::Entities => ActorInput::Entities(Egocentric::for_arena(s.length_m, s.breadth_m)),
         }
     }
 }
@@ -63,6 +70,26 @@ pub struct Dense {
     pub d_in: usize,
     /// Outputs.
     pub d_out: usize,
+}
+
+/// The encoder width of the set body unless configured (`ppo.encoder_width`).
+pub const DEFAULT_ENCODER_WIDTH: usize = 64;
+
+/// The set body's part of a layout: the entity table each actor row holds
+/// ([`Entities::write_table`]) and the encoders before the dense layers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SetLayout {
+    /// Encoder width E.
+    pub width: usize,
+    /// Own features at the start of a row.
+    pub own: usize,
+    /// Per kind ([`EntityKind`] order): its encoder (weights `[w, E]`, bias `[E]`).
+    pub encoders: [Dense; ENTITY_KINDS],
+    /// Per kind: its slots in a row.
+    pub slots: [usize; ENTITY_KINDS],
+    /// Per kind: where its first slot starts in a row (each slot a presence
+    /// flag and `w` values).
+    pub offset: [usize; ENTITY_KINDS],
 }
 
 /// Shapes and offsets of every parameter.
@@ -86,8 +113,11 @@ pub struct NetLayout {
     pub input: ActorInput,
     /// Stacked actors.
     pub stacks: usize,
-    /// Input width of one actor.
+    /// Input width of one actor: what a batch row holds (for the set body,
+    /// the entity table, not its first dense layer's input).
     pub actor_in: usize,
+    /// The set body, where the input is [`InputChoice::Entities`].
+    pub set: Option<SetLayout>,
     /// Output width of one actor.
     pub actor_out: usize,
     /// Hidden widths.
@@ -122,6 +152,27 @@ impl NetLayout {
         input: InputChoice,
         hidden: &[usize],
     ) -> Self {
+        Self::with_encoders(s, architecture, input, hidden, DEFAULT_ENCODER_WIDTH)
+    }
+
+    /// The same, the set body's encoders (for [`InputChoice::Entities`])
+    /// `encoder_width` wide.
+    ///
+    /// # Panics
+    ///
+    /// As [`Self::with_input`], and for the entities on any architecture but
+    /// the shared D-GLIDE actor (`TrainConfig::validate` refuses both by name).
+    pub fn with_encoders(
+        s: &Scenario,
+        architecture: Architecture,
+        input: InputChoice,
+        hidden: &[usize],
+        encoder_width: usize,
+    ) -> Self {
+        assert!(
+            input != InputChoice::Entities || architecture == Architecture::Shared,
+            "the entities input is the shared D-GLIDE actor's"
+        );
         let input = input.stage(s);
         assert!(
             input.reads(architecture.obs_layout().is_local()),
@@ -137,10 +188,49 @@ impl NetLayout {
             global_dim
         };
         let stacks = architecture.actor_count(n);
-        let actor_in =
-            architecture.input_dim(obs_dim + input.extra_width(s.num_targets, s.num_mines), n);
         let actor_out = architecture.action_dim(n);
         let mut at = 0;
+        // The set body's encoders come first in the vector.
+        let set = input.is_entities().then(|| {
+            let (m, t) = (s.num_mines, s.num_targets);
+            let own = Entities::own_width(mission);
+            let mut next = own;
+            let mut slots = [0; ENTITY_KINDS];
+            let mut offset = [0; ENTITY_KINDS];
+            let encoders = EntityKind::ALL.map(|kind| {
+                let k = kind as usize;
+                let w = Entities::width(kind, mission);
+                slots[k] = Entities::slots(kind, n, m, t);
+                offset[k] = next;
+                next += slots[k] * (1 + w);
+                let d = Dense {
+                    weight: at,
+                    bias: at + w * encoder_width,
+                    d_in: w,
+                    d_out: encoder_width,
+                };
+                at = d.bias + encoder_width;
+                d
+            });
+            SetLayout {
+                width: encoder_width,
+                own,
+                encoders,
+                slots,
+                offset,
+            }
+        });
+        let (actor_in, dense_in) = match &set {
+            Some(set) => (
+                Entities::table_width(n, s.num_mines, s.num_targets, mission),
+                set.own + ENTITY_KINDS * set.width,
+            ),
+            None => {
+                let w = architecture
+                    .input_dim(obs_dim + input.extra_width(s.num_targets, s.num_mines), n);
+                (w, w)
+            }
+        };
         let mut layers = |stacks: usize, dims: &[usize]| {
             dims.windows(2)
                 .map(|w| {
@@ -155,7 +245,7 @@ impl NetLayout {
                 })
                 .collect::<Vec<_>>()
         };
-        let mut actor_dims = vec![actor_in];
+        let mut actor_dims = vec![dense_in];
         actor_dims.extend_from_slice(hidden);
         actor_dims.push(actor_out);
         let actor = layers(stacks, &actor_dims);
@@ -188,6 +278,7 @@ impl NetLayout {
             input,
             stacks,
             actor_in,
+            set,
             actor_out,
             hidden: hidden.to_vec(),
             actor,
@@ -204,14 +295,17 @@ impl NetLayout {
         let per_stack = n3 / self.stacks;
         let mut nets: Vec<Vec<_>> = (0..self.stacks)
             .map(|s| {
-                let mut r: Vec<_> = self
-                    .actor
-                    .iter()
-                    .flat_map(|d| {
+                let encoders = self.set.iter().flat_map(|set| {
+                    set.encoders
+                        .iter()
+                        .flat_map(|d| [d.weight..d.bias, d.bias..d.bias + d.d_out])
+                });
+                let mut r: Vec<_> = encoders
+                    .chain(self.actor.iter().flat_map(|d| {
                         let w = d.weight + s * d.d_in * d.d_out;
                         let b = d.bias + s * d.d_out;
                         [w..w + d.d_in * d.d_out, b..b + d.d_out]
-                    })
+                    }))
                     .collect();
                 let ls = self.log_std + s * per_stack;
                 r.push(ls..ls + per_stack);
@@ -248,7 +342,8 @@ impl NetLayout {
         self.multiply_adds_of(1)
     }
 
-    /// Multiply-adds per sample of each network's first `layers` layers.
+    /// Multiply-adds per sample of each network's first `layers` layers
+    /// (the set body's encoders, at every slot, counted with the first).
     fn multiply_adds_of(&self, layers: usize) -> (usize, usize) {
         let sum =
             |net: &[Dense]| -> usize { net.iter().take(layers).map(|d| d.d_in * d.d_out).sum() };
@@ -257,7 +352,12 @@ impl NetLayout {
         } else {
             self.stacks
         };
-        (sum(&self.actor) * passes, sum(&self.critic))
+        let encoders = self.set.as_ref().map_or(0, |set| {
+            (0..ENTITY_KINDS)
+                .map(|k| set.slots[k] * set.encoders[k].d_in * set.width)
+                .sum()
+        });
+        ((sum(&self.actor) + encoders) * passes, sum(&self.critic))
     }
 
     /// Initial parameters: orthogonal weights (gain sqrt 2 for hidden layers,
@@ -282,6 +382,20 @@ impl NetLayout {
                 let at = d.weight + s * d.d_in * d.d_out;
                 p[at..at + m.len()].copy_from_slice(&m);
             }
+        }
+        for (k, d) in self
+            .set
+            .iter()
+            .flat_map(|set| set.encoders.iter())
+            .enumerate()
+        {
+            let m = orthogonal(
+                d.d_in,
+                d.d_out,
+                std::f64::consts::SQRT_2,
+                rng::key(seed, &[3, k as u64]),
+            );
+            p[d.weight..d.weight + m.len()].copy_from_slice(&m);
         }
         let log_std = self.log_std_range();
         p[log_std].fill(init_log_std);

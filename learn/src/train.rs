@@ -693,6 +693,7 @@ impl Trainer {
             vf_coef: p.vf_coef as f32,
             per_uav_ratio: p.ratio == RatioScope::PerUav,
             teacher_coef,
+            exact_value_clip: self.cfg.engine_version >= 2,
         };
         let lr = self.learning_rate();
         let mut sum = LossStats::default();

@@ -1,5 +1,6 @@
 //! The fused engine against burn's autodiff, on every model (each
-//! architecture, and the D-GLIDE ones with the egocentric input): values,
+//! architecture, the D-GLIDE ones with the egocentric input, and the
+//! mean-field set body): values,
 //! log-probabilities, the loss statistics and every gradient. And its own
 //! promise: the same bits on every instruction set and thread count.
 
@@ -34,6 +35,10 @@ fn models() -> Vec<(String, NetLayout)> {
             layout(a, InputChoice::Egocentric),
         ));
     }
+    m.push((
+        "mean-field".into(),
+        layout(Architecture::Shared, InputChoice::Entities),
+    ));
     m
 }
 
@@ -95,11 +100,16 @@ const LOSS: LossConfig = LossConfig {
     vf_coef: 0.5,
     per_uav_ratio: false,
     teacher_coef: 0.0,
+    exact_value_clip: true,
 };
 
 /// Largest difference in each parameter block, relative to the block's largest burn gradient.
 fn worst_relative(l: &NetLayout, a: &[f32], b: &[f32]) -> (f64, String) {
     let mut blocks = Vec::new();
+    for (k, d) in l.set.iter().flat_map(|s| s.encoders.iter()).enumerate() {
+        blocks.push((format!("encoder W{k}"), d.weight, d.d_in * d.d_out));
+        blocks.push((format!("encoder b{k}"), d.bias, d.d_out));
+    }
     for (i, d) in l.actor.iter().enumerate() {
         blocks.push((format!("actor W{i}"), d.weight, l.stacks * d.d_in * d.d_out));
         blocks.push((format!("actor b{i}"), d.bias, l.stacks * d.d_out));

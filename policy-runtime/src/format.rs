@@ -21,12 +21,17 @@
 //! ..      A         UAV index of each actor (255 for joint and shared actors)
 //! ..      1         version 2 and 3: T, targets of the scenario (>= 1)
 //! ..      1         version 2 and 3: M, mines of the scenario
-//! ..      1         version 3 only: input stage (1 the observation, 2 egocentric; `input.rs`)
-//! ..      1         version 3 only: body (1 dense layers of the widths above)
+//! ..      1         version 3 only: input stage (1 the observation, 2 egocentric,
+//!                   3 entities; `input.rs`)
+//! ..      1         version 3 only: body (1 dense layers of the widths above, 2 the set
+//!                   body: entity encoders, their mean, then the dense layers)
 //! ..      1         version 3 only: P, the input stage's f32 parameters
+//! ..      2         body 2 only: E, the width of each entity encoder
 //! ..      pad       zero bytes up to a multiple of 4
 //! ..      4 P       version 3 only: the input stage's parameters (f32)
 //! [normalization: obs_dim f32 mean, obs_dim f32 inverse std, f32 clip (0: none)]
+//! body 2, per actor, before its layers: one encoder per entity kind (targets, mines,
+//!                   teammates), each f32 weights w_k x E (row-major) and bias E f32
 //! per actor, per layer, f32 weights: weights d_in x d_out f32 (row-major, y = x W + b), bias d_out f32
 //! per actor, per layer, int8 weights: weights d_in x d_out i8 (row-major), zero bytes up to
 //!                   a multiple of 4, one f32 scale per output, bias d_out f32;
@@ -41,13 +46,16 @@
 //!
 //! The actor input is the observation, then its input stage's features
 //! (none for stage 1), then for the shared architecture a one-hot agent id of
-//! N values ([`crate::input`]).
+//! N values ([`crate::input`]). The set body's (shared actors, f32, no
+//! normalization, stage 3 only) is the entities' own features, then per kind
+//! the mean over its present entities of `ReLU(row W_k + b_k)` (0 where none
+//! is present): `own + 3E` values, whatever the counts (`crate::set`).
 
 use core::fmt;
 
 use crc::{CRC_32_ISO_HDLC, Crc};
 
-use crate::input::{ActorInput, MAX_INPUT_PARAMS};
+use crate::input::{ActorInput, ENTITY_KINDS, Entities, EntityKind, MAX_INPUT_PARAMS};
 use crate::{MAX_ACTORS, MAX_HIDDEN_LAYERS, MAX_WIDTH};
 
 pub(crate) const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
@@ -60,8 +68,11 @@ pub const VERSION: u16 = 3;
 /// The version of a file whose input is the observation alone: the layout
 /// that flight software built before version 3 reads.
 pub const PLAIN_VERSION: u16 = 2;
-/// The only body code yet: dense layers of the header's widths.
+/// Body code: dense layers of the header's widths.
 pub const DENSE_BODY: u8 = 1;
+/// Body code: the set body, entity encoders pooled by their mean, then the
+/// dense layers (`crate::set`).
+pub const SET_BODY: u8 = 2;
 /// The oldest format version this code reads: version 1 files lack the
 /// scenario's target and mine counts (their sum alone follows from the
 /// observation dimension).
@@ -357,10 +368,13 @@ impl fmt::Display for FormatError {
             Self::BadObsLayout { found } => write!(f, "unknown observation layout {found}"),
             Self::BadInputStage { found } => write!(
                 f,
-                "unknown input stage {found} (this build reads 1 observation, 2 egocentric)"
+                "unknown input stage {found} (this build reads 1 observation, 2 egocentric, 3 entities)"
             ),
             Self::BadBody { found } => {
-                write!(f, "unknown network body {found} (this build reads 1 dense)")
+                write!(
+                    f,
+                    "unknown network body {found} (this build reads 1 dense, 2 set)"
+                )
             }
             Self::BadField { field } => write!(f, "invalid header field {field}"),
             Self::LayerTooWide { layer, width, max } => {
@@ -436,6 +450,8 @@ pub struct Header {
     pub precision: Precision,
     /// Byte offset of the normalization block, or of the first actor's weights.
     pub body_offset: usize,
+    /// The set body's encoder width E (body 2); 0 for the dense body.
+    pub encoder_width: usize,
 }
 
 impl Header {
@@ -498,9 +514,33 @@ impl Header {
         }
     }
 
-    /// Bytes of one actor's layers.
+    /// Whether it has the set body (entity encoders before the layers).
+    pub fn is_set(&self) -> bool {
+        self.encoder_width > 0
+    }
+
+    /// Inputs of the set body's encoder of `kind` (each f32 `w x E`, then E biases).
+    pub fn encoder_in(&self, kind: EntityKind) -> usize {
+        Entities::width(kind, self.obs_layout.has_mission())
+    }
+
+    /// Bytes of one actor's encoders (0 for the dense body).
+    pub fn encoder_bytes(&self) -> usize {
+        if !self.is_set() {
+            return 0;
+        }
+        EntityKind::ALL
+            .iter()
+            .map(|&k| 4 * (self.encoder_in(k) + 1) * self.encoder_width)
+            .sum()
+    }
+
+    /// Bytes of one actor's encoders and layers.
     pub fn actor_bytes(&self) -> usize {
-        (0..=self.num_hidden).map(|l| self.layer_bytes(l)).sum()
+        self.encoder_bytes()
+            + (0..=self.num_hidden)
+                .map(|l| self.layer_bytes(l))
+                .sum::<usize>()
     }
 
     /// f32 values of the normalization block.
@@ -601,6 +641,7 @@ fn parse_fixed(b: &[u8]) -> Result<Header, FormatError> {
             _ => Precision::F32,
         },
         body_offset: 0,
+        encoder_width: 0,
     })
 }
 
@@ -681,8 +722,19 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
         at += 3;
         let expected =
             ActorInput::param_count(stage).ok_or(FormatError::BadInputStage { found: stage })?;
-        if body != DENSE_BODY {
-            return Err(FormatError::BadBody { found: body });
+        match body {
+            DENSE_BODY => {}
+            SET_BODY => {
+                need(at + 2)?;
+                h.encoder_width = u16_at(b, at) as usize;
+                at += 2;
+                if h.encoder_width == 0 {
+                    return Err(FormatError::BadField {
+                        field: "encoder width",
+                    });
+                }
+            }
+            found => return Err(FormatError::BadBody { found }),
         }
         if count != expected {
             return Err(FormatError::BadField {
@@ -711,9 +763,13 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
             field: "input parameters",
         })?;
     }
-    h.input_width = h
-        .architecture
-        .input_dim(h.obs_dim + h.input_extra(), h.num_uavs);
+    h.input_width = if h.is_set() {
+        // No one-hot id: the set body's UAVs are interchangeable.
+        Entities::own_width(h.obs_layout.has_mission()) + ENTITY_KINDS * h.encoder_width
+    } else {
+        h.architecture
+            .input_dim(h.obs_dim + h.input_extra(), h.num_uavs)
+    };
     Ok(h)
 }
 
@@ -721,7 +777,7 @@ fn parse_variable(b: &[u8], mut h: Header) -> Result<Header, FormatError> {
 const FIXED_HEADER: usize = 16;
 /// The longest header the encoder writes, with room for its padding.
 const HEADER_CAPACITY: usize =
-    FIXED_HEADER + 2 * MAX_HIDDEN_LAYERS + 6 + MAX_ACTORS + 2 + 3 + 3 + 4 * MAX_INPUT_PARAMS;
+    FIXED_HEADER + 2 * MAX_HIDDEN_LAYERS + 6 + MAX_ACTORS + 2 + 3 + 2 + 3 + 4 * MAX_INPUT_PARAMS;
 
 fn check_consistency(h: &Header) -> Result<(), FormatError> {
     if h.action_dim != h.architecture.action_dim(h.num_uavs) {
@@ -741,6 +797,29 @@ fn check_consistency(h: &Header) -> Result<(), FormatError> {
     }
     if !h.input.reads(h.obs_layout.is_local()) {
         return Err(FormatError::BadField { field: "input" });
+    }
+    // The entities feed the set body and nothing else; the set body is a
+    // shared actor's, in f32, over the raw view.
+    if h.input.is_entities() != h.is_set() {
+        return Err(FormatError::BadField { field: "body" });
+    }
+    if h.is_set() {
+        if h.architecture != Architecture::Shared {
+            return Err(FormatError::BadField { field: "actors" });
+        }
+        if h.precision != Precision::F32 {
+            return Err(FormatError::BadField { field: "flags" });
+        }
+        if h.normalized {
+            return Err(FormatError::BadField { field: "flags" });
+        }
+        if h.encoder_width > MAX_WIDTH {
+            return Err(FormatError::LayerTooWide {
+                layer: 0,
+                width: h.encoder_width,
+                max: MAX_WIDTH,
+            });
+        }
     }
     match h.architecture {
         Architecture::Joint | Architecture::Shared => {
@@ -841,6 +920,9 @@ fn check_values(h: &Header, b: &[u8]) -> Result<(), FormatError> {
     let mut at = h.body_offset + 4 * h.normalization_values();
     finite(h.body_offset, at)?;
     for _ in 0..h.num_actors {
+        // The set body's encoders: f32 alone (`check_consistency`).
+        finite(at, at + h.encoder_bytes())?;
+        at += h.encoder_bytes();
         for l in 0..=h.num_hidden {
             let (d_in, d_out) = (h.layer_in(l), h.layer_out(l));
             let weights_end = match h.precision {
@@ -1001,7 +1083,8 @@ pub struct LayerSpec<'a> {
 pub struct ActorSpec<'a> {
     /// UAV index for per-UAV actors; [`NO_UAV`] for joint and shared ones.
     pub uav: u8,
-    /// `num_hidden + 1` layers.
+    /// `num_hidden + 1` layers; for the set body (the entities stage) its
+    /// [`ENTITY_KINDS`] encoders first, in [`EntityKind`] order.
     pub layers: &'a [LayerSpec<'a>],
 }
 
@@ -1165,8 +1248,15 @@ impl PolicySpec<'_> {
         if version >= 3 {
             let (params, count) = self.input.params();
             h[at] = self.input.code();
-            h[at + 1] = DENSE_BODY;
             h[at + 2] = count as u8;
+            if self.input.is_entities() {
+                let e = self.encoder_width()?;
+                h[at + 1] = SET_BODY;
+                h[at + 3..at + 5].copy_from_slice(&(e as u16).to_le_bytes());
+                at += 2;
+            } else {
+                h[at + 1] = DENSE_BODY;
+            }
             at = (at + 3).next_multiple_of(4);
             for p in &params[..count] {
                 h[at..at + 4].copy_from_slice(&p.to_le_bytes());
@@ -1183,6 +1273,19 @@ impl PolicySpec<'_> {
         }
         out[..len].copy_from_slice(&h[..len]);
         Ok(len)
+    }
+
+    /// The set body's encoder width: the entities stage's actors begin with
+    /// one encoder per entity kind, whose bias length is the width.
+    fn encoder_width(&self) -> Result<usize, EncodeError> {
+        let first = self.actors.first().and_then(|a| a.layers.first());
+        let e = first.map_or(0, |l| l.bias.len());
+        if e == 0 || e > u16::MAX as usize {
+            return Err(EncodeError::Invalid(FormatError::BadField {
+                field: "encoder width",
+            }));
+        }
+        Ok(e)
     }
 
     /// Bytes the encoded file takes.
@@ -1216,15 +1319,22 @@ impl PolicySpec<'_> {
             )?;
             put(out, &mut at, &[n.clip], "normalization clip", 1)?;
         }
+        let encoders = if header.is_set() { ENTITY_KINDS } else { 0 };
         for actor in self.actors {
-            if actor.layers.len() != header.num_hidden + 1 {
+            if actor.layers.len() != encoders + header.num_hidden + 1 {
                 return Err(EncodeError::WrongLength {
                     what: "actor layers",
-                    expected: header.num_hidden + 1,
+                    expected: encoders + header.num_hidden + 1,
                     got: actor.layers.len(),
                 });
             }
-            for (l, layer) in actor.layers.iter().enumerate() {
+            let (encoder_layers, layers) = actor.layers.split_at(encoders);
+            for (kind, layer) in EntityKind::ALL.iter().zip(encoder_layers) {
+                let (d_in, d_out) = (header.encoder_in(*kind), header.encoder_width);
+                put(out, &mut at, layer.weight, "encoder weight", d_in * d_out)?;
+                put(out, &mut at, layer.bias, "encoder bias", d_out)?;
+            }
+            for (l, layer) in layers.iter().enumerate() {
                 let (d_in, d_out) = (header.layer_in(l), header.layer_out(l));
                 match self.precision {
                     Precision::F32 => {

@@ -22,12 +22,13 @@ pub mod input;
 pub mod isa;
 mod mlp;
 pub mod policy;
+mod set;
 
 pub use format::{
     Activation, ActorSpec, Architecture, EncodeError, EntityCounts, FormatError, LayerSpec,
     Normalization, ObsLayout, PolicySpec, Precision,
 };
-pub use input::{ActorInput, Egocentric};
+pub use input::{ActorInput, Egocentric, Entities, EntityKind};
 pub use isa::Isa;
 pub use policy::{Actor, InferenceError, Policy, ScenarioShape, Vec32};
 
@@ -48,9 +49,10 @@ pub const BATCH_TILE: usize = 4;
 /// smaller), then the CRC. A reader needs no more bytes than this to refuse a
 /// file (`glide_eval::read_policy_file` stops after one more).
 pub const MAX_FILE_LEN: usize = {
-    // Version 3's: T and M, the 3 network codes, up to 3 of padding, the
-    // input stage's parameters.
-    let header = 22 + 2 * MAX_HIDDEN_LAYERS + MAX_ACTORS + 2 + 3 + 3 + 4 * input::MAX_INPUT_PARAMS;
+    // Version 3's: T and M, the 3 network codes, the set body's encoder
+    // width, up to 3 of padding, the input stage's parameters.
+    let header =
+        22 + 2 * MAX_HIDDEN_LAYERS + MAX_ACTORS + 2 + 3 + 2 + 3 + 4 * input::MAX_INPUT_PARAMS;
     let normalization = 4 * (2 * MAX_WIDTH + 1);
     let layer = 4 * (MAX_WIDTH * MAX_WIDTH + MAX_WIDTH);
     header + normalization + MAX_ACTORS * (MAX_HIDDEN_LAYERS + 1) * layer + 4

@@ -6,6 +6,7 @@ use crate::format::{self, Architecture, FormatError, Header, NO_UAV, ObsLayout, 
 use crate::input::ActorInput;
 use crate::isa::{self, Isa, Passes};
 use crate::mlp;
+use crate::set;
 use crate::{BATCH_TILE, MAX_WIDTH};
 
 /// Why an actor refuses to run.
@@ -391,12 +392,25 @@ impl Actor<'_> {
         self.header.action_dim
     }
 
-    /// Multiply-adds of one forward pass (FLOPs are twice this).
+    /// Multiply-adds of one forward pass (FLOPs are twice this); for the
+    /// set body, with every entity slot of the file's counts present.
     pub fn multiply_adds(&self) -> usize {
         let h = &self.header;
-        (0..=h.num_hidden)
+        let dense: usize = (0..=h.num_hidden)
             .map(|l| h.layer_in(l) * h.layer_out(l))
-            .sum()
+            .sum();
+        if !h.is_set() {
+            return dense;
+        }
+        let c = h.entity_counts();
+        let encoders: usize = crate::input::EntityKind::ALL
+            .into_iter()
+            .map(|k| {
+                let slots = crate::input::Entities::slots(k, h.num_uavs, c.mines, c.targets);
+                slots * h.encoder_in(k) * h.encoder_width
+            })
+            .sum();
+        dense + encoders
     }
 
     fn check(
@@ -438,6 +452,27 @@ impl Actor<'_> {
     #[inline(always)]
     fn input(&self, obs: &[f32], x: &mut [f32]) {
         let h = &self.header;
+        if let (true, ActorInput::Entities(scales)) = (h.is_set(), h.input) {
+            let c = h.entity_counts();
+            let mission = h.obs_layout.has_mission();
+            let encoders = set::Encoders::new(mission, h.encoder_width, h.activation);
+            let x = &mut x[..h.input_dim()];
+            match self.values {
+                Some(v) => encoders
+                    .write_input(v, &scales, obs, h.num_uavs, c.mines, c.targets, mission, x),
+                None => encoders.write_input(
+                    self.weights,
+                    &scales,
+                    obs,
+                    h.num_uavs,
+                    c.mines,
+                    c.targets,
+                    mission,
+                    x,
+                ),
+            }
+            return;
+        }
         let d = h.obs_dim;
         if self.normalization.is_empty() {
             x[..d].copy_from_slice(obs);
@@ -484,10 +519,11 @@ impl Actor<'_> {
         Ok(())
     }
 
-    /// Byte offset of layer `l` within the actor block.
+    /// Byte offset of layer `l` within the actor block (after the set
+    /// body's encoders).
     #[inline(always)]
     fn layer_at(&self, l: usize) -> usize {
-        (0..l).map(|k| self.header.layer_bytes(k)).sum()
+        self.header.encoder_bytes() + (0..l).map(|k| self.header.layer_bytes(k)).sum::<usize>()
     }
 
     /// Byte ranges of layer `l`'s f32 weights and bias within the actor block.

@@ -353,8 +353,13 @@ fn version_3_network_codes_are_checked() {
         Err(FormatError::BadInputStage { found: 9 })
     );
     assert_eq!(
+        header(&as_version_3(&v2, 1, 3, 0, &[])),
+        Err(FormatError::BadBody { found: 3 })
+    );
+    // Body 2, the set body, reads its encoder width next: here the padding's 0.
+    assert_eq!(
         header(&as_version_3(&v2, 1, 2, 0, &[])),
-        Err(FormatError::BadBody { found: 2 })
+        bad("encoder width")
     );
     assert_eq!(
         header(&as_version_3(&v2, 2, 1, 1, &[1.0])),

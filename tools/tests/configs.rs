@@ -79,10 +79,12 @@ fn the_named_configs_are_the_defaults() {
         ("cglide-25m.toml", Architecture::Joint),
     ] {
         let r = load(&configs().join(file));
+        // Published runs: trained with engine version 1.
         let want = TrainConfig {
             name: file.trim_end_matches(".toml").into(),
             architecture,
             total_steps: 25_000_000,
+            engine_version: 1,
             ..d.clone()
         };
         assert_eq!(r, want, "{file}");
@@ -106,6 +108,8 @@ fn the_named_configs_are_the_defaults() {
     assert_eq!(reference.total_steps, 7_000_000);
     reference.total_steps = d.total_steps;
     reference.name = d.name.clone();
+    assert_eq!(reference.engine_version, 1);
+    reference.engine_version = d.engine_version;
     assert_eq!(reference, d);
 }
 

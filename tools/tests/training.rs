@@ -54,8 +54,23 @@ fn batch(t: &Trainer, rows: usize) -> Batch {
 
 #[test]
 fn exported_policies_match_both_engines_within_1e_5() {
-    for architecture in Architecture::ALL {
-        let mut cfg = small(architecture);
+    // Each architecture, and the mean-field set body without and with the
+    // mission block (whose entities carry energies and the phase).
+    let mut cases: Vec<_> = Architecture::ALL
+        .into_iter()
+        .map(|a| (a.to_string(), small(a)))
+        .collect();
+    for mission in [false, true] {
+        let mut c = small(Architecture::Shared);
+        c.actor_input = glide_learn::nets::InputChoice::Entities;
+        c.ppo.encoder_width = 12;
+        if mission {
+            c.scenario = mission_2_2_2();
+        }
+        cases.push((format!("mean-field, mission {mission}"), c));
+    }
+    for (name, mut cfg) in cases {
+        let architecture = cfg.architecture;
         cfg.ppo.init_log_std = -0.5;
         let mut t = Trainer::new(cfg).unwrap();
         t.update().unwrap(); // move the weights away from their initial values
@@ -86,7 +101,7 @@ fn exported_policies_match_both_engines_within_1e_5() {
                         .actor_for_uav(i)
                         .unwrap()
                         .mean(
-                            ObsLayout::LocalView,
+                            policy.obs_layout(),
                             &local[at..at + l.local_dim],
                             &mut mean[3 * i..3 * i + 3],
                         )
@@ -100,8 +115,8 @@ fn exported_policies_match_both_engines_within_1e_5() {
                 }
             }
         }
-        println!("{architecture}: max |runtime - engine| = {worst:e}");
-        assert!(worst < 1e-5, "{architecture}: {worst}");
+        println!("{name}: max |runtime - engine| = {worst:e}");
+        assert!(worst < 1e-5, "{name}: {worst}");
     }
 }
 
@@ -140,6 +155,7 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
         vf_coef: 0.5,
         per_uav_ratio: false,
         teacher_coef: 0.7,
+        exact_value_clip: true,
     };
     let mut grad = vec![0.0; l.len];
     let stats = engine.loss_and_grad(t.params(), &b, &targets, &cfg, &mut grad);
@@ -558,13 +574,16 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 fn fused_training_runs_have_pinned_bits() {
     use glide_learn::engine::fused::Fused;
     use glide_learn::engine::gemm::Isa;
+    // Engine version 1 for the MLPs (pinned before version 2 existed), the
+    // mean-field set body (pinned when it was added) on version 2.
     let pinned = [
-        (Architecture::Joint, 0xbcca_c8be_47fe_8a0a),
-        (Architecture::PerUav, 0x60f4_4a68_b2f6_4393),
-        (Architecture::Shared, 0x3cbf_3ec6_618f_e559),
+        (Architecture::Joint, false, 0xbcca_c8be_47fe_8a0a),
+        (Architecture::PerUav, false, 0x60f4_4a68_b2f6_4393),
+        (Architecture::Shared, false, 0x3cbf_3ec6_618f_e559),
+        (Architecture::Shared, true, 0xb89e_b90b_4ded_0746),
     ];
     let mut wrong = Vec::new();
-    for (architecture, want) in pinned {
+    for (architecture, set, want) in pinned {
         // Every option that changes the arithmetic set explicitly, so that a
         // change of defaults leaves these hashes alone.
         let mut cfg = small(architecture);
@@ -572,6 +591,18 @@ fn fused_training_runs_have_pinned_bits() {
         cfg.ppo.normalize_value = true;
         cfg.ppo.anneal_lr = false;
         cfg.ppo.max_log_std = f64::INFINITY;
+        cfg.engine_version = 1;
+        if set {
+            cfg.actor_input = glide_learn::nets::InputChoice::Entities;
+            cfg.ppo.encoder_width = 16;
+            cfg.scenario = mission_2_2_2();
+            cfg.engine_version = 2;
+        }
+        let architecture = if set {
+            "mean-field".to_string()
+        } else {
+            architecture.to_string()
+        };
         for (isa, threads) in [
             (Isa::Avx512, 2),
             (Isa::Avx2, 1),

@@ -9,6 +9,8 @@ use super::{Batch, Engine, LossConfig, LossStats, Targets};
 use crate::nets::NetLayout;
 
 struct Params {
+    /// The set body's encoders, `[w, E]` and `[1, E]` (none for the dense body).
+    encoders: Vec<(Tensor<2>, Tensor<2>)>,
     actor: Vec<(Tensor<3>, Tensor<3>)>,
     log_std: Tensor<2>,
     critic: Vec<(Tensor<2>, Tensor<2>)>,
@@ -72,6 +74,25 @@ impl Model {
                 )
             })
             .collect();
+        let encoders = l
+            .set
+            .iter()
+            .flat_map(|set| set.encoders.iter())
+            .map(|d| {
+                (
+                    g2(tensor(
+                        &flat[d.weight..d.bias],
+                        [d.d_in, d.d_out],
+                        &self.device,
+                    )),
+                    g2(tensor(
+                        &flat[d.bias..d.bias + d.d_out],
+                        [1, d.d_out],
+                        &self.device,
+                    )),
+                )
+            })
+            .collect();
         let n3 = 3 * l.num_uavs;
         let log_std = g2(tensor(&flat[l.log_std_range()], [1, n3], &self.device));
         let critic = l
@@ -87,21 +108,57 @@ impl Model {
             })
             .collect();
         Params {
+            encoders,
             actor,
             log_std,
             critic,
         }
     }
 
+    /// The set body's input `[1, rows, own + 3E]` from entity tables
+    /// `[rows, actor_in]`: the own features, then per kind the mean over
+    /// the present slots of `ReLU(row W_k + b_k)` (0 where none).
+    fn pooled(&self, p: &Params, rows: usize, table: Tensor<2>) -> Tensor<3> {
+        let set = self.layout.set.as_ref().expect("the set body");
+        let mut parts = vec![table.clone().narrow(1, 0, set.own)];
+        for (k, (w, b)) in p.encoders.iter().enumerate() {
+            let (slots, d_in) = (set.slots[k], set.encoders[k].d_in);
+            if slots == 0 {
+                parts.push(Tensor::zeros([rows, set.width], &self.device));
+                continue;
+            }
+            let block = table
+                .clone()
+                .narrow(1, set.offset[k], slots * (1 + d_in))
+                .reshape([rows, slots, 1 + d_in]);
+            let present = block.clone().narrow(2, 0, 1);
+            let rows_of = block.narrow(2, 1, d_in).reshape([rows * slots, d_in]);
+            let code =
+                relu(rows_of.matmul(w.clone()) + b.clone()).reshape([rows, slots, set.width]);
+            let sum = (code * present.clone())
+                .sum_dim(1)
+                .reshape([rows, set.width]);
+            let count = present.sum_dim(1).reshape([rows, 1]).clamp_min(1.0);
+            parts.push(sum / count);
+        }
+        let width = set.own + parts.len().saturating_sub(1) * set.width;
+        Tensor::cat(parts, 1).reshape([1, rows, width])
+    }
+
     /// Actor means `[rows, 3N]`.
     fn means(&self, p: &Params, batch: &Batch) -> Tensor<2> {
         let l = &self.layout;
         let per_stack = batch.actor_obs.len() / (l.stacks * l.actor_in);
-        let mut h = tensor(
-            &batch.actor_obs,
-            [l.stacks, per_stack, l.actor_in],
-            &self.device,
-        );
+        let mut h = if l.set.is_some() {
+            let table = tensor(&batch.actor_obs, [per_stack, l.actor_in], &self.device);
+            self.pooled(p, per_stack, table)
+        } else {
+            tensor(
+                &batch.actor_obs,
+                [l.stacks, per_stack, l.actor_in],
+                &self.device,
+            )
+        };
         let last = p.actor.len() - 1;
         for (i, (w, b)) in p.actor.iter().enumerate() {
             h = h.matmul(w.clone()) + b.clone();
@@ -331,6 +388,11 @@ impl Model {
             t.grad(&grads)
                 .map(|g| g.into_data().try_to_vec::<f32>().expect("f32"))
         };
+        let encoders = l.set.iter().flat_map(|set| set.encoders.iter());
+        for (d, (w, b)) in encoders.zip(&p.encoders) {
+            put(d.weight, v2(w));
+            put(d.bias, v2(b));
+        }
         for (d, (w, b)) in l.actor.iter().zip(&p.actor) {
             put(d.weight, v3(w));
             put(d.bias, v3(b));

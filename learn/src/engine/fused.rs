@@ -15,8 +15,10 @@
 
 use rayon::prelude::*;
 
+use super::buffers::{carve, resize_exact};
 use super::gemm::{self, Epilogue, Gemm, Isa, MatRef, UnavailableIsa};
 use super::loss::{self, LossGrad};
+use super::set::SetPass;
 use super::{Batch, Engine, LossConfig, LossStats, Targets};
 use crate::nets::NetLayout;
 
@@ -45,6 +47,8 @@ pub struct Fused {
     skip_dead: bool,
     /// The live rows' buffers, kept between passes.
     live: LiveRows,
+    /// The set body's pass (`engine::set`), for a layout with one.
+    set: SetPass,
 }
 
 /// Whether the fused engine runs `layout`'s actors on the live UAVs' rows
@@ -133,6 +137,7 @@ impl Fused {
             wgrad_t: vec![Vec::new(); nets.len()],
             skip_dead: true,
             live: LiveRows::default(),
+            set: SetPass::default(),
             nets,
             layout,
             isa,
@@ -223,6 +228,23 @@ impl Fused {
             .collect()
     }
 
+    /// Runs the set body's encoders over the actor's entity tables in
+    /// `inputs` (a layout without the set body: nothing) and returns their
+    /// pass, taken out of `self` (to be put back), whose `input` the dense
+    /// layers read instead ([`with_set_input`]).
+    fn set_forward(
+        &mut self,
+        params: &[f32],
+        inputs: &[Option<(&[f32], usize)>],
+    ) -> Option<SetPass> {
+        let set = self.layout.set.as_ref()?;
+        let mut pass = std::mem::take(&mut self.set);
+        if let Some((table, rows)) = inputs[0] {
+            pass.forward(self.isa, set, params, (table, self.layout.actor_in), rows);
+        }
+        Some(pass)
+    }
+
     /// Runs every selected network layer by layer; `acts` holds the results.
     fn forward(&mut self, params: &[f32], inputs: &[Option<(&[f32], usize)>]) {
         let depth = self.nets[0].len();
@@ -257,8 +279,18 @@ impl Fused {
     /// too few row blocks to keep both cores busy. It is computed as
     /// `(dY^T X)^T` instead (256 rows), the same multiply-adds in the same
     /// order (the product inside an FMA commutes), then transposed.
-    fn backward(&mut self, params: &[f32], inputs: &[Option<(&[f32], usize)>], grad: &mut [f32]) {
+    ///
+    /// With `d_input` (the set body), the actor's first layer's input
+    /// gradient `dY W^T` is written there too.
+    fn backward(
+        &mut self,
+        params: &[f32],
+        inputs: &[Option<(&[f32], usize)>],
+        grad: &mut [f32],
+        mut d_input: Option<&mut Vec<f32>>,
+    ) {
         let depth = self.nets[0].len();
+        let critic = self.critic();
         for l in (0..depth).rev() {
             // This layer's weight and bias gradients of every network:
             // disjoint ranges of `grad`.
@@ -323,6 +355,17 @@ impl Fused {
                         b: MatRef::new(&params[d.weight..], d.d_in, d.d_out).t(),
                         c: dx,
                         epilogue: Epilogue::ReluGate { gate: &acts[l - 1] },
+                    });
+                } else if net != critic
+                    && let Some(dx) = d_input.take()
+                {
+                    // The pooled encodings' gradient, for the set body's encoders.
+                    resize_exact(dx, rows * d.d_in);
+                    products.push(Gemm {
+                        a: MatRef::new(dy, rows, d.d_out),
+                        b: MatRef::new(&params[d.weight..], d.d_in, d.d_out).t(),
+                        c: dx,
+                        epilogue: Epilogue::Store,
                     });
                 }
             }
@@ -408,32 +451,17 @@ impl Fused {
     }
 }
 
-/// `v` resized to `len`, growing to exactly `len` where it must grow: the
-/// number of live rows changes from pass to pass, and `Vec::resize`'s
-/// doubling would keep up to twice the largest.
-fn resize_exact(v: &mut Vec<f32>, len: usize) {
-    v.reserve_exact(len.saturating_sub(v.len()));
-    v.resize(len, 0.0);
-}
-
-/// Disjoint mutable slices `(offset, len)` of `buf`, in the order asked.
-fn carve<'a>(buf: &'a mut [f32], ranges: &[(usize, usize)]) -> Vec<&'a mut [f32]> {
-    let mut order: Vec<usize> = (0..ranges.len()).collect();
-    order.sort_by_key(|&i| ranges[i].0);
-    let mut out: Vec<Option<&'a mut [f32]>> = (0..ranges.len()).map(|_| None).collect();
-    let (mut rest, mut at) = (buf, 0);
-    for i in order {
-        let (offset, len) = ranges[i];
-        assert!(offset >= at, "overlapping parameter ranges");
-        let (_, tail) = std::mem::take(&mut rest).split_at_mut(offset - at);
-        let (mine, tail) = tail.split_at_mut(len);
-        out[i] = Some(mine);
-        rest = tail;
-        at = offset + len;
+/// The networks' inputs with the actor's replaced by the set body's dense
+/// input (`pass.input`), where there is a pass.
+fn with_set_input<'b>(
+    inputs: &[Option<(&'b [f32], usize)>],
+    pass: Option<&'b SetPass>,
+) -> Vec<Option<(&'b [f32], usize)>> {
+    let mut out = inputs.to_vec();
+    if let (Some(pass), Some((_, rows))) = (pass, out[0]) {
+        out[0] = Some((&pass.input[..], rows));
     }
-    out.into_iter()
-        .map(|s| s.expect("every range carved"))
-        .collect()
+    out
 }
 
 impl Engine for Fused {
@@ -444,13 +472,17 @@ impl Engine for Fused {
     fn evaluate(&mut self, params: &[f32], batch: &Batch) -> (Vec<f32>, Vec<f32>) {
         let live = self.take_live_rows(batch);
         let inputs = self.inputs(batch, Nets::All, live.as_ref());
-        self.forward(params, &inputs);
+        let pass = self.set_forward(params, &inputs);
+        self.forward(params, &with_set_input(&inputs, pass.as_ref()));
         let l = &self.layout;
         let log_std = &params[l.log_std_range()];
         let means = self.means(batch.rows, live.as_ref());
         let per_uav = loss::log_probs(&means, log_std, batch);
         if let Some(live) = live {
             self.live = live; // its buffers, for the next pass
+        }
+        if let Some(pass) = pass {
+            self.set = pass;
         }
         (self.values(), per_uav)
     }
@@ -476,7 +508,11 @@ impl Engine for Fused {
     fn means_of(&mut self, params: &[f32], batch: &Batch) -> Vec<f32> {
         // Every row: the means of dead UAVs too.
         let inputs = self.inputs(batch, Nets::All, None);
-        self.forward(params, &inputs);
+        let pass = self.set_forward(params, &inputs);
+        self.forward(params, &with_set_input(&inputs, pass.as_ref()));
+        if let Some(pass) = pass {
+            self.set = pass;
+        }
         self.means(batch.rows, None)
     }
 
@@ -490,6 +526,9 @@ impl Engine for Fused {
     ) -> LossStats {
         let live = self.take_live_rows(batch);
         let inputs = self.inputs(batch, Nets::All, live.as_ref());
+        let mut pass = self.set_forward(params, &inputs);
+        let mut d_input = pass.as_mut().map(|p| std::mem::take(&mut p.d_input));
+        let inputs = with_set_input(&inputs, pass.as_ref());
         self.forward(params, &inputs);
         let l = self.layout.clone();
         let log_std = &params[l.log_std_range()];
@@ -504,7 +543,13 @@ impl Engine for Fused {
         self.seed_output_grads(&g, batch.rows, live.as_ref());
         // Every other parameter's gradient is written by `backward`.
         grad[l.log_std_range()].copy_from_slice(&g.log_std);
-        self.backward(params, &inputs, grad);
+        self.backward(params, &inputs, grad, d_input.as_mut());
+        drop(inputs);
+        if let (Some(mut pass), Some(set)) = (pass, l.set.as_ref()) {
+            pass.d_input = d_input.unwrap_or_default();
+            pass.backward(self.isa, set, grad);
+            self.set = pass;
+        }
         if let Some(live) = live {
             self.live = live; // its buffers, for the next pass
         }

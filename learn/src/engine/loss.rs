@@ -259,6 +259,9 @@ fn value_loss(v: f32, ret: f32, old: f32, cfg: &LossConfig) -> (f32, f32) {
     let clipped = (vc - ret) * (vc - ret);
     if unclipped >= clipped {
         (unclipped, v - ret)
+    } else if cfg.exact_value_clip && (v - old).abs() < cfg.clip {
+        // Inside the clip range `vc` moves with `v` (engine version 2).
+        (clipped, vc - ret)
     } else {
         (clipped, 0.0)
     }

@@ -11,10 +11,12 @@
 //!   the fused engine's gradients are tested against, and the starting point
 //!   for models the fused engine does not cover.
 
+mod buffers;
 pub mod burn;
 pub mod fused;
 pub use glide_gemm as gemm;
 pub mod loss;
+mod set;
 pub use glide_gemm::profile;
 
 use serde::{Deserialize, Serialize};
@@ -73,6 +75,10 @@ pub struct LossConfig {
     /// Weight of the teacher term `mean_i sum_j m (mu_ij - a*_ij)^2 / 2`
     /// ([`Targets::teacher_action`]); 0 leaves it out.
     pub teacher_coef: f32,
+    /// The clipped value loss's exact gradient (engine version 2,
+    /// `config::ENGINE_VERSION`); false: version 1's, which drops it where
+    /// rounding makes the clipped term the larger inside the clip range.
+    pub exact_value_clip: bool,
 }
 
 /// What one gradient step saw.

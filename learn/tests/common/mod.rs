@@ -2,7 +2,7 @@
 #![allow(dead_code)] // each test binary uses its own subset
 
 use glide_learn::engine::Batch;
-use glide_learn::model::{Mlp, Model, Observations};
+use glide_learn::model::{self, Observations};
 use glide_learn::nets::NetLayout;
 use glide_learn::train::UpdateRow;
 
@@ -34,7 +34,7 @@ pub fn batch(l: &NetLayout, rows: usize, dead: impl Fn(usize, usize) -> bool) ->
         local: &local,
     };
     let samples: Vec<usize> = (0..rows).collect();
-    Mlp::new(l.clone()).actor_inputs(obs, &samples, &mut actor_obs);
+    model::for_layout(l.clone()).actor_inputs(obs, &samples, &mut actor_obs);
     let mask = (0..rows * 3 * n)
         .map(|k| {
             if dead(k / (3 * n), (k / 3) % n) {

@@ -556,10 +556,12 @@ mod tests {
         let base = std::fs::read_to_string(old.base_path()).unwrap();
         assert!(base.contains("max_log_std = inf"), "{base}");
         assert_eq!(max_log_std(&old), f64::INFINITY);
-        old.create(&format!("{text}[base.ppo]\nmax_log_std = inf\n"), &runs)
+        // A sweep begun before base.toml trained with engine version 1 too.
+        let old_base = "[base]\nengine_version = 1\n[base.ppo]\n";
+        old.create(&format!("{text}{old_base}max_log_std = inf\n"), &runs)
             .unwrap();
         let err = old
-            .create(&format!("{text}[base.ppo]\nmax_log_std = 0.0\n"), &runs)
+            .create(&format!("{text}{old_base}max_log_std = 0.0\n"), &runs)
             .unwrap_err()
             .to_string();
         assert!(
