@@ -1460,7 +1460,16 @@ fn a_policy_refuses_a_scenario_it_was_not_made_for() {
     let v2 = encode(spec, &actors, &[255]);
     let v1 = as_version_1(&v2);
     let (p2, p1) = (Policy::parse(&v2).unwrap(), Policy::parse(&v1).unwrap());
-    let check = |p: &Policy, s: Scenario| p.check_scenario(&scenario_shape(&s));
+    // `for_scenario` of a dense body is `check_scenario` (and the policy as it is).
+    let check = |p: &Policy, s: Scenario| {
+        let checked = p.check_scenario(&scenario_shape(&s));
+        let bound = p.for_scenario(&scenario_shape(&s));
+        assert_eq!(bound.as_ref().map(|_| ()), checked.as_ref().map(|_| ()));
+        if let Ok(b) = bound {
+            assert_eq!(b.header(), p.header());
+        }
+        checked
+    };
     for p in [&p2, &p1] {
         assert_eq!(check(p, made_for), Ok(()));
         assert_eq!(

@@ -38,14 +38,15 @@ pub struct Pilot<'a> {
 
 impl<'a> Pilot<'a> {
     /// The pilot of `policy` for a mission of `scenario`: the policy must
-    /// have been made for it ([`Policy::check_scenario`]) and hold an actor for
-    /// every UAV (for C-GLIDE, the one joint actor).
+    /// have been made for it ([`Policy::check_scenario`]; a set body flies
+    /// any counts, [`Policy::for_scenario`]) and hold an actor for every UAV
+    /// (for C-GLIDE, the one joint actor).
     pub fn new(policy: &Policy<'a>, scenario: &Scenario) -> Result<Self, InferenceError> {
         let num_uavs = scenario.num_uavs;
         if num_uavs > MAX_UAVS {
             return Err(InferenceError::NoActorForUav { uav: num_uavs - 1 });
         }
-        policy.check_scenario(&scenario_shape(scenario))?;
+        let policy = policy.for_scenario(&scenario_shape(scenario))?;
         let architecture = policy.architecture();
         let mut actors = [None; MAX_UAVS];
         let flying = if architecture == Architecture::Joint {
@@ -171,10 +172,14 @@ impl<'a> OnboardUav<'a> {
             &Geometry::new(scenario),
         )
         .map_err(StartError::Targets)?;
-        let actor = policy.actor_for_uav(uav).map_err(StartError::Policy)?;
-        policy
-            .check_scenario(&scenario_shape(scenario))
-            .map_err(StartError::Policy)?;
+        // A missing actor is named before a scenario the policy does not fit.
+        let bound = policy.for_scenario(&scenario_shape(scenario));
+        let actor = match &bound {
+            Ok(bound) => bound.actor_for_uav(uav),
+            Err(_) => policy.actor_for_uav(uav),
+        }
+        .map_err(StartError::Policy)?;
+        bound.map_err(StartError::Policy)?;
         Ok(Self { uav, view, actor })
     }
 

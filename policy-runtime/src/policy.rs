@@ -186,6 +186,54 @@ impl<'a> Policy<'a> {
         Ok(())
     }
 
+    /// This policy bound to `scenario`'s counts. A set body's parameters do
+    /// not depend on the counts (`docs/policy-format.md`, "The set body"),
+    /// so its actors are returned reading views of the scenario's N, T and
+    /// M, whatever the file records; refused only for another mission block
+    /// (`WrongObsLayout`) or counts no view has (N = 0 or above 254, T = 0,
+    /// T or M above 255: `ScenarioMismatch` naming the first). Every other
+    /// body must have been made for the scenario ([`Self::check_scenario`])
+    /// and is returned as it is.
+    pub fn for_scenario(&self, scenario: &ScenarioShape) -> Result<Self, InferenceError> {
+        let h = &self.header;
+        if !h.is_set() {
+            self.check_scenario(scenario)?;
+            return Ok(*self);
+        }
+        let layout = h.obs_layout.with_mission(scenario.mission_block);
+        if layout != h.obs_layout {
+            return Err(InferenceError::WrongObsLayout {
+                expected: h.obs_layout,
+                got: layout,
+            });
+        }
+        let c = h.entity_counts();
+        let (n, t, m) = (scenario.num_uavs, scenario.num_targets, scenario.num_mines);
+        let refuse = [
+            ("UAVs", h.num_uavs, n, n == 0 || n >= NO_UAV as usize),
+            ("targets", c.targets, t, t == 0 || t > u8::MAX as usize),
+            ("mines", c.mines, m, m > u8::MAX as usize),
+        ];
+        if let Some(&(what, policy, scenario, _)) = refuse.iter().find(|r| r.3) {
+            return Err(InferenceError::ScenarioMismatch {
+                what,
+                policy,
+                scenario,
+            });
+        }
+        let mut header = *h;
+        header.num_uavs = n;
+        header.entities = Some(format::EntityCounts {
+            targets: t,
+            mines: m,
+        });
+        header.obs_dim = layout.dim(n, m, t);
+        Ok(Self {
+            bytes: self.bytes,
+            header,
+        })
+    }
+
     /// How the actors relate to the UAVs.
     pub fn architecture(&self) -> Architecture {
         self.header.architecture

@@ -183,14 +183,19 @@ fn relu(v: Vec<f32>) -> Vec<f32> {
 /// entities (summed in index order from 0, then divided by their count),
 /// then the dense layers.
 fn mean_by_formula(v: &[f32], p: &Parts) -> Vec<f32> {
-    let e = entities(v);
+    mean_by_formula_for(v, p, (N, M, T))
+}
+
+/// [`mean_by_formula`] for a view of `(uavs, mines, targets)`.
+fn mean_by_formula_for(v: &[f32], p: &Parts, (n, m, t): (usize, usize, usize)) -> Vec<f32> {
+    let e = Entities::of(&UNIT, v, n, m, t, false);
     let mut x = vec![0.0f32; 9];
     e.write_own(&mut x);
     for (k, kind) in EntityKind::ALL.into_iter().enumerate() {
         let w = Entities::width(kind, false);
         let mut sum = vec![0.0f32; E];
         let mut count = 0;
-        for j in 0..Entities::slots(kind, N, M, T) {
+        for j in 0..Entities::slots(kind, n, m, t) {
             let mut row = vec![0.0; w];
             if e.write_row(kind, j, &mut row) {
                 let code = relu(dense(&row, &p.encoders[k].0, &p.encoders[k].1));
@@ -370,6 +375,82 @@ fn the_format_refuses_what_the_set_body_does_not_have() {
             what: "encoder weight",
             expected: 4 * E,
             got: 4 * E - 1
+        })
+    );
+}
+
+/// One parameter set for any fleet: the 2/2/2 file bound to other counts
+/// (`Policy::for_scenario`) flies views of those counts by the same formula,
+/// bit for bit; it is refused only for the other mission block or counts
+/// no view has (a dense body keeps the counts it was made for:
+/// `tests/policy_runtime.rs`, `a_policy_refuses_a_scenario_it_was_not_made_for`).
+#[test]
+fn a_set_policy_flies_any_counts() {
+    use glide_policy_runtime::{InferenceError, ScenarioShape};
+    let p = parts();
+    let bytes = set_policy(&p);
+    let policy = Policy::parse(&bytes).unwrap();
+    let shape = |n, m, t, mission_block| ScenarioShape {
+        num_uavs: n,
+        num_mines: m,
+        num_targets: t,
+        mission_block,
+    };
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / 8_388_608.0 - 1.0
+    };
+    for (n, m, t) in [(1, 0, 1), (3, 5, 1), (6, 6, 6), (16, 16, 16)] {
+        let bound = policy.for_scenario(&shape(n, m, t, false)).unwrap();
+        let dim = ObsLayout::LocalView.dim(n, m, t);
+        assert_eq!(bound.obs_dim(), dim);
+        assert_eq!(bound.header().input_dim(), policy.header().input_dim());
+        for k in 0..20 {
+            let mut v: Vec<f32> = (0..dim).map(|_| next() * 0.9).collect();
+            for j in 0..t {
+                v[9 + 3 * j] = ((k + j) % 3 != 0) as u8 as f32;
+            }
+            for j in 0..m {
+                let at = 7 + 3 * t + 3 * j;
+                v[at + 2] = ((k + j) % 2) as f32;
+            }
+            for j in 0..n - 1 {
+                v[7 + 3 * t + 3 * m + 7 * j] = ((k + j) % 2) as f32;
+            }
+            let expected = mean_by_formula_for(&v, &p, (n, m, t));
+            for uav in [0, n - 1] {
+                let mut out = [0.0f32; 3];
+                bound
+                    .actor_for_uav(uav)
+                    .unwrap()
+                    .mean(ObsLayout::LocalView, &v, &mut out)
+                    .unwrap();
+                assert_eq!(bits(&out), bits(&expected), "{n}/{m}/{t}");
+            }
+        }
+        // The file's own counts are still what it records.
+        assert!(policy.check_scenario(&shape(n, m, t, false)).is_err() || (n, m, t) == (N, M, T));
+    }
+    let mismatch = |what, policy, scenario| {
+        Err(InferenceError::ScenarioMismatch {
+            what,
+            policy,
+            scenario,
+        })
+    };
+    let bound = |s| policy.for_scenario(&s).map(|_| ());
+    assert_eq!(bound(shape(0, 1, 1, false)), mismatch("UAVs", N, 0));
+    assert_eq!(bound(shape(255, 1, 1, false)), mismatch("UAVs", N, 255));
+    assert_eq!(bound(shape(2, 1, 0, false)), mismatch("targets", T, 0));
+    assert_eq!(bound(shape(2, 256, 1, false)), mismatch("mines", M, 256));
+    assert_eq!(
+        bound(shape(2, 2, 2, true)),
+        Err(InferenceError::WrongObsLayout {
+            expected: ObsLayout::LocalView,
+            got: ObsLayout::LocalViewMission
         })
     );
 }
