@@ -243,9 +243,10 @@ pub struct TrainConfig {
     #[serde(with = "architecture_name")]
     pub architecture: Architecture,
     /// The actors' input: `observation` (the observation alone, as the
-    /// paper) or `egocentric` (D-GLIDE: the local view, then each target and
-    /// mine seen from the UAV in its direction of flight; `docs/policy-format.md`,
-    /// "Input stages").
+    /// paper), `egocentric` (D-GLIDE: the local view, then each target and
+    /// mine seen from the UAV in its direction of flight) or `entities`
+    /// (`dglide-shared`: the view's targets, mines and teammates as sets, read
+    /// by the set body); `docs/policy-format.md`, "Input stages".
     pub actor_input: InputChoice,
     /// Total environment steps (one step of one environment moves all its UAVs).
     pub total_steps: u64,
@@ -891,8 +892,24 @@ impl TrainConfig {
         let widths =
             |layers: &[crate::nets::Dense]| layers.iter().map(|d| d.d_out as u64).sum::<u64>();
         let activations = widths(&l.actor) * actor_rows + widths(&l.critic);
-        let per_row = dg + 6 * n + 2 * actor_in + activations + 3 * n;
-        let per_minibatch_row = per_row + activations + (n + 4 + 3 * n);
+        // The set body's pass (`engine::set`), per actor row: every slot's
+        // row, its presence, its code; the counts and the dense input; in a
+        // minibatch the codes' and the input's gradients too.
+        let (set_forward, set_backward) = l.set.as_ref().map_or((0, 0), |set| {
+            let slots = |per: &dyn Fn(usize) -> usize| -> u64 {
+                (0..set.slots.len())
+                    .map(|k| (set.slots[k] * per(k)) as u64)
+                    .sum()
+            };
+            let (e, dense_in) = (set.width, (set.own + 3 * set.width) as u64);
+            let forward = slots(&|k| set.encoders[k].d_in + 1 + e) + 3 + dense_in;
+            (
+                forward * actor_rows,
+                (slots(&|_| e) + dense_in) * actor_rows,
+            )
+        });
+        let per_row = dg + 6 * n + 2 * actor_in + activations + 3 * n + set_forward;
+        let per_minibatch_row = per_row + activations + (n + 4 + 3 * n) + set_backward;
         let batch = p.batch_size() as u64;
         let chunk = batch.min(crate::train::EVAL_CHUNK_ROWS as u64);
         // A minibatch larger than the batch (refused later) holds the batch.

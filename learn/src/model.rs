@@ -78,7 +78,13 @@ pub struct Mlp {
 
 impl Mlp {
     /// The MLP of `layout`.
+    ///
+    /// # Panics
+    ///
+    /// Where `layout` has the set body ([`MeanField`]'s; [`for_layout`]
+    /// picks the model of a layout).
     pub fn new(layout: NetLayout) -> Self {
+        assert!(layout.set.is_none(), "a set-body layout is MeanField's");
         Self { layout }
     }
 

@@ -337,16 +337,21 @@ impl NetLayout {
     }
 
     /// [`Self::multiply_adds_per_sample`] of the first layers alone (whose
-    /// input gradient a backward pass skips).
+    /// input gradient a backward pass skips): with the set body, its
+    /// encoders (the first dense layer's input gradient is computed, for them).
     pub fn first_layer_multiply_adds_per_sample(&self) -> (usize, usize) {
+        if self.set.is_some() {
+            let (all, critic) = self.multiply_adds_of(1);
+            let (dense, _) = self.multiply_adds_of_dense(1);
+            return (all - dense, critic);
+        }
         self.multiply_adds_of(1)
     }
 
     /// Multiply-adds per sample of each network's first `layers` layers
     /// (the set body's encoders, at every slot, counted with the first).
     fn multiply_adds_of(&self, layers: usize) -> (usize, usize) {
-        let sum =
-            |net: &[Dense]| -> usize { net.iter().take(layers).map(|d| d.d_in * d.d_out).sum() };
+        let (dense, critic) = self.multiply_adds_of_dense(layers);
         let passes = if self.architecture == Architecture::Shared {
             self.num_uavs
         } else {
@@ -357,7 +362,19 @@ impl NetLayout {
                 .map(|k| set.slots[k] * set.encoders[k].d_in * set.width)
                 .sum()
         });
-        ((sum(&self.actor) + encoders) * passes, sum(&self.critic))
+        (dense + encoders * passes, critic)
+    }
+
+    /// [`Self::multiply_adds_of`] without the set body's encoders.
+    fn multiply_adds_of_dense(&self, layers: usize) -> (usize, usize) {
+        let sum =
+            |net: &[Dense]| -> usize { net.iter().take(layers).map(|d| d.d_in * d.d_out).sum() };
+        let passes = if self.architecture == Architecture::Shared {
+            self.num_uavs
+        } else {
+            self.stacks
+        };
+        (sum(&self.actor) * passes, sum(&self.critic))
     }
 
     /// Initial parameters: orthogonal weights (gain sqrt 2 for hidden layers,

@@ -186,8 +186,17 @@ pub fn upgrade_policies(run: &RunDir) -> Result<Vec<Upgrade>> {
 }
 
 fn export_int8(trainer: &Trainer, run: &RunDir, precision: Precision) -> Result<Vec<PathBuf>> {
-    let mut files = vec![(run.quantized_policy(precision, None), None)];
     let l = trainer.layout();
+    if l.set.is_some() {
+        return Err(TrainError::Run {
+            dir: run.dir.clone(),
+            problem: format!(
+                "its set body is stored in f32 only (docs/policy-format.md), not as {precision:?}: \
+                 export it without --precision"
+            ),
+        });
+    }
+    let mut files = vec![(run.quantized_policy(precision, None), None)];
     if l.architecture == Architecture::PerUav {
         files.extend((0..l.num_uavs).map(|i| (run.quantized_policy(precision, Some(i)), Some(i))));
     }

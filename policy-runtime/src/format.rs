@@ -48,8 +48,9 @@
 //! (none for stage 1), then for the shared architecture a one-hot agent id of
 //! N values ([`crate::input`]). The set body's (shared actors, f32, no
 //! normalization, stage 3 only) is the entities' own features, then per kind
-//! the mean over its present entities of `ReLU(row W_k + b_k)` (0 where none
-//! is present): `own + 3E` values, whatever the counts (`crate::set`).
+//! the mean over its present entities of `act(row W_k + b_k)` (`act` the hidden
+//! activation; 0 where none is present): `own + 3E` values, whatever the
+//! counts (`crate::set`).
 
 use core::fmt;
 

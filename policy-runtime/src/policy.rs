@@ -385,9 +385,10 @@ impl<'a> Actor<'a> {
     }
 
     /// The shared actor's agent id (its one-hot input after the
-    /// observation), `None` for the other architectures.
+    /// observation), `None` for the other architectures and for the set
+    /// body (whose UAVs are interchangeable: no id in its input).
     pub fn agent(&self) -> Option<usize> {
-        self.agent
+        self.agent.filter(|_| !self.header.is_set())
     }
 }
 

@@ -454,3 +454,137 @@ fn a_set_policy_flies_any_counts() {
         })
     );
 }
+
+/// The own features and a teammate's row with the mission block, by hand:
+/// N = 2, T = 1, M = 1, the view's 21 values, then the own entry, the
+/// teammate's entry and the phase.
+#[test]
+fn entity_rows_with_the_mission_block_by_hand() {
+    let mut v = vec![0.0f32; 21 + 11];
+    v[..7].copy_from_slice(&[1.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0]); // flying east
+    v[7..10].copy_from_slice(&[0.5, 0.0, 1.0]); // the target 0.5 ahead
+    v[10..13].copy_from_slice(&[-1.0, -1.0, 1.0]); // the mine hidden
+    v[13..20].copy_from_slice(&[1.0, 0.0, 0.5, 0.25, 0.0, 0.5, 0.0]); // teammate, north of us
+    v[20] = 0.25; // broadcast age
+    v[21..26].copy_from_slice(&[0.125, -0.25, 0.5, 0.75, 0.0]); // own: base offset, energy, landed
+    v[26..31].copy_from_slice(&[0.5, 0.5, 0.0, 0.375, 1.0]); // teammate's
+    v[31] = 1.0; // phase
+    let e = Entities::of(&UNIT, &v, 2, 1, 1, true);
+    let mut own = [f32::NAN; 15];
+    e.write_own(&mut own);
+    assert_eq!(
+        own,
+        [
+            1.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 0.25, 0.5, 0.125, -0.25, 0.5, 0.75, 0.0, 1.0
+        ]
+    );
+    let near = 1.0 / (0.5f32 + 0.1);
+    let mut row = [f32::NAN; 10];
+    assert!(e.write_row(EntityKind::Teammate, 0, &mut row));
+    // 0.5 to the left, its northward velocity to the left too, energy 0.375, landed.
+    assert_eq!(row, [0.0, 0.5, 0.5, near, 0.25, 0.0, 0.5, 0.0, 0.375, 1.0]);
+    let mut target = [f32::NAN; 4];
+    assert!(e.write_row(EntityKind::Target, 0, &mut target));
+    assert_eq!(target, [0.5, 0.0, 0.5, near]);
+    assert!(!e.write_row(EntityKind::Mine, 0, &mut target));
+    assert_eq!(Entities::table_width(2, 1, 1, true), 15 + 5 + 5 + 11);
+}
+
+/// zlib's CRC-32, bit by bit (the format's checksum, written independently).
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                (c >> 1) ^ 0xedb8_8320
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}
+
+/// The set file `set` with its network codes rewritten: `stage`, `body`, the
+/// parameter count `count` (its parameters kept where it is 2) and, where
+/// given, the encoder width `e`; the rest of the file as it was, the CRC
+/// recomputed.
+fn recoded(set: &[u8], stage: u8, body: u8, count: u8, e: Option<u16>) -> Vec<u8> {
+    let h = format::parse_header(set).unwrap();
+    let at = h.counts_offset() + 2;
+    let mut b = set[..at].to_vec();
+    b.extend_from_slice(&[stage, body, count]);
+    if let Some(e) = e {
+        b.extend_from_slice(&e.to_le_bytes());
+    }
+    while !b.len().is_multiple_of(4) {
+        b.push(0);
+    }
+    if count == 2 {
+        b.extend_from_slice(&set[h.body_offset - 8..h.body_offset]);
+    }
+    b.extend_from_slice(&set[h.body_offset..set.len() - 4]);
+    let crc = crc32(&b);
+    b.extend_from_slice(&crc.to_le_bytes());
+    b
+}
+
+/// The set body's rows of the validation table (`docs/policy-format.md`),
+/// each error at the row it belongs to.
+#[test]
+fn the_set_body_rows_of_the_validation_table() {
+    let bytes = set_policy(&parts());
+    let h = format::parse_header(&bytes).unwrap();
+    let header = |b: &[u8]| format::parse_header(b).map(|_| ());
+    let bad = |field| Err(FormatError::BadField { field });
+    // As written, and rebuilt unchanged.
+    assert_eq!(recoded(&bytes, 3, 2, 2, Some(E as u16)), bytes);
+    // Row 14: body 2's encoder width cut off, and 0.
+    let at = h.counts_offset() + 2;
+    assert_eq!(
+        header(&bytes[..at + 4]),
+        Err(FormatError::Truncated {
+            needed: 29 + 2 * h.num_hidden + h.num_actors,
+            got: at + 4
+        })
+    );
+    assert_eq!(
+        header(&recoded(&bytes, 3, 2, 2, Some(0))),
+        bad("encoder width")
+    );
+    // Row 16: the entities without the set body, the set body without them.
+    assert_eq!(header(&recoded(&bytes, 3, 1, 2, None)), bad("body"));
+    assert_eq!(
+        header(&recoded(&bytes, 1, 2, 0, Some(E as u16))),
+        bad("body")
+    );
+    assert_eq!(
+        header(&recoded(&bytes, 2, 2, 2, Some(E as u16))),
+        bad("body")
+    );
+    // Row 16: normalization, and encoders wider than a layer may be.
+    let mut normalized = bytes.clone();
+    normalized[15] |= 1;
+    assert_eq!(header(&normalized), bad("flags"));
+    assert_eq!(
+        header(&recoded(&bytes, 3, 2, 2, Some(600))),
+        Err(FormatError::LayerTooWide {
+            layer: 0,
+            width: 600,
+            max: 512
+        })
+    );
+    // Row 22: a non-finite encoder weight, named by its offset.
+    let mut nan = bytes.clone();
+    nan[h.body_offset..h.body_offset + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let n = nan.len();
+    let crc = crc32(&nan[..n - 4]);
+    nan[n - 4..].copy_from_slice(&crc.to_le_bytes());
+    assert_eq!(
+        Policy::parse(&nan).map(|_| ()),
+        Err(FormatError::NonFiniteWeight {
+            offset: h.body_offset
+        })
+    );
+}

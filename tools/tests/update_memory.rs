@@ -26,6 +26,8 @@ struct Shape {
     minibatch: usize,
     hidden: &'static str,
     teacher: bool,
+    /// The set body, its encoders this wide (0: the MLP).
+    encoders: usize,
 }
 
 impl Shape {
@@ -44,11 +46,18 @@ impl Shape {
             ..
         } = self;
         let (e, s, m) = (self.envs, self.steps, self.minibatch);
+        let (input, width) = match self.encoders {
+            0 => (String::new(), String::new()),
+            w => (
+                "actor_input = \"entities\"\n".to_string(),
+                format!("encoder_width = {w}\n"),
+            ),
+        };
         format!(
-            "name = \"mem\"\narchitecture = \"{a}\"\ntotal_steps = 1\nthreads = 1\n\
+            "name = \"mem\"\narchitecture = \"{a}\"\ntotal_steps = 1\nthreads = 1\n{input}\
              [scenario]\npreset = \"{p}\"\nuavs = {c}\nmines = {c}\ntargets = {c}\n\
              [ppo]\nnum_envs = {e}\nnum_steps = {s}\nminibatch_size = {m}\n\
-             update_epochs = 1\nhidden = {h}\n{teacher}"
+             update_epochs = 1\nhidden = {h}\n{width}{teacher}"
         )
     }
 }
@@ -97,6 +106,7 @@ fn an_update_holds_no_more_than_its_bound() {
         minibatch,
         hidden,
         teacher,
+        encoders: 0,
     };
     let tiny = shape("dglide-shared", "paper", 2, (2, 64, 32), "[16]", false).config();
     let fixed = peak_of(&tiny);
@@ -116,6 +126,18 @@ fn an_update_holds_no_more_than_its_bound() {
             "[64, 64]",
             true,
         ),
+        // The set body: its encoders' codes dominate (17 slots of 128 per row).
+        Shape {
+            encoders: 128,
+            ..shape(
+                "dglide-shared",
+                "paper-mission",
+                6,
+                (16, 256, 2048),
+                "[64, 64]",
+                false,
+            )
+        },
     ];
     for text in shapes.iter().map(Shape::config) {
         let cfg = TrainConfig::from_toml(&text).unwrap();

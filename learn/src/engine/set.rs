@@ -58,9 +58,10 @@ impl SetPass {
         for k in 0..ENTITY_KINDS {
             let (slots, w) = (set.slots[k], set.encoders[k].d_in);
             let (x, present, counts) = (&mut self.x[k], &mut self.present[k], &mut self.counts[k]);
-            x.resize(rows * slots * w, 0.0);
+            resize(x, rows * slots * w);
+            present.reserve_exact((rows * slots).saturating_sub(present.len()));
             present.resize(rows * slots, false);
-            counts.resize(rows, 0.0);
+            resize(counts, rows);
             if slots == 0 {
                 continue;
             }
