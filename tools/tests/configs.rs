@@ -23,11 +23,23 @@ fn every_config_file_parses_and_validates() {
         configs(),
         configs().join("ablations"),
         configs().join("mission"),
+        configs().join("mission/teacher"),
     ] {
         for entry in std::fs::read_dir(dir).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "toml") {
                 load(&path);
+                // Each says the arithmetic its runs trained with, but the two
+                // files that are the defaults (docs/training.md, "Engine versions").
+                let name = path.file_name().unwrap().to_string_lossy();
+                let text = std::fs::read_to_string(&path).unwrap();
+                let defaults = ["dglide-paper.toml", "cglide-paper.toml"].contains(&&*name);
+                assert_eq!(
+                    text.contains("\nengine_version = "),
+                    !defaults,
+                    "{}",
+                    path.display()
+                );
                 n += 1;
             }
         }
