@@ -430,6 +430,8 @@ TEACHER_RUNS = [
      (None, TEACHER_LINK)),
     ("dglide-teacher-std0.5-egocentric-3m", "D-GLIDE taught, std <= 0.5, egocentric input",
      (None, TEACHER_LINK)),
+    ("dglide-teacher-std0.5-set-3m", "D-GLIDE taught, std <= 0.5, set body",
+     (None, TEACHER_LINK)),
 ]
 
 
@@ -450,7 +452,7 @@ def teacher_rows(link):
 @table("mission-teacher",
        "docs/results/teacher/{baseline-*.json,"
        "dglide-teacher-{3m,std0.5-3m,std0.5-floor-3m,std0.5-floor-priced{20,80}-3m,"
-       "std0.5-egocentric-3m}-s*/eval.json}")
+       "std0.5-egocentric-3m,std0.5-set-3m}-s*/eval.json}")
 def mission_teacher():
     return markdown(MISSION_HEADER, teacher_rows(None))
 
