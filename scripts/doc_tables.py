@@ -457,6 +457,45 @@ def mission_teacher():
     return markdown(MISSION_HEADER, teacher_rows(None))
 
 
+ZERO_SHOT_RUN = "dglide-teacher-std0.5-set-3m"
+
+
+@table("mission-zero-shot",
+       "docs/results/teacher/{dglide-teacher-std0.5-set-3m-s*/{eval,zero-shot-*}.json,"
+       "baseline-{planner,scripted}{,-zero-shot-*}.json}")
+def mission_zero_shot():
+    """The 4/4/4-trained set policies on fleets of N UAVs, N mines, N targets
+    (scripts/zero_shot.sh), beside the planner and the scripted pilot."""
+    runs = seeded("teacher", ZERO_SHOT_RUN)
+    if not runs:
+        raise DocError(f"docs/results/teacher/: no {ZERO_SHOT_RUN}-s<seed> run")
+    counts = sorted({int(f.stem.rsplit("-", 1)[1])
+                     for _, d in runs for f in (RESULTS / "teacher" / d).glob("zero-shot-*.json")}
+                    | {4})
+    rows = []
+    for n in counts:
+        def of(rel):
+            return load(rel) if (RESULTS / rel).is_file() else None
+        cells = []
+        for seed, d in runs:
+            name = "eval.json" if n == 4 else f"zero-shot-{n}.json"
+            cells.append((f"set body s{seed}", of(f"teacher/{d}/{name}")))
+        for p in ("planner", "scripted"):
+            name = f"baseline-{p}.json" if n == 4 else f"baseline-{p}-zero-shot-{n}.json"
+            cells.append((p, of(f"teacher/{name}")))
+        for who, ev in cells:
+            if ev is None:
+                continue
+            m = ev["mission"]
+            rows.append([f"{n}/{n}/{n}", who, pm(m["mission_success_rate"], 3),
+                         pm(m["mission_time_s"], 1), pm(metric(ev, "mines_triggered"), 2),
+                         pm(m["uavs_home"], 2), pm(m["uavs_depleted"], 2),
+                         pm(kilo(m["energy_used_j"]), 1), str(ev["episodes"])])
+    return markdown(["UAVs/mines/targets", "policy", "mission success", "mission time (s)",
+                     "mines triggered", "UAVs home", "UAVs out of energy", "energy (kJ)",
+                     "episodes"], rows)
+
+
 @table("mission-teacher-lossy",
        f"docs/results/teacher/{{baseline-*-{TEACHER_LINK}.json,"
        f"dglide-teacher-*3m-s*/eval-{TEACHER_LINK}.json}}")

@@ -38,26 +38,34 @@ pub trait Model: Send + Sync + std::fmt::Debug {
     fn layout(&self) -> &NetLayout;
 
     /// Initial parameters of a run of `seed`, the actors' log-stds at
-    /// `init_log_std`.
-    fn init(&self, seed: u64, init_log_std: f32) -> Vec<f32>;
+    /// `init_log_std` (the layout's orthogonal initialization, unless a
+    /// model needs its own).
+    fn init(&self, seed: u64, init_log_std: f32) -> Vec<f32> {
+        self.layout().init(seed, init_log_std)
+    }
 
     /// The actor inputs of samples `idx` of `obs` into `out`, in the order
     /// its engines read them (`engine::Batch::actor_obs`).
     fn actor_inputs(&self, obs: Observations<'_>, idx: &[usize], out: &mut Vec<f32>);
 
-    /// A backend of `kind` for its passes.
-    fn engine(&self, kind: EngineKind) -> Box<dyn Engine>;
+    /// A backend of `kind` for its passes (both engines read the layout).
+    fn engine(&self, kind: EngineKind) -> Box<dyn Engine> {
+        engine::new(kind, self.layout().clone())
+    }
 
     /// The policy file of its actors in `flat` (all of them, or only UAV
     /// `only`'s where each UAV has its own), at `precision`;
-    /// `action_scale` the scenario's largest acceleration, m/s^2.
+    /// `action_scale` the scenario's largest acceleration, m/s^2 (the
+    /// layout says the body: `export::policy_bytes`).
     fn export(
         &self,
         flat: &[f32],
         action_scale: f32,
         only: Option<usize>,
         precision: Precision,
-    ) -> Result<Vec<u8>, EncodeError>;
+    ) -> Result<Vec<u8>, EncodeError> {
+        crate::export::policy_bytes(self.layout(), flat, action_scale, only, precision)
+    }
 }
 
 /// The model of `layout`: [`MeanField`] where it has the set body, else [`Mlp`].
@@ -105,10 +113,6 @@ impl Model for Mlp {
         &self.layout
     }
 
-    fn init(&self, seed: u64, init_log_std: f32) -> Vec<f32> {
-        self.layout.init(seed, init_log_std)
-    }
-
     fn actor_inputs(&self, obs: Observations<'_>, idx: &[usize], out: &mut Vec<f32>) {
         let l = &self.layout;
         let (n, dg, dl, din) = (l.num_uavs, l.global_dim, l.local_dim, l.actor_in);
@@ -152,20 +156,6 @@ impl Model for Mlp {
             }
         }
     }
-
-    fn engine(&self, kind: EngineKind) -> Box<dyn Engine> {
-        engine::new(kind, self.layout.clone())
-    }
-
-    fn export(
-        &self,
-        flat: &[f32],
-        action_scale: f32,
-        only: Option<usize>,
-        precision: Precision,
-    ) -> Result<Vec<u8>, EncodeError> {
-        crate::export::policy_bytes(&self.layout, flat, action_scale, only, precision)
-    }
 }
 
 /// The set body (mean-field): each UAV's local view as sets of targets,
@@ -201,10 +191,6 @@ impl Model for MeanField {
         &self.layout
     }
 
-    fn init(&self, seed: u64, init_log_std: f32) -> Vec<f32> {
-        self.layout.init(seed, init_log_std)
-    }
-
     fn actor_inputs(&self, obs: Observations<'_>, idx: &[usize], out: &mut Vec<f32>) {
         let l = &self.layout;
         let ActorInput::Entities(scales) = l.input else {
@@ -224,20 +210,6 @@ impl Model for MeanField {
                         .write_table(row);
                 }
             });
-    }
-
-    fn engine(&self, kind: EngineKind) -> Box<dyn Engine> {
-        engine::new(kind, self.layout.clone())
-    }
-
-    fn export(
-        &self,
-        flat: &[f32],
-        action_scale: f32,
-        only: Option<usize>,
-        precision: Precision,
-    ) -> Result<Vec<u8>, EncodeError> {
-        crate::export::policy_bytes(&self.layout, flat, action_scale, only, precision)
     }
 }
 

@@ -2,6 +2,8 @@
 //! features by hand and under the symmetries they promise, and format
 //! version 3, which carries the stage.
 
+mod common;
+
 use glide_policy_runtime::format::{self, FormatError, PLAIN_VERSION, VERSION};
 use glide_policy_runtime::{
     Activation, ActorInput, ActorSpec, Architecture, Egocentric, EncodeError, LayerSpec, ObsLayout,
@@ -68,13 +70,7 @@ fn features_of_a_view_worked_by_hand() {
 /// Deterministic views with found mines, operational targets and a speed
 /// above the heading's threshold; hidden mines keep `-1, -1`.
 fn views() -> Vec<[f32; DIM]> {
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / 8_388_608.0 - 1.0
-    };
+    let mut next = common::uniform(0x2545_f491_4f6c_dd1d);
     (0..200)
         .map(|k| {
             let mut v = [0.0f32; DIM];
@@ -286,25 +282,9 @@ fn as_version_3(plain: &[u8], stage: u8, body: u8, count: u8, params: &[f32]) ->
         b.extend_from_slice(&p.to_le_bytes());
     }
     b.extend_from_slice(&plain[h.body_offset..plain.len() - 4]);
-    let crc = crc32(&b);
+    let crc = common::crc32(&b);
     b.extend_from_slice(&crc.to_le_bytes());
     b
-}
-
-/// zlib's CRC-32, bit by bit (the format's checksum, written independently).
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = !0u32;
-    for &b in bytes {
-        c ^= b as u32;
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                (c >> 1) ^ 0xedb8_8320
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
 }
 
 #[test]

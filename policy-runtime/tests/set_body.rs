@@ -4,6 +4,8 @@
 //! instruction set this CPU has, the order of the entities, and what the
 //! format refuses.
 
+mod common;
+
 use glide_policy_runtime::format::{self, FormatError, SET_BODY};
 use glide_policy_runtime::{
     Activation, ActorInput, ActorSpec, Architecture, Egocentric, EncodeError, Entities, EntityKind,
@@ -217,13 +219,7 @@ fn mean_by_formula_for(v: &[f32], p: &Parts, (n, m, t): (usize, usize, usize)) -
 /// Views with every kind of entry (pseudo-random, operational and destroyed
 /// targets, hidden, found and destroyed mines, live and dead teammates).
 fn views() -> Vec<[f32; DIM]> {
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / 8_388_608.0 - 1.0
-    };
+    let mut next = common::uniform(0x2545_f491_4f6c_dd1d);
     (0..120)
         .map(|k| {
             let mut v = [0.0f32; DIM];
@@ -396,13 +392,7 @@ fn a_set_policy_flies_any_counts() {
         num_targets: t,
         mission_block,
     };
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / 8_388_608.0 - 1.0
-    };
+    let mut next = common::uniform(0x9e37_79b9_7f4a_7c15);
     for (n, m, t) in [(1, 0, 1), (3, 5, 1), (6, 6, 6), (16, 16, 16)] {
         let bound = policy.for_scenario(&shape(n, m, t, false)).unwrap();
         let dim = ObsLayout::LocalView.dim(n, m, t);
@@ -490,22 +480,6 @@ fn entity_rows_with_the_mission_block_by_hand() {
     assert_eq!(Entities::table_width(2, 1, 1, true), 15 + 5 + 5 + 11);
 }
 
-/// zlib's CRC-32, bit by bit (the format's checksum, written independently).
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = !0u32;
-    for &b in bytes {
-        c ^= b as u32;
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                (c >> 1) ^ 0xedb8_8320
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
-}
-
 /// The set file `set` with its network codes rewritten: `stage`, `body`, the
 /// parameter count `count` (its parameters kept where it is 2) and, where
 /// given, the encoder width `e`; the rest of the file as it was, the CRC
@@ -525,7 +499,7 @@ fn recoded(set: &[u8], stage: u8, body: u8, count: u8, e: Option<u16>) -> Vec<u8
         b.extend_from_slice(&set[h.body_offset - 8..h.body_offset]);
     }
     b.extend_from_slice(&set[h.body_offset..set.len() - 4]);
-    let crc = crc32(&b);
+    let crc = common::crc32(&b);
     b.extend_from_slice(&crc.to_le_bytes());
     b
 }
@@ -579,7 +553,7 @@ fn the_set_body_rows_of_the_validation_table() {
     let mut nan = bytes.clone();
     nan[h.body_offset..h.body_offset + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     let n = nan.len();
-    let crc = crc32(&nan[..n - 4]);
+    let crc = common::crc32(&nan[..n - 4]);
     nan[n - 4..].copy_from_slice(&crc.to_le_bytes());
     assert_eq!(
         Policy::parse(&nan).map(|_| ()),

@@ -64,6 +64,19 @@ fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
         if name == "eval.json" {
             return Some(args);
         }
+        // zero-shot-<n>.json: the policy on the paper mission with n UAVs,
+        // n mines and n targets (scripts/zero_shot.sh).
+        if let Some(n) = name
+            .strip_prefix("zero-shot-")
+            .and_then(|t| t.strip_suffix(".json"))
+        {
+            let mut args = with(&["--preset", "paper-mission", "--policy"]);
+            args.push(dir.join("policy.glpf").into());
+            for flag in ["--uavs", "--mines", "--targets"] {
+                args.extend(with(&[flag, n]));
+            }
+            return Some(args);
+        }
         // The same actors with int8 weights (`glide export --precision int8`).
         if name == "eval-int8.json" {
             args[3] = dir.join("policy.int8.glpf").into();
@@ -90,6 +103,18 @@ fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
             if dir == results.join(mission) && name == format!("baseline-{p}.json") {
                 return Some(with(&["--policy", p, "--preset", "paper-mission"]));
             }
+        }
+        // baseline-<p>-zero-shot-<n>.json: the baseline on n UAVs, mines, targets.
+        if dir == results.join("teacher")
+            && let Some(n) = name
+                .strip_prefix(&format!("baseline-{p}-zero-shot-"))
+                .and_then(|t| t.strip_suffix(".json"))
+        {
+            let mut args = with(&["--policy", p, "--preset", "paper-mission"]);
+            for flag in ["--uavs", "--mines", "--targets"] {
+                args.extend(with(&[flag, n]));
+            }
+            return Some(args);
         }
         // The planner over the failing link: baseline-<p>-drop<p>-delay<k>.json.
         if dir == results.join("teacher")
@@ -152,8 +177,23 @@ fn published_evaluations_reproduce() {
     files.sort();
     let without_policies = ["ablations", "sweep-paper-1m"].map(|d| results.join(d));
     let mut cases = Vec::new();
+    // The planner on the larger fleets of scripts/zero_shot.sh: its A* for
+    // every UAV and step takes minutes over 500 episodes, so these are rerun
+    // only with GLIDE_SLOW_RESULTS=1 (or by the script, after removing them).
+    let slow = std::env::var_os("GLIDE_SLOW_RESULTS").is_some_and(|v| v == "1");
+    let is_slow = |json: &Path| {
+        json.file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| n.starts_with("baseline-planner-zero-shot-"))
+    };
     for json in files {
         match eval_args(&results, &json) {
+            Some(_) if is_slow(&json) && !slow => {
+                println!(
+                    "{}: not rerun (GLIDE_SLOW_RESULTS=1 reruns it)",
+                    json.display()
+                )
+            }
             Some(args) => cases.push((json, args)),
             None => assert!(
                 without_policies.iter().any(|d| json.starts_with(d)),
