@@ -142,18 +142,9 @@ impl Model for Mlp {
                         }
                     });
             }
-            Architecture::Shared => {
-                // Sample-major: every UAV's row of a sample in turn.
-                out.resize(idx.len() * n * din, 0.0);
-                out.par_chunks_mut(n * din)
-                    .zip(idx)
-                    .with_min_len(64)
-                    .for_each(|(d, &s)| {
-                        for (i, row) in d.chunks_exact_mut(din).enumerate() {
-                            self.local_row(view(s, i), i, row);
-                        }
-                    });
-            }
+            Architecture::Shared => sample_major_rows(out, idx, n, din, |s, i, row| {
+                self.local_row(view(s, i), i, row)
+            }),
         }
     }
 }
@@ -197,20 +188,31 @@ impl Model for MeanField {
             unreachable!("the set body reads the entities (MeanField::new)")
         };
         let (n, dl, din) = (l.num_uavs, l.local_dim, l.actor_in);
-        // Sample-major, as the shared actor's.
-        out.resize(idx.len() * n * din, 0.0);
-        out.par_chunks_mut(n * din)
-            .zip(idx)
-            .with_min_len(64)
-            .for_each(|(d, &s)| {
-                for (i, row) in d.chunks_exact_mut(din).enumerate() {
-                    let at = (s * n + i) * dl;
-                    let view = &obs.local[at..at + dl];
-                    Entities::of(&scales, view, n, l.num_mines, l.num_targets, l.mission)
-                        .write_table(row);
-                }
-            });
+        sample_major_rows(out, idx, n, din, |s, i, row| {
+            let view = &obs.local[(s * n + i) * dl..][..dl];
+            Entities::of(&scales, view, n, l.num_mines, l.num_targets, l.mission).write_table(row)
+        });
     }
+}
+
+/// A shared actor's batch rows, sample-major (every UAV's row of a sample in
+/// turn, `[idx.len() * n, din]` into `out`): `write(sample, uav, row)` writes each.
+fn sample_major_rows(
+    out: &mut Vec<f32>,
+    idx: &[usize],
+    n: usize,
+    din: usize,
+    write: impl Fn(usize, usize, &mut [f32]) + Sync,
+) {
+    out.resize(idx.len() * n * din, 0.0);
+    out.par_chunks_mut(n * din)
+        .zip(idx)
+        .with_min_len(64)
+        .for_each(|(d, &s)| {
+            for (i, row) in d.chunks_exact_mut(din).enumerate() {
+                write(s, i, row);
+            }
+        });
 }
 
 #[cfg(test)]

@@ -212,22 +212,8 @@ fn encode_dim(
 fn mean_by_formula(view: &[f32], w: &Weights) -> Vec<f32> {
     let mut x = view.to_vec();
     x.extend(features(&UNIT, view));
-    let dense = |x: &[f32], wt: &[f32], b: &[f32]| -> Vec<f32> {
-        (0..b.len())
-            .map(|j| {
-                let mut y = b[j];
-                for (i, xi) in x.iter().enumerate() {
-                    y += xi * wt[i * b.len() + j];
-                }
-                y
-            })
-            .collect()
-    };
-    let h: Vec<f32> = dense(&x, &w.0, &w.1)
-        .into_iter()
-        .map(|v| if v <= 0.0 { 0.0 } else { v })
-        .collect();
-    dense(&h, &w.2, &w.3)
+    let h = common::relu(common::dense(&x, &w.0, &w.1));
+    common::dense(&h, &w.2, &w.3)
 }
 
 #[test]

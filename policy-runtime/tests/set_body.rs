@@ -5,6 +5,7 @@
 //! format refuses.
 
 mod common;
+use common::{dense, relu};
 
 use glide_policy_runtime::format::{self, FormatError, SET_BODY};
 use glide_policy_runtime::{
@@ -159,25 +160,6 @@ fn set_policy(p: &Parts) -> Vec<u8> {
         Precision::F32,
     )
     .unwrap()
-}
-
-/// `b_j + x_0 W_0j + x_1 W_1j + ...` in index order.
-fn dense(x: &[f32], w: &[f32], b: &[f32]) -> Vec<f32> {
-    (0..b.len())
-        .map(|j| {
-            let mut y = b[j];
-            for (i, xi) in x.iter().enumerate() {
-                y += xi * w[i * b.len() + j];
-            }
-            y
-        })
-        .collect()
-}
-
-fn relu(v: Vec<f32>) -> Vec<f32> {
-    v.into_iter()
-        .map(|x| if x <= 0.0 { 0.0 } else { x })
-        .collect()
 }
 
 /// The set policy's mean from the documented formula: the own features,

@@ -27,3 +27,24 @@ pub fn uniform(seed: u64) -> impl FnMut() -> f32 {
         (state >> 40) as f32 / 8_388_608.0 - 1.0
     }
 }
+
+/// A dense layer by its documented formula: `b_j + x_0 W_0j + x_1 W_1j + ...`
+/// in index order, one rounded multiply and add at a time.
+pub fn dense(x: &[f32], w: &[f32], b: &[f32]) -> Vec<f32> {
+    (0..b.len())
+        .map(|j| {
+            let mut y = b[j];
+            for (i, xi) in x.iter().enumerate() {
+                y += xi * w[i * b.len() + j];
+            }
+            y
+        })
+        .collect()
+}
+
+/// The runtime's ReLU, `x <= 0 ? 0 : x`.
+pub fn relu(v: Vec<f32>) -> Vec<f32> {
+    v.into_iter()
+        .map(|x| if x <= 0.0 { 0.0 } else { x })
+        .collect()
+}
