@@ -24,7 +24,7 @@ fn bench_step(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     for (name, scenario) in cases {
         let layout = Layout::seeded(&scenario, 1).unwrap();
-        let mut world = World::new(scenario, &layout).unwrap();
+        let mut world: World = World::new(scenario, &layout).unwrap();
         let dim = world.action_dim();
         const STEPS: usize = 4096;
         let actions = action_table(dim * STEPS, 7);

@@ -31,7 +31,7 @@ fn a_mine_found_by_uav_0_at_step_t_reaches_uav_1_at_t_plus_1() {
     let mut s = Scenario::reference().with_counts(4, 1, 1);
     s.broadcast_period_steps = 100;
     let layout = Layout::from_points(&[[-45.0, 45.0]], &[[0.0, 0.0]]).unwrap();
-    let mut world = World::new(s, &layout).unwrap();
+    let mut world = <World>::new(s, &layout).unwrap();
     // UAV 0 20 m from the mine, the others far away.
     world
         .place_uav(0, Vec3::new(20.0, 0.0, -20.0), Vec3::ZERO)
@@ -71,7 +71,7 @@ fn teammates_are_exactly_as_of_the_last_periodic_broadcast() {
     const K: u32 = 5;
     let mut s = Scenario::paper().with_counts(4, 0, 4);
     s.broadcast_period_steps = K;
-    let mut mission = Mission::seeded(s, 3).unwrap();
+    let mut mission = <Mission>::seeded(s, 3).unwrap();
     let mut history = vec![mission.world().uavs().to_vec()];
     for _ in 0..40 {
         let comms = mission
@@ -111,7 +111,7 @@ fn with_k_1_and_perfect_links_local_views_equal_the_global_state() {
     for seed in 0..12 {
         let mut s = Scenario::paper();
         s.broadcast_period_steps = 1;
-        let mut mission = Mission::seeded(s, seed).unwrap();
+        let mut mission = <Mission>::seeded(s, seed).unwrap();
         let (n, m, t) = (4, 4, 4);
         let mut global = vec![0.0f32; global_obs_dim(n, m, t)];
         let mut local = vec![0.0f32; local_obs_dim(n, m, t)];
@@ -169,7 +169,7 @@ fn lossy_links_reproduce_with_the_same_seed() {
         s.broadcast_period_steps = 2;
         let up = LossyLink::new(PerfectLink, 0.3, 1, seed).unwrap();
         let down = LossyLink::new(PerfectLink, 0.3, 2, seed + 1).unwrap();
-        let mut mission = Mission::with_links(World::seeded(s, 5).unwrap(), up, down);
+        let mut mission = Mission::with_links(<World>::seeded(s, 5).unwrap(), up, down);
         let mut obs = vec![0.0f32; local_obs_dim(4, 4, 4)];
         let mut trace = Vec::new();
         while !mission.is_done() {
@@ -245,20 +245,20 @@ fn broadcast_round_trip_and_errors() {
     let mut buf = [0u8; MAX_BROADCAST_LEN];
     let n = b.encode(&mut buf).unwrap();
     assert_eq!(n, 4 + 11 + 4 * 33 + 3 * 9 + 4);
-    assert_eq!(Broadcast::decode(&buf[..n]), Ok(b));
+    assert_eq!(<Broadcast>::decode(&buf[..n]), Ok(b));
     assert!(matches!(
-        Broadcast::decode(&buf[..n - 1]),
+        <Broadcast>::decode(&buf[..n - 1]),
         Err(DecodeError::Truncated { .. })
     ));
     let mut long = buf[..n].to_vec();
     long.push(0);
     assert_eq!(
-        Broadcast::decode(&long),
+        <Broadcast>::decode(&long),
         Err(DecodeError::TrailingBytes { extra: 1 })
     );
     let mut bad = buf[..n].to_vec();
     bad[0] = b'X';
-    assert_eq!(Broadcast::decode(&bad), Err(DecodeError::BadMagic));
+    assert_eq!(<Broadcast>::decode(&bad), Err(DecodeError::BadMagic));
 }
 
 /// A report with one sighting: header 4, uav 4, step 5..9, status 9, position
@@ -273,7 +273,7 @@ fn sample_report_bytes() -> Vec<u8> {
             destroyed: false,
         })
         .unwrap();
-    let r = Report {
+    let r: Report = Report {
         uav: 2,
         step: 9,
         status: UavStatus::Operational,
@@ -300,7 +300,7 @@ fn bad_values_and_counts_are_named_behind_a_valid_crc() {
     let report = sample_report_bytes();
     let bad = |field| DecodeError::BadValue { field };
     let report_cases: Vec<Case> = vec![
-        (Box::new(|v| v[4] = 32), bad("uav")),
+        (Box::new(|v| v[4] = 64), bad("uav")),
         (Box::new(|v| v[9] = 3), bad("status")),
         (
             Box::new(move |v| v[34..38].copy_from_slice(&nan)),
@@ -346,7 +346,7 @@ fn bad_values_and_counts_are_named_behind_a_valid_crc() {
         let mut v = report.clone();
         change(&mut v);
         refix_crc(&mut v);
-        assert_eq!(Report::decode(&v), Err(want));
+        assert_eq!(<Report>::decode(&v), Err(want));
     }
 
     // The sample broadcast: step 4..8, uavs 8, 4 records of 33 bytes from 9
@@ -425,13 +425,13 @@ fn bad_values_and_counts_are_named_behind_a_valid_crc() {
         let mut v = broadcast.clone();
         change(&mut v);
         refix_crc(&mut v);
-        assert_eq!(Broadcast::decode(&v), Err(want), "case {k}");
+        assert_eq!(<Broadcast>::decode(&v), Err(want), "case {k}");
     }
     // Several defects: the check docs/communication.md lists first wins.
     let several = |change: &dyn Fn(&mut Vec<u8>)| {
         let mut v = report.clone();
         change(&mut v);
-        Report::decode(&v)
+        <Report>::decode(&v)
     };
     assert_eq!(
         several(&|v| {
@@ -487,7 +487,7 @@ prop_compose! {
             mines.push(MineSighting { index, position: [x, y], destroyed }).unwrap();
         }
         let status = glide::kernel::comm::status_from_code(status).unwrap();
-        Report { uav, step, status, energy_j, position, velocity, mines, targets_destroyed: EntitySet::from_bits(targets) }
+        Report { uav, step, status, energy_j, position, velocity, mines, targets_destroyed: EntitySet::from_bits(u64::from(targets)) }
     }
 }
 
@@ -496,18 +496,18 @@ proptest! {
     fn reports_round_trip(r in report()) {
         let mut buf = [0u8; MAX_REPORT_LEN];
         let n = r.encode(&mut buf).unwrap();
-        prop_assert_eq!(Report::decode(&buf[..n]), Ok(r));
+        prop_assert_eq!(<Report>::decode(&buf[..n]), Ok(r));
     }
 
     #[test]
     fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..1400), kind in 1u8..=2) {
-        let _ = Report::decode(&bytes);
-        let _ = Broadcast::decode(&bytes);
+        let _ = <Report>::decode(&bytes);
+        let _ = <Broadcast>::decode(&bytes);
         // Past the header too: a valid header followed by garbage.
         let mut framed = vec![b'G', b'L', kind, 1];
         framed.extend_from_slice(&bytes);
-        prop_assert!(Report::decode(&framed).is_err() || kind == 1);
-        prop_assert!(Broadcast::decode(&framed).is_err() || kind == 2);
+        prop_assert!(<Report>::decode(&framed).is_err() || kind == 1);
+        prop_assert!(<Broadcast>::decode(&framed).is_err() || kind == 2);
     }
 
     #[test]
@@ -528,7 +528,7 @@ proptest! {
             bytes.truncate(cut.index(n));
         }
         // A corrupted report must never decode to something else.
-        if let Ok(decoded) = Report::decode(&bytes) {
+        if let Ok(decoded) = <Report>::decode(&bytes) {
             prop_assert_eq!(decoded, r);
         }
     }
@@ -542,7 +542,7 @@ proptest! {
             let i = at.index(n);
             bytes[i] ^= x;
         }
-        let _ = Broadcast::decode(&bytes);
+        let _ = <Broadcast>::decode(&bytes);
     }
 }
 
@@ -571,7 +571,7 @@ fn a_lost_report_does_not_lose_a_destroyed_target() {
     let mut s = Scenario::reference().with_counts(2, 1, 2);
     s.broadcast_period_steps = 1;
     let layout = Layout::from_points(&[[-45.0, 45.0], [45.0, 45.0]], &[[45.0, -45.0]]).unwrap();
-    let mut world = World::new(s, &layout).unwrap();
+    let mut world = <World>::new(s, &layout).unwrap();
     // UAV 0 above the target, UAV 1 far from it.
     world
         .place_uav(0, Vec3::new(-45.0, 45.0, -15.0), Vec3::ZERO)

@@ -286,7 +286,7 @@ fn fly_on_host_and_board_with(policy: &[u8], name: &str, what: &str) -> (u64, u6
     let mission = std::fs::read(&mission_path).unwrap();
 
     let mut host = String::new();
-    let mut slot = Box::new(glide::kernel::MissionSlot::new());
+    let mut slot = Box::new(episode::Slot::new());
     episode::run(&Policy::parse(policy).unwrap(), &mut slot, &mut host).unwrap();
     episode::run_missions(&Policy::parse(&mission).unwrap(), &mut slot, &mut host).unwrap();
     print!("host:\n{host}");
@@ -348,18 +348,16 @@ fn fly_on_host_and_board_with(policy: &[u8], name: &str, what: &str) -> (u64, u6
         .lines()
         .find(|l| l.starts_with("footprint sizes"))
         .unwrap();
-    let (stack, mission, data) = (
-        field(footprint, "peak_stack"),
-        field(sizes, "mission"),
+    let (slot, bss, data) = (
+        field(sizes, "slot"),
+        field(footprint, "bss"),
         field(footprint, "data"),
     );
+    // Capacities of 4/4/4 (issue 27's goal: at most 24 KB for the slot).
+    assert!(slot <= 24 * 1024, "a 4/4/4 mission slot of {slot} bytes");
     assert!(
-        stack < mission / 4,
-        "peak stack {stack} bytes for a {mission}-byte mission"
-    );
-    assert!(
-        data < 1024,
-        ".data holds {data} bytes: the mission slot left .bss"
+        slot <= bss && data < 1024,
+        ".bss holds {bss} and .data {data} bytes: the {slot}-byte mission slot left .bss"
     );
     let macs = field(timed, "multiply_adds");
     let worst = field(random, "max");

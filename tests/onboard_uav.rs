@@ -47,7 +47,7 @@ fn a_uav_flown_from_its_bytes_equals_the_host_mission() {
         let bytes = policy_bytes(architecture, &s);
         let policy = Policy::parse(&bytes).unwrap();
         for seed in [3u64, 11] {
-            let mut mission = Mission::seeded(s, seed).unwrap();
+            let mut mission = <Mission>::seeded(s, seed).unwrap();
             let targets: Vec<[f32; 2]> = mission
                 .world()
                 .targets()
@@ -56,14 +56,14 @@ fn a_uav_flown_from_its_bytes_equals_the_host_mission() {
                 .collect();
             let pilot = Pilot::new(&policy, &s).unwrap();
             for uav in [0usize, 3] {
-                let onboard = OnboardUav::new(&policy, &s, &targets, uav).unwrap();
+                let onboard = <OnboardUav>::new(&policy, &s, &targets, uav).unwrap();
                 let dim = onboard.view().obs_dim();
                 let (mut a, mut b) = (vec![0.0f32; dim], vec![0.0f32; dim]);
                 onboard.view().write_observation(&mut a).unwrap();
                 mission.view(uav).write_observation(&mut b).unwrap();
                 assert_eq!(bits(&a), bits(&b), "the start view");
             }
-            let mut onboard = OnboardUav::new(&policy, &s, &targets, 0).unwrap();
+            let mut onboard = <OnboardUav>::new(&policy, &s, &targets, 0).unwrap();
             let (mut actions, mut steps, mut broadcasts) = (vec![0.0f32; 12], 0, 0);
             while !mission.is_done() {
                 pilot.act(&mission, &mut actions).unwrap();
@@ -73,9 +73,7 @@ fn a_uav_flown_from_its_bytes_equals_the_host_mission() {
                 let step = mission.step(&actions).unwrap();
                 let world = mission.world();
                 let mut wire = [0u8; MAX_REPORT_LEN];
-                let n = make_report(world, 0, &step.outcome.events)
-                    .encode(&mut wire)
-                    .unwrap();
+                let n = make_report(world, 0).encode(&mut wire).unwrap();
                 onboard.sense(&wire[..n]).unwrap();
                 if step.comms.broadcast {
                     let mut wire = [0u8; MAX_BROADCAST_LEN];
@@ -106,11 +104,11 @@ fn an_onboard_uav_refuses_what_does_not_fit() {
     let policy = Policy::parse(&bytes).unwrap();
     let targets = [[0.0f32, 0.0]; 4];
     assert!(matches!(
-        OnboardUav::new(&policy, &s, &targets[..3], 0),
+        <OnboardUav>::new(&policy, &s, &targets[..3], 0),
         Err(StartError::Scenario(_))
     ));
     assert!(matches!(
-        OnboardUav::new(&policy, &s, &targets, 4),
+        <OnboardUav>::new(&policy, &s, &targets, 4),
         Err(StartError::Scenario(_))
     ));
     // A target the kernel would refuse in a layout: NaN, infinite, far off the arena.
@@ -119,7 +117,7 @@ fn an_onboard_uav_refuses_what_does_not_fit() {
         off[2] = [bad, 0.0];
         assert!(
             matches!(
-                OnboardUav::new(&policy, &s, &off, 0),
+                <OnboardUav>::new(&policy, &s, &off, 0),
                 Err(StartError::Targets(_))
             ),
             "a target at x = {bad} was accepted"
@@ -128,10 +126,10 @@ fn an_onboard_uav_refuses_what_does_not_fit() {
     let other = s.with_counts(4, 3, 4);
     let targets3 = [[0.0f32, 0.0]; 4];
     assert!(matches!(
-        OnboardUav::new(&policy, &other, &targets3, 0),
+        <OnboardUav>::new(&policy, &other, &targets3, 0),
         Err(StartError::Policy(_))
     ));
-    let mut onboard = OnboardUav::new(&policy, &s, &targets, 0).unwrap();
+    let mut onboard = <OnboardUav>::new(&policy, &s, &targets, 0).unwrap();
     assert!(onboard.sense(b"not a report").is_err());
     assert!(onboard.receive(&[0u8; 3]).is_err());
 }

@@ -122,7 +122,7 @@ proptest! {
             Err(LayoutError::MinesDoNotFit { .. } | LayoutError::MineReachesBase { .. }) => return Ok(()),
             Err(e) => panic!("unexpected layout error {e}"),
         };
-        let mut world = World::new(scenario, &layout).unwrap();
+        let mut world = <World>::new(scenario, &layout).unwrap();
         let g = world.geometry().clone();
         let n = world.uavs().len();
         let mut obs = vec![0.0f32; world.global_obs_dim()];
@@ -230,6 +230,6 @@ proptest! {
         s.rules.battery = Some(battery);
         let err = s.validate().unwrap_err();
         prop_assert_eq!(err.field(), Some(name), "{}", err);
-        prop_assert!(World::seeded(s, 1).is_err());
+        prop_assert!(<World>::seeded(s, 1).is_err());
     }
 }

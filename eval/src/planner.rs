@@ -411,7 +411,7 @@ mod tests {
         let _ = m.step(&[0.0f32; 3]);
         let mut view = m.view(0).clone();
         let bytes = {
-            let mut r = glide_kernel::comm::make_report(m.world(), 0, &Default::default());
+            let mut r = glide_kernel::comm::make_report(m.world(), 0);
             r.mines
                 .push(glide_kernel::comm::MineSighting {
                     index: 0,
@@ -462,7 +462,7 @@ mod tests {
         let (wx, wy) = (t.x - p.x, t.y - p.y);
         let w = len2(wx, wy);
         let mine = [p.x + 0.5 * wx - q * wy / w, p.y + 0.5 * wy + q * wx / w];
-        let mut r = glide_kernel::comm::make_report(m.world(), 0, &Default::default());
+        let mut r = glide_kernel::comm::make_report(m.world(), 0);
         r.mines
             .push(glide_kernel::comm::MineSighting {
                 index: 0,

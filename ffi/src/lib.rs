@@ -241,7 +241,7 @@ pub unsafe extern "C" fn glide_uav_init(
     for (t, p) in targets.iter_mut().zip(xy.chunks_exact(2)) {
         *t = [p[0], p[1]];
     }
-    let uav = match OnboardUav::new(&policy, &s, &targets[..num_targets], uav as usize) {
+    let uav = match <OnboardUav>::new(&policy, &s, &targets[..num_targets], uav as usize) {
         Ok(u) => u,
         Err(glide_pilot::StartError::Scenario(_) | glide_pilot::StartError::Targets(_)) => {
             return GlideStatus::BadScenario;
@@ -557,7 +557,7 @@ impl ReadingsReport for OnboardUav<'_> {
             position: Vec3::from_array(r.position),
             velocity: Vec3::from_array(r.velocity),
             mines,
-            targets_destroyed: EntitySet::from_bits(r.targets_destroyed),
+            targets_destroyed: EntitySet::from_bits(u64::from(r.targets_destroyed)),
         })
     }
 }

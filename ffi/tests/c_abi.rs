@@ -139,7 +139,7 @@ fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<(u32, f32)> {
     assert_eq!(glide_self_test(), GlideStatus::Ok);
     let mut episodes = Vec::new();
     for seed in [2u64, 9] {
-        let mut mission = Mission::seeded(s, seed).unwrap();
+        let mut mission: Mission = Mission::seeded(s, seed).unwrap();
         let targets: Vec<f32> = mission
             .world()
             .targets()
@@ -185,7 +185,7 @@ fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<(u32, f32)> {
             let step = mission.step(&actions).unwrap();
             let mut wire = [0u8; MAX_BROADCAST_LEN];
             const { assert!(MAX_BROADCAST_LEN >= MAX_REPORT_LEN) };
-            let report = make_report(mission.world(), 2, &step.outcome.events);
+            let report = make_report(mission.world(), 2);
             last_energy = report.energy_j;
             let n = report.encode(&mut wire).unwrap();
             if seed == 2 {
@@ -211,7 +211,7 @@ fn fly_as_the_host(s: Scenario, c_scenario: &GlideScenario) -> Vec<(u32, f32)> {
                     energy_j: report.energy_j,
                     position: report.position.to_array(),
                     velocity: report.velocity.to_array(),
-                    targets_destroyed: report.targets_destroyed.bits(),
+                    targets_destroyed: u32::try_from(report.targets_destroyed.bits()).unwrap(),
                     sightings: sightings.as_ptr(),
                     num_sightings: sightings.len(),
                 };

@@ -63,11 +63,17 @@ pub use world::{PlacementError, StepError, StepOutcome, World, WorldError};
 
 pub use glam::Vec3;
 
-/// Most UAVs a scenario may have.
+/// The default capacity for UAVs: the UAVs a [`Mission`] holds when its type
+/// names no capacity. A capacity is a const parameter of the mission's types
+/// ([`Mission`], [`World`], [`MissionSlot`], [`comm::LocalView`], ...), so a
+/// firmware flying 4/4/4 writes `MissionSlot<4, 4, 4>` and pays for 4 of each.
 pub const MAX_UAVS: usize = 32;
-/// Most targets a scenario may have.
+/// The default capacity for targets (see [`MAX_UAVS`]).
 pub const MAX_TARGETS: usize = 32;
-/// Most mines a scenario may have.
+/// The default capacity for mines (see [`MAX_UAVS`]).
 pub const MAX_MINES: usize = 32;
+/// The largest capacity of any kind, and the most entities of a kind a
+/// scenario may have: an [`EntitySet`] is a 64-bit mask.
+pub const MAX_ENTITIES: usize = 64;
 /// Action components per UAV: normalized accelerations along x, y, z.
 pub const ACTION_DIM_PER_UAV: usize = 3;

@@ -13,6 +13,7 @@ use crate::scenario::Scenario;
 use crate::scenario::layout::{Layout, LayoutError};
 use crate::step::physics::ActionComponent;
 use crate::world::{StepError, StepOutcome, World, WorldError};
+use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
 
 /// What one mission step produced: the world's outcome and the communication's.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -25,13 +26,29 @@ pub struct MissionStep {
 
 /// A world and its communication network (base, links, messages in flight,
 /// every UAV's local view).
+///
+/// `UAVS`, `MINES` and `TARGETS` are its capacities (defaults 32 each, at
+/// most 64): its memory grows with them, about `UAVS x (UAVS + MINES +
+/// TARGETS)` values, and a scenario whose counts exceed them is refused
+/// ([`ConfigError::OverCapacity`](crate::ConfigError::OverCapacity)). The
+/// counts, not the capacities, decide every bit of an episode. Rust does not
+/// infer a default const parameter, so a mission of the default capacities is
+/// named: `let m: Mission = Mission::seeded(..)?`.
 #[derive(Clone, Debug)]
-pub struct Mission<U: Link = PerfectLink, D: Link = PerfectLink> {
-    world: World,
-    network: Network<U, D>,
+pub struct Mission<
+    Up: Link = PerfectLink,
+    Down: Link = PerfectLink,
+    const UAVS: usize = MAX_UAVS,
+    const MINES: usize = MAX_MINES,
+    const TARGETS: usize = MAX_TARGETS,
+> {
+    world: World<UAVS, MINES, TARGETS>,
+    network: Network<Up, Down, UAVS, MINES, TARGETS>,
 }
 
-impl Mission {
+impl<const UAVS: usize, const MINES: usize, const TARGETS: usize>
+    Mission<PerfectLink, PerfectLink, UAVS, MINES, TARGETS>
+{
     /// A mission of `scenario` on `layout`, with perfect links.
     #[inline(always)] // lets the ~200 KB network be built in place, not copied
     pub fn new(scenario: Scenario, layout: &Layout) -> Result<Self, WorldError> {
@@ -54,21 +71,28 @@ impl Mission {
 }
 
 /// Room for one perfect-link [`Mission`] that can be a `static`: a firmware
-/// keeps its mission (about 220 KB) there, built in place by
-/// [`MissionSlot::init`], instead of on the stack, where building it and
-/// moving it into place took twice its size.
+/// keeps its mission there, built in place by [`MissionSlot::init`], instead
+/// of on the stack, where building it and moving it into place took twice
+/// its size. Its capacities are the mission's: a firmware flying 4/4/4 keeps
+/// a `MissionSlot<4, 4, 4>` (about 10 KB; 220 KB at the default 32 of each).
 ///
 /// ```ignore
-/// static mut SLOT: MissionSlot = MissionSlot::new();
+/// static mut SLOT: MissionSlot<4, 4, 4> = MissionSlot::new();
 /// let slot = unsafe { &mut *core::ptr::addr_of_mut!(SLOT) }; // once, in main
-/// let mission: &mut Mission = slot.init_seeded(Scenario::paper(), 7)?;
+/// let mission = slot.init_seeded(Scenario::paper(), 7)?;
 /// ```
 #[derive(Clone, Debug)]
-pub struct MissionSlot {
-    mission: Mission,
+pub struct MissionSlot<
+    const UAVS: usize = MAX_UAVS,
+    const MINES: usize = MAX_MINES,
+    const TARGETS: usize = MAX_TARGETS,
+> {
+    mission: Mission<PerfectLink, PerfectLink, UAVS, MINES, TARGETS>,
 }
 
-impl MissionSlot {
+impl<const UAVS: usize, const MINES: usize, const TARGETS: usize>
+    MissionSlot<UAVS, MINES, TARGETS>
+{
     /// An empty slot.
     pub const fn new() -> Self {
         Self {
@@ -85,7 +109,7 @@ impl MissionSlot {
         &mut self,
         scenario: Scenario,
         layout: &Layout,
-    ) -> Result<&mut Mission, WorldError> {
+    ) -> Result<&mut Mission<PerfectLink, PerfectLink, UAVS, MINES, TARGETS>, WorldError> {
         self.mission.world.reconfigure(scenario, layout)?;
         self.mission.network.reset(&self.mission.world);
         Ok(&mut self.mission)
@@ -96,23 +120,32 @@ impl MissionSlot {
         &mut self,
         scenario: Scenario,
         seed: u64,
-    ) -> Result<&mut Mission, WorldError> {
+    ) -> Result<&mut Mission<PerfectLink, PerfectLink, UAVS, MINES, TARGETS>, WorldError> {
         scenario.validate()?;
+        scenario.check_capacity(UAVS, MINES, TARGETS)?;
         let layout = Layout::seeded(&scenario, seed)?;
         self.init(scenario, &layout)
     }
 }
 
-impl Default for MissionSlot {
+impl<const UAVS: usize, const MINES: usize, const TARGETS: usize> Default
+    for MissionSlot<UAVS, MINES, TARGETS>
+{
     fn default() -> Self {
         Self::new()
     }
 }
 
 /// A mission whose links follow [`Links`] models (seeded drops and delays).
-pub type LinkedMission = Mission<LossyLink, LossyLink>;
+pub type LinkedMission<
+    const UAVS: usize = MAX_UAVS,
+    const MINES: usize = MAX_MINES,
+    const TARGETS: usize = MAX_TARGETS,
+> = Mission<LossyLink, LossyLink, UAVS, MINES, TARGETS>;
 
-impl LinkedMission {
+impl<const UAVS: usize, const MINES: usize, const TARGETS: usize>
+    Mission<LossyLink, LossyLink, UAVS, MINES, TARGETS>
+{
     /// A mission of `scenario` over links of `links`, on the episode of
     /// `seed` ([`Mission::reset_episode`]).
     #[inline(always)] // lets the ~200 KB network be built in place, not copied
@@ -155,7 +188,9 @@ impl core::fmt::Display for MissionError {
 
 impl core::error::Error for MissionError {}
 
-impl<U: Link, D: Link> Mission<U, D> {
+impl<Up: Link, Down: Link, const UAVS: usize, const MINES: usize, const TARGETS: usize>
+    Mission<Up, Down, UAVS, MINES, TARGETS>
+{
     /// Starts the episode of `seed`: the layout drawn from it, and link
     /// streams derived from it ([`Links::seeds`]), so that each episode loses
     /// its own messages. On error nothing changes.
@@ -170,7 +205,7 @@ impl<U: Link, D: Link> Mission<U, D> {
     /// A mission around `world` (as it is now: the communication starts from
     /// its state), reports going over `uplink`, broadcasts over `downlink`.
     #[inline(always)] // lets the ~200 KB network be built in place, not copied
-    pub fn with_links(world: World, uplink: U, downlink: D) -> Self {
+    pub fn with_links(world: World<UAVS, MINES, TARGETS>, uplink: Up, downlink: Down) -> Self {
         let network = Network::new(&world, uplink, downlink);
         Self { world, network }
     }
@@ -179,7 +214,7 @@ impl<U: Link, D: Link> Mission<U, D> {
     /// per UAV), then the communication on what the step did.
     pub fn step<A: ActionComponent>(&mut self, actions: &[A]) -> Result<MissionStep, StepError> {
         let outcome = self.world.step(actions)?;
-        let comms = self.network.after_step(&self.world, &outcome.events);
+        let comms = self.network.after_step(&self.world);
         Ok(MissionStep { outcome, comms })
     }
 
@@ -199,22 +234,22 @@ impl<U: Link, D: Link> Mission<U, D> {
     }
 
     /// The world.
-    pub fn world(&self) -> &World {
+    pub fn world(&self) -> &World<UAVS, MINES, TARGETS> {
         &self.world
     }
 
     /// The communication network.
-    pub fn network(&self) -> &Network<U, D> {
+    pub fn network(&self) -> &Network<Up, Down, UAVS, MINES, TARGETS> {
         &self.network
     }
 
     /// UAV `i`'s local view.
-    pub fn view(&self, i: usize) -> &LocalView {
+    pub fn view(&self, i: usize) -> &LocalView<UAVS, MINES, TARGETS> {
         self.network.view(i)
     }
 
     /// Every local view, in UAV order.
-    pub fn views(&self) -> &[LocalView] {
+    pub fn views(&self) -> &[LocalView<UAVS, MINES, TARGETS>] {
         self.network.views()
     }
 
@@ -289,9 +324,9 @@ mod tests {
                 while !world.is_done() {
                     let a: [f32; 12] = core::array::from_fn(|k| action(world.steps(), k));
                     let out = world.step(&a).unwrap();
-                    let comms = net.after_step(&world, &out.events);
+                    let comms = net.after_step(&world);
                     h.write(&[comms.broadcast as u8]);
-                    h.write_u32(comms.received.bits());
+                    h.write_u32(u32::try_from(comms.received.bits()).unwrap());
                     record(&mut h, &world, &net, out.reward);
                 }
             }
@@ -308,7 +343,7 @@ mod tests {
                     let a: [f32; 12] = core::array::from_fn(|k| action(m.world().steps(), k));
                     let step = m.step(&a).unwrap();
                     h.write(&[step.comms.broadcast as u8]);
-                    h.write_u32(step.comms.received.bits());
+                    h.write_u32(u32::try_from(step.comms.received.bits()).unwrap());
                     record(&mut h, m.world(), m.network(), step.outcome.reward);
                 }
             }
@@ -388,10 +423,10 @@ mod tests {
         let mut other = LinkedMission::with_link_models(s, lossy, 5).unwrap();
         assert_eq!(episodes(&mut other, &[5]), (a, dropped), "a fresh mission");
         let (b, _) = episodes(&mut m, &[6]);
-        let (b2, _) = episodes(&mut Mission::seeded(s, 6).unwrap(), &[6]);
+        let (b2, _) = episodes(&mut <Mission>::seeded(s, 6).unwrap(), &[6]);
         assert_ne!(b, b2, "losses change the episode");
         assert!(matches!(
-            LinkedMission::with_link_models(
+            <LinkedMission>::with_link_models(
                 s,
                 Links {
                     reports: crate::comm::LinkModel {

@@ -21,7 +21,6 @@
 
 use glam::Vec3;
 
-use crate::MAX_UAVS;
 use crate::comm::message::KnownMine;
 use crate::comm::view::LocalView;
 use crate::scenario::Scenario;
@@ -94,7 +93,10 @@ impl ScriptedPilot {
     }
 
     /// The target this UAV goes for, if any target is known live.
-    pub fn choose_target(&self, view: &LocalView) -> Option<usize> {
+    pub fn choose_target<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        &self,
+        view: &LocalView<UAVS, MINES, TARGETS>,
+    ) -> Option<usize> {
         let targets = view.target_centres();
         let live_target = |k: usize| !view.targets_destroyed().contains(k);
         let me = view.uav();
@@ -113,8 +115,8 @@ impl ScriptedPilot {
             }
         };
         let n = view.teammates().len();
-        let mut uav_taken = [false; MAX_UAVS];
-        let mut target_taken = [false; crate::MAX_TARGETS];
+        let mut uav_taken = [false; UAVS];
+        let mut target_taken = [false; TARGETS];
         // Greedy assignment: repeatedly take the closest free (UAV, target) pair.
         loop {
             let mut best: Option<(f32, usize, usize)> = None;
@@ -166,7 +168,10 @@ impl ScriptedPilot {
     }
 
     /// Normalized acceleration command in [-1, 1]^3 for this view's UAV.
-    pub fn act(&self, view: &LocalView) -> [f32; 3] {
+    pub fn act<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        &self,
+        view: &LocalView<UAVS, MINES, TARGETS>,
+    ) -> [f32; 3] {
         let own = view.own();
         if !own.is_flying() {
             return [0.0; 3];

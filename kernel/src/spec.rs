@@ -15,10 +15,10 @@ use core::fmt;
 
 use heapless::String;
 
-use crate::Fidelity;
 use crate::comm::{LinkModel, Links, MAX_LINK_DELAY_STEPS};
 use crate::scenario::rules::{Battery, Homecoming, ThreatModel};
 use crate::scenario::{ConfigError, Scenario};
+use crate::{Fidelity, MAX_MINES, MAX_TARGETS, MAX_UAVS};
 
 /// A value given to a field.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -594,8 +594,9 @@ impl ScenarioSpec {
     }
 
     /// Checks the links (probabilities in [0, 1], delays up to
-    /// [`MAX_LINK_DELAY_STEPS`]), then the scenario ([`Scenario::validate`]),
-    /// naming the field as [`FIELDS`] does (`preset` where no one field is to
+    /// [`MAX_LINK_DELAY_STEPS`]), then the scenario ([`Scenario::validate`])
+    /// and its counts against the default capacities ([`MAX_UAVS`] of each:
+    /// the missions the configured tools fly), naming the field as [`FIELDS`] does (`preset` where no one field is to
     /// blame).
     pub fn validate(&self) -> Result<(), SpecError> {
         let links = [
@@ -628,13 +629,21 @@ impl ScenarioSpec {
                 ));
             }
         }
-        self.scenario.validate().map_err(|e| {
-            let name = e
-                .field()
-                .and_then(|k| FIELDS.iter().find(|f| f.kernel_name == k))
-                .map_or("preset", |f| f.name);
-            SpecError::new(name, Problem::Invalid(e))
-        })
+        // The tools a specification configures (training, evaluation, the
+        // Python and C environments) fly missions of the default capacities.
+        self.scenario
+            .validate()
+            .and_then(|()| {
+                self.scenario
+                    .check_capacity(MAX_UAVS, MAX_MINES, MAX_TARGETS)
+            })
+            .map_err(|e| {
+                let name = e
+                    .field()
+                    .and_then(|k| FIELDS.iter().find(|f| f.kernel_name == k))
+                    .map_or("preset", |f| f.name);
+                SpecError::new(name, Problem::Invalid(e))
+            })
     }
 }
 
@@ -767,7 +776,6 @@ fn to_f32(v: f64) -> Result<f32, Problem> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::MAX_MINES;
 
     #[test]
     fn every_field_reads_back_what_it_was_set_to() {
@@ -859,6 +867,16 @@ mod tests {
             s.set(name, v).unwrap();
             assert_eq!(s.validate().unwrap_err().field.as_str(), name);
         }
+        // Over the default capacities (docs/scenario.md's example), though
+        // the kernel's scenario takes up to 64.
+        let mut s = ScenarioSpec::preset("paper").unwrap();
+        s.set("uavs", Value::Int(40)).unwrap();
+        assert_eq!(s.scenario.validate(), Ok(()));
+        let e = s.validate().unwrap_err();
+        assert_eq!(
+            format!("{e}"),
+            "uavs: num_uavs = 40 exceeds the capacity of 32"
+        );
     }
 
     #[test]

@@ -18,7 +18,7 @@ use crate::step::physics::{self, ActionComponent, Limits};
 use crate::step::reward::{PerUavSums, Proximity};
 use crate::step::sensing;
 use crate::terms::RewardTerms;
-use crate::{ACTION_DIM_PER_UAV, MAX_MINES, MAX_TARGETS, MAX_UAVS, Vec3};
+use crate::{ACTION_DIM_PER_UAV, MAX_ENTITIES, MAX_MINES, MAX_TARGETS, MAX_UAVS, Vec3};
 
 /// A scenario or a layout that a world refuses.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -137,20 +137,28 @@ pub struct StepOutcome {
 }
 
 /// The simulated world of one episode. Always holds a valid, reset state.
+///
+/// `UAVS`, `MINES` and `TARGETS` are its capacities (at most
+/// [`MAX_ENTITIES`](crate::MAX_ENTITIES) each): a scenario whose counts exceed
+/// them is refused. The counts, not the capacities, decide every bit of a step.
 #[derive(Clone, Debug)]
-pub struct World {
+pub struct World<
+    const UAVS: usize = MAX_UAVS,
+    const MINES: usize = MAX_MINES,
+    const TARGETS: usize = MAX_TARGETS,
+> {
     scenario: Scenario,
     geometry: Geometry,
     limits: Limits,
-    uavs: Vec<Uav, MAX_UAVS>,
-    targets: Vec<Target, MAX_TARGETS>,
-    mines: Vec<Mine, MAX_MINES>,
+    uavs: Vec<Uav, UAVS>,
+    targets: Vec<Target, TARGETS>,
+    mines: Vec<Mine, MINES>,
     stats: EpisodeStats,
     /// What each UAV sensed in the last step (empty after a reset).
-    sensed: Vec<Sensed, MAX_UAVS>,
+    sensed: Vec<Sensed, UAVS>,
 }
 
-impl World {
+impl<const UAVS: usize, const MINES: usize, const TARGETS: usize> World<UAVS, MINES, TARGETS> {
     /// A world of `scenario`, reset to `layout`.
     pub fn new(scenario: Scenario, layout: &Layout) -> Result<Self, WorldError> {
         let mut world = Self::unset();
@@ -162,6 +170,9 @@ impl World {
     /// constant, so that a slot can be a `static`); never handed out before
     /// [`World::reconfigure`] makes it a valid, reset world.
     pub(crate) const fn unset() -> Self {
+        const {
+            assert!(UAVS <= MAX_ENTITIES && MINES <= MAX_ENTITIES && TARGETS <= MAX_ENTITIES);
+        }
         Self {
             scenario: Scenario::UNSET,
             geometry: Geometry::UNSET,
@@ -187,6 +198,7 @@ impl World {
         layout: &Layout,
     ) -> Result<(), WorldError> {
         scenario.validate()?;
+        scenario.check_capacity(UAVS, MINES, TARGETS)?;
         let geometry = Geometry::new(&scenario);
         layout.check(&scenario, &geometry)?;
         self.limits = Limits {
@@ -204,6 +216,7 @@ impl World {
     /// A world of `scenario`, reset to the layout drawn from `seed`.
     pub fn seeded(scenario: Scenario, seed: u64) -> Result<Self, WorldError> {
         scenario.validate()?;
+        scenario.check_capacity(UAVS, MINES, TARGETS)?;
         let layout = Layout::seeded(&scenario, seed)?;
         Self::new(scenario, &layout)
     }
@@ -232,7 +245,7 @@ impl World {
             .rules
             .battery
             .map_or(f32::INFINITY, |b| b.capacity_j);
-        for &slot in &g.start_slots {
+        for slot in g.start_slots() {
             let _ = self.uavs.push(Uav {
                 position: slot,
                 velocity: Vec3::ZERO,
@@ -411,7 +424,7 @@ impl World {
                 self.uavs[i].status = UavStatus::Destroyed;
                 self.uavs[i].velocity = Vec3::ZERO;
                 events.uavs_destroyed.insert(i);
-                events.mines_triggered_by[i] = mines_hit;
+                self.sensed[i].mines_triggered = mines_hit;
                 events.mines_triggered = events.mines_triggered.union(mines_hit);
             }
             if !touched.is_empty() {
@@ -620,7 +633,8 @@ mod tests {
     fn finished_episodes_refuse_to_step() {
         let mut s = Scenario::reference().with_counts(4, 0, 1);
         s.max_steps = 2;
-        let mut w = World::new(s, &Layout::from_points(&[[-45.0, 45.0]], &[]).unwrap()).unwrap();
+        let mut w: World =
+            World::new(s, &Layout::from_points(&[[-45.0, 45.0]], &[]).unwrap()).unwrap();
         assert_eq!(w.step(&HOLD).unwrap().end, None);
         assert_eq!(w.step(&HOLD).unwrap().end, Some(EndReason::TimeLimit));
         assert_eq!(
@@ -628,7 +642,7 @@ mod tests {
             Err(StepError::EpisodeOver(EndReason::TimeLimit))
         );
         assert_eq!(
-            World::new(s, &Layout::from_points(&[[-45.0, 45.0]], &[]).unwrap())
+            <World>::new(s, &Layout::from_points(&[[-45.0, 45.0]], &[]).unwrap())
                 .unwrap()
                 .step(&[0.0f32; 3]),
             Err(StepError::WrongActionLength {

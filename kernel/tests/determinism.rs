@@ -23,7 +23,7 @@ fn trajectory_hash(scenario: Scenario, seed: u64, episodes: u64) -> (u64, u32) {
 
 /// The hash and step count, and the events seen: (targets destroyed, mines found, UAVs lost).
 fn trajectory(scenario: Scenario, seed: u64, episodes: u64) -> ((u64, u32), (u32, u32, u32)) {
-    let mut world = World::seeded(scenario, seed).unwrap();
+    let mut world: World = <World>::seeded(scenario, seed).unwrap();
     let mut h = Fnv1a::new();
     let mut actions = vec![0.0f32; world.action_dim()];
     let mut steps = 0;
@@ -78,7 +78,7 @@ fn golden_trajectory_hashes() {
         ),
     ];
     // The paper mission's actions empty batteries: its pin covers the depletion rule.
-    let mut mission = World::seeded(Scenario::paper_mission(), 7).unwrap();
+    let mut mission: World = <World>::seeded(Scenario::paper_mission(), 7).unwrap();
     let mut depleted = 0;
     for e in 0..3 {
         mission.reset_seeded(7 + e).unwrap();
@@ -120,7 +120,7 @@ fn same_seed_same_bits_other_seed_other_bits() {
 
 #[test]
 fn a_cloned_world_continues_identically() {
-    let mut a = World::seeded(Scenario::reference(), 4).unwrap();
+    let mut a: World = <World>::seeded(Scenario::reference(), 4).unwrap();
     let actions: Vec<f32> = (0..12).map(|i| action(0, i / 3, i % 3)).collect();
     for _ in 0..10 {
         a.step(&actions).unwrap();

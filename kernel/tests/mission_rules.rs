@@ -14,7 +14,7 @@ fn one_target(rules: MissionRules, mines: &[[f32; 2]]) -> World {
     let s = Scenario::paper()
         .with_counts(4, mines.len(), 1)
         .with_rules(rules);
-    World::new(s, &Layout::from_points(&[[-300.0, 300.0]], mines).unwrap()).unwrap()
+    <World>::new(s, &Layout::from_points(&[[-300.0, 300.0]], mines).unwrap()).unwrap()
 }
 
 const HOLD: [f32; 12] = [0.0; 12];
@@ -94,10 +94,10 @@ fn landed_uavs_draw_no_energy_sense_nothing_and_stay() {
     // A mine 260 m from UAV 3's slot (in its detection sphere, were it flying), 90 m outside the base.
     let s = Scenario::paper().with_counts(4, 1, 1).with_rules(r);
     let g = Geometry::new(&s);
-    let slot = g.start_slots[3];
+    let slot = g.start_slot(3).unwrap();
     let mine = [slot.x - 100.0, slot.y];
     assert!((Vec3::new(mine[0], mine[1], g.ground_z) - slot).length() < s.detection_range_m);
-    let mut w = World::new(
+    let mut w = <World>::new(
         s,
         &Layout::from_points(&[[-300.0, 300.0]], &[mine]).unwrap(),
     )
@@ -148,18 +148,18 @@ fn a_lost_fleet_does_not_end_the_episode_nor_complete_the_mission() {
         let r = rules(homecoming, None, ThreatModel::Cylinder);
         let s = Scenario::paper().with_counts(4, 4, 1).with_rules(r);
         let g = Geometry::new(&s);
-        let mines: Vec<[f32; 2]> = g.start_slots.iter().map(|p| [p.x, p.y]).collect();
+        let mines: Vec<[f32; 2]> = g.start_slots().map(|p| [p.x, p.y]).collect();
         let layout = Layout::from_points(&[[-300.0, 300.0]], &mines).unwrap();
         // Explicit layouts may not put a mine's reach over the base.
         assert!(matches!(
-            World::new(s, &layout),
+            <World>::new(s, &layout),
             Err(glide_kernel::WorldError::Layout(
                 LayoutError::MineReachesBase { index: 0, .. }
             ))
         ));
         let mines = [[0.0, 0.0], [200.0, 0.0], [0.0, 200.0], [200.0, 200.0]];
         let mut w =
-            World::new(s, &Layout::from_points(&[[-300.0, 300.0]], &mines).unwrap()).unwrap();
+            <World>::new(s, &Layout::from_points(&[[-300.0, 300.0]], &mines).unwrap()).unwrap();
         for (i, [x, y]) in mines.into_iter().enumerate() {
             w.place_uav(i, Vec3::new(x, y, 200.0), Vec3::ZERO).unwrap();
         }
@@ -310,7 +310,7 @@ fn the_mission_block_is_in_both_observations_only_when_the_rules_ask() {
     let mut s = Scenario::paper_mission().with_counts(4, 0, 1);
     s.broadcast_period_steps = 1;
     let layout = Layout::from_points(&[[-300.0, 300.0]], &[]).unwrap();
-    let mut mission = Mission::new(s, &layout).unwrap();
+    let mut mission = <Mission>::new(s, &layout).unwrap();
     let mut actions = [0.0f32; 12];
     actions[0] = 1.0;
     mission.step(&actions).unwrap();
@@ -404,7 +404,7 @@ fn a_scripted_paper_mission_is_pinned() {
     let mut ends = Vec::new();
     let mut landed = 0;
     for seed in [3u64, 4, 5] {
-        let mut mission = Mission::seeded(s, seed).unwrap();
+        let mut mission: Mission = <Mission>::seeded(s, seed).unwrap();
         let mut global = vec![0.0f32; mission.world().global_obs_dim()];
         let mut local = vec![0.0f32; s.local_obs_dim()];
         let mut actions = [0.0f32; 12];

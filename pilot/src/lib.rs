@@ -14,8 +14,8 @@
 
 use glide_kernel::comm::{Broadcast, DecodeError, Link, LocalView, Report};
 use glide_kernel::{
-    ConfigError, Entity, Geometry, Layout, LayoutError, MAX_MINES, MAX_TARGETS, MAX_UAVS, Mission,
-    Scenario,
+    ConfigError, Entity, Geometry, Layout, LayoutError, MAX_ENTITIES, MAX_MINES, MAX_TARGETS,
+    MAX_UAVS, Mission, Scenario,
 };
 use glide_policy_runtime::{Actor, Architecture, InferenceError, ObsLayout, Policy, ScenarioShape};
 
@@ -23,16 +23,20 @@ use glide_policy_runtime::{Actor, Architecture, InferenceError, ObsLayout, Polic
 /// acceleration, so it keeps its velocity for the step.
 pub const FALLBACK_ACTION: [f32; 3] = [0.0; 3];
 
-/// Longest observation a pilot writes (the kernel's largest local view, with
-/// the mission block).
-pub const MAX_OBS: usize = glide_kernel::comm::local_obs_dim(MAX_UAVS, MAX_MINES, MAX_TARGETS)
-    + glide_kernel::mission_block_dim(MAX_UAVS);
+/// Longest observation a pilot writes: the largest local view of any
+/// mission ([`MAX_ENTITIES`] of each), with the mission block (4.6 KB of
+/// stack while it acts).
+pub const MAX_OBS: usize =
+    glide_kernel::comm::local_obs_dim(MAX_ENTITIES, MAX_ENTITIES, MAX_ENTITIES)
+        + glide_kernel::mission_block_dim(MAX_ENTITIES);
 
-/// A policy's actors, looked up once for a mission of `num_uavs` UAVs.
+/// A policy bound to a mission of `num_uavs` UAVs, every UAV's actor checked
+/// once; each step looks its actors up again (an index, no search, for
+/// joint and shared actors), so a pilot's size does not grow with the fleet.
 #[derive(Clone, Copy, Debug)]
 pub struct Pilot<'a> {
+    policy: Policy<'a>,
     architecture: Architecture,
-    actors: [Option<Actor<'a>>; MAX_UAVS],
     num_uavs: usize,
 }
 
@@ -43,32 +47,34 @@ impl<'a> Pilot<'a> {
     /// (for C-GLIDE, the one joint actor).
     pub fn new(policy: &Policy<'a>, scenario: &Scenario) -> Result<Self, InferenceError> {
         let num_uavs = scenario.num_uavs;
-        if num_uavs > MAX_UAVS {
-            return Err(InferenceError::NoActorForUav { uav: num_uavs - 1 });
-        }
         let policy = policy.for_scenario(&scenario_shape(scenario))?;
         let architecture = policy.architecture();
-        let mut actors = [None; MAX_UAVS];
         let flying = if architecture == Architecture::Joint {
             1
         } else {
             num_uavs
         };
-        for (i, a) in actors.iter_mut().enumerate().take(flying) {
-            *a = Some(policy.actor_for_uav(i)?);
+        for i in 0..flying {
+            policy.actor_for_uav(i)?;
         }
         Ok(Self {
+            policy,
             architecture,
-            actors,
             num_uavs,
         })
     }
 
     /// Writes every UAV's action for the mission's current state into
     /// `actions` (3 per UAV); returns how many UAVs flew [`FALLBACK_ACTION`].
-    pub fn act<U: Link, D: Link>(
+    pub fn act<
+        Up: Link,
+        Down: Link,
+        const UAVS: usize,
+        const MINES: usize,
+        const TARGETS: usize,
+    >(
         &self,
-        mission: &Mission<U, D>,
+        mission: &Mission<Up, Down, UAVS, MINES, TARGETS>,
         actions: &mut [f32],
     ) -> Result<u32, InferenceError> {
         let mut obs = [0.0f32; MAX_OBS];
@@ -81,7 +87,7 @@ impl<'a> Pilot<'a> {
             mission
                 .write_global_observation(o)
                 .map_err(|e| wrong_length(e.expected, e.got))?;
-            let actor = self.actor(0)?;
+            let actor = &self.actor(0)?;
             let layout = ObsLayout::Global
                 .with_mission(mission.world().scenario().rules.extends_observation());
             let fell_back = fallback(actor.act(layout, o, actions), actions)?;
@@ -104,21 +110,25 @@ impl<'a> Pilot<'a> {
 
     /// UAV `i`'s action from its local view (D-GLIDE, on board: all a UAV
     /// needs is its view and its actor); true if it flew the fallback.
-    pub fn act_uav(
+    pub fn act_uav<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
         &self,
         i: usize,
-        view: &LocalView,
+        view: &LocalView<UAVS, MINES, TARGETS>,
         obs: &mut [f32],
         action: &mut [f32],
     ) -> Result<bool, InferenceError> {
-        act_on_view(self.actor(i)?, view, obs, action)
+        act_on_view(&self.actor(i)?, view, obs, action)
     }
 
-    fn actor(&self, i: usize) -> Result<&Actor<'a>, InferenceError> {
-        self.actors
-            .get(i)
-            .and_then(Option::as_ref)
-            .ok_or(InferenceError::NoActorForUav { uav: i })
+    fn actor(&self, i: usize) -> Result<Actor<'a>, InferenceError> {
+        let flying = match self.architecture {
+            Architecture::Joint => 1,
+            _ => self.num_uavs,
+        };
+        if i >= flying {
+            return Err(InferenceError::NoActorForUav { uav: i });
+        }
+        self.policy.actor_for_uav(i)
     }
 }
 
@@ -134,10 +144,16 @@ pub fn scenario_shape(scenario: &Scenario) -> ScenarioShape {
 
 /// One UAV on board: its local view and its actor, fed only with the bytes a
 /// UAV has in flight (its own report of each step, the base's broadcasts).
+/// Its capacities are its view's (those of the mission's type).
 #[derive(Clone, Debug)]
-pub struct OnboardUav<'a> {
+pub struct OnboardUav<
+    'a,
+    const UAVS: usize = MAX_UAVS,
+    const MINES: usize = MAX_MINES,
+    const TARGETS: usize = MAX_TARGETS,
+> {
     uav: usize,
-    view: LocalView,
+    view: LocalView<UAVS, MINES, TARGETS>,
     actor: Actor<'a>,
 }
 
@@ -153,7 +169,9 @@ pub enum StartError {
     Policy(InferenceError),
 }
 
-impl<'a> OnboardUav<'a> {
+impl<'a, const UAVS: usize, const MINES: usize, const TARGETS: usize>
+    OnboardUav<'a, UAVS, MINES, TARGETS>
+{
     /// UAV `uav` of a mission of `scenario` with targets at `targets` (x, y,
     /// metres), flying `policy`'s actor for it (a file of all actors, or of
     /// this UAV's alone).
@@ -187,8 +205,8 @@ impl<'a> OnboardUav<'a> {
     /// tell it), from its wire bytes; returns the report to send to the base:
     /// the same, with every target this UAV knows destroyed (as the simulator's
     /// network sends it).
-    pub fn sense(&mut self, report: &[u8]) -> Result<Report, DecodeError> {
-        let mut r = Report::decode(report)?;
+    pub fn sense(&mut self, report: &[u8]) -> Result<Report<MINES>, DecodeError> {
+        let mut r = Report::<MINES>::decode(report)?;
         if r.uav as usize != self.uav {
             return Err(DecodeError::BadValue { field: "uav" });
         }
@@ -199,7 +217,8 @@ impl<'a> OnboardUav<'a> {
 
     /// Merges a broadcast from the base, from its wire bytes.
     pub fn receive(&mut self, broadcast: &[u8]) -> Result<(), DecodeError> {
-        self.view.receive(&Broadcast::decode(broadcast)?);
+        self.view
+            .receive(&Broadcast::<UAVS, MINES>::decode(broadcast)?);
         Ok(())
     }
 
@@ -211,16 +230,16 @@ impl<'a> OnboardUav<'a> {
     }
 
     /// Its local view.
-    pub fn view(&self) -> &LocalView {
+    pub fn view(&self) -> &LocalView<UAVS, MINES, TARGETS> {
         &self.view
     }
 }
 
 /// `actor`'s action on `view`'s observation (written into `obs`, at least
 /// the view's length); true if it fell back to [`FALLBACK_ACTION`].
-pub fn act_on_view(
+pub fn act_on_view<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
     actor: &Actor<'_>,
-    view: &LocalView,
+    view: &LocalView<UAVS, MINES, TARGETS>,
     obs: &mut [f32],
     action: &mut [f32],
 ) -> Result<bool, InferenceError> {

@@ -167,7 +167,7 @@ fn onboard_start(bytes: &[u8], world: &glide_kernel::World) -> Result<(), glide_
         .map(|t| [t.centre.x, t.centre.y])
         .collect();
     let policy = Policy::parse(bytes).unwrap();
-    glide_pilot::OnboardUav::new(&policy, world.scenario(), &targets, 0).map(|_| ())
+    <glide_pilot::OnboardUav>::new(&policy, world.scenario(), &targets, 0).map(|_| ())
 }
 
 #[test]

@@ -264,7 +264,7 @@ pub fn fly(elf: &Path, s: &Scenario, bytes: &[u8], seed: u64) -> Flight {
     ] {
         fw.put_u32(v);
     }
-    let mission = Mission::seeded(*s, seed).unwrap();
+    let mission: Mission = Mission::seeded(*s, seed).unwrap();
     fw.put_u32(s.num_targets as u32);
     for t in mission.world().targets() {
         fw.put_u32(t.centre.x.to_bits());
@@ -306,7 +306,7 @@ pub fn run(
     seed: u64,
     mut fw: Option<&mut Firmware>,
 ) -> (u64, Vec<[u32; 3]>, glide_kernel::EpisodeStats) {
-    let mut mission = Mission::seeded(*s, seed).unwrap();
+    let mut mission: Mission = Mission::seeded(*s, seed).unwrap();
     let pilot = Pilot::new(policy, s).unwrap();
     let mut actions = vec![0.0f32; 3 * s.num_uavs];
     let mut hash = Fnv1a::new();
@@ -330,9 +330,7 @@ pub fn run(
             }
             let mut wire = [0u8; MAX_BROADCAST_LEN];
             let world = mission.world();
-            let n = make_report(world, FLIGHT_UAV, &step.outcome.events)
-                .encode(&mut wire)
-                .unwrap();
+            let n = make_report(world, FLIGHT_UAV).encode(&mut wire).unwrap();
             fw.put_frame(&wire[..n]);
             if step.comms.broadcast {
                 let n = mission

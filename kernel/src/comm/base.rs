@@ -10,17 +10,17 @@ use crate::{MAX_MINES, MAX_UAVS};
 
 /// The base's knowledge and its broadcast schedule.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Base {
-    uavs: Vec<UavRecord, MAX_UAVS>,
+pub struct Base<const UAVS: usize = MAX_UAVS, const MINES: usize = MAX_MINES> {
+    uavs: Vec<UavRecord, UAVS>,
     num_targets: u8,
     targets_destroyed: EntitySet,
-    mines: Vec<KnownMine, MAX_MINES>,
+    mines: Vec<KnownMine, MINES>,
     period_steps: u32,
     /// News about a mine arrived in a step without a broadcast: send one next step.
     news_pending: bool,
 }
 
-impl Base {
+impl<const UAVS: usize, const MINES: usize> Base<UAVS, MINES> {
     /// A base that has heard nothing, of no mission yet (a constant, for a
     /// [`crate::MissionSlot`]).
     pub(crate) const fn unset() -> Self {
@@ -36,7 +36,10 @@ impl Base {
 
     /// The base of a freshly reset world: it knows the start positions and the
     /// targets, no mine. `period_steps` (>= 1) is the broadcast period K.
-    pub fn new(world: &World, period_steps: u32) -> Self {
+    pub fn new<const TARGETS: usize>(
+        world: &World<UAVS, MINES, TARGETS>,
+        period_steps: u32,
+    ) -> Self {
         let uavs = UavRecord::all_of(world);
         let mines = world.mines().iter().map(|_| KnownMine::Unknown).collect();
         Self {
@@ -51,7 +54,7 @@ impl Base {
 
     /// Merges one report; returns whether it told the base something new about a mine.
     /// Reports older than what the base holds for that UAV do not overwrite it.
-    pub fn receive(&mut self, report: &Report) -> bool {
+    pub fn receive(&mut self, report: &Report<MINES>) -> bool {
         if let Some(record) = self.uavs.get_mut(report.uav as usize)
             && report.step >= record.heard_step
         {
@@ -89,7 +92,7 @@ impl Base {
     }
 
     /// The shared picture, stamped with `step`.
-    pub fn broadcast(&self, step: u32) -> Broadcast {
+    pub fn broadcast(&self, step: u32) -> Broadcast<UAVS, MINES> {
         Broadcast {
             step,
             uavs: self.uavs.clone(),

@@ -20,7 +20,7 @@ pub struct MineSighting {
 
 /// UAV -> base, once per step from every UAV that was operational when the step began.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Report {
+pub struct Report<const MINES: usize = MAX_MINES> {
     /// Sender's UAV index.
     pub uav: u8,
     /// World step after which the report was made.
@@ -35,7 +35,7 @@ pub struct Report {
     /// Sender's velocity, m/s.
     pub velocity: Vec3,
     /// Mines inside the sender's detection range, and the mine(s) it triggered.
-    pub mines: Vec<MineSighting, MAX_MINES>,
+    pub mines: Vec<MineSighting, MINES>,
     /// Targets destroyed: from the sensors ([`make_report`](crate::comm::make_report)),
     /// those the UAV destroyed in this step; as sent to the base, every target
     /// the sender knows destroyed (its own, and those broadcast to it), so
@@ -62,7 +62,9 @@ pub struct UavRecord {
 
 impl UavRecord {
     /// Every UAV of `world` as it is now, heard at the current step.
-    pub fn all_of(world: &crate::World) -> Vec<UavRecord, MAX_UAVS> {
+    pub fn all_of<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        world: &crate::World<UAVS, MINES, TARGETS>,
+    ) -> Vec<UavRecord, UAVS> {
         world
             .uavs()
             .iter()
@@ -111,15 +113,15 @@ impl KnownMine {
 
 /// Base -> every UAV: the fleet's shared picture.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Broadcast {
+pub struct Broadcast<const UAVS: usize = MAX_UAVS, const MINES: usize = MAX_MINES> {
     /// World step at which it was sent.
     pub step: u32,
     /// Every UAV's last reported state, in UAV order.
-    pub uavs: Vec<UavRecord, MAX_UAVS>,
+    pub uavs: Vec<UavRecord, UAVS>,
     /// Number of targets.
     pub num_targets: u8,
     /// Targets known destroyed.
     pub targets_destroyed: EntitySet,
     /// Every mine's known status and position, in mine order.
-    pub mines: Vec<KnownMine, MAX_MINES>,
+    pub mines: Vec<KnownMine, MINES>,
 }

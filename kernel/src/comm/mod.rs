@@ -31,7 +31,8 @@ pub use message::{Broadcast, KnownMine, MineSighting, Report, UavRecord};
 pub use network::{CommStats, Network, StepComms, make_report};
 pub use view::{LocalView, NormalizedRecords, local_obs_dim};
 pub use wire::{
-    DecodeError, EncodeError, MAX_BROADCAST_LEN, MAX_REPORT_LEN, status_code, status_from_code,
+    DecodeError, EncodeError, MAX_BROADCAST_LEN, MAX_REPORT_LEN, WIRE_MAX_TARGETS,
+    max_broadcast_len, max_report_len, status_code, status_from_code,
 };
 
 /// Longest link delay, in steps, that the in-flight queues hold.

@@ -8,12 +8,13 @@ use super::base::Base;
 use super::link::{Delivery, Link, PerfectLink};
 use super::message::{Broadcast, MineSighting, Report};
 use super::view::LocalView;
-use crate::MAX_UAVS;
 use crate::observe::ObservationError;
-use crate::step::events::{EntitySet, Events};
+use crate::step::events::EntitySet;
 use crate::world::World;
+use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
 
-const QUEUE: usize = MAX_UAVS * (MAX_LINK_DELAY_STEPS as usize + 1);
+/// Reports of one UAV in flight: one a step, each at most the longest delay.
+const REPORT_QUEUE: usize = MAX_LINK_DELAY_STEPS as usize + 1;
 const BROADCAST_QUEUE: usize = (MAX_LINK_DELAY_STEPS as usize + 1) * MAX_LINK_DELAY_STEPS as usize;
 
 /// Message counters of an episode.
@@ -46,28 +47,40 @@ pub struct StepComms {
 ///
 /// [`crate::Mission`] runs it after every world step and reset; nothing else
 /// steps a network.
+///
+/// Its capacities are its world's (`UAVS`, `MINES`, `TARGETS`); it takes
+/// most of a mission's memory, about `UAVS x (UAVS + MINES + TARGETS)` values.
 #[derive(Clone, Debug)]
-pub struct Network<U: Link = PerfectLink, D: Link = PerfectLink> {
-    base: Base,
-    views: Vec<LocalView, MAX_UAVS>,
-    uplink: U,
-    downlink: D,
-    reports_in_flight: Vec<(u32, Report), QUEUE>,
-    broadcasts_in_flight: Vec<(u32, EntitySet, Broadcast), BROADCAST_QUEUE>,
+pub struct Network<
+    Up: Link = PerfectLink,
+    Down: Link = PerfectLink,
+    const UAVS: usize = MAX_UAVS,
+    const MINES: usize = MAX_MINES,
+    const TARGETS: usize = MAX_TARGETS,
+> {
+    base: Base<UAVS, MINES>,
+    views: Vec<LocalView<UAVS, MINES, TARGETS>, UAVS>,
+    uplink: Up,
+    downlink: Down,
+    /// Each UAV's delayed reports, (due step, report), in the order sent.
+    reports_in_flight: [Vec<(u32, Report<MINES>), REPORT_QUEUE>; UAVS],
+    broadcasts_in_flight: Vec<(u32, EntitySet, Broadcast<UAVS, MINES>), BROADCAST_QUEUE>,
     stats: CommStats,
 }
 
-impl<U: Link, D: Link> Network<U, D> {
+impl<Up: Link, Down: Link, const UAVS: usize, const MINES: usize, const TARGETS: usize>
+    Network<Up, Down, UAVS, MINES, TARGETS>
+{
     /// The fleet of a freshly reset world, with these links. The broadcast
     /// period is the scenario's `broadcast_period_steps`.
-    #[inline(always)] // built in place inside a mission, not copied (about 200 KB)
-    pub(crate) fn new(world: &World, uplink: U, downlink: D) -> Self {
+    #[inline(always)] // built in place inside a mission, not copied (about 200 KB at 32 of each)
+    pub(crate) fn new(world: &World<UAVS, MINES, TARGETS>, uplink: Up, downlink: Down) -> Self {
         let mut fleet = Self {
             base: Base::new(world, 1),
             views: Vec::new(),
             uplink,
             downlink,
-            reports_in_flight: Vec::new(),
+            reports_in_flight: [const { Vec::new() }; UAVS],
             broadcasts_in_flight: Vec::new(),
             stats: CommStats::default(),
         };
@@ -76,13 +89,13 @@ impl<U: Link, D: Link> Network<U, D> {
     }
 
     /// A network of no mission yet (a constant, for a [`crate::MissionSlot`]).
-    pub(crate) const fn unset(uplink: U, downlink: D) -> Self {
+    pub(crate) const fn unset(uplink: Up, downlink: Down) -> Self {
         Self {
             base: Base::unset(),
             views: Vec::new(),
             uplink,
             downlink,
-            reports_in_flight: Vec::new(),
+            reports_in_flight: [const { Vec::new() }; UAVS],
             broadcasts_in_flight: Vec::new(),
             stats: CommStats {
                 reports_sent: 0,
@@ -96,7 +109,7 @@ impl<U: Link, D: Link> Network<U, D> {
     }
 
     /// Starts a new episode: everyone knows the start state and the targets.
-    pub(crate) fn reset(&mut self, world: &World) {
+    pub(crate) fn reset(&mut self, world: &World<UAVS, MINES, TARGETS>) {
         let k = world.scenario().broadcast_period_steps;
         self.base = Base::new(world, k);
         self.views.clear();
@@ -105,22 +118,24 @@ impl<U: Link, D: Link> Network<U, D> {
         }
         self.uplink.reset();
         self.downlink.reset();
-        self.reports_in_flight.clear();
+        for queue in &mut self.reports_in_flight {
+            queue.clear();
+        }
         self.broadcasts_in_flight.clear();
         self.stats = CommStats::default();
     }
 
-    /// The communication phase after a world step that produced `events`,
-    /// in the order of docs/communication.md.
+    /// The communication phase after a world step, in the order of
+    /// docs/communication.md.
     /// New seeds for the two links' streams, from the next reset on.
     pub(crate) fn reseed_links(&mut self, uplink: u64, downlink: u64) {
         self.uplink.reseed(uplink);
         self.downlink.reseed(downlink);
     }
 
-    pub(crate) fn after_step(&mut self, world: &World, events: &Events) -> StepComms {
+    pub(crate) fn after_step(&mut self, world: &World<UAVS, MINES, TARGETS>) -> StepComms {
         let now = world.steps();
-        let mut news = self.send_reports(world, events);
+        let mut news = self.send_reports(world);
         news |= self.deliver_due_reports(now);
         let mut comms = StepComms::default();
         if self.base.should_broadcast(now, news) {
@@ -132,12 +147,12 @@ impl<U: Link, D: Link> Network<U, D> {
 
     /// Phase 1: own sensing, and the reports of every UAV live when the step
     /// began; true if a report delivered at once told the base something new.
-    fn send_reports(&mut self, world: &World, events: &Events) -> bool {
+    fn send_reports(&mut self, world: &World<UAVS, MINES, TARGETS>) -> bool {
         let now = world.steps();
         let mut news = false;
         for i in 0..self.views.len() {
             let was_live = self.views[i].own().is_flying();
-            let mut report = make_report(world, i, events);
+            let mut report = make_report(world, i);
             self.views[i].sense(&report);
             // What the UAV sends: its sensing, with every target it knows
             // destroyed, so that the next report repeats what a lost one said.
@@ -154,25 +169,30 @@ impl<U: Link, D: Link> Network<U, D> {
                 }
                 Delivery::After(d) => {
                     let due = now + d.min(MAX_LINK_DELAY_STEPS);
-                    // Capacity covers every UAV for every step of the longest delay.
-                    let _ = self.reports_in_flight.push((due, report));
+                    // Capacity covers every step of the longest delay.
+                    let _ = self.reports_in_flight[i].push((due, report));
                 }
             }
         }
         news
     }
 
-    /// Phase 2: delayed reports due now; true if one told the base something new.
+    /// Phase 2: delayed reports due now, UAV by UAV, each UAV's in the order
+    /// sent; true if one told the base something new. (What the base ends
+    /// with does not depend on the order of the UAVs: a report updates its
+    /// own UAV's record, and a mine's knowledge only rises in rank.)
     fn deliver_due_reports(&mut self, now: u32) -> bool {
         let mut news = false;
-        let mut i = 0;
-        while i < self.reports_in_flight.len() {
-            if self.reports_in_flight[i].0 <= now {
-                let (_, report) = self.reports_in_flight.remove(i);
-                self.stats.reports_delivered += 1;
-                news |= self.base.receive(&report);
-            } else {
-                i += 1;
+        for queue in &mut self.reports_in_flight {
+            let mut i = 0;
+            while i < queue.len() {
+                if queue[i].0 <= now {
+                    let (_, report) = queue.remove(i);
+                    self.stats.reports_delivered += 1;
+                    news |= self.base.receive(&report);
+                } else {
+                    i += 1;
+                }
             }
         }
         news
@@ -232,17 +252,17 @@ impl<U: Link, D: Link> Network<U, D> {
     }
 
     /// UAV `i`'s local view.
-    pub fn view(&self, i: usize) -> &LocalView {
+    pub fn view(&self, i: usize) -> &LocalView<UAVS, MINES, TARGETS> {
         &self.views[i]
     }
 
     /// Every local view, in UAV order.
-    pub fn views(&self) -> &[LocalView] {
+    pub fn views(&self) -> &[LocalView<UAVS, MINES, TARGETS>] {
         &self.views
     }
 
     /// The base station.
-    pub fn base(&self) -> &Base {
+    pub fn base(&self) -> &Base<UAVS, MINES> {
         &self.base
     }
 
@@ -261,18 +281,21 @@ impl<U: Link, D: Link> Network<U, D> {
     }
 }
 
-/// UAV `i`'s report after the step that produced `events`: its state, what
-/// it sensed ([`World::sensed_by`]: the mines in its sphere, the targets it
-/// destroyed) and the mine it triggered. The same bytes a UAV on board builds
+/// UAV `i`'s report after the world's last step: its state and what it
+/// sensed ([`World::sensed_by`]: the mines in its sphere, the mine it
+/// triggered, the targets it destroyed). The same bytes a UAV on board builds
 /// from its own sensors; what goes to the base then carries every target the
 /// UAV knows destroyed (the network's reports, `OnboardUav::sense`).
-pub fn make_report(world: &World, i: usize, events: &Events) -> Report {
+pub fn make_report<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+    world: &World<UAVS, MINES, TARGETS>,
+    i: usize,
+) -> Report<MINES> {
     let u = world.uavs()[i];
     let sensed = world.sensed_by(i);
     let (seen, targets) = (sensed.mines, sensed.targets_destroyed);
     let mut mines = Vec::new();
     for k in 0..world.mines().len() {
-        let triggered = events.mines_triggered_by[i].contains(k);
+        let triggered = sensed.mines_triggered.contains(k);
         if triggered || seen.contains(k) {
             let p = world.mines()[k].position;
             let _ = mines.push(MineSighting {

@@ -38,48 +38,54 @@ use crate::step::events::EntitySet;
 use crate::world::World;
 use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
 
-/// Most values of the cached part of an observation: targets, mines, teammates.
-const BODY_CAPACITY: usize =
-    PER_TARGET * MAX_TARGETS + PER_MINE * MAX_MINES + PER_UAV * (MAX_UAVS - 1);
-
 pub use crate::observe::local_obs_dim;
 
 /// A broadcast's UAV records as observation entries; see [`LocalView::normalize_records`].
 #[derive(Clone, Debug, PartialEq)]
-pub struct NormalizedRecords {
-    values: [[f32; PER_UAV]; MAX_UAVS],
+pub struct NormalizedRecords<const UAVS: usize = MAX_UAVS> {
+    values: [[f32; PER_UAV]; UAVS],
 }
 
 /// What a view starts from.
-struct Start {
+struct Start<const UAVS: usize, const TARGETS: usize> {
     step: u32,
-    teammates: Vec<UavRecord, MAX_UAVS>,
-    target_centres: Vec<Vec3, MAX_TARGETS>,
+    teammates: Vec<UavRecord, UAVS>,
+    target_centres: Vec<Vec3, TARGETS>,
     num_mines: usize,
     scale: Scale,
 }
 
-/// What one UAV knows.
+/// What one UAV knows, in a fleet of capacities `UAVS`, `MINES`, `TARGETS`
+/// (those of its [`World`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct LocalView {
+pub struct LocalView<
+    const UAVS: usize = MAX_UAVS,
+    const MINES: usize = MAX_MINES,
+    const TARGETS: usize = MAX_TARGETS,
+> {
     uav: usize,
     own: Uav,
     step: u32,
     last_broadcast: u32,
     period_steps: u32,
-    target_centres: Vec<Vec3, MAX_TARGETS>,
+    target_centres: Vec<Vec3, TARGETS>,
     targets_destroyed: EntitySet,
-    mines: Vec<KnownMine, MAX_MINES>,
-    teammates: Vec<UavRecord, MAX_UAVS>,
+    mines: Vec<KnownMine, MINES>,
+    teammates: Vec<UavRecord, UAVS>,
     scale: Scale,
-    /// Targets, mines and teammates, normalized as in the observation.
-    body: Vec<f32, BODY_CAPACITY>,
+    /// Each target's observation entry, normalized.
+    target_entries: Vec<[f32; PER_TARGET], TARGETS>,
+    /// Each mine's observation entry, normalized.
+    mine_entries: Vec<[f32; PER_MINE], MINES>,
+    /// Each teammate's observation entry, normalized, by UAV index (this
+    /// UAV's own slot unused).
+    teammate_entries: Vec<[f32; PER_UAV], UAVS>,
 }
 
-impl LocalView {
+impl<const UAVS: usize, const MINES: usize, const TARGETS: usize> LocalView<UAVS, MINES, TARGETS> {
     /// The view of UAV `uav` in a freshly reset world: everyone's start state,
     /// the targets of the mission, no mine; stamped as a broadcast at the reset step.
-    pub fn new(world: &World, uav: usize, period_steps: u32) -> Self {
+    pub fn new(world: &World<UAVS, MINES, TARGETS>, uav: usize, period_steps: u32) -> Self {
         let start = Start {
             step: world.steps(),
             teammates: UavRecord::all_of(world),
@@ -100,6 +106,7 @@ impl LocalView {
         uav: usize,
     ) -> Result<Self, ConfigError> {
         scenario.validate()?;
+        scenario.check_capacity(UAVS, MINES, TARGETS)?;
         if uav >= scenario.num_uavs {
             return Err(ConfigError::Mismatch {
                 field: "uav",
@@ -118,9 +125,8 @@ impl LocalView {
         let start = Start {
             step: 0,
             teammates: g
-                .start_slots
-                .iter()
-                .map(|&position| UavRecord {
+                .start_slots()
+                .map(|position| UavRecord {
                     heard_step: 0,
                     status: UavStatus::Operational,
                     energy_j: scenario
@@ -145,7 +151,7 @@ impl LocalView {
         ))
     }
 
-    fn from_start(start: Start, uav: usize, period_steps: u32) -> Self {
+    fn from_start(start: Start<UAVS, TARGETS>, uav: usize, period_steps: u32) -> Self {
         let r = start.teammates[uav];
         let mut view = Self {
             uav,
@@ -163,10 +169,17 @@ impl LocalView {
             mines: (0..start.num_mines).map(|_| KnownMine::Unknown).collect(),
             teammates: start.teammates,
             scale: start.scale,
-            body: Vec::new(),
+            target_entries: Vec::new(),
+            mine_entries: Vec::new(),
+            teammate_entries: Vec::new(),
         };
-        let len = view.core_dim() - PER_UAV - 1;
-        let _ = view.body.resize(len, 0.0);
+        let _ = view
+            .target_entries
+            .resize(view.target_centres.len(), [0.0; PER_TARGET]);
+        let _ = view.mine_entries.resize(view.mines.len(), [0.0; PER_MINE]);
+        let _ = view
+            .teammate_entries
+            .resize(view.teammates.len(), [0.0; PER_UAV]);
         for k in 0..view.target_centres.len() {
             view.write_target(k);
         }
@@ -181,18 +194,15 @@ impl LocalView {
 
     fn write_target(&mut self, k: usize) {
         let operational = !self.targets_destroyed.contains(k);
-        let values = observe::target(self.target_centres[k], operational, &self.scale);
-        self.body[PER_TARGET * k..PER_TARGET * (k + 1)].copy_from_slice(&values);
+        self.target_entries[k] = observe::target(self.target_centres[k], operational, &self.scale);
     }
 
     fn write_mine(&mut self, k: usize) {
-        let o = PER_TARGET * self.target_centres.len() + PER_MINE * k;
-        let values = match self.mines[k] {
+        self.mine_entries[k] = match self.mines[k] {
             KnownMine::Unknown => observe::mine(None, false, &self.scale),
             KnownMine::Found(p) => observe::mine(Some(p), false, &self.scale),
             KnownMine::Destroyed(p) => observe::mine(Some(p), true, &self.scale),
         };
-        self.body[o..o + PER_MINE].copy_from_slice(&values);
     }
 
     fn write_teammate(&mut self, j: usize) {
@@ -203,20 +213,16 @@ impl LocalView {
     }
 
     fn put_teammate(&mut self, j: usize, values: &[f32; PER_UAV]) {
-        if j == self.uav {
-            return;
+        if j != self.uav {
+            self.teammate_entries[j] = *values;
         }
-        let slot = if j < self.uav { j } else { j - 1 };
-        let o =
-            PER_TARGET * self.target_centres.len() + PER_MINE * self.mines.len() + PER_UAV * slot;
-        self.body[o..o + PER_UAV].copy_from_slice(values);
     }
 
     /// The observation entries of a broadcast's UAV records, normalized as this
     /// view normalizes them. Views of one fleet normalize alike, so a simulator
     /// computes this once per broadcast and hands it to every receiver.
-    pub fn normalize_records(&self, b: &Broadcast) -> NormalizedRecords {
-        let mut values = [[0.0; PER_UAV]; MAX_UAVS];
+    pub fn normalize_records(&self, b: &Broadcast<UAVS, MINES>) -> NormalizedRecords<UAVS> {
+        let mut values = [[0.0; PER_UAV]; UAVS];
         for (v, r) in values.iter_mut().zip(&b.uavs) {
             let live = r.status != UavStatus::Destroyed;
             *v = observe::uav(live, r.position, r.velocity, &self.scale);
@@ -246,7 +252,7 @@ impl LocalView {
     /// step carries it: its state, the mines inside its detection sphere, the
     /// mine it triggered, the targets it destroyed. On board, this is all a
     /// UAV learns by itself; the rest comes with broadcasts.
-    pub fn sense(&mut self, own: &Report) {
+    pub fn sense(&mut self, own: &Report<MINES>) {
         self.step = own.step;
         self.own = Uav {
             position: own.position,
@@ -269,14 +275,18 @@ impl LocalView {
 
     /// Merges a broadcast. Knowledge only moves forward: a late broadcast does
     /// not undo newer news.
-    pub fn receive(&mut self, b: &Broadcast) {
+    pub fn receive(&mut self, b: &Broadcast<UAVS, MINES>) {
         let normalized = self.normalize_records(b);
         self.receive_normalized(b, &normalized);
     }
 
     /// [`LocalView::receive`] with the records already normalized by
     /// [`LocalView::normalize_records`] of a view of the same fleet.
-    pub fn receive_normalized(&mut self, b: &Broadcast, normalized: &NormalizedRecords) {
+    pub fn receive_normalized(
+        &mut self,
+        b: &Broadcast<UAVS, MINES>,
+        normalized: &NormalizedRecords<UAVS>,
+    ) {
         for j in 0..self.teammates.len().min(b.uavs.len()) {
             if j != self.uav && b.uavs[j].heard_step >= self.teammates[j].heard_step {
                 self.teammates[j] = b.uavs[j];
@@ -398,7 +408,13 @@ impl LocalView {
             &self.scale,
         ));
         let (body, age) = rest.split_at_mut(rest.len() - 1);
-        body.copy_from_slice(&self.body);
+        let (targets, body) = body.split_at_mut(PER_TARGET * self.target_entries.len());
+        targets.copy_from_slice(self.target_entries.as_flattened());
+        let (mines, mates) = body.split_at_mut(PER_MINE * self.mine_entries.len());
+        mines.copy_from_slice(self.mine_entries.as_flattened());
+        let (before, after) = mates.split_at_mut(PER_UAV * self.uav);
+        before.copy_from_slice(self.teammate_entries[..self.uav].as_flattened());
+        after.copy_from_slice(self.teammate_entries[self.uav + 1..].as_flattened());
         let periods = self.broadcast_age() as f32 / self.period_steps as f32;
         age[0] = periods.min(1.0);
         Ok(())

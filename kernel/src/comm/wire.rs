@@ -15,6 +15,9 @@
 //! position 3 x f32, velocity 3 x f32, energy f32; targets u8, targets_destroyed u32 mask,
 //! mines u8, then per mine: state u8 (0 unknown, 1 found, 2 destroyed), x f32, y f32`
 //! (x, y are 0 for an unknown mine).
+//! A message carries at most [`WIRE_MAX_TARGETS`] (32) targets, since its
+//! masks are 32 bits, and at most 255 UAVs and mines (its counts are bytes);
+//! a decoder refuses more than the capacities of the type it decodes into.
 //! A UAV's status is 0 destroyed, 1 flying, 2 landed (home); its energy is the
 //! battery's charge in joules, `+inf` without batteries (never NaN or negative).
 //!
@@ -31,7 +34,7 @@ use heapless::Vec;
 use super::message::{Broadcast, KnownMine, MineSighting, Report, UavRecord};
 use crate::state::UavStatus;
 use crate::step::events::EntitySet;
-use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
+use crate::{MAX_ENTITIES, MAX_MINES, MAX_UAVS};
 
 const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
 /// The two magic bytes that start every message.
@@ -47,28 +50,53 @@ const UAV_RECORD: usize = 4 + 1 + 24 + 4;
 const MINE_RECORD: usize = 1 + 8;
 const REPORT_FIXED: usize = 1 + 4 + 1 + 24 + 4 + 4 + 1;
 const BROADCAST_FIXED: usize = 4 + 1 + 1 + 4 + 1;
-/// Longest encoded report, bytes.
-pub const MAX_REPORT_LEN: usize = HEADER + REPORT_FIXED + SIGHTING * MAX_MINES + TRAILER;
-/// Longest encoded broadcast, bytes.
-pub const MAX_BROADCAST_LEN: usize =
-    HEADER + BROADCAST_FIXED + UAV_RECORD * MAX_UAVS + MINE_RECORD * MAX_MINES + TRAILER;
+/// Most targets a message carries: its target masks are 32 bits.
+pub const WIRE_MAX_TARGETS: usize = 32;
 
-/// A message that does not fit the caller's buffer.
+/// Longest encoded report of a mission of `mines` mines, bytes.
+pub const fn max_report_len(mines: usize) -> usize {
+    HEADER + REPORT_FIXED + SIGHTING * mines + TRAILER
+}
+
+/// Longest encoded broadcast of a mission of `uavs` UAVs and `mines` mines, bytes.
+pub const fn max_broadcast_len(uavs: usize, mines: usize) -> usize {
+    HEADER + BROADCAST_FIXED + UAV_RECORD * uavs + MINE_RECORD * mines + TRAILER
+}
+
+/// Longest encoded report at the default capacities, bytes.
+pub const MAX_REPORT_LEN: usize = max_report_len(MAX_MINES);
+/// Longest encoded broadcast at the default capacities, bytes.
+pub const MAX_BROADCAST_LEN: usize = max_broadcast_len(MAX_UAVS, MAX_MINES);
+
+/// A message that cannot be encoded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct EncodeError {
-    /// Bytes the message needs.
-    pub needed: usize,
-    /// Bytes the buffer holds.
-    pub capacity: usize,
+pub enum EncodeError {
+    /// The message does not fit the caller's buffer.
+    BufferTooSmall {
+        /// Bytes the message needs.
+        needed: usize,
+        /// Bytes the buffer holds.
+        capacity: usize,
+    },
+    /// A target index the format cannot carry ([`WIRE_MAX_TARGETS`]).
+    TooManyTargets {
+        /// Targets of the message (a broadcast's count, or a report's
+        /// highest destroyed target index plus one).
+        targets: usize,
+    },
 }
 
 impl fmt::Display for EncodeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "message needs {} bytes, buffer holds {}",
-            self.needed, self.capacity
-        )
+        match *self {
+            Self::BufferTooSmall { needed, capacity } => {
+                write!(f, "message needs {needed} bytes, buffer holds {capacity}")
+            }
+            Self::TooManyTargets { targets } => write!(
+                f,
+                "the message has {targets} targets; the wire format carries at most {WIRE_MAX_TARGETS}"
+            ),
+        }
     }
 }
 
@@ -103,7 +131,7 @@ pub enum DecodeError {
         /// CRC of the bytes received.
         computed: u32,
     },
-    /// A count exceeds the kernel's capacity.
+    /// A count exceeds the capacity of the type decoded into (or the wire's 32 targets).
     CountOverCapacity {
         /// Which count.
         field: &'static str,
@@ -262,7 +290,7 @@ impl<'a> Reader<'a> {
 /// A writer over `buf` with the header of `kind` written, once `buf` holds `needed` bytes.
 fn start(buf: &mut [u8], needed: usize, kind: u8) -> Result<Writer<'_>, EncodeError> {
     if buf.len() < needed {
-        return Err(EncodeError {
+        return Err(EncodeError::BufferTooSmall {
             needed,
             capacity: buf.len(),
         });
@@ -367,10 +395,17 @@ fn check_mask(mask: u32, count: usize, field: &'static str) -> Result<EntitySet,
     if count < 32 && mask >> count != 0 {
         return Err(DecodeError::BadValue { field });
     }
-    Ok(EntitySet::from_bits(mask))
+    Ok(EntitySet::from_bits(u64::from(mask)))
 }
 
-impl Report {
+/// A target mask as the wire writes it.
+fn wire_mask(set: EntitySet) -> Result<u32, EncodeError> {
+    u32::try_from(set.bits()).map_err(|_| EncodeError::TooManyTargets {
+        targets: 64 - set.bits().leading_zeros() as usize,
+    })
+}
+
+impl<const MINES: usize> Report<MINES> {
     /// Encoded length, bytes.
     pub fn encoded_len(&self) -> usize {
         HEADER + REPORT_FIXED + SIGHTING * self.mines.len() + TRAILER
@@ -378,6 +413,7 @@ impl Report {
 
     /// Writes the report into `buf`; returns the bytes written.
     pub fn encode(&self, buf: &mut [u8]) -> Result<usize, EncodeError> {
+        let mask = wire_mask(self.targets_destroyed)?;
         let mut w = start(buf, self.encoded_len(), KIND_REPORT)?;
         w.u8(self.uav);
         w.u32(self.step);
@@ -385,7 +421,7 @@ impl Report {
         w.vec3(self.position);
         w.vec3(self.velocity);
         w.f32(self.energy_j);
-        w.u32(self.targets_destroyed.bits());
+        w.u32(mask);
         w.u8(self.mines.len() as u8);
         for s in &self.mines {
             w.u8(s.index);
@@ -396,11 +432,12 @@ impl Report {
         Ok(w.finish())
     }
 
-    /// Reads a report; every defect is an error, never a panic.
+    /// Reads a report; every defect is an error, never a panic. Its UAV index
+    /// is below [`MAX_ENTITIES`], its sightings at most `MINES`.
     pub fn decode(bytes: &[u8]) -> Result<Self, DecodeError> {
         let mut r = open(bytes, KIND_REPORT)?;
         let uav = r.u8()?;
-        if uav as usize >= MAX_UAVS {
+        if uav as usize >= MAX_ENTITIES {
             return Err(DecodeError::BadValue { field: "uav" });
         }
         let step = r.u32()?;
@@ -408,12 +445,12 @@ impl Report {
         let position = r.vec3("position")?;
         let velocity = r.vec3("velocity")?;
         let energy_j = r.energy("energy")?;
-        let targets_destroyed = check_mask(r.u32()?, MAX_TARGETS, "targets_destroyed")?;
-        let n = r.count("sightings", MAX_MINES)?;
+        let targets_destroyed = check_mask(r.u32()?, WIRE_MAX_TARGETS, "targets_destroyed")?;
+        let n = r.count("sightings", MINES)?;
         let mut mines = Vec::new();
         for _ in 0..n {
             let index = r.u8()?;
-            if index as usize >= MAX_MINES {
+            if index as usize >= MINES {
                 return Err(DecodeError::BadValue {
                     field: "sighting.index",
                 });
@@ -448,7 +485,7 @@ impl Report {
     }
 }
 
-impl Broadcast {
+impl<const UAVS: usize, const MINES: usize> Broadcast<UAVS, MINES> {
     /// Encoded length, bytes.
     pub fn encoded_len(&self) -> usize {
         HEADER
@@ -460,6 +497,11 @@ impl Broadcast {
 
     /// Writes the broadcast into `buf`; returns the bytes written.
     pub fn encode(&self, buf: &mut [u8]) -> Result<usize, EncodeError> {
+        let targets = usize::from(self.num_targets);
+        if targets > WIRE_MAX_TARGETS {
+            return Err(EncodeError::TooManyTargets { targets });
+        }
+        let mask = wire_mask(self.targets_destroyed)?;
         let mut w = start(buf, self.encoded_len(), KIND_BROADCAST)?;
         w.u32(self.step);
         w.u8(self.uavs.len() as u8);
@@ -471,7 +513,7 @@ impl Broadcast {
             w.f32(u.energy_j);
         }
         w.u8(self.num_targets);
-        w.u32(self.targets_destroyed.bits());
+        w.u32(mask);
         w.u8(self.mines.len() as u8);
         for m in &self.mines {
             let (state, [x, y]) = match *m {
@@ -490,7 +532,7 @@ impl Broadcast {
     pub fn decode(bytes: &[u8]) -> Result<Self, DecodeError> {
         let mut r = open(bytes, KIND_BROADCAST)?;
         let step = r.u32()?;
-        let n = r.count("uavs", MAX_UAVS)?;
+        let n = r.count("uavs", UAVS)?;
         let mut uavs = Vec::new();
         for _ in 0..n {
             let heard_step = r.u32()?;
@@ -506,9 +548,9 @@ impl Broadcast {
                 velocity,
             });
         }
-        let num_targets = r.count("targets", MAX_TARGETS)? as u8;
+        let num_targets = r.count("targets", WIRE_MAX_TARGETS)? as u8;
         let targets_destroyed = check_mask(r.u32()?, num_targets as usize, "targets_destroyed")?;
-        let m = r.count("mines", MAX_MINES)?;
+        let m = r.count("mines", MINES)?;
         let mut mines = Vec::new();
         for _ in 0..m {
             let state = r.u8()?;
@@ -576,13 +618,13 @@ mod tests {
         assert_eq!(&buf[5..9], &17u32.to_le_bytes());
         assert_eq!(buf[9], 2); // landed
         assert_eq!(&buf[34..38], &1234.5f32.to_le_bytes());
-        assert_eq!(Report::decode(&buf[..n]), Ok(r.clone()));
+        assert_eq!(<Report>::decode(&buf[..n]), Ok(r.clone()));
         let mut flying = r.clone();
         flying.status = UavStatus::Operational;
         flying.energy_j = f32::INFINITY;
         let n = flying.encode(&mut buf).unwrap();
         assert_eq!(buf[9], 1);
-        assert_eq!(Report::decode(&buf[..n]), Ok(flying));
+        assert_eq!(<Report>::decode(&buf[..n]), Ok(flying));
     }
 
     /// A status byte past 2, a NaN or negative energy: each named.
@@ -599,7 +641,7 @@ mod tests {
         bad[9] = 3;
         reseal(&mut bad);
         assert_eq!(
-            Report::decode(&bad[..n]),
+            <Report>::decode(&bad[..n]),
             Err(DecodeError::BadValue { field: "status" })
         );
         for energy in [f32::NAN, -1.0] {
@@ -607,7 +649,7 @@ mod tests {
             bad[34..38].copy_from_slice(&energy.to_le_bytes());
             reseal(&mut bad);
             assert_eq!(
-                Report::decode(&bad[..n]),
+                <Report>::decode(&bad[..n]),
                 Err(DecodeError::BadValue { field: "energy" })
             );
         }
@@ -620,11 +662,11 @@ mod tests {
         let n = r.encode(&mut buf).unwrap();
         let bytes = &mut buf[..n];
         assert!(matches!(
-            Report::decode(&bytes[..3]),
+            <Report>::decode(&bytes[..3]),
             Err(DecodeError::Truncated { .. })
         ));
         assert_eq!(
-            Broadcast::decode(bytes),
+            <Broadcast>::decode(bytes),
             Err(DecodeError::WrongKind { found: 1 })
         );
         for version in [1, 3] {
@@ -632,19 +674,19 @@ mod tests {
             other[..n].copy_from_slice(bytes);
             other[3] = version;
             assert_eq!(
-                Report::decode(&other[..n]),
+                <Report>::decode(&other[..n]),
                 Err(DecodeError::UnsupportedVersion { found: version })
             );
         }
         bytes[10] ^= 0x40;
         assert!(matches!(
-            Report::decode(bytes),
+            <Report>::decode(bytes),
             Err(DecodeError::Checksum { .. })
         ));
         let mut small = [0u8; 8];
         assert_eq!(
             r.encode(&mut small),
-            Err(EncodeError {
+            Err(EncodeError::BufferTooSmall {
                 needed: n,
                 capacity: 8
             })

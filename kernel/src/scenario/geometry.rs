@@ -2,9 +2,7 @@
 //! squared contact thresholds and observation normalizers. Computed once per world.
 
 use glam::Vec3;
-use heapless::Vec;
 
-use crate::MAX_UAVS;
 use crate::observe::{MissionFrame, Scale};
 use crate::scenario::Scenario;
 
@@ -38,8 +36,8 @@ pub struct Geometry {
     pub target_centre_z: f32,
     /// Observation normalizers `floor(size/2)` for x, y, z, metres.
     pub half_extent: Vec3,
-    /// UAV start positions, metres, one per UAV.
-    pub start_slots: Vec<Vec3, MAX_UAVS>,
+    /// The start grid (UAV start positions): [`Geometry::start_slots`].
+    start: StartGrid,
     /// `(mine_radar_range + body_radius)^2`, m^2: a UAV body inside a mine's radar.
     pub mine_hit_d2: f32,
     /// `(2 * body_radius)^2`, m^2: two UAV bodies touching.
@@ -88,7 +86,7 @@ impl Geometry {
         ground_z: 0.0,
         target_centre_z: 0.0,
         half_extent: Vec3::ZERO,
-        start_slots: Vec::new(),
+        start: StartGrid::EMPTY,
         mine_hit_d2: 0.0,
         contact_d2: 0.0,
         detect_d2: 0.0,
@@ -130,7 +128,7 @@ impl Geometry {
             ground_z,
             target_centre_z,
             half_extent: hi,
-            start_slots: start_slots(s),
+            start: StartGrid::new(s),
             mine_hit_d2: sq(s.mine_reach_m()),
             contact_d2: sq(radius + radius),
             detect_d2: sq(s.detection_range_m + radius),
@@ -143,6 +141,18 @@ impl Geometry {
             base_centre: base_centre.offset(base_half, 0.0),
             diagonal_m: libm::sqrtf(size.x * size.x + size.y * size.y + size.z * size.z),
         }
+    }
+
+    /// UAV start positions, metres, one per UAV in UAV order (computed, not
+    /// stored, so that a geometry's size does not grow with the fleet).
+    pub fn start_slots(&self) -> impl ExactSizeIterator<Item = Vec3> + Clone + use<> {
+        let grid = self.start;
+        (0..grid.len()).map(move |j| grid.slot(j))
+    }
+
+    /// UAV `i`'s start position, metres; None past the last slot.
+    pub fn start_slot(&self, i: usize) -> Option<Vec3> {
+        (i < self.start.len()).then(|| self.start.slot(i))
     }
 
     /// Whether `p` (metres) lies inside the base box, walls included.
@@ -208,31 +218,54 @@ impl Xyz {
 /// The reference's start grid: a base box in the (+x, -y) corner of the arena,
 /// `floor(uavs_per_plane/2)` positions along x and y, planes from the base's top
 /// downwards; enumerated plane, then x, then y, and the first `num_uavs` taken.
-fn start_slots(s: &Scenario) -> Vec<Vec3, MAX_UAVS> {
-    let (centre, half) = base_box(s);
-    let (x_hi, x_lo) = (centre.x + half.x, centre.x - half.x);
-    let (y_hi, y_lo) = (centre.y + half.y, centre.y - half.y);
-    let (z_hi, z_lo) = (centre.z + half.z, centre.z - half.z);
-    let z_last = z_lo + 2.0 * s.mine_radar_range_m as f64;
-    let per_axis = s.uavs_per_plane / 2;
-    let planes = s.num_uavs.div_ceil(s.uavs_per_plane);
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct StartGrid {
+    x: (f64, f64),
+    y: (f64, f64),
+    z: (f64, f64),
+    per_axis: usize,
+    planes: usize,
+    count: usize,
+}
 
-    let mut slots = Vec::new();
-    'fill: for plane in 0..planes {
-        let z = linspace(z_hi, z_last, planes, plane);
-        for ix in 0..per_axis {
-            let x = linspace(x_hi, x_lo, per_axis, ix);
-            for iy in 0..per_axis {
-                let y = linspace(y_hi, y_lo, per_axis, iy);
-                if slots.len() == s.num_uavs {
-                    break 'fill;
-                }
-                // Capacity is MAX_UAVS >= num_uavs: validated.
-                let _ = slots.push(Vec3::new(x as f32, y as f32, z as f32));
-            }
+impl StartGrid {
+    const EMPTY: Self = Self {
+        x: (0.0, 0.0),
+        y: (0.0, 0.0),
+        z: (0.0, 0.0),
+        per_axis: 0,
+        planes: 0,
+        count: 0,
+    };
+
+    fn new(s: &Scenario) -> Self {
+        let (centre, half) = base_box(s);
+        let z_lo = centre.z - half.z;
+        Self {
+            x: (centre.x + half.x, centre.x - half.x),
+            y: (centre.y + half.y, centre.y - half.y),
+            z: (centre.z + half.z, z_lo + 2.0 * s.mine_radar_range_m as f64),
+            per_axis: s.uavs_per_plane / 2,
+            planes: s.num_uavs.div_ceil(s.uavs_per_plane.max(1)),
+            count: s.num_uavs,
         }
     }
-    slots
+
+    /// Slots: `num_uavs`, or fewer when the planes cannot hold them (a
+    /// scenario the validation refuses).
+    fn len(&self) -> usize {
+        self.count.min(self.planes * self.per_axis * self.per_axis)
+    }
+
+    /// Slot `j` (< `len`): plane `j / per_axis^2`, then x, then y.
+    fn slot(&self, j: usize) -> Vec3 {
+        let n = self.per_axis;
+        let (plane, ix, iy) = (j / (n * n), j / n % n, j % n);
+        let x = linspace(self.x.0, self.x.1, n, ix);
+        let y = linspace(self.y.0, self.y.1, n, iy);
+        let z = linspace(self.z.0, self.z.1, self.planes, plane);
+        Vec3::new(x as f32, y as f32, z as f32)
+    }
 }
 
 #[cfg(test)]
@@ -250,10 +283,12 @@ mod tests {
             (50.0, -40.0, -14.5),
             (50.0, -50.0, -14.5),
         ];
-        assert_eq!(g.start_slots.len(), 6);
-        for (slot, (x, y, z)) in g.start_slots.iter().zip(want) {
-            assert_eq!(*slot, Vec3::new(x, y, z));
+        assert_eq!(g.start_slots().len(), 6);
+        for (slot, (x, y, z)) in g.start_slots().zip(want) {
+            assert_eq!(slot, Vec3::new(x, y, z));
         }
+        assert_eq!(g.start_slot(5), Some(Vec3::new(50.0, -50.0, -14.5)));
+        assert_eq!(g.start_slot(6), None);
     }
 
     #[test]
@@ -263,7 +298,7 @@ mod tests {
             Scenario::paper().with_counts(16, 4, 4),
         ] {
             let g = Geometry::new(&s);
-            assert!(g.start_slots.iter().all(|&p| g.in_base(p)));
+            assert!(g.start_slots().all(|p| g.in_base(p)));
             assert_eq!(g.distance_to_base(g.base_centre), 0.0);
             assert_eq!(
                 g.ground_distance_to_base(g.base_lo.x - 3.0, g.base_lo.y - 4.0),

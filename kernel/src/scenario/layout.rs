@@ -6,17 +6,20 @@ use heapless::Vec;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use crate::MAX_ENTITIES;
 use crate::scenario::Scenario;
 use crate::scenario::geometry::Geometry;
-use crate::{MAX_MINES, MAX_TARGETS};
 
 /// Ground positions (x, y), metres, of every target and mine of an episode.
+///
+/// A layout holds up to [`MAX_ENTITIES`] of each, whatever the capacities of
+/// the world it lays out (1 KB): it lives only while a world resets.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Layout {
     /// Target ground points, in target index order.
-    pub targets: Vec<[f32; 2], MAX_TARGETS>,
+    pub targets: Vec<[f32; 2], MAX_ENTITIES>,
     /// Mine ground points, in mine index order.
-    pub mines: Vec<[f32; 2], MAX_MINES>,
+    pub mines: Vec<[f32; 2], MAX_ENTITIES>,
 }
 
 /// Kind of entity a layout error refers to.
@@ -40,7 +43,7 @@ impl fmt::Display for Entity {
 /// A layout that does not fit its scenario.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LayoutError {
-    /// More points than the kernel's capacity.
+    /// More points than a layout holds ([`MAX_ENTITIES`] of each).
     OverCapacity {
         /// Which entity.
         entity: Entity,
@@ -108,7 +111,7 @@ impl fmt::Display for LayoutError {
                 capacity,
             } => write!(
                 f,
-                "{count} {entity}s exceed the kernel's capacity of {capacity}"
+                "{count} {entity}s exceed a layout's capacity of {capacity}"
             ),
             Self::WrongCount {
                 entity,
@@ -172,9 +175,9 @@ impl Layout {
         };
         Ok(Self {
             targets: Vec::from_slice(targets)
-                .map_err(|_| over(Entity::Target, targets.len(), MAX_TARGETS))?,
+                .map_err(|_| over(Entity::Target, targets.len(), MAX_ENTITIES))?,
             mines: Vec::from_slice(mines)
-                .map_err(|_| over(Entity::Mine, mines.len(), MAX_MINES))?,
+                .map_err(|_| over(Entity::Mine, mines.len(), MAX_ENTITIES))?,
         })
     }
 
@@ -197,14 +200,14 @@ impl Layout {
         };
         let (lo, hi) = (geometry.lo, geometry.hi);
         let mut layout = Self::default();
-        for _ in 0..scenario.num_targets.min(MAX_TARGETS) {
+        for _ in 0..scenario.num_targets.min(MAX_ENTITIES) {
             let x = draw(lo.x, hi.x);
             let y = draw(lo.y, hi.y);
             let _ = layout.targets.push([x, y]);
         }
         let clearance = scenario.mine_radar_range_m + scenario.target_clearance_m;
         let base_clearance = reach_over_base(scenario, &geometry) + scenario.target_clearance_m;
-        let required = scenario.num_mines.min(MAX_MINES);
+        let required = scenario.num_mines.min(MAX_ENTITIES);
         let budget = scenario
             .layout_attempts_per_mine
             .saturating_mul(required as u32);
@@ -360,7 +363,7 @@ mod tests {
             })
         ));
         assert!(matches!(
-            Layout::from_points(&[[0.0; 2]; MAX_TARGETS + 1], &[]),
+            Layout::from_points(&[[0.0; 2]; MAX_ENTITIES + 1], &[]),
             Err(LayoutError::OverCapacity { .. })
         ));
     }

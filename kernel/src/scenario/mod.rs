@@ -27,11 +27,11 @@ pub struct Scenario {
     pub breadth_m: f32,
     /// Arena height along z, metres; the ground is at `floor(-height/2)`.
     pub height_m: f32,
-    /// Number of UAVs, 1..=[`MAX_UAVS`](crate::MAX_UAVS).
+    /// Number of UAVs, 1..=[`MAX_ENTITIES`](crate::MAX_ENTITIES), and at most the capacity of the mission flying it.
     pub num_uavs: usize,
-    /// Number of ground targets, 1..=[`MAX_TARGETS`](crate::MAX_TARGETS).
+    /// Number of ground targets, 1..=[`MAX_ENTITIES`](crate::MAX_ENTITIES), and at most the capacity of the mission flying it.
     pub num_targets: usize,
-    /// Number of hidden mines, 0..=[`MAX_MINES`](crate::MAX_MINES).
+    /// Number of hidden mines, 0..=[`MAX_ENTITIES`](crate::MAX_ENTITIES), and at most the capacity of the mission flying it.
     pub num_mines: usize,
     /// UAVs per horizontal plane of the start grid (the reference's `uavs_at_plane`).
     pub uavs_per_plane: usize,
@@ -278,13 +278,14 @@ pub enum ConfigError {
         /// Offending field.
         field: &'static str,
     },
-    /// The count exceeds the kernel's fixed capacity.
+    /// The count exceeds a capacity: the mission type's (its const
+    /// parameter), or [`crate::MAX_ENTITIES`].
     OverCapacity {
         /// Offending field.
         field: &'static str,
         /// Requested count.
         value: usize,
-        /// Capacity compiled into the kernel.
+        /// The capacity.
         capacity: usize,
     },
     /// The field's magnitude exceeds its bound.
@@ -369,10 +370,7 @@ impl fmt::Display for ConfigError {
                 field,
                 value,
                 capacity,
-            } => write!(
-                f,
-                "{field} = {value} exceeds the kernel's capacity of {capacity}"
-            ),
+            } => write!(f, "{field} = {value} exceeds the capacity of {capacity}"),
             Self::UavsPerPlaneTooSmall { value } => {
                 write!(f, "uavs_per_plane must be at least 2, got {value}")
             }
@@ -408,8 +406,8 @@ impl core::error::Error for ConfigError {}
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::MAX_MINES;
     use crate::scenario::fidelity::{Fidelity, StartSlots};
+    use crate::{MAX_ENTITIES, MAX_MINES};
 
     /// Odd sizes: slot 0's x, `L/2 - L/20 + floor(L/20)`, is 10.45 m for
     /// L = 21 m, past the arena's +x wall at `floor(L/2)` = 10 m.
@@ -435,7 +433,7 @@ mod tests {
         let reference = odd_arena(Fidelity::REFERENCE);
         assert_eq!(reference.fidelity.start_slots, StartSlots::KeepOutside);
         reference.validate().unwrap();
-        let mut world = crate::World::seeded(reference, 3).unwrap();
+        let mut world: crate::World = crate::World::seeded(reference, 3).unwrap();
         let g = crate::scenario::geometry::Geometry::new(&reference);
         let outside = |p: glam::Vec3| !(p.cmpge(g.lo).all() && p.cmple(g.hi).all());
         assert!(
@@ -560,9 +558,29 @@ mod tests {
         assert_eq!(Scenario::paper().with_counts(4, 0, 4).validate(), Ok(()));
         assert_eq!(
             Scenario::paper()
-                .with_counts(4, MAX_MINES + 1, 4)
+                .with_counts(4, MAX_ENTITIES + 1, 4)
                 .validate(),
             Err(ConfigError::OverCapacity {
+                field: "num_mines",
+                value: MAX_ENTITIES + 1,
+                capacity: MAX_ENTITIES
+            })
+        );
+        // Valid, but more than a mission of the default capacities holds.
+        let big = Scenario::paper().with_counts(4, MAX_MINES + 1, 4);
+        assert_eq!(big.validate(), Ok(()));
+        assert_eq!(
+            big.check_capacity(4, MAX_MINES, 4),
+            Err(ConfigError::OverCapacity {
+                field: "num_mines",
+                value: MAX_MINES + 1,
+                capacity: MAX_MINES
+            })
+        );
+        assert_eq!(big.check_capacity(4, MAX_MINES + 1, 4), Ok(()));
+        assert_eq!(
+            <crate::World>::seeded(big, 1).unwrap_err(),
+            crate::WorldError::Config(ConfigError::OverCapacity {
                 field: "num_mines",
                 value: MAX_MINES + 1,
                 capacity: MAX_MINES

@@ -5,7 +5,7 @@
 use super::fidelity::StartSlots;
 use super::geometry::Geometry;
 use super::{ConfigError, Scenario};
-use crate::{MAX_MINES, MAX_TARGETS, MAX_UAVS};
+use crate::MAX_ENTITIES;
 
 /// Largest magnitude of a reward weight. Each term lies in
 /// [-1, 1] per step, so a step's reward stays within `REWARD_TERM_COUNT` (9) times 1e6 in magnitude,
@@ -88,12 +88,37 @@ impl Scenario {
         Ok(())
     }
 
+    /// Whether the counts fit a mission of these capacities (UAVs, mines,
+    /// targets); the checks of [`Scenario::validate`] come first.
+    pub fn check_capacity(
+        &self,
+        uavs: usize,
+        mines: usize,
+        targets: usize,
+    ) -> Result<(), ConfigError> {
+        let counts = [
+            ("num_uavs", self.num_uavs, uavs),
+            ("num_mines", self.num_mines, mines),
+            ("num_targets", self.num_targets, targets),
+        ];
+        for (field, value, capacity) in counts {
+            if value > capacity {
+                return Err(ConfigError::OverCapacity {
+                    field,
+                    value,
+                    capacity,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Entity counts within capacity, step counts at least 1.
     fn validate_counts(&self) -> Result<(), ConfigError> {
         let counts = [
-            ("num_uavs", self.num_uavs, 1, MAX_UAVS),
-            ("num_targets", self.num_targets, 1, MAX_TARGETS),
-            ("num_mines", self.num_mines, 0, MAX_MINES),
+            ("num_uavs", self.num_uavs, 1, MAX_ENTITIES),
+            ("num_targets", self.num_targets, 1, MAX_ENTITIES),
+            ("num_mines", self.num_mines, 0, MAX_ENTITIES),
         ];
         for (field, value, min, max) in counts {
             if value < min {
@@ -138,7 +163,7 @@ impl Scenario {
         }
         if self.fidelity.start_slots == StartSlots::Refuse {
             let g = Geometry::new(self);
-            for (slot, p) in g.start_slots.iter().enumerate() {
+            for (slot, p) in g.start_slots().enumerate() {
                 if !(p.cmpge(g.lo).all() && p.cmple(g.hi).all()) {
                     return Err(ConfigError::StartSlotOutsideArena {
                         slot,

@@ -1,24 +1,24 @@
 //! What happened in one step, as sets of entity indices.
 
-use crate::MAX_UAVS;
+use crate::MAX_ENTITIES;
 
-/// A set of entity indices below 32, as a bit mask.
+/// A set of entity indices below [`MAX_ENTITIES`] (64), as a bit mask.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub struct EntitySet(u32);
+pub struct EntitySet(u64);
 
 impl EntitySet {
     /// The empty set.
     pub const EMPTY: Self = Self(0);
 
-    /// Adds index `i` (< 32).
+    /// Adds index `i` (< 64).
     pub fn insert(&mut self, i: usize) {
-        debug_assert!(i < 32);
-        self.0 |= 1 << (i & 31);
+        debug_assert!(i < MAX_ENTITIES);
+        self.0 |= 1 << (i % MAX_ENTITIES);
     }
 
     /// Whether `i` is in the set.
     pub fn contains(&self, i: usize) -> bool {
-        i < 32 && self.0 & (1 << i) != 0
+        i < MAX_ENTITIES && self.0 & (1 << i) != 0
     }
 
     /// Number of indices in the set.
@@ -36,18 +36,22 @@ impl EntitySet {
         Self(self.0 | other.0)
     }
 
-    /// The indices below `n` (n <= 32).
+    /// The indices below `n`.
     pub fn below(self, n: usize) -> Self {
-        Self(self.0 & ((1u64 << n.min(32)) - 1) as u32)
+        if n >= MAX_ENTITIES {
+            self
+        } else {
+            Self(self.0 & ((1u64 << n) - 1))
+        }
     }
 
     /// The raw bit mask: bit i set when index i is in the set.
-    pub fn bits(&self) -> u32 {
+    pub fn bits(&self) -> u64 {
         self.0
     }
 
     /// The set with these bits.
-    pub fn from_bits(bits: u32) -> Self {
+    pub fn from_bits(bits: u64) -> Self {
         Self(bits)
     }
 
@@ -79,6 +83,11 @@ mod tests {
         assert_eq!(s.iter().collect::<heapless::Vec<_, 4>>(), [0, 5, 31]);
         assert_eq!(s.len(), 3);
         assert!(s.contains(31) && !s.contains(4) && !s.contains(40));
+        s.insert(63);
+        assert_eq!(s.iter().last(), Some(63));
+        assert_eq!(s.below(63).len(), 3);
+        assert_eq!(s.below(64), s);
+        assert!(!s.contains(64));
     }
 }
 
@@ -94,6 +103,8 @@ pub struct Sensed {
     /// The mines not destroyed inside its detection sphere: the ones it
     /// found this step and the ones it sees again.
     pub mines: EntitySet,
+    /// The mines it triggered this step (it was destroyed by them).
+    pub mines_triggered: EntitySet,
 }
 
 impl Sensed {
@@ -101,6 +112,7 @@ impl Sensed {
     pub const NOTHING: Self = Self {
         targets_destroyed: EntitySet::EMPTY,
         mines: EntitySet::EMPTY,
+        mines_triggered: EntitySet::EMPTY,
     };
 }
 
@@ -119,9 +131,6 @@ pub struct Events {
     pub uavs_depleted: EntitySet,
     /// UAVs that landed in the base box this step.
     pub uavs_landed: EntitySet,
-    /// For each UAV, the mines it triggered this step (by UAV index).
-    pub mines_triggered_by: [EntitySet; MAX_UAVS],
-
     /// UAVs displaced by a UAV-UAV contact this step.
     pub uavs_pushed: EntitySet,
     /// UAV-UAV contacts this step, one per (displaced UAV, UAV it touched).

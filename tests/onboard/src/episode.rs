@@ -8,9 +8,13 @@
 use core::fmt::{self, Write};
 
 use glide_kernel::scripted::ScriptedPilot;
-use glide_kernel::{Fnv1a, MAX_UAVS, MissionSlot, Scenario};
+use glide_kernel::{Fnv1a, MissionSlot, Scenario};
 use glide_pilot::Pilot;
 use glide_policy_runtime::Policy;
+
+/// The firmware's mission: capacities of the paper's 4 UAVs, 4 mines and 4
+/// targets, so that it pays for no more (`footprint sizes`, `tests/onboard.rs`).
+pub type Slot = MissionSlot<4, 4, 4>;
 
 /// Layout seed of the episode.
 pub const LAYOUT_SEED: u64 = 20_261_213;
@@ -32,11 +36,7 @@ pub fn mission_scenario() -> Scenario {
 /// Runs the episode in `slot` (the firmware's is a static: the mission is
 /// built in place, not on the stack), writing one line per reported step and
 /// a summary to `out`.
-pub fn run(
-    policy: &Policy<'_>,
-    slot: &mut MissionSlot,
-    out: &mut impl Write,
-) -> Result<(), fmt::Error> {
+pub fn run(policy: &Policy<'_>, slot: &mut Slot, out: &mut impl Write) -> Result<(), fmt::Error> {
     fly(scenario(), Some(policy), slot, "", out)
 }
 
@@ -44,7 +44,7 @@ pub fn run(
 /// `mission`), then with the scripted pilot (prefixed `scripted`).
 pub fn run_missions(
     policy: &Policy<'_>,
-    slot: &mut MissionSlot,
+    slot: &mut Slot,
     out: &mut impl Write,
 ) -> Result<(), fmt::Error> {
     fly(mission_scenario(), Some(policy), slot, "mission ", out)?;
@@ -56,7 +56,7 @@ pub fn run_missions(
 fn fly(
     s: Scenario,
     policy: Option<&Policy<'_>>,
-    slot: &mut MissionSlot,
+    slot: &mut Slot,
     tag: &str,
     out: &mut impl Write,
 ) -> Result<(), fmt::Error> {
@@ -73,7 +73,7 @@ fn fly(
     };
     let scripted = ScriptedPilot::for_scenario(&s);
     let n = s.num_uavs;
-    let mut actions = [0.0f32; 3 * MAX_UAVS];
+    let mut actions = [0.0f32; 3 * 4];
     let mut trajectory = Fnv1a::new();
     mission.world().hash_state(&mut trajectory);
     // UAV-steps flown on the fallback (zero acceleration) because the actor

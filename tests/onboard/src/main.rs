@@ -35,7 +35,7 @@ static MISSION_POLICY: &[u8] = &MISSION_POLICY_ALIGNED.0;
 const PAINT: u32 = 0xC0DE_CAFE;
 
 /// The mission, built in place in `.bss` (`MissionSlot::init`), not on the stack.
-static mut SLOT: glide_kernel::MissionSlot = glide_kernel::MissionSlot::new();
+static mut SLOT: episode::Slot = episode::Slot::new();
 
 unsafe extern "C" {
     static __stext: u8;
@@ -172,10 +172,12 @@ fn report(out: &mut Semihosting) -> fmt::Result {
     )?;
     writeln!(
         out,
-        "footprint sizes world {} mission {} local_view {} (bytes)",
-        core::mem::size_of::<glide_kernel::World>(),
+        "footprint sizes world {} mission {} local_view {} slot {} default_mission {} (bytes; capacities 4/4/4, the default 32/32/32)",
+        core::mem::size_of::<glide_kernel::World<4, 4, 4>>(),
+        core::mem::size_of::<glide_kernel::Mission<glide_kernel::comm::PerfectLink, glide_kernel::comm::PerfectLink, 4, 4, 4>>(),
+        core::mem::size_of::<glide_kernel::comm::LocalView<4, 4, 4>>(),
+        core::mem::size_of::<episode::Slot>(),
         core::mem::size_of::<glide_kernel::Mission>(),
-        core::mem::size_of::<glide_kernel::comm::LocalView>(),
     )?;
     writeln!(
         out,

@@ -140,7 +140,7 @@ pub fn record(policy: &str, scenario: Scenario, links: Links, seed: u64) -> Resu
             target_footprint_m: s.target_footprint_m,
             dt_s: s.dt_s,
         },
-        base: g.start_slots.iter().map(|p| p.to_array()).collect(),
+        base: g.start_slots().map(|p| p.to_array()).collect(),
         targets: world
             .targets()
             .iter()
