@@ -47,6 +47,7 @@ mod world;
 
 pub use hash::Fnv1a;
 pub use mission::{LinkedMission, Mission, MissionError, MissionSlot, MissionStep};
+pub use observe::pad::{Counts, PadError, pad_global_observation, pad_local_observation};
 pub use observe::{ObservationError, global_obs_dim, mission_block_dim};
 pub use scenario::fidelity::{ContactResponse, Fidelity, MineProximity, StartSlots, TargetTest};
 pub use scenario::geometry::Geometry;

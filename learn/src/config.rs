@@ -274,6 +274,34 @@ pub struct TrainConfig {
     pub teacher: TeacherConfig,
     /// Potential-based reward shaping of the learner's reward (none by default).
     pub shaping: ShapingConfig,
+    /// The fleets the run trains on (the scenario's counts in every episode
+    /// by default; written to a saved configuration only where they vary).
+    #[serde(skip_serializing_if = "FleetConfig::is_fixed")]
+    pub fleet: FleetConfig,
+}
+
+/// Mixed fleets (`[fleet]`, issue 27): each episode of each environment draws
+/// its counts uniformly from `min_*` to the scenario's counts
+/// ([`crate::rollout::Fleet`]); a field left out is the scenario's count.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FleetConfig {
+    /// The fewest UAVs, 1 to `scenario.uavs`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_uavs: Option<usize>,
+    /// The fewest mines, 0 to `scenario.mines`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_mines: Option<usize>,
+    /// The fewest targets, 1 to `scenario.targets`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_targets: Option<usize>,
+}
+
+impl FleetConfig {
+    /// Whether every episode flies the scenario's counts.
+    pub fn is_fixed(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 impl Default for TrainConfig {
@@ -297,6 +325,7 @@ impl Default for TrainConfig {
             ppo: PpoConfig::default(),
             teacher: TeacherConfig::default(),
             shaping: ShapingConfig::default(),
+            fleet: FleetConfig::default(),
         }
     }
 }
@@ -464,6 +493,27 @@ fn bad(field: &str, problem: impl Into<String>) -> ConfigError {
 pub const ENGINE_VERSION: u32 = 2;
 
 impl TrainConfig {
+    /// What every environment of the run flies: the scenario, its links,
+    /// the seed and the fleets. The configuration must be valid.
+    pub fn env_spec(&self) -> crate::rollout::EnvSpec {
+        let scenario = self.scenario.scenario();
+        let max = crate::rollout::counts_of(&scenario);
+        let f = &self.fleet;
+        crate::rollout::EnvSpec {
+            scenario,
+            links: self.scenario.links(),
+            run_seed: self.seed,
+            fleet: crate::rollout::Fleet {
+                min: glide_kernel::Counts {
+                    uavs: f.min_uavs.unwrap_or(max.uavs),
+                    mines: f.min_mines.unwrap_or(max.mines),
+                    targets: f.min_targets.unwrap_or(max.targets),
+                },
+                max,
+            },
+        }
+    }
+
     /// The network layout this configuration asks for.
     pub fn net_layout(&self) -> crate::nets::NetLayout {
         crate::nets::NetLayout::with_encoders(
@@ -608,7 +658,33 @@ impl TrainConfig {
         self.validate_ppo_sizes()?;
         self.validate_ppo_numbers()?;
         self.validate_teacher()?;
-        self.validate_shaping()
+        self.validate_shaping()?;
+        self.validate_fleet()
+    }
+
+    fn validate_fleet(&self) -> Result<(), ConfigError> {
+        let s = self.scenario.scenario();
+        let f = &self.fleet;
+        let ranges = [
+            ("fleet.min_uavs", f.min_uavs, 1, s.num_uavs, "uavs"),
+            ("fleet.min_mines", f.min_mines, 0, s.num_mines, "mines"),
+            (
+                "fleet.min_targets",
+                f.min_targets,
+                1,
+                s.num_targets,
+                "targets",
+            ),
+        ];
+        for (field, value, lo, hi, of) in ranges {
+            if value.is_some_and(|v| !(lo..=hi).contains(&v)) {
+                return Err(bad(
+                    field,
+                    format!("from {lo} to the scenario's {of} ({hi}), the largest fleet's"),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn validate_shaping(&self) -> Result<(), ConfigError> {
@@ -1342,6 +1418,25 @@ mod tests {
         let mut c = TrainConfig::default();
         c.ppo.gamma = 1.5;
         assert_eq!(c.validate().unwrap_err().field, "ppo.gamma");
+        // Mixed fleets: each minimum within its kind's range, and a run that
+        // mixes writes its [fleet] table (one that does not, none).
+        for (min, field) in [
+            ((Some(0), None, None), "fleet.min_uavs"),
+            ((None, Some(5), None), "fleet.min_mines"),
+            ((None, None, Some(0)), "fleet.min_targets"),
+        ] {
+            let mut c = TrainConfig::default();
+            (c.fleet.min_uavs, c.fleet.min_mines, c.fleet.min_targets) = min;
+            let e = c.validate().unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+        }
+        let mut c = TrainConfig::default();
+        assert!(!c.to_toml().contains("[fleet]"));
+        c.fleet.min_mines = Some(0);
+        c.validate().unwrap();
+        assert!(c.env_spec().fleet.is_mixed());
+        let back = TrainConfig::from_toml(&c.to_toml()).unwrap();
+        assert_eq!(back.fleet, c.fleet);
         let c = TrainConfig {
             name: "../x".into(),
             ..TrainConfig::default()

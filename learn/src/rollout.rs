@@ -5,7 +5,9 @@
 
 use crate::teacher::Teacher;
 use glide_kernel::comm::Links;
-use glide_kernel::{LinkedMission, Scenario};
+use glide_kernel::{
+    Counts, LinkedMission, Scenario, pad_global_observation, pad_local_observation,
+};
 use glide_policy_runtime::{Actor, ObsLayout, Policy};
 
 use crate::error::{Result, TrainError};
@@ -67,9 +69,102 @@ pub fn check_evaluation_layouts(
     }
 }
 
+/// The fleets a run trains on: each episode of each environment draws its
+/// counts of UAVs, mines and targets uniformly from `min..=max`, `max` the
+/// scenario's, from the run's seed (so the draws do not depend on the
+/// thread count, and a checkpoint need not keep them). Every observation is
+/// written in the layout of `max`, the entities an episode lacks as zeros
+/// (`glide_kernel::pad_local_observation`), and the UAVs it lacks are not
+/// live: they take no part in the loss.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Fleet {
+    /// The fewest of each.
+    pub min: Counts,
+    /// The most of each: the scenario's counts.
+    pub max: Counts,
+}
+
+impl Fleet {
+    /// The scenario's counts in every episode.
+    pub fn fixed(scenario: &Scenario) -> Self {
+        let max = counts_of(scenario);
+        Self { min: max, max }
+    }
+
+    /// Whether episodes differ in their counts.
+    pub fn is_mixed(&self) -> bool {
+        self.min != self.max
+    }
+
+    /// The counts of environment `env`'s episode `episode` in run `run_seed`.
+    pub fn counts(&self, run_seed: u64, env: usize, episode: u64) -> Counts {
+        if !self.is_mixed() {
+            return self.max;
+        }
+        let draw = |k: u64, lo: usize, hi: usize| {
+            let span = (hi - lo + 1) as u64;
+            lo + (rng::key(run_seed, &[11, env as u64, episode, k]) % span) as usize
+        };
+        Counts {
+            uavs: draw(0, self.min.uavs, self.max.uavs),
+            mines: draw(1, self.min.mines, self.max.mines),
+            targets: draw(2, self.min.targets, self.max.targets),
+        }
+    }
+}
+
+/// A scenario's counts.
+pub fn counts_of(s: &Scenario) -> Counts {
+    Counts {
+        uavs: s.num_uavs,
+        mines: s.num_mines,
+        targets: s.num_targets,
+    }
+}
+
+/// What every environment of a run flies.
+#[derive(Clone, Copy, Debug)]
+pub struct EnvSpec {
+    /// The scenario; its counts are the largest fleet's.
+    pub scenario: Scenario,
+    /// The links.
+    pub links: Links,
+    /// The run's seed (layouts, counts).
+    pub run_seed: u64,
+    /// The fleets.
+    pub fleet: Fleet,
+}
+
+impl EnvSpec {
+    /// Every episode on `scenario`'s counts.
+    pub fn fixed(scenario: Scenario, links: Links, run_seed: u64) -> Self {
+        Self {
+            scenario,
+            links,
+            run_seed,
+            fleet: Fleet::fixed(&scenario),
+        }
+    }
+
+    /// The mission of environment `env`'s episode `episode` and its counts.
+    fn mission(&self, env: usize, episode: u64) -> Result<(LinkedMission, Counts)> {
+        let c = self.fleet.counts(self.run_seed, env, episode);
+        let scenario = self.scenario.with_counts(c.uavs, c.mines, c.targets);
+        let seed = layout_seed(self.run_seed, env, episode);
+        Ok((
+            LinkedMission::with_link_models(scenario, self.links, seed)?,
+            c,
+        ))
+    }
+}
+
 /// One environment and where it stands.
 #[derive(Clone, Debug)]
 pub struct Env {
+    /// What it flies.
+    pub spec: EnvSpec,
+    /// The counts of its current episode.
+    pub counts: Counts,
     /// Its index.
     pub index: usize,
     /// Episodes started so far (the current one included).
@@ -84,10 +179,11 @@ pub struct Env {
 
 impl Env {
     /// Environment `index` at the start of the run.
-    pub fn new(scenario: Scenario, links: Links, run_seed: u64, index: usize) -> Result<Self> {
-        let mission =
-            LinkedMission::with_link_models(scenario, links, layout_seed(run_seed, index, 0))?;
+    pub fn new(spec: EnvSpec, index: usize) -> Result<Self> {
+        let (mission, counts) = spec.mission(index, 0)?;
         Ok(Self {
+            spec,
+            counts,
             index,
             episode: 0,
             steps: 0,
@@ -98,20 +194,16 @@ impl Env {
 
     /// Rebuilds an environment mid-episode by replaying its episode's actions.
     pub(crate) fn restore(
-        scenario: Scenario,
-        links: Links,
-        run_seed: u64,
+        spec: EnvSpec,
         index: usize,
         episode: u64,
         steps: u64,
         actions: &[f32],
     ) -> Result<Self> {
-        let mission = LinkedMission::with_link_models(
-            scenario,
-            links,
-            layout_seed(run_seed, index, episode),
-        )?;
+        let (mission, counts) = spec.mission(index, episode)?;
         let mut env = Self {
+            spec,
+            counts,
             index,
             episode,
             steps,
@@ -156,6 +248,8 @@ pub struct EnvRollout {
     pub truncated: Vec<(usize, Vec<f32>)>,
     /// Global observation after the last step.
     pub next_global: Vec<f32>,
+    /// Length of a global observation (of the largest fleet).
+    next_global_len: usize,
     /// Episodes that ended in this rollout.
     pub episodes: Vec<EpisodeMetrics>,
 }
@@ -232,9 +326,11 @@ fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -
         .collect::<Result<_, _>>()?;
     let mut means = vec![0.0f32; envs.len() * 3 * n];
     let mut batch = ActorBatch::new(layout, envs.len());
+    let mut scratch = Vec::new();
+    let mut uavs = Vec::with_capacity(envs.len());
     for t in 0..steps {
         for (env, out) in envs.iter().zip(outs.iter_mut()) {
-            out.observe(env, layout, t)?;
+            out.observe(env, layout, t, &mut scratch)?;
             if let Some(teacher) = teacher {
                 let at = &mut out.teacher[t * 3 * n..(t + 1) * 3 * n];
                 for (i, (view, a)) in env
@@ -261,17 +357,51 @@ fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -
                 }
             }
         }
-        batch.means(&actors, outs, t, &mut means)?;
+        uavs.clear();
+        uavs.extend(envs.iter().map(|e| e.counts.uavs));
+        batch.means(&actors, outs, &uavs, t, &mut means)?;
         for (e, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
             let mean = &means[e * 3 * n..(e + 1) * 3 * n];
-            step_env(env, out, t, mean, &std, run_seed)?;
+            step_env(env, out, t, mean, &std, run_seed, &mut scratch)?;
         }
     }
     for (env, out) in envs.iter().zip(outs.iter_mut()) {
         out.next_global = vec![0.0; layout.global_dim];
-        env.mission.write_global_observation(&mut out.next_global)?;
+        write_global(env, &mut out.next_global, &mut scratch)?;
     }
     Ok(())
+}
+
+/// `env`'s global observation in the layout of its fleet's largest counts
+/// (`scratch` holds the unpadded one).
+fn write_global(env: &Env, out: &mut [f32], scratch: &mut Vec<f32>) -> Result<()> {
+    let m = &env.mission;
+    if env.counts == env.spec.fleet.max {
+        return Ok(m.write_global_observation(out)?);
+    }
+    scratch.resize(m.world().global_obs_dim(), 0.0);
+    m.write_global_observation(scratch)?;
+    let mission = m.world().scenario().rules.extends_observation();
+    pad_global_observation(scratch, env.counts, env.spec.fleet.max, mission, out)
+        .map_err(|e| TrainError::Other(format!("padding a global observation: {e}")))
+}
+
+/// UAV `i`'s local view in the layout of its fleet's largest counts, or
+/// zeros for a UAV its episode lacks.
+fn write_local(env: &Env, i: usize, out: &mut [f32], scratch: &mut Vec<f32>) -> Result<()> {
+    let m = &env.mission;
+    if env.counts == env.spec.fleet.max {
+        return Ok(m.write_local_observation(i, out)?);
+    }
+    if i >= env.counts.uavs {
+        out.fill(0.0);
+        return Ok(());
+    }
+    scratch.resize(m.view(i).obs_dim(), 0.0);
+    m.write_local_observation(i, scratch)?;
+    let mission = m.view(i).has_mission_block();
+    pad_local_observation(scratch, env.counts, env.spec.fleet.max, mission, out)
+        .map_err(|e| TrainError::Other(format!("padding a local observation: {e}")))
 }
 
 impl EnvRollout {
@@ -299,18 +429,24 @@ impl EnvRollout {
         self.live = vec![0.0; steps * n];
         self.reward = vec![0.0; steps];
         self.done = vec![false; steps];
+        self.next_global_len = dg;
     }
 
     /// Records `env`'s observations at step `t`: the global one (the
     /// critic's), and for D-GLIDE every UAV's local view.
-    fn observe(&mut self, env: &Env, layout: &NetLayout, t: usize) -> Result<()> {
+    fn observe(
+        &mut self,
+        env: &Env,
+        layout: &NetLayout,
+        t: usize,
+        scratch: &mut Vec<f32>,
+    ) -> Result<()> {
         let (n, dg, dl) = (layout.num_uavs, layout.global_dim, layout.local_dim);
-        let g = &mut self.global[t * dg..(t + 1) * dg];
-        env.mission.write_global_observation(g)?;
+        write_global(env, &mut self.global[t * dg..(t + 1) * dg], scratch)?;
         if layout.architecture.is_decentralized() {
             for i in 0..n {
                 let o = &mut self.local[(t * n + i) * dl..(t * n + i + 1) * dl];
-                env.mission.write_local_observation(i, o)?;
+                write_local(env, i, o, scratch)?;
             }
         }
         Ok(())
@@ -349,11 +485,14 @@ impl ActorBatch {
     }
 
     /// Every environment's means at step `t` into `means` (`[E, 3N]`): each
-    /// actor (C-GLIDE's one, or each UAV's) run once on all environments.
+    /// actor (C-GLIDE's one, or each UAV's) run once on all environments
+    /// (for D-GLIDE, on those whose episode has its UAV: `uavs[e]` UAVs in
+    /// environment `e`; the others' means are 0, and never flown).
     fn means(
         &mut self,
         actors: &[Actor<'_>],
         outs: &[EnvRollout],
+        uavs: &[usize],
         t: usize,
         means: &mut [f32],
     ) -> Result<()> {
@@ -364,30 +503,49 @@ impl ActorBatch {
             .enumerate()
             .take(if self.dglide { n } else { 1 })
         {
+            let mut rows = 0;
             for (e, out) in outs.iter().enumerate() {
-                let src = if self.dglide {
+                let src = if !self.dglide {
+                    &out.global[t * dg..(t + 1) * dg]
+                } else if i < uavs[e] {
                     &out.local[(t * n + i) * dl..(t * n + i + 1) * dl]
                 } else {
-                    &out.global[t * dg..(t + 1) * dg]
+                    continue;
                 };
-                self.inputs[e * d_in..(e + 1) * d_in].copy_from_slice(src);
+                self.inputs[rows * d_in..(rows + 1) * d_in].copy_from_slice(src);
+                rows += 1;
             }
-            actor.mean_batch(kind, &self.inputs, &mut self.outputs)?;
-            for e in 0..outs.len() {
-                let (at, from) = if self.dglide {
-                    (e * 3 * n + 3 * i, e * 3)
+            if rows > 0 {
+                actor.mean_batch(
+                    kind,
+                    &self.inputs[..rows * d_in],
+                    &mut self.outputs[..rows * d_out],
+                )?;
+            }
+            let mut row = 0;
+            for (e, &uavs) in uavs.iter().enumerate().take(outs.len()) {
+                let at = if self.dglide {
+                    e * 3 * n + 3 * i
                 } else {
-                    (e * 3 * n, e * d_out)
+                    e * 3 * n
                 };
-                means[at..at + d_out].copy_from_slice(&self.outputs[from..from + d_out]);
+                let mean = &mut means[at..at + d_out];
+                if self.dglide && i >= uavs {
+                    mean.fill(0.0);
+                    continue;
+                }
+                mean.copy_from_slice(&self.outputs[row * d_out..(row + 1) * d_out]);
+                row += 1;
             }
         }
         Ok(())
     }
 }
 
-/// Samples an environment's actions around `mean`, steps it and records the
-/// outcome at step `t`; an ended episode is recorded and the next one begins.
+/// Samples an environment's actions around `mean` (every UAV of the largest
+/// fleet's), steps it with those of its own UAVs and records the outcome at
+/// step `t`; an ended episode is recorded and the next one begins, on its own
+/// counts.
 fn step_env(
     env: &mut Env,
     out: &mut EnvRollout,
@@ -395,6 +553,7 @@ fn step_env(
     mean: &[f32],
     std: &[f32],
     run_seed: u64,
+    scratch: &mut Vec<f32>,
 ) -> Result<()> {
     let n3 = mean.len();
     let n = n3 / 3;
@@ -406,26 +565,33 @@ fn step_env(
         ));
         *a = m + std[k] * eps as f32;
     }
-    for (i, u) in env.mission.world().uavs().iter().enumerate() {
-        out.live[t * n + i] = if u.is_flying() { 1.0 } else { 0.0 };
+    let live = &mut out.live[t * n..(t + 1) * n];
+    live.fill(0.0);
+    for (l, u) in live.iter_mut().zip(env.mission.world().uavs()) {
+        *l = if u.is_flying() { 1.0 } else { 0.0 };
     }
-    let outcome = env.mission.step(a)?.outcome;
+    let own = &a[..3 * env.counts.uavs];
+    let outcome = env.mission.step(own)?.outcome;
     env.steps += 1;
     out.reward[t] = outcome.reward;
     match outcome.end {
-        None => env.episode_actions.extend_from_slice(a),
+        None => env.episode_actions.extend_from_slice(own),
         Some(end) => {
             out.done[t] = true;
             out.episodes
                 .push(EpisodeMetrics::of(env.mission.world(), 0));
             if end.is_truncation() {
-                let mut last = vec![0.0f32; env.mission.world().global_obs_dim()];
-                env.mission.write_global_observation(&mut last)?;
+                let mut last = vec![0.0f32; out.next_global_len];
+                write_global(env, &mut last, scratch)?;
                 out.truncated.push((t, last));
             }
             env.episode += 1;
-            let seed = layout_seed(run_seed, env.index, env.episode);
-            env.mission.reset_episode(seed)?;
+            if env.spec.fleet.is_mixed() {
+                (env.mission, env.counts) = env.spec.mission(env.index, env.episode)?;
+            } else {
+                let seed = layout_seed(run_seed, env.index, env.episode);
+                env.mission.reset_episode(seed)?;
+            }
             env.episode_actions.clear();
         }
     }
@@ -488,7 +654,7 @@ mod tests {
         let planner = glide_eval::planner::Planner::new(&scenario);
         let teacher = Teacher::Planner(planner.clone());
         let envs: Vec<Env> = (0..3)
-            .map(|e| Env::new(scenario, cfg.scenario.links(), cfg.seed, e).unwrap())
+            .map(|e| Env::new(cfg.env_spec(), e).unwrap())
             .collect();
         let steps = 12;
         let spec = |teacher, swerve_weight| RolloutSpec {
@@ -544,6 +710,107 @@ mod tests {
             }
             assert!(moved > 0, "the planner never commanded anything");
         }
+    }
+
+    /// Mixed fleets: each episode draws its counts in the configured range
+    /// from the run's seed; every observation recorded is the episode's own,
+    /// padded to the largest fleet; the UAVs an episode lacks are not live
+    /// and their actions are not flown; and the set policy acts on a padded
+    /// view as on the episode's own, bound to its counts, bit for bit.
+    #[test]
+    fn mixed_fleets_pad_what_an_episode_lacks() {
+        use crate::config::{Architecture, FleetConfig};
+        use crate::nets::InputChoice;
+        use glide_kernel::pad_local_observation;
+        use glide_policy_runtime::{Precision, ScenarioShape};
+        let mut cfg = crate::config::TrainConfig {
+            scenario: ScenarioConfig::preset("paper-mission").unwrap(),
+            architecture: Architecture::Shared,
+            actor_input: InputChoice::Entities,
+            fleet: FleetConfig {
+                min_uavs: Some(1),
+                min_mines: Some(0),
+                min_targets: Some(1),
+            },
+            ..crate::config::TrainConfig::default()
+        };
+        cfg.scenario.set("max_steps", Value::Int(5)).unwrap();
+        cfg.ppo.hidden = vec![16, 16];
+        cfg.ppo.encoder_width = 8;
+        cfg.validate().unwrap();
+        let scenario = cfg.scenario.scenario();
+        let (layout, model) = (cfg.net_layout(), cfg.model());
+        let params = model.init(cfg.seed, -1.0);
+        let bytes = model
+            .export(&params, scenario.max_accel_mps2, None, Precision::F32)
+            .unwrap();
+        let policy = Policy::parse(&bytes).unwrap();
+        let log_std = params[layout.log_std_range()].to_vec();
+        let spec = cfg.env_spec();
+        let max = spec.fleet.max;
+        let envs: Vec<Env> = (0..3).map(|e| Env::new(spec, e).unwrap()).collect();
+        let steps = 40;
+        let rollout = RolloutSpec {
+            layout: &layout,
+            policy: &policy,
+            log_std: &log_std,
+            steps,
+            run_seed: cfg.seed,
+            teacher: None,
+            swerve_weight: 0.0,
+        };
+        let outs = collect(&mut envs.clone(), &rollout, 2).unwrap();
+        let (n, dl, dg) = (max.uavs, layout.local_dim, layout.global_dim);
+        let kind = layout.obs_layout();
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut seen = std::collections::BTreeSet::new();
+        for (e, out) in outs.iter().enumerate() {
+            let (mut episode, (mut m, mut c)) = (0, spec.mission(e, 0).unwrap());
+            for t in 0..steps {
+                seen.insert((c.uavs, c.mines, c.targets));
+                assert!(spec.fleet.min.fits(&c) && c.fits(&max), "{c:?}");
+                let shape = ScenarioShape {
+                    num_uavs: c.uavs,
+                    num_mines: c.mines,
+                    num_targets: c.targets,
+                    mission_block: true,
+                };
+                let bound = policy.for_scenario(&shape).unwrap();
+                for i in 0..n {
+                    let got = &out.local[(t * n + i) * dl..(t * n + i + 1) * dl];
+                    if i >= c.uavs {
+                        assert!(got.iter().all(|&x| x == 0.0));
+                        assert_eq!(out.live[t * n + i], 0.0);
+                        continue;
+                    }
+                    let mut own = vec![0.0f32; m.view(i).obs_dim()];
+                    m.write_local_observation(i, &mut own).unwrap();
+                    let mut want = vec![0.0f32; dl];
+                    pad_local_observation(&own, c, max, true, &mut want).unwrap();
+                    assert_eq!(bits(got), bits(&want), "env {e} step {t} UAV {i}");
+                    let (mut padded, mut unpadded) = ([0.0f32; 3], [0.0f32; 3]);
+                    let actor = policy.actor_for_uav(i).unwrap();
+                    actor.mean(kind, got, &mut padded).unwrap();
+                    let actor = bound.actor_for_uav(i).unwrap();
+                    actor.mean(kind, &own, &mut unpadded).unwrap();
+                    assert_eq!(bits(&padded), bits(&unpadded), "the set policy's action");
+                }
+                let mut g = vec![0.0f32; m.world().global_obs_dim()];
+                m.write_global_observation(&mut g).unwrap();
+                let mut want = vec![0.0f32; dg];
+                glide_kernel::pad_global_observation(&g, c, max, true, &mut want).unwrap();
+                assert_eq!(bits(&out.global[t * dg..(t + 1) * dg]), bits(&want));
+                let flown = &out.actions[t * 3 * n..t * 3 * n + 3 * c.uavs];
+                let step = m.step(flown).unwrap();
+                assert_eq!(out.reward[t].to_bits(), step.outcome.reward.to_bits());
+                assert_eq!(out.done[t], step.outcome.end.is_some());
+                if out.done[t] {
+                    episode += 1;
+                    (m, c) = spec.mission(e, episode).unwrap();
+                }
+            }
+        }
+        assert!(seen.len() >= 5, "too few fleets drawn: {seen:?}");
     }
 
     #[test]

@@ -204,9 +204,8 @@ impl Trainer {
             ));
         }
         let params = model.init(cfg.seed, cfg.ppo.init_log_std as f32);
-        let envs = exactly(cfg.ppo.num_envs, |e| {
-            Env::new(scenario, cfg.scenario.links(), cfg.seed, e)
-        })?;
+        let spec = cfg.env_spec();
+        let envs = exactly(cfg.ppo.num_envs, |e| Env::new(spec, e))?;
         let threads = match cfg.threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             n => n,
@@ -290,17 +289,10 @@ impl Trainer {
         // The fresh environments go before the restored ones are built:
         // both at once would hold twice the missions.
         t.envs = Vec::new();
+        let spec = t.cfg.env_spec();
         t.envs = exactly(ckpt.envs.len(), |i| {
             let e = &ckpt.envs[i];
-            Env::restore(
-                t.scenario,
-                t.cfg.scenario.links(),
-                t.cfg.seed,
-                i,
-                e.episode,
-                e.steps,
-                &e.episode_actions,
-            )
+            Env::restore(spec, i, e.episode, e.steps, &e.episode_actions)
         })?;
         Ok(t)
     }

@@ -429,13 +429,26 @@ fn cmd_train(a: TrainArgs) -> Result<(), TrainError> {
         return Ok(());
     }
     let run = RunDir::new(&a.runs_dir, &cfg.name);
+    let fleet = cfg.env_spec().fleet;
+    let range = |lo: usize, hi: usize| {
+        if lo == hi {
+            hi.to_string()
+        } else {
+            format!("{lo}-{hi}")
+        }
+    };
     println!(
-        "glide train: {} on {} {}/{}/{} (UAVs/mines/targets), {} steps -> {}",
+        "glide train: {} on {} {}/{}/{} (UAVs/mines/targets{}), {} steps -> {}",
         cfg.architecture,
         cfg.scenario.preset_name(),
-        cfg.scenario.scenario().num_uavs,
-        cfg.scenario.scenario().num_mines,
-        cfg.scenario.scenario().num_targets,
+        range(fleet.min.uavs, fleet.max.uavs),
+        range(fleet.min.mines, fleet.max.mines),
+        range(fleet.min.targets, fleet.max.targets),
+        if fleet.is_mixed() {
+            ", each episode's drawn"
+        } else {
+            ""
+        },
         cfg.total_steps,
         run.dir.display()
     );

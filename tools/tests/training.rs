@@ -214,8 +214,21 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
 fn resume_equals_uninterrupted_training() {
     let dir = std::env::temp_dir().join(format!("glide-resume-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    for architecture in Architecture::ALL {
-        let cfg = small(architecture);
+    // Each architecture, and the set body on mixed fleets (1-2 UAVs, 0-2
+    // mines, 1-2 targets; short episodes, so that the resume lands in
+    // episodes of other counts than the first).
+    let mut mixed = small(Architecture::Shared);
+    mixed.name = "mixed".into();
+    mixed.actor_input = glide_learn::nets::InputChoice::Entities;
+    mixed.ppo.encoder_width = 8;
+    mixed.scenario.set("max_steps", Value::Int(9)).unwrap();
+    mixed.fleet = glide_learn::config::FleetConfig {
+        min_uavs: Some(1),
+        min_mines: Some(0),
+        min_targets: Some(1),
+    };
+    let configs = Architecture::ALL.into_iter().map(small).chain([mixed]);
+    for cfg in configs {
         let straight = dir.join("straight");
         let split = dir.join("split");
         let opts = |resume, max| TrainOptions {

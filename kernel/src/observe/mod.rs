@@ -25,6 +25,8 @@ use core::fmt;
 
 use glam::Vec3;
 
+pub(crate) mod pad;
+
 use crate::state::{Mine, MineStatus, Target, Uav, UavStatus};
 
 /// Values per target.
