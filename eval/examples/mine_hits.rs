@@ -38,7 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => {
             bytes = glide_eval::read_policy_file(std::path::Path::new(path))?;
             let policy = PolicyController::new(glide_policy_runtime::Policy::parse(&bytes)?);
-            policy.check(&glide_kernel::World::seeded(scenario, first)?)?;
+            policy.check(&<glide_kernel::World>::seeded(scenario, first)?)?;
             Box::new(policy)
         }
     };

@@ -3,7 +3,7 @@
 //! exported policy.
 
 use glide_kernel::scripted::ScriptedPilot;
-use glide_kernel::{LinkedMission, World};
+use glide_kernel::{LinkedMission, MAX_MINES, MAX_TARGETS, MAX_UAVS, World};
 use glide_policy_runtime::InferenceError;
 
 use crate::EvalError;
@@ -11,15 +11,26 @@ use crate::planner::Planner;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-/// Chooses every UAV's normalized accelerations for the next step.
-pub trait Controller {
+/// Chooses every UAV's normalized accelerations for the next step, in
+/// missions of capacities `UAVS`, `MINES`, `TARGETS` (every controller here
+/// flies any).
+pub trait Controller<
+    const UAVS: usize = MAX_UAVS,
+    const MINES: usize = MAX_MINES,
+    const TARGETS: usize = MAX_TARGETS,
+>
+{
     /// Prepares for an episode whose layout was drawn from `episode_seed`.
-    fn reset(&mut self, world: &World, episode_seed: u64);
+    fn reset(&mut self, world: &World<UAVS, MINES, TARGETS>, episode_seed: u64);
     /// Writes 3 values per UAV into `actions` (length `3N`) and returns how
     /// many UAVs flew the [`FALLBACK_ACTION`] because their controller had
     /// no finite action this step. An error means it cannot act at all (a
     /// policy that does not fit the scenario).
-    fn act(&mut self, mission: &LinkedMission, actions: &mut [f32]) -> Result<u32, InferenceError>;
+    fn act(
+        &mut self,
+        mission: &LinkedMission<UAVS, MINES, TARGETS>,
+        actions: &mut [f32],
+    ) -> Result<u32, InferenceError>;
 }
 
 pub use glide_pilot::FALLBACK_ACTION;
@@ -38,14 +49,16 @@ impl Default for RandomController {
     }
 }
 
-impl Controller for RandomController {
-    fn reset(&mut self, _world: &World, episode_seed: u64) {
+impl<const UAVS: usize, const MINES: usize, const TARGETS: usize> Controller<UAVS, MINES, TARGETS>
+    for RandomController
+{
+    fn reset(&mut self, _world: &World<UAVS, MINES, TARGETS>, episode_seed: u64) {
         self.rng = Xoshiro256PlusPlus::seed_from_u64(episode_seed ^ 0x9e37_79b9_7f4a_7c15);
     }
 
     fn act(
         &mut self,
-        _mission: &LinkedMission,
+        _mission: &LinkedMission<UAVS, MINES, TARGETS>,
         actions: &mut [f32],
     ) -> Result<u32, InferenceError> {
         for a in actions {
@@ -61,12 +74,18 @@ pub struct ScriptedController {
     pilot: Option<ScriptedPilot>,
 }
 
-impl Controller for ScriptedController {
-    fn reset(&mut self, world: &World, _episode_seed: u64) {
+impl<const UAVS: usize, const MINES: usize, const TARGETS: usize> Controller<UAVS, MINES, TARGETS>
+    for ScriptedController
+{
+    fn reset(&mut self, world: &World<UAVS, MINES, TARGETS>, _episode_seed: u64) {
         self.pilot = Some(ScriptedPilot::for_scenario(world.scenario()));
     }
 
-    fn act(&mut self, mission: &LinkedMission, actions: &mut [f32]) -> Result<u32, InferenceError> {
+    fn act(
+        &mut self,
+        mission: &LinkedMission<UAVS, MINES, TARGETS>,
+        actions: &mut [f32],
+    ) -> Result<u32, InferenceError> {
         let pilot = *self
             .pilot
             .get_or_insert_with(|| ScriptedPilot::for_scenario(mission.world().scenario()));
@@ -83,12 +102,18 @@ pub struct PlannerController {
     planner: Option<Planner>,
 }
 
-impl Controller for PlannerController {
-    fn reset(&mut self, world: &World, _episode_seed: u64) {
+impl<const UAVS: usize, const MINES: usize, const TARGETS: usize> Controller<UAVS, MINES, TARGETS>
+    for PlannerController
+{
+    fn reset(&mut self, world: &World<UAVS, MINES, TARGETS>, _episode_seed: u64) {
         self.planner = Some(Planner::new(world.scenario()));
     }
 
-    fn act(&mut self, mission: &LinkedMission, actions: &mut [f32]) -> Result<u32, InferenceError> {
+    fn act(
+        &mut self,
+        mission: &LinkedMission<UAVS, MINES, TARGETS>,
+        actions: &mut [f32],
+    ) -> Result<u32, InferenceError> {
         let planner = self
             .planner
             .get_or_insert_with(|| Planner::new(mission.world().scenario()));
@@ -117,7 +142,10 @@ impl<'a> PolicyController<'a> {
     }
 
     /// Checks that the policy fits `world`'s observation and UAVs.
-    pub fn check(&self, world: &World) -> Result<(), EvalError> {
+    pub fn check<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        &self,
+        world: &World<UAVS, MINES, TARGETS>,
+    ) -> Result<(), EvalError> {
         let h = self.policy.header();
         let s = world.scenario();
         let with = |mission: bool| if mission { "with" } else { "without" };
@@ -139,12 +167,18 @@ impl<'a> PolicyController<'a> {
     }
 }
 
-impl Controller for PolicyController<'_> {
-    fn reset(&mut self, _world: &World, _episode_seed: u64) {
+impl<const UAVS: usize, const MINES: usize, const TARGETS: usize> Controller<UAVS, MINES, TARGETS>
+    for PolicyController<'_>
+{
+    fn reset(&mut self, _world: &World<UAVS, MINES, TARGETS>, _episode_seed: u64) {
         self.pilot = None; // looked up again for this episode's UAVs
     }
 
-    fn act(&mut self, mission: &LinkedMission, actions: &mut [f32]) -> Result<u32, InferenceError> {
+    fn act(
+        &mut self,
+        mission: &LinkedMission<UAVS, MINES, TARGETS>,
+        actions: &mut [f32],
+    ) -> Result<u32, InferenceError> {
         let pilot = match self.pilot {
             Some(p) => p,
             None => *self.pilot.insert(glide_pilot::Pilot::new(

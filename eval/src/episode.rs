@@ -4,7 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use glide_kernel::comm::{LinkError, Links};
-use glide_kernel::{LinkedMission, MissionError, Scenario, World, WorldError};
+use glide_kernel::{
+    LinkedMission, MAX_ENTITIES, MAX_MINES, MAX_TARGETS, MAX_UAVS, MissionError, Scenario, World,
+    WorldError,
+};
 use glide_policy_runtime::{FormatError, InferenceError};
 
 use crate::Report;
@@ -54,7 +57,10 @@ pub struct MissionMetrics {
 
 impl EpisodeMetrics {
     /// The metrics of `world`'s episode so far; `fallbacks` as counted by its controller.
-    pub fn of(world: &World, fallbacks: u32) -> Self {
+    pub fn of<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        world: &World<UAVS, MINES, TARGETS>,
+        fallbacks: u32,
+    ) -> Self {
         let (st, s) = (world.stats(), world.scenario());
         Self {
             targets_destroyed: st.targets_destroyed,
@@ -166,8 +172,44 @@ pub fn evaluate_named(
     )?))
 }
 
-/// Each episode's metrics of [`evaluate_named`].
+/// Each episode's metrics of [`evaluate_named`]. A fleet of more than the
+/// default capacities (32 of each) flies in missions of the largest,
+/// [`MAX_ENTITIES`] of each, on a thread of its own (such a mission is about
+/// 0.8 MB, built on the stack); the counts, not the capacities, decide the bits.
 pub fn episodes_named(
+    policy: &str,
+    scenario: Scenario,
+    links: Links,
+    episodes: u32,
+    seed: u64,
+) -> Result<Vec<EpisodeMetrics>, EvalError> {
+    let s = &scenario;
+    if s.num_uavs <= MAX_UAVS && s.num_mines <= MAX_MINES && s.num_targets <= MAX_TARGETS {
+        return episodes_at::<MAX_UAVS, MAX_MINES, MAX_TARGETS>(
+            policy, scenario, links, episodes, seed,
+        );
+    }
+    let policy = policy.to_owned();
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(move || {
+            episodes_at::<MAX_ENTITIES, MAX_ENTITIES, MAX_ENTITIES>(
+                &policy, scenario, links, episodes, seed,
+            )
+        })
+        .map_err(|e| EvalError::Io {
+            path: "(an evaluation thread)".into(),
+            source: e.to_string(),
+        })?
+        .join()
+        .map_err(|_| EvalError::Io {
+            path: "(an evaluation thread)".into(),
+            source: "it panicked".into(),
+        })?
+}
+
+/// [`episodes_named`] in missions of these capacities.
+fn episodes_at<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
     policy: &str,
     scenario: Scenario,
     links: Links,
@@ -178,21 +220,21 @@ pub fn episodes_named(
         PlannerController, PolicyController, RandomController, ScriptedController,
     };
     match policy {
-        "random" => evaluate(
+        "random" => evaluate_in::<UAVS, MINES, TARGETS>(
             scenario,
             links,
             episodes,
             seed,
             &mut RandomController::default(),
         ),
-        "scripted" => evaluate(
+        "scripted" => evaluate_in::<UAVS, MINES, TARGETS>(
             scenario,
             links,
             episodes,
             seed,
             &mut ScriptedController::default(),
         ),
-        "planner" => evaluate(
+        "planner" => evaluate_in::<UAVS, MINES, TARGETS>(
             scenario,
             links,
             episodes,
@@ -206,8 +248,11 @@ pub fn episodes_named(
             })?;
             let parsed = glide_policy_runtime::Policy::parse(&bytes).map_err(EvalError::Policy)?;
             let controller = PolicyController::new(parsed);
-            controller.check(&World::seeded(scenario, seed).map_err(EvalError::World)?)?;
-            evaluate(scenario, links, episodes, seed, &mut { controller })
+            let world = World::<UAVS, MINES, TARGETS>::seeded(scenario, seed);
+            controller.check(&world.map_err(EvalError::World)?)?;
+            evaluate_in::<UAVS, MINES, TARGETS>(scenario, links, episodes, seed, &mut {
+                controller
+            })
         }
     }
 }
@@ -378,11 +423,23 @@ pub fn run_episode(
     seed: u64,
     controller: &mut dyn Controller,
 ) -> Result<EpisodeMetrics, EvalError> {
-    let mut mission =
-        LinkedMission::with_link_models(scenario, links, seed).map_err(|e| match e {
-            MissionError::World(e) => EvalError::World(e),
-            MissionError::Link(which, e) => EvalError::Link(which, e),
-        })?;
+    run_episode_in(scenario, links, seed, controller)
+}
+
+/// [`run_episode`] in a mission of capacities `UAVS`, `MINES`, `TARGETS`.
+pub fn run_episode_in<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+    scenario: Scenario,
+    links: Links,
+    seed: u64,
+    controller: &mut dyn Controller<UAVS, MINES, TARGETS>,
+) -> Result<EpisodeMetrics, EvalError> {
+    let mut mission = LinkedMission::<UAVS, MINES, TARGETS>::with_link_models(
+        scenario, links, seed,
+    )
+    .map_err(|e| match e {
+        MissionError::World(e) => EvalError::World(e),
+        MissionError::Link(which, e) => EvalError::Link(which, e),
+    })?;
     controller.reset(mission.world(), seed);
     let mut actions = vec![0.0f32; mission.world().action_dim()];
     let mut fallbacks = 0;
@@ -406,14 +463,52 @@ pub fn evaluate(
     seed: u64,
     controller: &mut dyn Controller,
 ) -> Result<Vec<EpisodeMetrics>, EvalError> {
+    evaluate_in(scenario, links, episodes, seed, controller)
+}
+
+/// [`evaluate`] in missions of capacities `UAVS`, `MINES`, `TARGETS`.
+pub fn evaluate_in<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+    scenario: Scenario,
+    links: Links,
+    episodes: u32,
+    seed: u64,
+    controller: &mut dyn Controller<UAVS, MINES, TARGETS>,
+) -> Result<Vec<EpisodeMetrics>, EvalError> {
     (0..episodes as u64)
-        .map(|e| run_episode(scenario, links, seed.wrapping_add(e), controller))
+        .map(|e| run_episode_in(scenario, links, seed.wrapping_add(e), controller))
         .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A fleet beyond the default capacities is flown in missions of 64 of
+    /// each; the capacities change no metric of a fleet that fits the default.
+    #[test]
+    fn fleets_beyond_the_default_capacities_are_evaluated() {
+        let links = Links::PERFECT;
+        let s = Scenario::paper_mission().with_counts(5, 3, 4);
+        let default = episodes_named("scripted", s, links, 3, 7).unwrap();
+        let most = std::thread::Builder::new()
+            .stack_size(64 << 20)
+            .spawn(move || {
+                let mut c = crate::control::ScriptedController::default();
+                evaluate_in::<64, 64, 64>(s, links, 3, 7, &mut c).unwrap()
+            })
+            .unwrap()
+            .join()
+            .unwrap();
+        assert_eq!(default, most);
+        let big = Scenario::paper_mission().with_counts(40, 36, 33);
+        let e = episodes_named("scripted", big, links, 2, 7).unwrap();
+        assert_eq!(e.len(), 2);
+        assert!(
+            e.iter()
+                .all(|m| m.targets_destroyed <= 33 && m.live_uavs <= 40)
+        );
+        assert!(e.iter().any(|m| m.targets_destroyed > 0));
+    }
 
     /// Episodes files written before the rename (`mines_destroyed` in the
     /// header) are read as the current ones.

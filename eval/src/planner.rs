@@ -183,7 +183,12 @@ impl Planner {
     /// Each cell's cost factor: 1, or [`THREAT_COST`] inside a known live
     /// mine's keep-out (shifted to the right of the way to `goal` by the side
     /// shift, and widened by it).
-    fn costs(&self, view: &LocalView, goal: Goal, mines_known: bool) -> Vec<f32> {
+    fn costs<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        &self,
+        view: &LocalView<UAVS, MINES, TARGETS>,
+        goal: Goal,
+        mines_known: bool,
+    ) -> Vec<f32> {
         let mut cost = vec![1.0f32; self.nx * self.ny];
         if self.keep_out <= 0.0 || !mines_known {
             return cost;
@@ -316,7 +321,10 @@ impl Planner {
         })
     }
 
-    fn goal(&self, view: &LocalView) -> Option<Goal> {
+    fn goal<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        &self,
+        view: &LocalView<UAVS, MINES, TARGETS>,
+    ) -> Option<Goal> {
         match self.pilot.choose_target(view) {
             Some(k) => Some(Goal::Target(view.target_centres()[k])),
             None => self.home.map(Goal::Home),
@@ -324,14 +332,20 @@ impl Planner {
     }
 
     /// Normalized acceleration command in [-1, 1]^3 for this view's UAV.
-    pub fn act(&self, view: &LocalView) -> [f32; 3] {
+    pub fn act<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        &self,
+        view: &LocalView<UAVS, MINES, TARGETS>,
+    ) -> [f32; 3] {
         self.command(view, true)
     }
 
     /// The command [`Self::act`] would give if the view held no known mine:
     /// where the two differ, the known mines are what the UAV reacts to
     /// (the teacher's swerve weight, `teacher.swerve_weight`).
-    pub fn act_unaware(&self, view: &LocalView) -> [f32; 3] {
+    pub fn act_unaware<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        &self,
+        view: &LocalView<UAVS, MINES, TARGETS>,
+    ) -> [f32; 3] {
         self.command(view, false)
     }
 
@@ -339,11 +353,18 @@ impl Planner {
     /// speed limit; zero for a UAV that is not flying): its command is this
     /// velocity's difference from the UAV's, over one step of the largest
     /// acceleration, clipped to [-1, 1].
-    pub fn desired_velocity(&self, view: &LocalView) -> Vec3 {
+    pub fn desired_velocity<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        &self,
+        view: &LocalView<UAVS, MINES, TARGETS>,
+    ) -> Vec3 {
         self.desired(view, true)
     }
 
-    fn command(&self, view: &LocalView, mines_known: bool) -> [f32; 3] {
+    fn command<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        &self,
+        view: &LocalView<UAVS, MINES, TARGETS>,
+        mines_known: bool,
+    ) -> [f32; 3] {
         let own = view.own();
         if !own.is_flying() {
             return [0.0; 3];
@@ -358,7 +379,11 @@ impl Planner {
         cmd
     }
 
-    fn desired(&self, view: &LocalView, mines_known: bool) -> Vec3 {
+    fn desired<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
+        &self,
+        view: &LocalView<UAVS, MINES, TARGETS>,
+        mines_known: bool,
+    ) -> Vec3 {
         let own = view.own();
         if !own.is_flying() {
             return Vec3::ZERO;
@@ -406,7 +431,7 @@ mod tests {
         let s = Scenario::paper_mission().with_counts(1, 1, 1);
         let planner = Planner::new(&s);
         let layout = Layout::from_points(&[[-400.0, 400.0]], &[[0.0, 0.0]]).unwrap();
-        let mut m = glide_kernel::Mission::new(s, &layout).unwrap();
+        let mut m: glide_kernel::Mission = glide_kernel::Mission::new(s, &layout).unwrap();
         // Let UAV 0 find the mine: fly it over, then back.
         let _ = m.step(&[0.0f32; 3]);
         let mut view = m.view(0).clone();
@@ -455,7 +480,7 @@ mod tests {
     fn passing_side(planner: &Planner, q: f32) -> f32 {
         let s = Scenario::paper_mission().with_counts(1, 1, 1);
         let layout = Layout::from_points(&[[-400.0, 400.0]], &[[0.0, 0.0]]).unwrap();
-        let mut m = glide_kernel::Mission::new(s, &layout).unwrap();
+        let mut m: glide_kernel::Mission = glide_kernel::Mission::new(s, &layout).unwrap();
         let _ = m.step(&[0.0f32; 3]);
         let mut view = m.view(0).clone();
         let (p, t) = (view.own().position, view.target_centres()[0]);
@@ -513,7 +538,7 @@ mod tests {
         let planner = Planner::new(&s);
         let mut complete = 0;
         for seed in 0..10 {
-            let mut m = glide_kernel::Mission::seeded(s, seed).unwrap();
+            let mut m: glide_kernel::Mission = glide_kernel::Mission::seeded(s, seed).unwrap();
             let mut a = [0.0f32; 12];
             while !m.is_done() {
                 for i in 0..4 {

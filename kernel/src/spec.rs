@@ -18,7 +18,7 @@ use heapless::String;
 use crate::comm::{LinkModel, Links, MAX_LINK_DELAY_STEPS};
 use crate::scenario::rules::{Battery, Homecoming, ThreatModel};
 use crate::scenario::{ConfigError, Scenario};
-use crate::{Fidelity, MAX_MINES, MAX_TARGETS, MAX_UAVS};
+use crate::{Counts, Fidelity, MAX_MINES, MAX_TARGETS, MAX_UAVS};
 
 /// A value given to a field.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -596,9 +596,20 @@ impl ScenarioSpec {
     /// Checks the links (probabilities in [0, 1], delays up to
     /// [`MAX_LINK_DELAY_STEPS`]), then the scenario ([`Scenario::validate`])
     /// and its counts against the default capacities ([`MAX_UAVS`] of each:
-    /// the missions the configured tools fly), naming the field as [`FIELDS`] does (`preset` where no one field is to
-    /// blame).
+    /// the missions training, the Python and the C environments fly), naming
+    /// the field as [`FIELDS`] does (`preset` where no one field is to blame).
     pub fn validate(&self) -> Result<(), SpecError> {
+        self.validate_for(Counts {
+            uavs: MAX_UAVS,
+            mines: MAX_MINES,
+            targets: MAX_TARGETS,
+        })
+    }
+
+    /// [`Self::validate`] for a tool that flies missions of capacities
+    /// `capacity` (each at most [`crate::MAX_ENTITIES`]): evaluation flies
+    /// fleets of up to 64 of each.
+    pub fn validate_for(&self, capacity: Counts) -> Result<(), SpecError> {
         let links = [
             (
                 self.links.reports,
@@ -629,14 +640,10 @@ impl ScenarioSpec {
                 ));
             }
         }
-        // The tools a specification configures (training, evaluation, the
-        // Python and C environments) fly missions of the default capacities.
+        let c = capacity;
         self.scenario
             .validate()
-            .and_then(|()| {
-                self.scenario
-                    .check_capacity(MAX_UAVS, MAX_MINES, MAX_TARGETS)
-            })
+            .and_then(|()| self.scenario.check_capacity(c.uavs, c.mines, c.targets))
             .map_err(|e| {
                 let name = e
                     .field()

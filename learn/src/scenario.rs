@@ -96,6 +96,14 @@ impl ScenarioConfig {
         self.spec.validate().map_err(|e| config_error(&e))
     }
 
+    /// [`Self::validate`] for missions of capacities `capacity`
+    /// ([`ScenarioSpec::validate_for`]).
+    pub fn validate_for(&self, capacity: glide_kernel::Counts) -> Result<(), ConfigError> {
+        self.spec
+            .validate_for(capacity)
+            .map_err(|e| config_error(&e))
+    }
+
     /// From a `[scenario]` table: `preset` first, then the other keys in
     /// the specification's order (`[scenario.reward_weights]` as
     /// `reward_weights.<term>`).

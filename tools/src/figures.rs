@@ -205,7 +205,7 @@ fn err(e: &dyn std::fmt::Display) -> TrainError {
 }
 
 /// Draws into a temporary file and renames it over `path`.
-fn write_png(path: &Path, draw: &dyn Fn(&Path) -> Result<()>) -> Result<()> {
+pub(crate) fn write_png(path: &Path, draw: &dyn Fn(&Path) -> Result<()>) -> Result<()> {
     let mut failure = None;
     let written = glide_learn::checkpoint::replace_atomically(path, ".tmp.png", |tmp| {
         draw(tmp).map_err(|e| {

@@ -15,5 +15,6 @@ pub mod job;
 pub mod output;
 pub mod plot;
 pub mod simulate;
+pub mod swarm;
 pub mod sweep;
 pub mod watch;

@@ -55,6 +55,8 @@ enum Command {
     Sweep(glide_tools::sweep::cli::SweepArgs),
     /// The paper's figures (Figs 5-9) from a sweep's evaluated runs, as PNG.
     Figures(FiguresArgs),
+    /// Issue 27's figures: each metric against the fleet, set policies beside per-size MLPs and the baselines.
+    SwarmFigure(SwarmFigureArgs),
     /// One episode as a PNG: the arena from above (targets, mines, the base,
     /// each UAV's path coloured by time) and the altitudes.
     Render(WatchArgs),
@@ -104,7 +106,13 @@ fn evaluation_scenario(
         None => TrainConfig::default(),
     };
     overrides.apply(&mut cfg.scenario)?;
-    cfg.scenario.validate()?;
+    // Evaluation flies fleets of up to 64 of each (glide_eval::episodes_named).
+    let most = glide_kernel::MAX_ENTITIES;
+    cfg.scenario.validate_for(glide_kernel::Counts {
+        uavs: most,
+        mines: most,
+        targets: most,
+    })?;
     Ok((cfg.scenario.scenario(), cfg.scenario.links()))
 }
 
@@ -142,6 +150,34 @@ struct FiguresArgs {
     /// Where the PNGs and summary.md go (default: <sweep>/figures).
     #[arg(long)]
     out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct SwarmFigureArgs {
+    /// Set-policy runs with their evaluations (`scripts/swarm_eval.sh`).
+    #[arg(long = "set", required = true)]
+    set_runs: Vec<PathBuf>,
+    /// A sweep of per-size MLPs (its manifest.tsv and runs/<name>/eval.json).
+    #[arg(long)]
+    sweep: Option<PathBuf>,
+    /// The baselines' evaluations (`baseline-<p>-u<U>m<M>t<T>.json`).
+    #[arg(long, default_value = "docs/results/swarm")]
+    baselines: PathBuf,
+    /// Where the PNGs go.
+    #[arg(long, default_value = "docs/results/swarm/figures")]
+    out: PathBuf,
+}
+
+fn cmd_swarm_figure(a: SwarmFigureArgs) -> Result<(), TrainError> {
+    let inputs = glide_tools::swarm::SwarmInputs {
+        set_runs: a.set_runs,
+        sweep: a.sweep,
+        baselines: a.baselines,
+    };
+    for p in glide_tools::swarm::swarm_figures(&inputs, &a.out)? {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
 }
 
 fn cmd_figures(a: FiguresArgs) -> Result<(), TrainError> {
@@ -580,6 +616,7 @@ fn main() -> ExitCode {
         Some(Command::Plot(args)) => cmd_plot(args),
         Some(Command::Sweep(args)) => glide_tools::sweep::cli::run(args),
         Some(Command::Figures(args)) => cmd_figures(args),
+        Some(Command::SwarmFigure(args)) => cmd_swarm_figure(args),
         Some(Command::Render(args)) => cmd_render(args),
         Some(Command::Replay(args)) => cmd_replay(args),
         None => cmd_run(RunArgs {

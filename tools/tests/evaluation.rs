@@ -200,7 +200,7 @@ fn policies_with_and_without_the_mission_block_are_refused_on_the_other() {
             ))
         ));
         // On its own scenario it flies.
-        let own = glide_kernel::World::seeded(trained.scenario.scenario(), 1).unwrap();
+        let own = <glide_kernel::World>::seeded(trained.scenario.scenario(), 1).unwrap();
         PolicyController::new(Policy::parse(&b).unwrap())
             .check(&own)
             .unwrap();

@@ -36,7 +36,7 @@ fn published_policies_load_and_fit_their_scenario() {
                 .unwrap();
         let bytes = std::fs::read(dir.join("policy.glpf")).unwrap();
         let policy = Policy::parse(&bytes).unwrap_or_else(|e| panic!("{run}: {e}"));
-        let world = World::seeded(cfg.scenario.scenario(), 1).unwrap();
+        let world = <World>::seeded(cfg.scenario.scenario(), 1).unwrap();
         PolicyController::new(policy).check(&world).unwrap();
     }
     for uav in 0..4 {

@@ -118,7 +118,7 @@ pub fn record(policy: &str, scenario: Scenario, links: Links, seed: u64) -> Resu
             bytes = glide_eval::read_policy_file(std::path::Path::new(path))
                 .map_err(|e| TrainError::io(path, e))?;
             let c = PolicyController::new(glide_policy_runtime::Policy::parse(&bytes)?);
-            c.check(&glide_kernel::World::seeded(scenario, seed)?)?;
+            c.check(&<glide_kernel::World>::seeded(scenario, seed)?)?;
             Box::new(c)
         }
     };
