@@ -6,8 +6,11 @@
 //! evaluates exactly what flies. The Gymnasium, PettingZoo and
 //! Stable-Baselines3 classes are in Python (`pysrc/glide/`), over these.
 
+use glide_kernel::comm::Links;
 use glide_kernel::spec::{ScenarioSpec, SpecError, Value};
-use glide_kernel::{EndReason, LinkedMission, Scenario};
+use glide_kernel::{
+    Counts, EndReason, LinkedMission, Scenario, pad_global_observation, pad_local_observation,
+};
 use glide_policy_runtime::{ObsLayout, Policy as RtPolicy};
 use numpy::{PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -91,9 +94,24 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
 /// `Mission::seeded(scenario, seed + i + k * episode_stride)` (wrapping),
 /// where `seed` is the one given to `reset` and `episode_stride` defaults to
 /// `num_envs` (every layout flown once).
+///
+/// With `min_uavs`, `min_mines` or `min_targets` (each left out: the
+/// scenario's count), each episode draws its counts uniformly from the
+/// minimum to the scenario's, from its layout seed; every observation is
+/// written in the layout of the scenario's counts, each entity the episode
+/// lacks as zeros (`glide_kernel::pad_local_observation`), the UAVs it lacks
+/// not live, their actions ignored; `counts(env)` says the episode's.
 #[pyclass(module = "glide._glide")]
 pub struct Missions {
+    /// The scenario; its counts are the largest fleet's.
     scenario: Scenario,
+    links: Links,
+    /// The fewest of each.
+    fleet_min: Counts,
+    /// Each sub-environment's episode's counts.
+    counts: Vec<Counts>,
+    /// The lengths of the largest fleet's observations: global, local.
+    dims: (usize, usize),
     missions: Vec<LinkedMission>,
     seed: u64,
     episode_stride: u64,
@@ -111,7 +129,98 @@ impl Missions {
 
     fn start_episode(&mut self, env: usize) -> PyResult<()> {
         let seed = self.layout_seed(env);
-        self.missions[env].reset_episode(seed).map_err(value_error)
+        self.begin(env, seed, true).map_err(PyValueError::new_err)
+    }
+
+    fn max(&self) -> Counts {
+        Counts {
+            uavs: self.scenario.num_uavs,
+            mines: self.scenario.num_mines,
+            targets: self.scenario.num_targets,
+        }
+    }
+
+    /// The counts of the episode of layout `seed`.
+    fn counts_for(&self, seed: u64) -> Counts {
+        /// splitmix64's finalizer.
+        fn mix(mut z: u64) -> u64 {
+            z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        }
+        let (lo, hi) = (self.fleet_min, self.max());
+        let draw = |k: u64, lo: usize, hi: usize| {
+            lo + (mix(seed ^ mix(11 + k)) % (hi - lo + 1) as u64) as usize
+        };
+        Counts {
+            uavs: draw(0, lo.uavs, hi.uavs),
+            mines: draw(1, lo.mines, hi.mines),
+            targets: draw(2, lo.targets, hi.targets),
+        }
+    }
+
+    /// Starts `env`'s episode on layout `seed`: its mission reset (the link
+    /// streams reseeded too where `reseed`), or, with mixed fleets, a mission
+    /// of the episode's counts (whose links are seeded from `seed`).
+    fn begin(&mut self, env: usize, seed: u64, reseed: bool) -> Result<(), String> {
+        if self.fleet_min == self.max() {
+            let m = &mut self.missions[env];
+            return if reseed {
+                m.reset_episode(seed)
+            } else {
+                m.reset_seeded(seed)
+            }
+            .map_err(|e| e.to_string());
+        }
+        let c = self.counts_for(seed);
+        let s = self.scenario.with_counts(c.uavs, c.mines, c.targets);
+        self.missions[env] =
+            LinkedMission::with_link_models(s, self.links, seed).map_err(|e| e.to_string())?;
+        self.counts[env] = c;
+        Ok(())
+    }
+
+    /// `env`'s global observation in the largest fleet's layout.
+    fn global_into(&self, env: usize, out: &mut [f32]) -> Result<(), String> {
+        let m = &self.missions[env];
+        if self.counts[env] == self.max() {
+            return m.write_global_observation(out).map_err(|e| e.to_string());
+        }
+        let mut own = vec![0.0f32; m.world().global_obs_dim()];
+        m.write_global_observation(&mut own)
+            .map_err(|e| e.to_string())?;
+        let mission = self.scenario.rules.extends_observation();
+        pad_global_observation(&own, self.counts[env], self.max(), mission, out)
+            .map_err(|e| e.to_string())
+    }
+
+    /// UAV `i`'s local view in `env`, in the largest fleet's layout (zeros
+    /// for a UAV the episode lacks); whether it is flying.
+    fn local_into(&self, env: usize, i: usize, out: &mut [f32]) -> Result<bool, String> {
+        let (m, c) = (&self.missions[env], self.counts[env]);
+        if i >= c.uavs {
+            out.fill(0.0);
+            return Ok(false);
+        }
+        if c == self.max() {
+            m.view(i)
+                .write_observation(out)
+                .map_err(|e| e.to_string())?;
+        } else {
+            let mut own = vec![0.0f32; m.view(i).obs_dim()];
+            m.view(i)
+                .write_observation(&mut own)
+                .map_err(|e| e.to_string())?;
+            let mission = self.scenario.rules.extends_observation();
+            pad_local_observation(&own, c, self.max(), mission, out).map_err(|e| e.to_string())?;
+        }
+        Ok(m.world().uavs()[i].is_flying())
+    }
+
+    /// The actions of `env`'s own UAVs, of a row of the largest fleet's.
+    fn own<'a>(&self, env: usize, row: &'a [f32]) -> &'a [f32] {
+        &row[..3 * self.counts[env].uavs]
     }
 
     fn check_rows(&self, what: &str, rows: usize, cols: usize, want_cols: usize) -> PyResult<()> {
@@ -128,11 +237,23 @@ impl Missions {
 #[pymethods]
 impl Missions {
     #[new]
-    #[pyo3(signature = (num_envs, preset = "paper", episode_stride = None, **fields))]
+    #[pyo3(signature = (
+        num_envs,
+        preset = "paper",
+        episode_stride = None,
+        min_uavs = None,
+        min_mines = None,
+        min_targets = None,
+        **fields
+    ))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         num_envs: usize,
         preset: &str,
         episode_stride: Option<u64>,
+        min_uavs: Option<usize>,
+        min_mines: Option<usize>,
+        min_targets: Option<usize>,
         fields: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         if !(1..=4096).contains(&num_envs) {
@@ -140,12 +261,46 @@ impl Missions {
         }
         let spec = scenario_spec(preset, fields)?;
         let s = spec.scenario;
+        let max = Counts {
+            uavs: s.num_uavs,
+            mines: s.num_mines,
+            targets: s.num_targets,
+        };
+        let mut fleet_min = max;
+        for (name, value, lo, hi, at) in [
+            ("min_uavs", min_uavs, 1, max.uavs, &mut fleet_min.uavs),
+            ("min_mines", min_mines, 0, max.mines, &mut fleet_min.mines),
+            (
+                "min_targets",
+                min_targets,
+                1,
+                max.targets,
+                &mut fleet_min.targets,
+            ),
+        ] {
+            if let Some(v) = value {
+                if !(lo..=hi).contains(&v) {
+                    return Err(PyValueError::new_err(format!(
+                        "{name}: from {lo} to the scenario's count ({hi}), got {v}"
+                    )));
+                }
+                *at = v;
+            }
+        }
         let missions = (0..num_envs)
             .map(|i| LinkedMission::with_link_models(s, spec.links, i as u64))
             .collect::<Result<Vec<_>, _>>()
             .map_err(value_error)?;
+        let dims = (
+            missions[0].world().global_obs_dim(),
+            missions[0].view(0).obs_dim(),
+        );
         Ok(Self {
             scenario: s,
+            links: spec.links,
+            fleet_min,
+            counts: vec![max; num_envs],
+            dims,
             missions,
             seed: 0,
             episode_stride: episode_stride.unwrap_or(num_envs as u64),
@@ -179,15 +334,28 @@ impl Missions {
     fn max_steps(&self) -> u32 {
         self.scenario.max_steps
     }
-    /// Length of the joint (C-GLIDE) observation.
+    /// Length of the joint (C-GLIDE) observation (of the largest fleet).
     #[getter]
     fn global_obs_dim(&self) -> usize {
-        self.missions[0].world().global_obs_dim()
+        self.dims.0
     }
-    /// Length of one UAV's local view (D-GLIDE).
+    /// Length of one UAV's local view (D-GLIDE; of the largest fleet).
     #[getter]
     fn local_obs_dim(&self) -> usize {
-        self.missions[0].view(0).obs_dim()
+        self.dims.1
+    }
+    /// Whether episodes draw their counts (`min_*`).
+    #[getter]
+    fn mixed(&self) -> bool {
+        self.fleet_min != self.max()
+    }
+    /// The UAVs, mines and targets of sub-environment `env`'s episode.
+    fn counts(&self, env: usize) -> PyResult<(usize, usize, usize)> {
+        let c = self
+            .counts
+            .get(env)
+            .ok_or_else(|| PyValueError::new_err("env: out of range"))?;
+        Ok((c.uavs, c.mines, c.targets))
     }
 
     /// Starts every sub-environment's episode 0 from `seed`.
@@ -208,8 +376,8 @@ impl Missions {
         let d = self.global_obs_dim();
         self.check_rows("obs", shape[0], shape[1], d)?;
         let out = obs.as_slice_mut().map_err(value_error)?;
-        for (m, o) in self.missions.iter().zip(out.chunks_exact_mut(d)) {
-            m.write_global_observation(o).map_err(value_error)?;
+        for (env, o) in out.chunks_exact_mut(d).enumerate() {
+            self.global_into(env, o).map_err(PyValueError::new_err)?;
         }
         Ok(())
     }
@@ -259,23 +427,18 @@ impl Missions {
                     self.ended[env] = false;
                     self.episodes[env] += 1;
                     let seed = self.layout_seed(env);
-                    self.missions[env]
-                        .reset_seeded(seed)
-                        .map_err(|e| e.to_string())?;
+                    self.begin(env, seed, false)?;
                     rewards[env] = 0.0;
                     terminated[env] = false;
                     truncated[env] = false;
                 } else {
-                    let step = self.missions[env]
-                        .step(&actions[env * a_dim..(env + 1) * a_dim])
-                        .map_err(|e| e.to_string())?;
+                    let own = self.own(env, &actions[env * a_dim..(env + 1) * a_dim]);
+                    let step = self.missions[env].step(own).map_err(|e| e.to_string())?;
                     rewards[env] = step.outcome.reward;
                     (terminated[env], truncated[env]) = EndReason::flags(step.outcome.end);
                     self.ended[env] = step.outcome.end.is_some();
                 }
-                self.missions[env]
-                    .write_global_observation(&mut obs[env * d..(env + 1) * d])
-                    .map_err(|e| e.to_string())?;
+                self.global_into(env, &mut obs[env * d..(env + 1) * d])?;
             }
             Ok(())
         });
@@ -325,25 +488,18 @@ impl Missions {
         let truncated = truncated.as_slice_mut().map_err(value_error)?;
         let result: Result<(), String> = py.detach(|| {
             for env in 0..n {
-                let step = self.missions[env]
-                    .step(&actions[env * a_dim..(env + 1) * a_dim])
-                    .map_err(|e| e.to_string())?;
+                let own = self.own(env, &actions[env * a_dim..(env + 1) * a_dim]);
+                let step = self.missions[env].step(own).map_err(|e| e.to_string())?;
                 rewards[env] = step.outcome.reward;
                 (terminated[env], truncated[env]) = EndReason::flags(step.outcome.end);
                 let row = env * d..(env + 1) * d;
                 if step.outcome.end.is_some() {
-                    self.missions[env]
-                        .write_global_observation(&mut final_obs[row.clone()])
-                        .map_err(|e| e.to_string())?;
+                    self.global_into(env, &mut final_obs[row.clone()])?;
                     self.episodes[env] += 1;
                     let seed = self.layout_seed(env);
-                    self.missions[env]
-                        .reset_seeded(seed)
-                        .map_err(|e| e.to_string())?;
+                    self.begin(env, seed, false)?;
                 }
-                self.missions[env]
-                    .write_global_observation(&mut obs[row])
-                    .map_err(|e| e.to_string())?;
+                self.global_into(env, &mut obs[row])?;
             }
             Ok(())
         });
@@ -369,7 +525,8 @@ impl Missions {
             )));
         }
         let actions = actions.as_slice().map_err(value_error)?;
-        let step = self.missions[env].step(actions).map_err(value_error)?;
+        let own = self.own(env, actions);
+        let step = self.missions[env].step(own).map_err(value_error)?;
         let (terminated, truncated) = EndReason::flags(step.outcome.end);
         Ok((step.outcome.reward, terminated, truncated))
     }
@@ -382,17 +539,17 @@ impl Missions {
     }
 
     /// Writes each UAV's local view of sub-environment `env` into `obs`
-    /// (`N x local_obs_dim`) and whether it is flying into `live` (`N`).
+    /// (`N x local_obs_dim`) and whether it is flying into `live` (`N`; a UAV
+    /// the episode lacks: zeros, not flying).
     fn write_local(
         &self,
         env: usize,
         mut obs: PyReadwriteArray2<'_, f32>,
         mut live: PyReadwriteArray1<'_, bool>,
     ) -> PyResult<()> {
-        let m = self
-            .missions
-            .get(env)
-            .ok_or_else(|| PyValueError::new_err("env: out of range"))?;
+        if env >= self.missions.len() {
+            return Err(PyValueError::new_err("env: out of range"));
+        }
         let (n, d) = (self.scenario.num_uavs, self.local_obs_dim());
         let shape = obs.shape().to_vec();
         if shape != [n, d] || live.len() != n {
@@ -404,8 +561,7 @@ impl Missions {
         let out = obs.as_slice_mut().map_err(value_error)?;
         let live = live.as_slice_mut().map_err(value_error)?;
         for (i, (o, l)) in out.chunks_exact_mut(d).zip(live.iter_mut()).enumerate() {
-            m.view(i).write_observation(o).map_err(value_error)?;
-            *l = m.world().uavs()[i].is_flying();
+            *l = self.local_into(env, i, o).map_err(PyValueError::new_err)?;
         }
         Ok(())
     }
@@ -413,12 +569,18 @@ impl Missions {
     /// Writes sub-environment `env`'s joint observation (the global state,
     /// for a centralized critic) into `out` (`global_obs_dim`).
     fn write_state(&self, env: usize, mut out: PyReadwriteArray1<'_, f32>) -> PyResult<()> {
-        let m = self
-            .missions
-            .get(env)
-            .ok_or_else(|| PyValueError::new_err("env: out of range"))?;
-        m.write_global_observation(out.as_slice_mut().map_err(value_error)?)
-            .map_err(value_error)
+        if env >= self.missions.len() {
+            return Err(PyValueError::new_err("env: out of range"));
+        }
+        let out = out.as_slice_mut().map_err(value_error)?;
+        if out.len() != self.dims.0 {
+            return Err(PyValueError::new_err(format!(
+                "out: length {}, expected {}",
+                out.len(),
+                self.dims.0
+            )));
+        }
+        self.global_into(env, out).map_err(PyValueError::new_err)
     }
 
     /// The layout seed of sub-environment `env`'s current episode.

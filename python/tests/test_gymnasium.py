@@ -213,3 +213,31 @@ def test_policy_act_names_the_observation_length_it_reads(repo_root):
     policy = glide.Policy(repo_root / "docs/results/cglide-5m/policy.glpf")
     with pytest.raises(ValueError, match=f"10 values per observation; the policy reads {policy.obs_dim}"):
         policy.act(np.zeros(10, dtype=np.float32))
+
+
+def test_mixed_fleets_pad_the_joint_view_and_say_their_counts():
+    """The joint env of mixed fleets keeps the largest fleet's spaces; each
+    episode's info gives its counts, and its rewards are those of a fixed env
+    of those counts on the same layout, the padded actions' tails ignored."""
+    from glide import JointEnv
+
+    kw = dict(uavs=5, mines=3, targets=4, max_steps=30)
+    env = JointEnv(min_uavs=2, min_mines=0, min_targets=1, **kw)
+    rng = np.random.default_rng(2)
+    seen = set()
+    for seed in range(10):
+        obs, info = env.reset(seed=seed)
+        assert obs.shape == env.observation_space.shape
+        u, m, t = info["counts"]
+        seen.add((u, m, t))
+        fixed = JointEnv(**{**kw, "uavs": u, "mines": m, "targets": t})
+        fixed.reset(seed=seed)
+        done = False
+        while not done:
+            a = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+            obs, r, term, trunc, info = env.step(a)
+            _, fr, fterm, ftrunc, _ = fixed.step(a[: 3 * u])
+            assert (r, term, trunc) == (fr, fterm, ftrunc)
+            assert env.observation_space.contains(obs)
+            done = term or trunc
+    assert len(seen) >= 4, seen

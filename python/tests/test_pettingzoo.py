@@ -55,3 +55,39 @@ def test_misuse_is_an_error_not_a_silent_run():
     env.close()
     with pytest.raises(RuntimeError, match="after close"):
         env.step({})
+
+
+def test_mixed_fleets_fly_each_episodes_own_fleet():
+    """With min_uavs (and mines, targets), each episode's agents are the first
+    counts[0] of the largest fleet's, its observations padded to that fleet's
+    length, and it flies the mission a fixed env of its counts flies on the
+    same layout: the same rewards and ends under the same actions."""
+    kw = dict(uavs=4, mines=4, targets=4, max_steps=40)
+    env = ParallelEnv(min_uavs=1, min_mines=0, min_targets=1, **kw)
+    dim = env.observation_space("uav_0").shape[0]
+    rng = np.random.default_rng(1)
+    seen = set()
+    for seed in range(16):
+        obs, infos = env.reset(seed=seed)
+        counts = infos[env.agents[0]]["counts"]
+        seen.add(counts)
+        assert env.agents == env.possible_agents[: counts[0]]
+        fixed = ParallelEnv(**{**kw, "uavs": counts[0], "mines": counts[1], "targets": counts[2]})
+        fixed.reset(seed=seed)
+        while env.agents:
+            assert all(o.shape == (dim,) for o in obs.values())
+            actions = {a: rng.uniform(-1, 1, 3).astype(np.float32) for a in env.agents}
+            obs, rewards, terms, truncs, _ = env.step(actions)
+            _, f_rewards, f_terms, f_truncs, _ = fixed.step(actions)
+            assert (rewards, terms, truncs) == (f_rewards, f_terms, f_truncs)
+    assert len(seen) >= 6, seen
+    parallel_api_test(ParallelEnv(min_uavs=1, min_mines=0, max_steps=60), num_cycles=300)
+
+
+def test_a_fleet_minimum_out_of_range_is_refused_naming_it():
+    import pytest
+
+    with pytest.raises(ValueError, match="min_uavs"):
+        ParallelEnv(min_uavs=0)
+    with pytest.raises(ValueError, match="min_mines"):
+        ParallelEnv(mines=2, min_mines=3)

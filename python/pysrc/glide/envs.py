@@ -20,7 +20,16 @@ _SCENARIO_DOC = """Scenario arguments: ``preset`` ``"paper"`` (4 UAVs, 4 mines, 
     links (``report_drop_probability``, ``report_delay_steps``,
     ``broadcast_drop_probability``, ``broadcast_delay_steps``) and
     ``reward_weights`` (a dict of terms). An invalid value raises
-    ``ValueError`` naming the argument."""
+    ``ValueError`` naming the argument.
+
+    Mixed fleets: ``min_uavs``, ``min_mines``, ``min_targets`` (each left
+    out: the scenario's count) make each episode draw its counts uniformly
+    from the minimum to the scenario's, from its layout seed. The spaces are
+    the scenario's, the largest fleet's: every observation is padded, each
+    entity the episode lacks all zeros (a destroyed target, a destroyed mine,
+    a dead UAV), and the actions of the UAVs it lacks are ignored; the info
+    says the episode's ``counts`` (UAVs, mines, targets), so that the first
+    ``counts[0]`` UAVs' slots are the episode's (the mask)."""
 
 
 # Every observed value lies in [-2, 2]: positions are divided by floor(size/2)
@@ -60,7 +69,7 @@ class JointEnv(gym.Env):
         return self._obs[0].copy()
 
     def _info(self):
-        return {"layout_seed": self._m.episode_seed(0)}
+        return {"layout_seed": self._m.episode_seed(0), "counts": self._m.counts(0)}
 
     def reset(self, *, seed=None, options=None):
         if getattr(self, "_closed", False):

@@ -20,6 +20,9 @@ class ParallelEnv(_ParallelEnv):
     they are truncated. ``state()`` is the global state, for a centralized
     critic. An agent without an action flies zero acceleration.
     ``reset(seed=s)`` flies layout ``s``; a reset without a seed the next one.
+    With mixed fleets (``min_uavs``, ...: ``glide.JointEnv``) ``possible_agents``
+    are the largest fleet's and each episode's ``agents`` the first
+    ``counts[0]`` of them (``infos[a]["counts"]``); the others never appear.
 
     Scenario arguments as ``glide.JointEnv``."""
 
@@ -62,9 +65,10 @@ class ParallelEnv(_ParallelEnv):
         else:
             self._m.reset_env(0)
         self._seeded = True
-        self.agents = list(self.possible_agents)
+        counts = self._m.counts(0)
+        self.agents = list(self.possible_agents[: counts[0]])
         obs = self._observations()
-        return obs, {a: {} for a in self.agents}
+        return obs, {a: {"counts": counts} for a in self.agents}
 
     def step(self, actions):
         if getattr(self, "_closed", False):
