@@ -254,6 +254,25 @@ fn host_and_cortex_m4f_fly_the_same_set_policy_episode() {
     );
 }
 
+/// The 16/16/16 line of a set policy's firmware run (`inference16 ...`):
+/// (multiply-adds, the most instructions of 1000 random observations).
+fn fleet16_inference(firmware: &str) -> (u64, u64) {
+    let line = firmware
+        .lines()
+        .find(|l| l.starts_with("inference16"))
+        .expect("the set policy's 16/16/16 report");
+    let field = |key: &str| -> u64 {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let at = words.iter().position(|w| *w == key).unwrap();
+        words[at + 1].parse().unwrap()
+    };
+    println!(
+        "set body at 16/16/16: {:.2} instructions per multiply-add (worst of 1000 random observations)",
+        field("max") as f64 / field("multiply_adds") as f64
+    );
+    (field("multiply_adds"), field("max"))
+}
+
 /// The published mission policy the board flies: D-GLIDE taught by the
 /// planner, seed 1 (docs/mission.md).
 const MISSION_POLICY: &str = "docs/results/teacher/dglide-teacher-3m-s1/policy.glpf";
@@ -289,6 +308,8 @@ fn fly_on_host_and_board_with(policy: &[u8], name: &str, what: &str) -> (u64, u6
     let mut slot = Box::new(episode::Slot::new());
     episode::run(&Policy::parse(policy).unwrap(), &mut slot, &mut host).unwrap();
     episode::run_missions(&Policy::parse(&mission).unwrap(), &mut slot, &mut host).unwrap();
+    let mut slot16 = Box::new(episode::Slot16::new());
+    episode::run_fleet16(&Policy::parse(policy).unwrap(), &mut slot16, &mut host).unwrap();
     print!("host:\n{host}");
     // The missions ran: the policy's and the scripted pilot's, both home.
     assert!(host.contains("mission episode steps"), "{host}");
@@ -361,6 +382,14 @@ fn fly_on_host_and_board_with(policy: &[u8], name: &str, what: &str) -> (u64, u6
     );
     let macs = field(timed, "multiply_adds");
     let worst = field(random, "max");
+    // A set policy also flew 16 UAVs, 16 mines and 16 targets (the same lines
+    // on both sides, above); its inference there is reported, not bounded:
+    // the encoders' rows carry a per-entity cost (their frame, the pooling)
+    // that the 3-per-multiply-add budget of the paper's actor does not price.
+    if host.contains("fleet16 episode") {
+        let (macs16, worst16) = fleet16_inference(&firmware);
+        assert!(macs16 > 0 && worst16 > 0);
+    }
     println!(
         "{what} weights: {:.2} instructions per multiply-add (worst of 1000 random observations)",
         worst as f64 / macs as f64

@@ -16,6 +16,14 @@ use glide_policy_runtime::Policy;
 /// targets, so that it pays for no more (`footprint sizes`, `tests/onboard.rs`).
 pub type Slot = MissionSlot<4, 4, 4>;
 
+/// The set policy's larger fleet: 16 UAVs, 16 mines, 16 targets.
+pub type Slot16 = MissionSlot<16, 16, 16>;
+
+/// The larger fleet's scenario: the paper's, 16 of each.
+pub fn scenario16() -> Scenario {
+    Scenario::paper().with_counts(16, 16, 16)
+}
+
 /// Layout seed of the episode.
 pub const LAYOUT_SEED: u64 = 20_261_213;
 
@@ -51,12 +59,25 @@ pub fn run_missions(
     fly(mission_scenario(), None, slot, "scripted ", out)
 }
 
+/// For a set policy (one parameter set for any fleet), the episode of
+/// [`scenario16`] (lines prefixed `fleet16`); nothing for another policy.
+pub fn run_fleet16(
+    policy: &Policy<'_>,
+    slot: &mut Slot16,
+    out: &mut impl Write,
+) -> Result<(), fmt::Error> {
+    if !policy.header().is_set() {
+        return Ok(());
+    }
+    fly(scenario16(), Some(policy), slot, "fleet16 ", out)
+}
+
 /// One episode of `s`, flown by `policy`'s actors or (`None`) the scripted pilot.
 /// Every line it writes starts with `tag`.
-fn fly(
+fn fly<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
     s: Scenario,
     policy: Option<&Policy<'_>>,
-    slot: &mut Slot,
+    slot: &mut MissionSlot<UAVS, MINES, TARGETS>,
     tag: &str,
     out: &mut impl Write,
 ) -> Result<(), fmt::Error> {
@@ -73,7 +94,7 @@ fn fly(
     };
     let scripted = ScriptedPilot::for_scenario(&s);
     let n = s.num_uavs;
-    let mut actions = [0.0f32; 3 * 4];
+    let mut actions = [0.0f32; 3 * 16];
     let mut trajectory = Fnv1a::new();
     mission.world().hash_state(&mut trajectory);
     // UAV-steps flown on the fallback (zero acceleration) because the actor

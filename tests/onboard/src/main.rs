@@ -37,6 +37,9 @@ const PAINT: u32 = 0xC0DE_CAFE;
 /// The mission, built in place in `.bss` (`MissionSlot::init`), not on the stack.
 static mut SLOT: episode::Slot = episode::Slot::new();
 
+/// The set policy's 16-UAV mission, likewise.
+static mut SLOT16: episode::Slot16 = episode::Slot16::new();
+
 unsafe extern "C" {
     static __stext: u8;
     static __etext: u8;
@@ -174,7 +177,15 @@ fn report(out: &mut Semihosting) -> fmt::Result {
         out,
         "footprint sizes world {} mission {} local_view {} slot {} default_mission {} (bytes; capacities 4/4/4, the default 32/32/32)",
         core::mem::size_of::<glide_kernel::World<4, 4, 4>>(),
-        core::mem::size_of::<glide_kernel::Mission<glide_kernel::comm::PerfectLink, glide_kernel::comm::PerfectLink, 4, 4, 4>>(),
+        core::mem::size_of::<
+            glide_kernel::Mission<
+                glide_kernel::comm::PerfectLink,
+                glide_kernel::comm::PerfectLink,
+                4,
+                4,
+                4,
+            >,
+        >(),
         core::mem::size_of::<glide_kernel::comm::LocalView<4, 4, 4>>(),
         core::mem::size_of::<episode::Slot>(),
         core::mem::size_of::<glide_kernel::Mission>(),
@@ -197,9 +208,63 @@ fn report(out: &mut Semihosting) -> fmt::Result {
     )?;
     // After every measurement, so that they are the first episode's alone.
     match Policy::parse(MISSION_POLICY) {
-        Ok(p) => episode::run_missions(&p, slot, out),
-        Err(e) => writeln!(out, "error mission policy: {e}"),
+        Ok(p) => episode::run_missions(&p, slot, out)?,
+        Err(e) => writeln!(out, "error mission policy: {e}")?,
     }
+    fleet16(&policy, &mut cp.SYST, spin_ticks, out)
+}
+
+/// A set policy on 16 UAVs, 16 mines and 16 targets: the episode, then its
+/// instructions per inference over 1,000 pseudo-random observations of that
+/// fleet (the entities present vary with them) and the stack of the
+/// episode; nothing for another policy.
+fn fleet16(
+    policy: &Policy<'_>,
+    syst: &mut SYST,
+    spin_ticks: u32,
+    out: &mut Semihosting,
+) -> fmt::Result {
+    if !policy.header().is_set() {
+        return Ok(());
+    }
+    // SAFETY: the one reference to SLOT16, taken once, on the only thread.
+    let slot = unsafe { &mut *core::ptr::addr_of_mut!(SLOT16) };
+    let (bottom, top) = paint_stack();
+    episode::run_fleet16(policy, slot, out)?;
+    let stack = peak_stack(bottom, top);
+    let s = episode::scenario16();
+    let bound = policy.for_scenario(&glide_pilot::scenario_shape(&s));
+    let actor = match bound.and_then(|p| p.actor_for_uav(0)) {
+        Ok(a) => a,
+        Err(e) => return writeln!(out, "error fleet16 actor: {e}"),
+    };
+    let dim = actor.obs_dim();
+    let mut x = [0.0f32; 512];
+    let mut action = [0.0f32; 3];
+    let (mut lo, mut hi) = (u32::MAX, 0u32);
+    let mut state = 0x2545_f491_u32;
+    for _ in 0..1000 {
+        for v in x[..dim].iter_mut() {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            *v = (state >> 8) as f32 / 16_777_216.0 * 3.0 - 1.5;
+        }
+        let t = ticks(syst, || {
+            let _ = actor.act(ObsLayout::LocalView, &x[..dim], &mut action);
+        });
+        (lo, hi) = (lo.min(t), hi.max(t));
+    }
+    let per_tick = |t: u32| t as u64 * 2_000_000 / spin_ticks as u64;
+    writeln!(
+        out,
+        "inference16 multiply_adds {} min {} max {} peak_stack {} slot {} (16/16/16; instructions over 1000 random observations)",
+        actor.multiply_adds(),
+        per_tick(lo),
+        per_tick(hi),
+        stack,
+        core::mem::size_of::<episode::Slot16>(),
+    )
 }
 
 #[entry]
