@@ -496,6 +496,51 @@ def mission_zero_shot():
                      "episodes"], rows)
 
 
+SWARM_RUN = "dglide-set-mixed-8"
+
+
+def fleet_of(name):
+    """(UAVs, mines, targets) of a file named ...-u<U>m<M>t<T>.json."""
+    m = re.search(r"u(\d+)m(\d+)t(\d+)\.json$", name)
+    if not m:
+        raise DocError(f"not a fleet's evaluation file: {name}")
+    return tuple(int(x) for x in m.groups())
+
+
+@table("swarm",
+       "docs/results/swarm/{dglide-set-mixed-8-s*/eval-*.json,baseline-*.json}, "
+       "docs/results/sweep-paper-1m/runs/*/eval.json")
+def swarm():
+    """One set policy per seed, trained on mixed fleets of 1 to 8 of each
+    (scripts/swarm_eval.sh), on each fleet it was evaluated on, beside the
+    sweep's per-fleet MLPs (where the sweep trained one), the planner and the
+    scripted pilot."""
+    runs = seeded("swarm", SWARM_RUN)
+    if not runs:
+        raise DocError(f"docs/results/swarm/: no {SWARM_RUN}-s<seed> run")
+    fleets = sorted({fleet_of(f.name) for _, d in runs
+                     for f in (RESULTS / "swarm" / d).glob("eval-u*.json")},
+                    key=lambda f: (max(f), f))
+    rows = []
+    for u, m, t in fleets:
+        tag = f"u{u}m{m}t{t}"
+        cells = [(f"set policy s{seed}", f"swarm/{d}/eval-{tag}.json") for seed, d in runs]
+        for arch, label in [("dglide-shared", "D-GLIDE MLP of this fleet, 1M"),
+                            ("cglide", "C-GLIDE MLP of this fleet, 1M")]:
+            cells.append((label, f"sweep-paper-1m/runs/paper-1m-{arch}-{tag}-s1/eval.json"))
+        for p in ("planner", "scripted"):
+            cells.append((p, f"swarm/baseline-{p}-{tag}.json"))
+        for who, rel in cells:
+            if not (RESULTS / rel).is_file():
+                continue
+            ev = load(rel)
+            rows.append([f"{u}/{m}/{t}", who, interval(ev["success_rate"], 3),
+                         pm(metric(ev, "mines_triggered"), 2), pm(ev["live_uavs"], 2),
+                         pm(ev["task_time_s"], 1), str(ev["episodes"])])
+    return markdown(["UAVs/mines/targets", "policy", "success", "mines triggered",
+                     "live UAVs", "task time (s)", "episodes"], rows)
+
+
 @table("mission-teacher-lossy",
        f"docs/results/teacher/{{baseline-*-{TEACHER_LINK}.json,"
        f"dglide-teacher-*3m-s*/eval-{TEACHER_LINK}.json}}")

@@ -3,7 +3,7 @@
 # (default docs/results/swarm/*-s*) over 500 episodes of the paper's scenario on each
 # fleet of $SETTINGS, on the evaluation layouts (glide eval --run refuses any the run
 # trained on), into <run>/eval-u<U>m<M>t<T>.json; the scripted pilot and the planner
-# (on fleets of at most $PLANNER_MAX UAVs: its A* for every UAV and step) on the same
+# (on fleets of at most $PLANNER_MAX UAVs) on the same
 # fleets into docs/results/swarm/baseline-<p>-u<U>m<M>t<T>.json. $SETTINGS defaults to
 # the paper's sweep (Figs 6-9: one count of 1 to 6, the others 4; the 16 fleets of
 # docs/results/sweep-paper-1m/) and the fleets beyond training, 16, 32 and 64 of each.
@@ -16,7 +16,7 @@ glide=$(glide_binary)
 sweep=""
 for k in 1 2 3 4 5 6; do sweep+="$k,4,4 4,$k,4 4,4,$k "; done
 SETTINGS=${SETTINGS:-$(echo $sweep | tr ' ' '\n' | sort -u | tr '\n' ' ') 16,16,16 32,32,32 64,64,64}
-PLANNER_MAX=${PLANNER_MAX:-16}
+PLANNER_MAX=${PLANNER_MAX:-64}
 RUNS=${RUNS:-$(ls -d docs/results/swarm/*-s* 2>/dev/null)}
 out_dir=docs/results/swarm
 mkdir -p "$out_dir"

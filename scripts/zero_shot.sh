@@ -13,7 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/lib/runs.sh
 glide=$(glide_binary)
-COUNTS=${COUNTS:-2 6 8 16 32}
+COUNTS=${COUNTS:-2 6 8 16 32 64}
 # The planner's A* for every UAV and step: 16 UAVs take about half a second an
 # episode here, 32 more than it is worth; it flies these counts of $COUNTS only.
 PLANNER_COUNTS=${PLANNER_COUNTS:-2 6 8 16}

@@ -77,6 +77,12 @@ fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
             }
             return Some(args);
         }
+        // eval-u<U>m<M>t<T>.json: the run's scenario with U UAVs, M mines and
+        // T targets (scripts/swarm_eval.sh).
+        if let Some(fleet) = fleet_args(name.strip_prefix("eval-")) {
+            args.extend(fleet);
+            return Some(args);
+        }
         // The same actors with int8 weights (`glide export --precision int8`).
         if name == "eval-int8.json" {
             args[3] = dir.join("policy.int8.glpf").into();
@@ -116,6 +122,15 @@ fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
             }
             return Some(args);
         }
+        // baseline-<p>-u<U>m<M>t<T>.json: the baseline on that fleet of the
+        // paper's scenario (scripts/swarm_eval.sh).
+        if dir == results.join("swarm")
+            && let Some(fleet) = fleet_args(name.strip_prefix(&format!("baseline-{p}-")))
+        {
+            let mut args = with(&["--policy", p, "--preset", "paper"]);
+            args.extend(fleet);
+            return Some(args);
+        }
         // The planner over the failing link: baseline-<p>-drop<p>-delay<k>.json.
         if dir == results.join("teacher")
             && let Some(link) = name.strip_prefix(&format!("baseline-{p}-drop"))
@@ -126,6 +141,23 @@ fn eval_args(results: &Path, json: &Path) -> Option<Vec<OsString>> {
         }
     }
     None
+}
+
+/// The count flags of a file name's tail `u<U>m<M>t<T>.json`.
+fn fleet_args(tail: Option<&str>) -> Option<Vec<OsString>> {
+    let t = tail?.strip_suffix(".json")?.strip_prefix('u')?;
+    let (u, t) = t.split_once('m')?;
+    let (m, t) = t.split_once('t')?;
+    let ok = |x: &str| !x.is_empty() && x.bytes().all(|b| b.is_ascii_digit());
+    if !(ok(u) && ok(m) && ok(t)) {
+        return None;
+    }
+    Some(
+        [("--uavs", u), ("--mines", m), ("--targets", t)]
+            .into_iter()
+            .flat_map(|(f, v)| [OsString::from(f), OsString::from(v)])
+            .collect(),
+    )
 }
 
 /// The link flags of a file name's tail `<p>-delay<k>.json`: both links at
@@ -177,14 +209,20 @@ fn published_evaluations_reproduce() {
     files.sort();
     let without_policies = ["ablations", "sweep-paper-1m"].map(|d| results.join(d));
     let mut cases = Vec::new();
-    // The planner on the larger fleets of scripts/zero_shot.sh: its A* for
-    // every UAV and step takes minutes over 500 episodes, so these are rerun
-    // only with GLIDE_SLOW_RESULTS=1 (or by the script, after removing them).
+    // The planner on the larger fleets of scripts/zero_shot.sh and
+    // scripts/swarm_eval.sh: its A* for every UAV and step takes minutes over
+    // 500 episodes, so these are rerun only with GLIDE_SLOW_RESULTS=1 (or by
+    // the scripts, after removing them).
     let slow = std::env::var_os("GLIDE_SLOW_RESULTS").is_some_and(|v| v == "1");
     let is_slow = |json: &Path| {
-        json.file_name()
-            .and_then(|n| n.to_str())
-            .is_some_and(|n| n.starts_with("baseline-planner-zero-shot-"))
+        json.file_name().and_then(|n| n.to_str()).is_some_and(|n| {
+            // And scripts/swarm_eval.sh's on more than 16 UAVs.
+            let swarm_uavs = n
+                .strip_prefix("baseline-planner-u")
+                .and_then(|t| t.split_once('m'))
+                .and_then(|(u, _)| u.parse::<usize>().ok());
+            n.starts_with("baseline-planner-zero-shot-") || swarm_uavs.is_some_and(|u| u > 16)
+        })
     };
     for json in files {
         match eval_args(&results, &json) {
