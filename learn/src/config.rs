@@ -493,27 +493,6 @@ fn bad(field: &str, problem: impl Into<String>) -> ConfigError {
 pub const ENGINE_VERSION: u32 = 2;
 
 impl TrainConfig {
-    /// What every environment of the run flies: the scenario, its links,
-    /// the seed and the fleets. The configuration must be valid.
-    pub fn env_spec(&self) -> crate::rollout::EnvSpec {
-        let scenario = self.scenario.scenario();
-        let max = crate::rollout::counts_of(&scenario);
-        let f = &self.fleet;
-        crate::rollout::EnvSpec {
-            scenario,
-            links: self.scenario.links(),
-            run_seed: self.seed,
-            fleet: crate::rollout::Fleet {
-                min: glide_kernel::Counts {
-                    uavs: f.min_uavs.unwrap_or(max.uavs),
-                    mines: f.min_mines.unwrap_or(max.mines),
-                    targets: f.min_targets.unwrap_or(max.targets),
-                },
-                max,
-            },
-        }
-    }
-
     /// The network layout this configuration asks for.
     pub fn net_layout(&self) -> crate::nets::NetLayout {
         crate::nets::NetLayout::with_encoders(
@@ -1434,7 +1413,7 @@ mod tests {
         assert!(!c.to_toml().contains("[fleet]"));
         c.fleet.min_mines = Some(0);
         c.validate().unwrap();
-        assert!(c.env_spec().fleet.is_mixed());
+        assert!(crate::rollout::EnvSpec::of(&c).fleet.is_mixed());
         let back = TrainConfig::from_toml(&c.to_toml()).unwrap();
         assert_eq!(back.fleet, c.fleet);
         let c = TrainConfig {

@@ -136,6 +136,27 @@ pub struct EnvSpec {
 }
 
 impl EnvSpec {
+    /// What every environment of the run `cfg` flies: its scenario, links,
+    /// seed and fleets. The configuration must be valid.
+    pub fn of(cfg: &crate::config::TrainConfig) -> Self {
+        let scenario = cfg.scenario.scenario();
+        let max = counts_of(&scenario);
+        let f = &cfg.fleet;
+        Self {
+            scenario,
+            links: cfg.scenario.links(),
+            run_seed: cfg.seed,
+            fleet: Fleet {
+                min: Counts {
+                    uavs: f.min_uavs.unwrap_or(max.uavs),
+                    mines: f.min_mines.unwrap_or(max.mines),
+                    targets: f.min_targets.unwrap_or(max.targets),
+                },
+                max,
+            },
+        }
+    }
+
     /// Every episode on `scenario`'s counts.
     pub fn fixed(scenario: Scenario, links: Links, run_seed: u64) -> Self {
         Self {
@@ -654,7 +675,7 @@ mod tests {
         let planner = glide_eval::planner::Planner::new(&scenario);
         let teacher = Teacher::Planner(planner.clone());
         let envs: Vec<Env> = (0..3)
-            .map(|e| Env::new(cfg.env_spec(), e).unwrap())
+            .map(|e| Env::new(EnvSpec::of(&cfg), e).unwrap())
             .collect();
         let steps = 12;
         let spec = |teacher, swerve_weight| RolloutSpec {
@@ -746,7 +767,7 @@ mod tests {
             .unwrap();
         let policy = Policy::parse(&bytes).unwrap();
         let log_std = params[layout.log_std_range()].to_vec();
-        let spec = cfg.env_spec();
+        let spec = EnvSpec::of(&cfg);
         let max = spec.fleet.max;
         let envs: Vec<Env> = (0..3).map(|e| Env::new(spec, e).unwrap()).collect();
         let steps = 40;

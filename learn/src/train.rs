@@ -204,7 +204,7 @@ impl Trainer {
             ));
         }
         let params = model.init(cfg.seed, cfg.ppo.init_log_std as f32);
-        let spec = cfg.env_spec();
+        let spec = rollout::EnvSpec::of(&cfg);
         let envs = exactly(cfg.ppo.num_envs, |e| Env::new(spec, e))?;
         let threads = match cfg.threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -289,7 +289,7 @@ impl Trainer {
         // The fresh environments go before the restored ones are built:
         // both at once would hold twice the missions.
         t.envs = Vec::new();
-        let spec = t.cfg.env_spec();
+        let spec = rollout::EnvSpec::of(&t.cfg);
         t.envs = exactly(ckpt.envs.len(), |i| {
             let e = &ckpt.envs[i];
             Env::restore(spec, i, e.episode, e.steps, &e.episode_actions)

@@ -465,7 +465,7 @@ fn cmd_train(a: TrainArgs) -> Result<(), TrainError> {
         return Ok(());
     }
     let run = RunDir::new(&a.runs_dir, &cfg.name);
-    let fleet = cfg.env_spec().fleet;
+    let fleet = glide_learn::rollout::EnvSpec::of(&cfg).fleet;
     let range = |lo: usize, hi: usize| {
         if lo == hi {
             hi.to_string()
