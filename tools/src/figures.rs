@@ -221,10 +221,10 @@ pub(crate) fn write_png(path: &Path, draw: &dyn Fn(&Path) -> Result<()>) -> Resu
     }
 }
 
-type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
 /// A white canvas with the figure's title and caption lines; returns the area below.
-fn canvas<'a>(root: &Area<'a>, title: &str, caption: &[&str]) -> Result<Area<'a>> {
+pub(crate) fn canvas<'a>(root: &Area<'a>, title: &str, caption: &[&str]) -> Result<Area<'a>> {
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let (head, body) = root.split_vertically(48 + 22 * caption.len() as u32);
     head.draw_text(title, &("sans-serif", 26).into_text_style(&head), (20, 8))

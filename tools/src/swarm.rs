@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use crate::figures::write_png;
+use crate::figures::{Area, canvas, write_png};
 use crate::plot::TAB10;
 use glide_learn::error::{Result, TrainError};
 
@@ -136,8 +136,6 @@ fn err(e: &dyn std::fmt::Display) -> TrainError {
     TrainError::Plot(e.to_string())
 }
 
-type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
-
 /// One panel: `metric` of every series at the fleets `points`, drawn at `xs`.
 #[allow(clippy::too_many_arguments)]
 fn panel(
@@ -238,19 +236,6 @@ fn panel(
     Ok(())
 }
 
-fn canvas<'a>(root: &Area<'a>, title: &str, caption: &[String]) -> Result<Area<'a>> {
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let (head, body) = root.split_vertically(48 + 22 * caption.len() as u32);
-    head.draw_text(title, &("sans-serif", 24).into_text_style(&head), (20, 8))
-        .map_err(|e| err(&e))?;
-    for (i, line) in caption.iter().enumerate() {
-        let y = 42 + 22 * i as i32;
-        head.draw_text(line, &("sans-serif", 15).into_text_style(&head), (20, y))
-            .map_err(|e| err(&e))?;
-    }
-    Ok(body)
-}
-
 /// Draws both figures into `out`; returns the files written.
 pub fn swarm_figures(inputs: &SwarmInputs, out: &Path) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(out).map_err(|e| TrainError::io(out, e))?;
@@ -261,8 +246,8 @@ pub fn swarm_figures(inputs: &SwarmInputs, out: &Path) -> Result<Vec<PathBuf>> {
     );
     let all = series(inputs)?;
     let caption = [
-        "Each point: the mean of 500 evaluation episodes (the sweep's MLPs: 100) on layouts disjoint from training; bars: its 95% interval.".to_owned(),
-        "The set policies were trained once, on fleets of 1 to 8 of each; each MLP on its one fleet.".to_owned(),
+        "Each point: the mean of 500 evaluation episodes (the sweep's MLPs: 100) on layouts disjoint from training; bars: its 95% interval.",
+        "The set policies were trained once, on fleets of 1 to 8 of each; each MLP on its one fleet.",
     ];
     let mut written = Vec::new();
 

@@ -4,15 +4,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "check.h"
 #include "glide.h"
-
-#define CHECK(cond)                                                   \
-    do {                                                              \
-        if (!(cond)) {                                                \
-            fprintf(stderr, "smoke.c:%d: failed: %s\n", __LINE__, #cond); \
-            return 1;                                                 \
-        }                                                             \
-    } while (0)
 
 static _Alignas(16) uint8_t storage[1 << 16];
 static uint8_t policy[1 << 20];

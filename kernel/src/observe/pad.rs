@@ -58,13 +58,24 @@ impl fmt::Display for PadError {
 
 impl core::error::Error for PadError {}
 
+/// Checks the counts and both lengths, `core(c)` the length of an observation
+/// of `c` without the mission block (which follows where `mission`).
 fn check(
     from: Counts,
     to: Counts,
     obs: &[f32],
     out: &[f32],
-    dim: impl Fn(Counts) -> usize,
+    mission: bool,
+    core: fn(usize, usize, usize) -> usize,
 ) -> Result<(), PadError> {
+    let dim = |c: Counts| {
+        core(c.uavs, c.mines, c.targets)
+            + if mission {
+                mission_block_dim(c.uavs)
+            } else {
+                0
+            }
+    };
     if !from.fits(&to) || from.uavs == 0 {
         return Err(PadError::Shrinks { from, to });
     }
@@ -101,9 +112,7 @@ pub fn pad_global_observation(
     mission: bool,
     out: &mut [f32],
 ) -> Result<(), PadError> {
-    let block = move |u: usize| if mission { mission_block_dim(u) } else { 0 };
-    let dim = move |c: Counts| global_obs_dim(c.uavs, c.mines, c.targets) + block(c.uavs);
-    check(from, to, obs, out, dim)?;
+    check(from, to, obs, out, mission, global_obs_dim)?;
     let (s, d) = part(obs, out, PER_TARGET, from.targets, to.targets);
     let (s, d) = part(s, d, PER_MINE, from.mines, to.mines);
     let (s, d) = part(s, d, PER_UAV, from.uavs, to.uavs);
@@ -124,9 +133,7 @@ pub fn pad_local_observation(
     mission: bool,
     out: &mut [f32],
 ) -> Result<(), PadError> {
-    let block = move |u: usize| if mission { mission_block_dim(u) } else { 0 };
-    let dim = move |c: Counts| local_obs_dim(c.uavs, c.mines, c.targets) + block(c.uavs);
-    check(from, to, obs, out, dim)?;
+    check(from, to, obs, out, mission, local_obs_dim)?;
     let (s, d) = part(obs, out, PER_UAV, 1, 1);
     let (s, d) = part(s, d, PER_TARGET, from.targets, to.targets);
     let (s, d) = part(s, d, PER_MINE, from.mines, to.mines);
