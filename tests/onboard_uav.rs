@@ -129,6 +129,20 @@ fn an_onboard_uav_refuses_what_does_not_fit() {
         <OnboardUav>::new(&policy, &other, &targets3, 0),
         Err(StartError::Policy(_))
     ));
+    // More targets than the wire's 32-bit masks carry, though the view's
+    // capacity holds them: refused at the start, not at the first message.
+    let many = s.with_counts(4, 4, 33);
+    let xy: Vec<[f32; 2]> = (0..33).map(|k| [k as f32 * 10.0 - 160.0, 0.0]).collect();
+    assert!(matches!(
+        OnboardUav::<'_, 64, 64, 64>::new(&policy, &many, &xy, 0),
+        Err(StartError::Scenario(
+            glide::kernel::ConfigError::OverCapacity {
+                field: "num_targets",
+                value: 33,
+                capacity: 32
+            }
+        ))
+    ));
     let mut onboard = <OnboardUav>::new(&policy, &s, &targets, 0).unwrap();
     assert!(onboard.sense(b"not a report").is_err());
     assert!(onboard.receive(&[0u8; 3]).is_err());

@@ -197,15 +197,9 @@ pub fn episodes_named(
                 &policy, scenario, links, episodes, seed,
             )
         })
-        .map_err(|e| EvalError::Io {
-            path: "(an evaluation thread)".into(),
-            source: e.to_string(),
-        })?
+        .map_err(|e| EvalError::Thread(format!("cannot start it: {e}")))?
         .join()
-        .map_err(|_| EvalError::Io {
-            path: "(an evaluation thread)".into(),
-            source: "it panicked".into(),
-        })?
+        .map_err(|_| EvalError::Thread("it panicked".into()))?
 }
 
 /// [`episodes_named`] in missions of these capacities.
@@ -397,6 +391,8 @@ pub enum EvalError {
     },
     /// A policy file that does not parse.
     Policy(FormatError),
+    /// The thread that flies the large fleets failed, in words.
+    Thread(String),
 }
 
 impl std::fmt::Display for EvalError {
@@ -408,6 +404,7 @@ impl std::fmt::Display for EvalError {
             Self::Io { path, source } => write!(f, "{}: {source}", path.display()),
             Self::Policy(e) => write!(f, "policy file: {e}"),
             Self::Link(which, e) => write!(f, "the {which} link: {e}"),
+            Self::Thread(e) => write!(f, "the evaluation thread of the large fleets: {e}"),
         }
     }
 }

@@ -74,7 +74,7 @@ impl<const UAVS: usize, const MINES: usize, const TARGETS: usize>
 /// keeps its mission there, built in place by [`MissionSlot::init`], instead
 /// of on the stack, where building it and moving it into place took twice
 /// its size. Its capacities are the mission's: a firmware flying 4/4/4 keeps
-/// a `MissionSlot<4, 4, 4>` (about 10 KB; 220 KB at the default 32 of each).
+/// a `MissionSlot<4, 4, 4>` (10 KB on the Cortex-M4F; 225 KB at the default 32 of each).
 ///
 /// ```ignore
 /// static mut SLOT: MissionSlot<4, 4, 4> = MissionSlot::new();

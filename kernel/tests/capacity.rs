@@ -31,7 +31,7 @@ fn episode<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
     links: Links,
     seed: u64,
 ) -> (u64, u32) {
-    // A mission of 64 of each is about 0.9 MB, built and moved on the stack.
+    // A mission of 64 of each is about 0.8 MB, built and moved on the stack.
     std::thread::Builder::new()
         .stack_size(32 << 20)
         .spawn(move || fly::<UAVS, MINES, TARGETS>(s, links, seed))

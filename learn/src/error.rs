@@ -197,7 +197,7 @@ impl From<crate::eval::EvalError> for TrainError {
                 source: std::io::Error::other(source),
             },
             EvalError::Policy(e) => Self::Policy(e),
-            e @ EvalError::Link(..) => Self::Other(e.to_string()),
+            e @ (EvalError::Link(..) | EvalError::Thread(_)) => Self::Other(e.to_string()),
         }
     }
 }

@@ -12,7 +12,7 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
-use glide_kernel::comm::{Broadcast, DecodeError, Link, LocalView, Report};
+use glide_kernel::comm::{Broadcast, DecodeError, Link, LocalView, Report, WIRE_MAX_TARGETS};
 use glide_kernel::{
     ConfigError, Entity, Geometry, Layout, LayoutError, MAX_ENTITIES, MAX_MINES, MAX_TARGETS,
     MAX_UAVS, Mission, Scenario,
@@ -182,6 +182,14 @@ impl<'a, const UAVS: usize, const MINES: usize, const TARGETS: usize>
         uav: usize,
     ) -> Result<Self, StartError> {
         let view = LocalView::at_start(scenario, targets, uav).map_err(StartError::Scenario)?;
+        // Its news comes as wire bytes, whose target masks are 32 bits.
+        if scenario.num_targets > WIRE_MAX_TARGETS {
+            return Err(StartError::Scenario(ConfigError::OverCapacity {
+                field: "num_targets",
+                value: scenario.num_targets,
+                capacity: WIRE_MAX_TARGETS,
+            }));
+        }
         // The scenario is valid (checked just above), so its geometry is.
         Layout::check_points(
             Entity::Target,

@@ -241,3 +241,14 @@ def test_mixed_fleets_pad_the_joint_view_and_say_their_counts():
             assert env.observation_space.contains(obs)
             done = term or trunc
     assert len(seen) >= 4, seen
+
+
+def test_the_vector_env_says_each_sub_environments_counts():
+    env = glide.JointVectorEnv(3, uavs=4, mines=4, targets=4, min_uavs=1, max_steps=20)
+    _, infos = env.reset(seed=5)
+    assert infos["counts"].shape == (3, 3) and infos["_counts"].all()
+    assert (infos["counts"][:, 0] >= 1).all() and (infos["counts"] <= 4).all()
+    _, _, _, _, infos = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    assert infos["counts"].shape == (3, 3)
+    fixed = glide.JointVectorEnv(2)
+    assert fixed.reset(seed=5)[1] == {}

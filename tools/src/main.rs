@@ -84,18 +84,28 @@ struct WatchArgs {
 }
 
 fn record(a: &WatchArgs) -> Result<glide_tools::watch::Recording, TrainError> {
-    let (scenario, links) = evaluation_scenario(a.run.as_deref(), &a.scenario, a.seed, 1)?;
+    let (scenario, links) =
+        evaluation_scenario(a.run.as_deref(), &a.scenario, a.seed, 1, DEFAULT_CAPACITY)?;
     glide_tools::watch::record(&a.policy, scenario, links, a.seed)
 }
 
 /// The scenario and links to evaluate on: a run's configuration (`run`; its
 /// training layouts checked disjoint from the `episodes` layouts from `seed`)
 /// or the defaults, with the command line's overrides; validated.
+/// The capacities the replay, render and import commands fly (the default
+/// missions': 32 of each).
+const DEFAULT_CAPACITY: glide_kernel::Counts = glide_kernel::Counts {
+    uavs: glide_kernel::MAX_UAVS,
+    mines: glide_kernel::MAX_MINES,
+    targets: glide_kernel::MAX_TARGETS,
+};
+
 fn evaluation_scenario(
     run: Option<&std::path::Path>,
     overrides: &ScenarioFlags,
     seed: u64,
     episodes: u32,
+    capacity: glide_kernel::Counts,
 ) -> Result<(glide_kernel::Scenario, glide_kernel::comm::Links), TrainError> {
     let mut cfg = match run {
         Some(dir) => {
@@ -106,13 +116,7 @@ fn evaluation_scenario(
         None => TrainConfig::default(),
     };
     overrides.apply(&mut cfg.scenario)?;
-    // Evaluation flies fleets of up to 64 of each (glide_eval::episodes_named).
-    let most = glide_kernel::MAX_ENTITIES;
-    cfg.scenario.validate_for(glide_kernel::Counts {
-        uavs: most,
-        mines: most,
-        targets: most,
-    })?;
+    cfg.scenario.validate_for(capacity)?;
     Ok((cfg.scenario.scenario(), cfg.scenario.links()))
 }
 
@@ -352,7 +356,7 @@ const MAX_ONNX_LEN: usize = 4 * glide_policy_runtime::MAX_FILE_LEN;
 
 fn cmd_import(a: ImportArgs) -> Result<(), TrainError> {
     use glide_learn::onnx::import;
-    let (scenario, _) = evaluation_scenario(None, &a.scenario, 0, 1)?;
+    let (scenario, _) = evaluation_scenario(None, &a.scenario, 0, 1, DEFAULT_CAPACITY)?;
     let mut mlps = Vec::new();
     for path in &a.models {
         let bytes = glide_learn::eval::read_bounded(path, MAX_ONNX_LEN, "ONNX model")
@@ -557,7 +561,15 @@ fn cmd_export(a: ExportArgs) -> Result<(), TrainError> {
 }
 
 fn cmd_eval(a: EvalArgs) -> Result<(), TrainError> {
-    let (scenario, links) = evaluation_scenario(a.run.as_deref(), &a.scenario, a.seed, a.episodes)?;
+    // Evaluation flies fleets of up to 64 of each (glide_eval::episodes_named).
+    let most = glide_kernel::MAX_ENTITIES;
+    let capacity = glide_kernel::Counts {
+        uavs: most,
+        mines: most,
+        targets: most,
+    };
+    let (scenario, links) =
+        evaluation_scenario(a.run.as_deref(), &a.scenario, a.seed, a.episodes, capacity)?;
     // The last layout flown is seed + episodes - 1 (episodes >= 1, checked by clap).
     let last_seed = a
         .seed

@@ -246,8 +246,8 @@ pub fn swarm_figures(inputs: &SwarmInputs, out: &Path) -> Result<Vec<PathBuf>> {
     );
     let all = series(inputs)?;
     let caption = [
-        "Each point: the mean of 500 evaluation episodes (the sweep's MLPs: 100) on layouts disjoint from training; bars: its 95% interval.",
-        "The set policies were trained once, on fleets of 1 to 8 of each; each MLP on its one fleet.",
+        "Each point: the mean of an evaluation file's episodes (scripts/swarm_eval.sh: 500; glide sweep: its eval_episodes), on layouts disjoint from training; bars: its 95% interval.",
+        "Each set policy is one parameter set for every fleet (its run's [fleet] says what it trained on); each MLP was trained on its one fleet.",
     ];
     let mut written = Vec::new();
 

@@ -41,6 +41,8 @@ pub enum PadError {
     },
     /// The observation or the output has the wrong length for its counts.
     Length(ObservationError),
+    /// An observation of no UAV (there is none).
+    NoUav,
 }
 
 impl fmt::Display for PadError {
@@ -52,6 +54,7 @@ impl fmt::Display for PadError {
                 from.uavs, from.mines, from.targets, to.uavs, to.mines, to.targets
             ),
             Self::Length(e) => e.fmt(f),
+            Self::NoUav => f.write_str("an observation of a fleet of no UAV"),
         }
     }
 }
@@ -76,7 +79,10 @@ fn check(
                 0
             }
     };
-    if !from.fits(&to) || from.uavs == 0 {
+    if from.uavs == 0 {
+        return Err(PadError::NoUav);
+    }
+    if !from.fits(&to) {
         return Err(PadError::Shrinks { from, to });
     }
     for (expected, got) in [(dim(from), obs.len()), (dim(to), out.len())] {

@@ -154,7 +154,15 @@ class JointVectorEnv(VectorEnv):
             self._m.reset(int(seed))
             self._reset_done = True
             self._m.write_global(self._obs)
-            return self._out(self._obs), {}
+            return self._out(self._obs), self._infos()
+
+    def _infos(self):
+        """With mixed fleets, each sub-environment's episode's counts (its
+        UAVs are the first counts[i][0] slots); none otherwise."""
+        if not self._m.mixed:
+            return {}
+        counts = np.array([self._m.counts(i) for i in range(self.num_envs)], dtype=np.int64)
+        return {"counts": counts, "_counts": np.ones(self.num_envs, dtype=np.bool_)}
 
     def step(self, actions):
         with self._lock:
@@ -176,5 +184,5 @@ class JointVectorEnv(VectorEnv):
                 self._out(self._rewards),
                 self._out(self._terminated),
                 self._out(self._truncated),
-                {},
+                self._infos(),
             )

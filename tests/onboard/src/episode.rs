@@ -94,6 +94,7 @@ fn fly<const UAVS: usize, const MINES: usize, const TARGETS: usize>(
     };
     let scripted = ScriptedPilot::for_scenario(&s);
     let n = s.num_uavs;
+    const { assert!(UAVS <= 16, "the action buffer holds 16 UAVs") };
     let mut actions = [0.0f32; 3 * 16];
     let mut trajectory = Fnv1a::new();
     mission.world().hash_state(&mut trajectory);
