@@ -8,7 +8,9 @@
 //! ```
 //! use glide::kernel::{Scenario, World};
 //!
-//! let mut world = World::seeded(Scenario::paper(), 42)?; // validated scenario, seeded layout
+//! // Validated scenario, seeded layout, the default capacities (32 of each;
+//! // `World<4, 4, 4>` holds no more than the paper's fleet).
+//! let mut world: World = World::seeded(Scenario::paper(), 42)?;
 //! let mut obs = vec![0.0f32; world.global_obs_dim()];
 //! let actions = vec![0.0f32; world.action_dim()]; // 3 normalized accelerations per UAV
 //! while !world.is_done() {
@@ -25,7 +27,7 @@
 //! ```
 //! use glide::kernel::{Mission, Scenario};
 //!
-//! let mut mission = Mission::seeded(Scenario::paper(), 42)?; // world + base, links, local views
+//! let mut mission: Mission = Mission::seeded(Scenario::paper(), 42)?; // world + base, links, local views
 //! let mut view = vec![0.0f32; mission.view(0).obs_dim()];
 //! let actions = vec![0.0f32; mission.world().action_dim()];
 //! while !mission.is_done() {
