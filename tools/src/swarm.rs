@@ -185,7 +185,8 @@ fn panel(
         })
         .draw()
         .map_err(|e| err(&e))?;
-    for (k, (s, pts)) in all.iter().zip(&lines).enumerate() {
+    // The set policies, first in the legend, are drawn last: on top.
+    for (k, (s, pts)) in all.iter().zip(&lines).enumerate().rev() {
         if pts.is_empty() {
             continue;
         }
@@ -228,7 +229,7 @@ fn panel(
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
+            .position(SeriesLabelPosition::LowerLeft)
             .label_font(("sans-serif", 13))
             .draw()
             .map_err(|e| err(&e))?;
