@@ -16,11 +16,8 @@ static const uint32_t FLEETS[][3] = {{2, 2, 2}, {4, 4, 4}, {7, 5, 6}, {16, 16, 1
 
 int main(int argc, char **argv) {
     CHECK(argc == 2);
-    FILE *f = fopen(argv[1], "rb");
-    CHECK(f != NULL);
-    size_t policy_len = fread(policy, 1, sizeof policy, f);
-    fclose(f);
-    CHECK(policy_len > 0 && policy_len < sizeof policy);
+    size_t policy_len = read_policy(argv[1], policy, sizeof policy);
+    CHECK(policy_len > 0);
     CHECK(glide_uav_storage_size() <= sizeof storage);
 
     for (size_t k = 0; k < sizeof FLEETS / sizeof FLEETS[0]; k++) {

@@ -12,11 +12,8 @@ static uint8_t policy[1 << 20];
 
 int main(int argc, char **argv) {
     CHECK(argc == 2);
-    FILE *f = fopen(argv[1], "rb");
-    CHECK(f != NULL);
-    size_t policy_len = fread(policy, 1, sizeof policy, f);
-    fclose(f);
-    CHECK(policy_len > 0 && policy_len < sizeof policy);
+    size_t policy_len = read_policy(argv[1], policy, sizeof policy);
+    CHECK(policy_len > 0);
 
     CHECK(glide_version() > 0);
     CHECK(glide_self_test() == GLIDE_STATUS_OK);
