@@ -7,7 +7,8 @@
 # fleets into docs/results/swarm/baseline-<p>-u<U>m<M>t<T>.json. $SETTINGS defaults to
 # the paper's sweep (Figs 6-9: one count of 1 to 6, the others 4; the 16 fleets of
 # docs/results/sweep-paper-1m/), the largest fleet trained on, 8 of each, and the fleets
-# beyond it, 16, 32 and 64 of each.
+# beyond it, 16, 32 and 64 of each. tools/tests/results.rs reruns the runs' files at
+# every size, the baselines' of more than 16 UAVs only with GLIDE_SLOW_RESULTS=1.
 # Resumable: files already written are skipped (each is written atomically).
 #   scripts/swarm_eval.sh; then python3 scripts/doc_tables.py and glide swarm-figure
 set -euo pipefail

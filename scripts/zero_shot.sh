@@ -6,7 +6,8 @@
 # <run>/zero-shot-<N>.json; the scripted pilot and (on $PLANNER_COUNTS) the planner on the
 # same fleets into
 # docs/results/teacher/baseline-<p>-zero-shot-<N>.json (tools/tests/results.rs reruns
-# them all, the planner's only with GLIDE_SLOW_RESULTS=1). Resumable: files already
+# those of at most 16 UAVs, the planner's and the rest only with GLIDE_SLOW_RESULTS=1).
+# Resumable: files already
 # written are skipped (each is written atomically).
 #   scripts/zero_shot.sh; then python3 scripts/doc_tables.py
 set -euo pipefail

@@ -1,7 +1,9 @@
 # Shared by scripts/test.sh and scripts/test_torch.sh: the step banner, and
 # `bounded SECONDS WHAT COMMAND...`, which runs COMMAND, killed after SECONDS
 # (and SIGKILLed 30 s later) with a message naming WHAT, so that nothing can hang.
-step() { printf '\n==> %s\n' "$*"; }
+# The banner says how long the script has run (bash's SECONDS), so that a log shows
+# where the time went.
+step() { printf '\n==> [%dm%02ds] %s\n' $((SECONDS / 60)) $((SECONDS % 60)) "$*"; }
 
 bounded() {
     local limit=$1 what=$2

@@ -209,24 +209,29 @@ fn published_evaluations_reproduce() {
     files.sort();
     let without_policies = ["ablations", "sweep-paper-1m"].map(|d| results.join(d));
     let mut cases = Vec::new();
-    // The planner on the larger fleets of scripts/zero_shot.sh and
-    // scripts/swarm_eval.sh: its A* for every UAV and step takes minutes over
-    // 500 episodes, so these are rerun only with GLIDE_SLOW_RESULTS=1 (or by
-    // the scripts, after removing them).
+    // The larger fleets of scripts/zero_shot.sh and scripts/swarm_eval.sh
+    // cost minutes over 500 episodes (the planner's A* for every UAV and step;
+    // the scripted pilot and the set policies at 32 and 64 of each), so these
+    // are rerun only with GLIDE_SLOW_RESULTS=1 (or by the scripts, after
+    // removing them): the planner's beyond 16 UAVs and its zero-shot ones,
+    // and everything else beyond 16 but the swarm set policies' (issue 27's
+    // headline, rerun at every size).
     let slow = std::env::var_os("GLIDE_SLOW_RESULTS").is_some_and(|v| v == "1");
-    let is_slow = |json: &Path| {
-        json.file_name().and_then(|n| n.to_str()).is_some_and(|n| {
-            // And scripts/swarm_eval.sh's on more than 16 UAVs.
-            let swarm_uavs = n
-                .strip_prefix("baseline-planner-u")
-                .and_then(|t| t.split_once('m'))
-                .and_then(|(u, _)| u.parse::<usize>().ok());
-            n.starts_with("baseline-planner-zero-shot-") || swarm_uavs.is_some_and(|u| u > 16)
-        })
+    let is_slow = |json: &Path, args: &[OsString]| {
+        let uavs = args
+            .iter()
+            .position(|a| a == "--uavs")
+            .and_then(|i| args.get(i + 1)?.to_str()?.parse::<usize>().ok());
+        let name = json.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let set_policy = json
+            .strip_prefix(results.join("swarm"))
+            .is_ok_and(|rel| rel.components().count() == 2 && name.starts_with("eval-"));
+        name.starts_with("baseline-planner-zero-shot-")
+            || uavs.is_some_and(|u| u > 16 && !set_policy)
     };
     for json in files {
         match eval_args(&results, &json) {
-            Some(_) if is_slow(&json) && !slow => {
+            Some(args) if is_slow(&json, &args) && !slow => {
                 println!(
                     "{}: not rerun (GLIDE_SLOW_RESULTS=1 reruns it)",
                     json.display()
@@ -256,6 +261,7 @@ fn published_evaluations_reproduce() {
     let rerun = |i: usize, (json, args): &(PathBuf, Vec<OsString>)| -> Option<String> {
         let published = parse(json);
         let out = out_dir.join(format!("{i}.json"));
+        let started = std::time::Instant::now();
         let status = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
             .arg("eval")
             .args(args)
@@ -271,6 +277,12 @@ fn published_evaluations_reproduce() {
         if !status.success() {
             return Some(format!("{}: glide eval {args:?} failed", json.display()));
         }
+        // Which evaluations the suite's time goes to (--nocapture shows it).
+        println!(
+            "{:7.1} s  {}",
+            started.elapsed().as_secs_f64(),
+            json.strip_prefix(&results).unwrap_or(json).display()
+        );
         let differs = parse(&out) != published;
         if differs && rewrite {
             // The fresh evaluation's own text (a parse and print could move a
