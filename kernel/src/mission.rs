@@ -9,6 +9,7 @@
 use crate::comm::{CommStats, LocalView, Network, StepComms};
 use crate::comm::{Link, LinkError, Links, LossyLink, PerfectLink};
 use crate::observe::ObservationError;
+use crate::observe::pad::{self, Counts, PadError};
 use crate::scenario::Scenario;
 use crate::scenario::layout::{Layout, LayoutError};
 use crate::step::physics::ActionComponent;
@@ -275,6 +276,55 @@ impl<Up: Link, Down: Link, const UAVS: usize, const MINES: usize, const TARGETS:
         out: &mut [f32],
     ) -> Result<(), ObservationError> {
         self.network.write_local_observation(i, out)
+    }
+
+    /// Writes the global observation in the layout of a fleet of `to`, every
+    /// entity this episode lacks as zeros (`observe::pad`): what one network
+    /// reads on fleets of several sizes. `out` is as long as `to`'s.
+    pub fn write_global_observation_padded(
+        &self,
+        to: Counts,
+        out: &mut [f32],
+    ) -> Result<(), PadError> {
+        let own = self.world.global_obs_dim();
+        let from = self.world.scenario().counts();
+        if from == to || own > out.len() {
+            // The same layout, or an `out` too short even for our own.
+            return self.write_global_observation(out).map_err(PadError::Length);
+        }
+        self.write_global_observation(&mut out[..own])
+            .map_err(PadError::Length)?;
+        let mission = self.world.scenario().rules.extends_observation();
+        pad::pad_global_observation_in_place(out, from, to, mission)
+    }
+
+    /// Writes UAV `i`'s local view in the layout of a fleet of `to`
+    /// (`write_global_observation_padded`); all zeros for a UAV `i` this
+    /// episode lacks. Panics unless `i` is below `to.uavs`, as
+    /// `write_local_observation` unless below the episode's.
+    pub fn write_local_observation_padded(
+        &self,
+        i: usize,
+        to: Counts,
+        out: &mut [f32],
+    ) -> Result<(), PadError> {
+        let from = self.world.scenario().counts();
+        if i >= from.uavs && i < to.uavs {
+            let mission = self.world.scenario().rules.extends_observation();
+            pad::check_local(from, to, out.len(), mission)?;
+            out.fill(0.0);
+            return Ok(());
+        }
+        let own = self.network.view(i).obs_dim();
+        if from == to || own > out.len() {
+            return self
+                .write_local_observation(i, out)
+                .map_err(PadError::Length);
+        }
+        self.write_local_observation(i, &mut out[..own])
+            .map_err(PadError::Length)?;
+        let mission = self.network.view(i).has_mission_block();
+        pad::pad_local_observation_in_place(out, from, to, mission)
     }
 }
 

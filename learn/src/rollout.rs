@@ -5,9 +5,7 @@
 
 use crate::teacher::Teacher;
 use glide_kernel::comm::Links;
-use glide_kernel::{
-    Counts, LinkedMission, Scenario, pad_global_observation, pad_local_observation,
-};
+use glide_kernel::{Counts, LinkedMission, Scenario};
 use glide_policy_runtime::{Actor, ObsLayout, Policy};
 
 use crate::error::{Result, TrainError};
@@ -87,7 +85,7 @@ pub struct Fleet {
 impl Fleet {
     /// The scenario's counts in every episode.
     pub fn fixed(scenario: &Scenario) -> Self {
-        let max = counts_of(scenario);
+        let max = scenario.counts();
         Self { min: max, max }
     }
 
@@ -113,15 +111,6 @@ impl Fleet {
     }
 }
 
-/// A scenario's counts.
-pub fn counts_of(s: &Scenario) -> Counts {
-    Counts {
-        uavs: s.num_uavs,
-        mines: s.num_mines,
-        targets: s.num_targets,
-    }
-}
-
 /// What every environment of a run flies.
 #[derive(Clone, Copy, Debug)]
 pub struct EnvSpec {
@@ -140,7 +129,7 @@ impl EnvSpec {
     /// seed and fleets. The configuration must be valid.
     pub fn of(cfg: &crate::config::TrainConfig) -> Self {
         let scenario = cfg.scenario.scenario();
-        let max = counts_of(&scenario);
+        let max = scenario.counts();
         let f = &cfg.fleet;
         Self {
             scenario,
@@ -347,11 +336,10 @@ fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -
         .collect::<Result<_, _>>()?;
     let mut means = vec![0.0f32; envs.len() * 3 * n];
     let mut batch = ActorBatch::new(layout, envs.len());
-    let mut scratch = Vec::new();
     let mut uavs = Vec::with_capacity(envs.len());
     for t in 0..steps {
         for (env, out) in envs.iter().zip(outs.iter_mut()) {
-            out.observe(env, layout, t, &mut scratch)?;
+            out.observe(env, layout, t)?;
             if let Some(teacher) = teacher {
                 let at = &mut out.teacher[t * 3 * n..(t + 1) * 3 * n];
                 for (i, (view, a)) in env
@@ -383,45 +371,28 @@ fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -
         batch.means(&actors, outs, &uavs, t, &mut means)?;
         for (e, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
             let mean = &means[e * 3 * n..(e + 1) * 3 * n];
-            step_env(env, out, t, mean, &std, run_seed, &mut scratch)?;
+            step_env(env, out, t, mean, &std, run_seed)?;
         }
     }
     for (env, out) in envs.iter().zip(outs.iter_mut()) {
         out.next_global = vec![0.0; layout.global_dim];
-        write_global(env, &mut out.next_global, &mut scratch)?;
+        write_global(env, &mut out.next_global)?;
     }
     Ok(())
 }
 
-/// `env`'s global observation in the layout of its fleet's largest counts
-/// (`scratch` holds the unpadded one).
-fn write_global(env: &Env, out: &mut [f32], scratch: &mut Vec<f32>) -> Result<()> {
-    let m = &env.mission;
-    if env.counts == env.spec.fleet.max {
-        return Ok(m.write_global_observation(out)?);
-    }
-    scratch.resize(m.world().global_obs_dim(), 0.0);
-    m.write_global_observation(scratch)?;
-    let mission = m.world().scenario().rules.extends_observation();
-    pad_global_observation(scratch, env.counts, env.spec.fleet.max, mission, out)
+/// `env`'s global observation in the layout of its fleet's largest counts.
+fn write_global(env: &Env, out: &mut [f32]) -> Result<()> {
+    env.mission
+        .write_global_observation_padded(env.spec.fleet.max, out)
         .map_err(|e| TrainError::Other(format!("padding a global observation: {e}")))
 }
 
 /// UAV `i`'s local view in the layout of its fleet's largest counts, or
 /// zeros for a UAV its episode lacks.
-fn write_local(env: &Env, i: usize, out: &mut [f32], scratch: &mut Vec<f32>) -> Result<()> {
-    let m = &env.mission;
-    if env.counts == env.spec.fleet.max {
-        return Ok(m.write_local_observation(i, out)?);
-    }
-    if i >= env.counts.uavs {
-        out.fill(0.0);
-        return Ok(());
-    }
-    scratch.resize(m.view(i).obs_dim(), 0.0);
-    m.write_local_observation(i, scratch)?;
-    let mission = m.view(i).has_mission_block();
-    pad_local_observation(scratch, env.counts, env.spec.fleet.max, mission, out)
+fn write_local(env: &Env, i: usize, out: &mut [f32]) -> Result<()> {
+    env.mission
+        .write_local_observation_padded(i, env.spec.fleet.max, out)
         .map_err(|e| TrainError::Other(format!("padding a local observation: {e}")))
 }
 
@@ -455,19 +426,13 @@ impl EnvRollout {
 
     /// Records `env`'s observations at step `t`: the global one (the
     /// critic's), and for D-GLIDE every UAV's local view.
-    fn observe(
-        &mut self,
-        env: &Env,
-        layout: &NetLayout,
-        t: usize,
-        scratch: &mut Vec<f32>,
-    ) -> Result<()> {
+    fn observe(&mut self, env: &Env, layout: &NetLayout, t: usize) -> Result<()> {
         let (n, dg, dl) = (layout.num_uavs, layout.global_dim, layout.local_dim);
-        write_global(env, &mut self.global[t * dg..(t + 1) * dg], scratch)?;
+        write_global(env, &mut self.global[t * dg..(t + 1) * dg])?;
         if layout.architecture.is_decentralized() {
             for i in 0..n {
                 let o = &mut self.local[(t * n + i) * dl..(t * n + i + 1) * dl];
-                write_local(env, i, o, scratch)?;
+                write_local(env, i, o)?;
             }
         }
         Ok(())
@@ -574,7 +539,6 @@ fn step_env(
     mean: &[f32],
     std: &[f32],
     run_seed: u64,
-    scratch: &mut Vec<f32>,
 ) -> Result<()> {
     let n3 = mean.len();
     let n = n3 / 3;
@@ -603,7 +567,7 @@ fn step_env(
                 .push(EpisodeMetrics::of(env.mission.world(), 0));
             if end.is_truncation() {
                 let mut last = vec![0.0f32; out.next_global_len];
-                write_global(env, &mut last, scratch)?;
+                write_global(env, &mut last)?;
                 out.truncated.push((t, last));
             }
             env.episode += 1;

@@ -8,9 +8,7 @@
 
 use glide_kernel::comm::Links;
 use glide_kernel::spec::{ScenarioSpec, SpecError, Value};
-use glide_kernel::{
-    Counts, EndReason, LinkedMission, Scenario, pad_global_observation, pad_local_observation,
-};
+use glide_kernel::{Counts, EndReason, LinkedMission, Scenario};
 use glide_policy_runtime::{ObsLayout, Policy as RtPolicy};
 use numpy::{PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -183,39 +181,18 @@ impl Missions {
 
     /// `env`'s global observation in the largest fleet's layout.
     fn global_into(&self, env: usize, out: &mut [f32]) -> Result<(), String> {
-        let m = &self.missions[env];
-        if self.counts[env] == self.max() {
-            return m.write_global_observation(out).map_err(|e| e.to_string());
-        }
-        let mut own = vec![0.0f32; m.world().global_obs_dim()];
-        m.write_global_observation(&mut own)
-            .map_err(|e| e.to_string())?;
-        let mission = self.scenario.rules.extends_observation();
-        pad_global_observation(&own, self.counts[env], self.max(), mission, out)
+        self.missions[env]
+            .write_global_observation_padded(self.max(), out)
             .map_err(|e| e.to_string())
     }
 
     /// UAV `i`'s local view in `env`, in the largest fleet's layout (zeros
     /// for a UAV the episode lacks); whether it is flying.
     fn local_into(&self, env: usize, i: usize, out: &mut [f32]) -> Result<bool, String> {
-        let (m, c) = (&self.missions[env], self.counts[env]);
-        if i >= c.uavs {
-            out.fill(0.0);
-            return Ok(false);
-        }
-        if c == self.max() {
-            m.view(i)
-                .write_observation(out)
-                .map_err(|e| e.to_string())?;
-        } else {
-            let mut own = vec![0.0f32; m.view(i).obs_dim()];
-            m.view(i)
-                .write_observation(&mut own)
-                .map_err(|e| e.to_string())?;
-            let mission = self.scenario.rules.extends_observation();
-            pad_local_observation(&own, c, self.max(), mission, out).map_err(|e| e.to_string())?;
-        }
-        Ok(m.world().uavs()[i].is_flying())
+        let m = &self.missions[env];
+        m.write_local_observation_padded(i, self.max(), out)
+            .map_err(|e| e.to_string())?;
+        Ok(i < self.counts[env].uavs && m.world().uavs()[i].is_flying())
     }
 
     /// The actions of `env`'s own UAVs, of a row of the largest fleet's.

@@ -61,31 +61,34 @@ impl fmt::Display for PadError {
 
 impl core::error::Error for PadError {}
 
-/// Checks the counts and both lengths, `core(c)` the length of an observation
-/// of `c` without the mission block (which follows where `mission`).
+/// The length of an observation of `c`, `core(c)` without the mission block
+/// (which follows where `mission`).
+fn dim(c: Counts, mission: bool, core: fn(usize, usize, usize) -> usize) -> usize {
+    core(c.uavs, c.mines, c.targets)
+        + if mission {
+            mission_block_dim(c.uavs)
+        } else {
+            0
+        }
+}
+
+/// Checks the counts, and that `from_len` and `to_len` are the lengths of
+/// their observations.
 fn check(
     from: Counts,
     to: Counts,
-    obs: &[f32],
-    out: &[f32],
+    (from_len, to_len): (usize, usize),
     mission: bool,
     core: fn(usize, usize, usize) -> usize,
 ) -> Result<(), PadError> {
-    let dim = |c: Counts| {
-        core(c.uavs, c.mines, c.targets)
-            + if mission {
-                mission_block_dim(c.uavs)
-            } else {
-                0
-            }
-    };
     if from.uavs == 0 {
         return Err(PadError::NoUav);
     }
     if !from.fits(&to) {
         return Err(PadError::Shrinks { from, to });
     }
-    for (expected, got) in [(dim(from), obs.len()), (dim(to), out.len())] {
+    for (c, got) in [(from, from_len), (to, to_len)] {
+        let expected = dim(c, mission, core);
         if expected != got {
             return Err(PadError::Length(ObservationError { expected, got }));
         }
@@ -93,20 +96,79 @@ fn check(
     Ok(())
 }
 
-/// Copies `n` entries of `width` values from the front of `src` into the
-/// front of `dst`, zeros the rest of `dst`'s `m` entries; returns the rests.
-fn part<'a, 'b>(
-    src: &'a [f32],
-    dst: &'b mut [f32],
-    width: usize,
-    n: usize,
-    m: usize,
-) -> (&'a [f32], &'b mut [f32]) {
-    let (s, src) = src.split_at(width * n);
-    let (d, dst) = dst.split_at_mut(width * m);
-    d[..s.len()].copy_from_slice(s);
-    d[s.len()..].fill(0.0);
-    (src, dst)
+/// Checks the counts and that `len` is the length of a local view of `to`.
+pub(crate) fn check_local(
+    from: Counts,
+    to: Counts,
+    len: usize,
+    mission: bool,
+) -> Result<(), PadError> {
+    let from_len = dim(from, mission, local_obs_dim);
+    check(from, to, (from_len, len), mission, local_obs_dim)
+}
+
+/// The blocks of an observation in their order, each `(width, entries of
+/// from, entries of to)`; at most 8 (a local view with its mission block).
+struct Blocks {
+    blocks: [(usize, usize, usize); 8],
+    len: usize,
+}
+
+impl Blocks {
+    fn new() -> Self {
+        Self {
+            blocks: [(0, 0, 0); 8],
+            len: 0,
+        }
+    }
+
+    fn push(mut self, width: usize, from: usize, to: usize) -> Self {
+        self.blocks[self.len] = (width, from, to);
+        self.len += 1;
+        self
+    }
+
+    /// Spreads the observation of `from`, packed at the front of `buf`, into
+    /// the layout of `to` filling `buf`: each block moves to its place, the
+    /// entries it lacks zero. From the last block back, so that no block is
+    /// overwritten before it has moved (every block moves towards the end).
+    fn spread(&self, buf: &mut [f32]) {
+        let (mut src, mut dst) = self.blocks[..self.len]
+            .iter()
+            .fold((0, 0), |(s, d), &(w, n, m)| (s + w * n, d + w * m));
+        for &(w, n, m) in self.blocks[..self.len].iter().rev() {
+            src -= w * n;
+            dst -= w * m;
+            buf.copy_within(src..src + w * n, dst);
+            buf[dst + w * n..dst + w * m].fill(0.0);
+        }
+    }
+}
+
+fn global_blocks(from: Counts, to: Counts, mission: bool) -> Blocks {
+    let b = Blocks::new()
+        .push(PER_TARGET, from.targets, to.targets)
+        .push(PER_MINE, from.mines, to.mines)
+        .push(PER_UAV, from.uavs, to.uavs);
+    if !mission {
+        return b;
+    }
+    b.push(PER_UAV_MISSION, from.uavs, to.uavs).push(1, 1, 1) // the phase
+}
+
+fn local_blocks(from: Counts, to: Counts, mission: bool) -> Blocks {
+    let b = Blocks::new()
+        .push(PER_UAV, 1, 1)
+        .push(PER_TARGET, from.targets, to.targets)
+        .push(PER_MINE, from.mines, to.mines)
+        .push(PER_UAV, from.uavs - 1, to.uavs - 1)
+        .push(1, 1, 1); // the broadcast age
+    if !mission {
+        return b;
+    }
+    b.push(PER_UAV_MISSION, 1, 1)
+        .push(PER_UAV_MISSION, from.uavs - 1, to.uavs - 1)
+        .push(1, 1, 1) // the phase
 }
 
 /// Writes the global observation `obs` of a fleet of `from` (with the mission
@@ -118,14 +180,23 @@ pub fn pad_global_observation(
     mission: bool,
     out: &mut [f32],
 ) -> Result<(), PadError> {
-    check(from, to, obs, out, mission, global_obs_dim)?;
-    let (s, d) = part(obs, out, PER_TARGET, from.targets, to.targets);
-    let (s, d) = part(s, d, PER_MINE, from.mines, to.mines);
-    let (s, d) = part(s, d, PER_UAV, from.uavs, to.uavs);
-    if mission {
-        let (s, d) = part(s, d, PER_UAV_MISSION, from.uavs, to.uavs);
-        d.copy_from_slice(s);
-    }
+    check(from, to, (obs.len(), out.len()), mission, global_obs_dim)?;
+    out[..obs.len()].copy_from_slice(obs);
+    global_blocks(from, to, mission).spread(out);
+    Ok(())
+}
+
+/// `pad_global_observation` in place: `buf` is as long as an observation of
+/// `to` and begins with the observation of `from`.
+pub(crate) fn pad_global_observation_in_place(
+    buf: &mut [f32],
+    from: Counts,
+    to: Counts,
+    mission: bool,
+) -> Result<(), PadError> {
+    let from_len = dim(from, mission, global_obs_dim);
+    check(from, to, (from_len, buf.len()), mission, global_obs_dim)?;
+    global_blocks(from, to, mission).spread(buf);
     Ok(())
 }
 
@@ -139,17 +210,23 @@ pub fn pad_local_observation(
     mission: bool,
     out: &mut [f32],
 ) -> Result<(), PadError> {
-    check(from, to, obs, out, mission, local_obs_dim)?;
-    let (s, d) = part(obs, out, PER_UAV, 1, 1);
-    let (s, d) = part(s, d, PER_TARGET, from.targets, to.targets);
-    let (s, d) = part(s, d, PER_MINE, from.mines, to.mines);
-    let (s, d) = part(s, d, PER_UAV, from.uavs - 1, to.uavs - 1);
-    let (s, d) = part(s, d, 1, 1, 1); // the broadcast age
-    if mission {
-        let (s, d) = part(s, d, PER_UAV_MISSION, 1, 1);
-        let (s, d) = part(s, d, PER_UAV_MISSION, from.uavs - 1, to.uavs - 1);
-        d.copy_from_slice(s);
-    }
+    check(from, to, (obs.len(), out.len()), mission, local_obs_dim)?;
+    out[..obs.len()].copy_from_slice(obs);
+    local_blocks(from, to, mission).spread(out);
+    Ok(())
+}
+
+/// `pad_local_observation` in place: `buf` is as long as a view of `to` and
+/// begins with the view of `from`.
+pub(crate) fn pad_local_observation_in_place(
+    buf: &mut [f32],
+    from: Counts,
+    to: Counts,
+    mission: bool,
+) -> Result<(), PadError> {
+    let from_len = dim(from, mission, local_obs_dim);
+    check(from, to, (from_len, buf.len()), mission, local_obs_dim)?;
+    local_blocks(from, to, mission).spread(buf);
     Ok(())
 }
 
@@ -217,6 +294,59 @@ mod tests {
             let same = &mut same[..l.len()];
             pad_local_observation(l, FROM, FROM, mission, same).unwrap();
             assert_eq!(same, l);
+        }
+    }
+
+    /// The mission's padded writers (in place) give the copying pads' bits,
+    /// on every view, for fleets that grow in one count or all, and zeros
+    /// for the UAVs an episode lacks.
+    #[test]
+    fn the_missions_padded_writers_are_the_pads() {
+        let to = Counts {
+            uavs: 5,
+            mines: 4,
+            targets: 6,
+        };
+        for preset in [Scenario::paper(), Scenario::paper_mission()] {
+            for from in [
+                FROM,
+                to,
+                Counts { uavs: 5, ..FROM },
+                Counts { mines: 4, ..FROM },
+            ] {
+                let s = preset.with_counts(from.uavs, from.mines, from.targets);
+                let mission = s.rules.extends_observation();
+                let m: Mission = Mission::seeded(s, 7).unwrap();
+                let block = |u| if mission { mission_block_dim(u) } else { 0 };
+                let mut own = [0.0f32; 128];
+                let own = &mut own[..m.world().global_obs_dim()];
+                m.write_global_observation(own).unwrap();
+                let (mut want, mut got) = ([0.0f32; 128], [7.0f32; 128]);
+                let n = global_obs_dim(to.uavs, to.mines, to.targets) + block(to.uavs);
+                pad_global_observation(own, from, to, mission, &mut want[..n]).unwrap();
+                m.write_global_observation_padded(to, &mut got[..n])
+                    .unwrap();
+                assert_eq!(want[..n], got[..n], "{from:?}");
+                let n = local_obs_dim(to.uavs, to.mines, to.targets) + block(to.uavs);
+                for i in 0..to.uavs {
+                    let mut got = [7.0f32; 128];
+                    m.write_local_observation_padded(i, to, &mut got[..n])
+                        .unwrap();
+                    let mut want = [0.0f32; 128];
+                    if i < from.uavs {
+                        let mut own = [0.0f32; 128];
+                        let own = &mut own[..m.view(i).obs_dim()];
+                        m.write_local_observation(i, own).unwrap();
+                        pad_local_observation(own, from, to, mission, &mut want[..n]).unwrap();
+                    }
+                    assert_eq!(want[..n], got[..n], "{from:?}, UAV {i}");
+                }
+                // A wrong length is refused, not written past or short.
+                let err = m.write_local_observation_padded(to.uavs - 1, to, &mut got[..n - 1]);
+                assert!(matches!(err, Err(PadError::Length(_))), "{err:?}");
+                let err = m.write_global_observation_padded(to, &mut got[..3]);
+                assert!(matches!(err, Err(PadError::Length(_))), "{err:?}");
+            }
         }
     }
 

@@ -13,6 +13,7 @@ pub use crate::terms::RewardWeights;
 
 use core::fmt;
 
+use crate::observe::pad::Counts;
 use crate::scenario::fidelity::Fidelity;
 use crate::scenario::rules::MissionRules;
 
@@ -196,6 +197,15 @@ impl Scenario {
         self.num_mines = mines;
         self.num_targets = targets;
         self
+    }
+
+    /// Its UAVs, mines and targets.
+    pub const fn counts(&self) -> Counts {
+        Counts {
+            uavs: self.num_uavs,
+            mines: self.num_mines,
+            targets: self.num_targets,
+        }
     }
 
     /// The same scenario with another fidelity.
