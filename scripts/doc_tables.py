@@ -513,8 +513,8 @@ def fleet_of(name):
 def swarm():
     """One set policy per seed, trained on mixed fleets of 1 to 8 of each
     (scripts/swarm_eval.sh), on each fleet it was evaluated on, beside the
-    sweep's per-fleet MLPs (where the sweep trained one), the planner and the
-    scripted pilot."""
+    sweep's per-fleet MLPs (where the sweep trained one), the planner, the
+    scripted pilot and random play."""
     runs = seeded("swarm", SWARM_RUN)
     if not runs:
         raise DocError(f"docs/results/swarm/: no {SWARM_RUN}-s<seed> run")
@@ -528,8 +528,8 @@ def swarm():
         for arch, label in [("dglide-shared", "D-GLIDE MLP of this fleet, 1M"),
                             ("cglide", "C-GLIDE MLP of this fleet, 1M")]:
             cells.append((label, f"sweep-paper-1m/runs/paper-1m-{arch}-{tag}-s1/eval.json"))
-        for p in ("planner", "scripted"):
-            cells.append((p, f"swarm/baseline-{p}-{tag}.json"))
+        for p, label in (("planner", "planner"), ("scripted", "scripted"), ("random", "random play")):
+            cells.append((label, f"swarm/baseline-{p}-{tag}.json"))
         for who, rel in cells:
             if not (RESULTS / rel).is_file():
                 continue
@@ -538,6 +538,45 @@ def swarm():
                          pm(metric(ev, "mines_triggered"), 2), pm(ev["live_uavs"], 2),
                          pm(ev["task_time_s"], 1), str(ev["episodes"])])
     return markdown(["UAVs/mines/targets", "policy", "success", "mines triggered",
+                     "live UAVs", "task time (s)", "episodes"], rows)
+
+
+@table("swarm-cglide",
+       "docs/results/swarm/{cglide-mixed-*-s*/{eval-*.json,metrics.csv},baseline-random-*.json}, "
+       "docs/results/sweep-paper-1m/runs/paper-1m-cglide-u4m4t4-s1/eval.json")
+def swarm_cglide():
+    """C-GLIDE trained on mixed fleets of 1 to N of each, flown on N of each,
+    with its training seconds (rollout and update, metrics.csv), random play
+    on the same fleet, and the sweep's run on 4/4/4 alone."""
+    runs = []
+    for d in (RESULTS / "swarm").glob("cglide-mixed-*-s*"):
+        # cglide-mixed-<N>[-<budget>m]-s<seed>
+        m = re.fullmatch(r"cglide-mixed-(\d+)(?:-(\d+)m)?-s(\d+)", d.name)
+        if m and d.is_dir():
+            runs.append((int(m.group(1)), int(m.group(2) or 1), int(m.group(3)), d.name))
+    if not runs:
+        raise DocError("docs/results/swarm/: no cglide-mixed-<N>-s<seed> run")
+    def row(who, ev, training, n):
+        return [who, f"{n}/{n}/{n}", training, interval(ev["success_rate"], 3),
+                pm(metric(ev, "mines_triggered"), 2), pm(ev["live_uavs"], 2),
+                pm(ev["task_time_s"], 1), str(ev["episodes"])]
+    rows = []
+    for n in sorted({r[0] for r in runs}):
+        for _, _, seed, d in sorted(r for r in runs if r[0] == n):
+            rel = f"swarm/{d}/eval-u{n}m{n}t{n}.json"
+            if not (RESULTS / rel).is_file():
+                raise DocError(f"docs/results/{rel}: missing (scripts/swarm_eval.sh)")
+            metrics = metrics_rows(f"swarm/{d}/metrics.csv")
+            seconds = sum(float(r["rollout_s"]) + float(r["update_s"]) for r in metrics)
+            steps = float(metrics[-1]["env_steps"])
+            rows.append(row(f"1-{n} of each, s{seed}", load(rel),
+                            f"{steps / 1e6:.1f}M, {seconds:.0f} s", n))
+        rel = f"swarm/baseline-random-u{n}m{n}t{n}.json"
+        if (RESULTS / rel).is_file():
+            rows.append(row("random play", load(rel), "none", n))
+    rows.append(row("4/4/4 only (the sweep's run)",
+                    load("sweep-paper-1m/runs/paper-1m-cglide-u4m4t4-s1/eval.json"), "1.0M", 4))
+    return markdown(["trained on", "flown on", "training", "success", "mines triggered",
                      "live UAVs", "task time (s)", "episodes"], rows)
 
 

@@ -2,8 +2,8 @@
 # Issue 27's evaluations of one set policy per run (docs/swarm.md): each run of $RUNS
 # (default docs/results/swarm/*-s*) over 500 episodes of the paper's scenario on each
 # fleet of $SETTINGS, on the evaluation layouts (glide eval --run refuses any the run
-# trained on), into <run>/eval-u<U>m<M>t<T>.json; the scripted pilot and the planner
-# (on fleets of at most $PLANNER_MAX UAVs) on the same
+# trained on), into <run>/eval-u<U>m<M>t<T>.json; the scripted pilot, random play and
+# the planner (on fleets of at most $PLANNER_MAX UAVs) on the same
 # fleets into docs/results/swarm/baseline-<p>-u<U>m<M>t<T>.json. $SETTINGS defaults to
 # the paper's sweep (Figs 6-9: one count of 1 to 6, the others 4; the 16 fleets of
 # docs/results/sweep-paper-1m/), the largest fleet trained on, 8 of each, and the fleets
@@ -35,7 +35,9 @@ for setting in $SETTINGS; do
   for dir in $RUNS; do
     eval_into "$dir/eval-$tag.json" --run "$dir" --policy "$dir/policy.glpf" "${counts[@]}"
   done
-  eval_into "$out_dir/baseline-scripted-$tag.json" --preset paper --policy scripted "${counts[@]}"
+  for p in scripted random; do
+    eval_into "$out_dir/baseline-$p-$tag.json" --preset paper --policy "$p" "${counts[@]}"
+  done
   if [ "$u" -le "$PLANNER_MAX" ]; then
     eval_into "$out_dir/baseline-planner-$tag.json" --preset paper --policy planner "${counts[@]}"
   fi

@@ -1,6 +1,6 @@
 //! Issue 27's figures (`glide swarm-figure`): each metric against the fleet,
 //! one set policy per seed (trained once on mixed fleets) beside the
-//! per-size MLPs of a sweep, the planner and the scripted pilot.
+//! per-size MLPs of a sweep, the planner, the scripted pilot and random play.
 //!
 //! - `fleet-sweep.png`: the paper's sweep (one count of 1 to 6, the others 4;
 //!   Figs 6-9), success rate, mines triggered and UAVs alive against the
@@ -26,7 +26,7 @@ pub struct SwarmInputs {
     pub set_runs: Vec<PathBuf>,
     /// A sweep of per-size MLPs: `<sweep>/manifest.tsv` and `<sweep>/runs/<name>/eval.json`.
     pub sweep: Option<PathBuf>,
-    /// `baseline-<planner|scripted>-u<U>m<M>t<T>.json`.
+    /// `baseline-<planner|scripted|random>-u<U>m<M>t<T>.json`.
     pub baselines: PathBuf,
 }
 
@@ -121,10 +121,17 @@ fn series(inputs: &SwarmInputs) -> Result<Vec<Series>> {
             });
         }
     }
-    for (k, p) in ["planner", "scripted"].into_iter().enumerate() {
+    for (k, (p, label)) in [
+        ("planner", "planner"),
+        ("scripted", "scripted pilot"),
+        ("random", "random play"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
         let dir = inputs.baselines.clone();
         out.push(Series {
-            label: format!("{p} pilot"),
+            label: label.to_string(),
             color: TAB10[5 + k],
             file: Box::new(move |q| Some(dir.join(format!("baseline-{p}-{}.json", tag(q))))),
         });

@@ -214,8 +214,8 @@ fn published_evaluations_reproduce() {
     // the scripted pilot and the set policies at 32 and 64 of each), so these
     // are rerun only with GLIDE_SLOW_RESULTS=1 (or by the scripts, after
     // removing them): the planner's beyond 16 UAVs and its zero-shot ones,
-    // and everything else beyond 16 but the swarm set policies' (issue 27's
-    // headline, rerun at every size).
+    // and everything else beyond 16 but the swarm runs' (issue 27's headline,
+    // rerun at every size) and random play's.
     let slow = std::env::var_os("GLIDE_SLOW_RESULTS").is_some_and(|v| v == "1");
     let is_slow = |json: &Path, args: &[OsString]| {
         let uavs = args
@@ -226,8 +226,9 @@ fn published_evaluations_reproduce() {
         let set_policy = json
             .strip_prefix(results.join("swarm"))
             .is_ok_and(|rel| rel.components().count() == 2 && name.starts_with("eval-"));
+        let random = name.starts_with("baseline-random-"); // seconds at any size
         name.starts_with("baseline-planner-zero-shot-")
-            || uavs.is_some_and(|u| u > 16 && !set_policy)
+            || uavs.is_some_and(|u| u > 16 && !set_policy && !random)
     };
     for json in files {
         match eval_args(&results, &json) {
