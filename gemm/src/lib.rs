@@ -57,12 +57,50 @@ impl Isa {
     /// them).
     pub const ALL: [Self; 4] = [Self::Portable, Self::Avx2, Self::Avx512, Self::Neon];
 
-    /// The widest instruction set this CPU offers.
+    /// The instruction set the products run on: the one the `GLIDE_ISA`
+    /// environment variable names ([`Isa::from_env`]) where it is valid, else
+    /// the widest this CPU offers. Read once per process.
     pub fn detect() -> Self {
+        static CHOSEN: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *CHOSEN.get_or_init(|| match Self::from_env() {
+            Ok(Some(isa)) => isa,
+            // Refused by name where a program checks `from_env` (the glide CLI does).
+            Ok(None) | Err(_) => Self::widest(),
+        })
+    }
+
+    /// The widest instruction set this CPU offers.
+    pub fn widest() -> Self {
         [Self::Avx512, Self::Avx2, Self::Neon]
             .into_iter()
             .find(|i| i.available())
             .unwrap_or(Self::Portable)
+    }
+
+    /// The instruction set `GLIDE_ISA` names (`portable`, `avx2`, `avx512`
+    /// or `neon`), to measure a narrower one than the CPU's widest (every
+    /// one gives the same bits): none where it is unset or empty; an error
+    /// for another name or one this CPU lacks.
+    pub fn from_env() -> Result<Option<Self>, IsaChoiceError> {
+        let Some(name) = std::env::var_os("GLIDE_ISA").filter(|v| !v.is_empty()) else {
+            return Ok(None);
+        };
+        let name = name.to_string_lossy();
+        let isa = Self::ALL
+            .into_iter()
+            .find(|i| i.name() == name)
+            .ok_or_else(|| IsaChoiceError::Unknown(name.into_owned()))?;
+        isa.check().map(Some).map_err(IsaChoiceError::Unavailable)
+    }
+
+    /// Its name in `GLIDE_ISA`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Portable => "portable",
+            Self::Avx2 => "avx2",
+            Self::Avx512 => "avx512",
+            Self::Neon => "neon",
+        }
     }
 
     /// Whether this CPU can run `self`.
@@ -89,6 +127,29 @@ impl Isa {
         }
     }
 }
+
+/// Why `GLIDE_ISA` names no instruction set to use.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum IsaChoiceError {
+    /// Not one of `portable`, `avx2`, `avx512`, `neon`.
+    Unknown(String),
+    /// One this CPU does not have.
+    Unavailable(UnavailableIsa),
+}
+
+impl std::fmt::Display for IsaChoiceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Unknown(name) => write!(
+                f,
+                "GLIDE_ISA={name:?} is not an instruction set (portable, avx2, avx512 or neon)"
+            ),
+            Self::Unavailable(e) => write!(f, "GLIDE_ISA: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for IsaChoiceError {}
 
 /// An instruction set asked for that this CPU does not have: refused, never
 /// replaced by a narrower one under its name.
@@ -495,6 +556,100 @@ mod x86 {
         }
     }
 
+    /// A whole `MR x NR` tile through `io` on AVX2: [`tile_avx2`]'s 6 x 16
+    /// sub-tiles (the same sums in the same order), each starting from
+    /// `io.src` and leaving through the epilogue in registers, straight to
+    /// `io.dst`: no round trip through a stack buffer.
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and FMA; bounds as [`body_avx512`] with `NV = 2`.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn tile_avx2_io(
+        k: usize,
+        a: &[f32],
+        (rs, ks): (usize, usize),
+        (b, ldb): (&[f32], usize),
+        io: TileIo,
+    ) {
+        const H: usize = MR / 2;
+        let (ap, bp) = (a.as_ptr(), b.as_ptr());
+        let (dst, ld) = io.dst;
+        let zero = _mm256_setzero_ps();
+        for ih in 0..2 {
+            for jh in 0..NR / 16 {
+                let mut c = [[zero; 2]; H];
+                if let Some((src, lds)) = io.src {
+                    for (i, ci) in c.iter_mut().enumerate() {
+                        // SAFETY: row `ih * H + i < MR` of `src` holds `NR`
+                        // values (the contract); columns `jh * 16 .. + 16 <= NR`.
+                        unsafe {
+                            let o = src.add((ih * H + i) * lds + jh * 16);
+                            ci[0] = _mm256_loadu_ps(o);
+                            ci[1] = _mm256_loadu_ps(o.add(8));
+                        }
+                    }
+                }
+                for p in 0..k {
+                    // SAFETY: as in `tile_avx2`.
+                    unsafe {
+                        let brow = bp.add(p * ldb + jh * 16);
+                        let b0 = _mm256_loadu_ps(brow);
+                        let b1 = _mm256_loadu_ps(brow.add(8));
+                        let arow = ap.add(p * ks + ih * H * rs);
+                        for (i, ci) in c.iter_mut().enumerate() {
+                            let ai = _mm256_set1_ps(*arow.add(i * rs));
+                            ci[0] = _mm256_fmadd_ps(ai, b0, ci[0]);
+                            ci[1] = _mm256_fmadd_ps(ai, b1, ci[1]);
+                        }
+                    }
+                }
+                // SAFETY: called below with `i < H` and `v < 2` only: row
+                // `ih * H + i < MR` of `dst` holds `NR` values (the contract).
+                let out = |i: usize, v: usize, y: __m256| unsafe {
+                    _mm256_storeu_ps(dst.add((ih * H + i) * ld + jh * 16 + 8 * v), y)
+                };
+                // One loop per epilogue, as in `body_avx512`.
+                match io.epilogue {
+                    SimdEpilogue::Store => {
+                        for (i, ci) in c.iter().enumerate() {
+                            for (v, &x) in ci.iter().enumerate() {
+                                out(i, v, x);
+                            }
+                        }
+                    }
+                    SimdEpilogue::Bias { bias, relu } => {
+                        // SAFETY: the bias holds `NR` values (the contract).
+                        let bias: [__m256; 2] = core::array::from_fn(|v| unsafe {
+                            _mm256_loadu_ps(bias.add(jh * 16 + 8 * v))
+                        });
+                        for (i, ci) in c.iter().enumerate() {
+                            for (v, &x) in ci.iter().enumerate() {
+                                let t = _mm256_add_ps(x, bias[v]);
+                                // `vmaxps` returns its second operand for NaN
+                                // and equal zeros: `t > 0 ? t : +0`.
+                                out(i, v, if relu { _mm256_max_ps(t, zero) } else { t });
+                            }
+                        }
+                    }
+                    SimdEpilogue::Gate { gate, ld: lg } => {
+                        for (i, ci) in c.iter().enumerate() {
+                            for (v, &x) in ci.iter().enumerate() {
+                                // SAFETY: row `ih * H + i < MR` of the gate
+                                // holds `NR` values, `lg` apart (the contract).
+                                let g = unsafe {
+                                    _mm256_loadu_ps(gate.add((ih * H + i) * lg + jh * 16 + 8 * v))
+                                };
+                                // All ones where `g > 0` (false for NaN): `x`, else +0.
+                                let live = _mm256_cmp_ps::<_CMP_GT_OQ>(g, zero);
+                                out(i, v, _mm256_and_ps(live, x));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// [`super::tile_portable`] as 6 x 16 sub-tiles of 12 ymm accumulators,
     /// as many column halves as `cols` needs.
     ///
@@ -811,7 +966,7 @@ impl Item<'_, '_> {
 /// A full `MR x NR` tile of C: `c` from its first value, rows `ldc` apart.
 #[cfg_attr(
     not(target_arch = "x86_64"),
-    expect(dead_code, reason = "only the AVX-512 kernel writes C directly")
+    expect(dead_code, reason = "only the x86 kernels write C directly")
 )]
 struct DirectTile<'c> {
     c: &'c mut [f32],
@@ -838,7 +993,7 @@ impl DirectTile<'_> {
         epilogue: Epilogue<'_>,
     ) -> bool {
         #[cfg(target_arch = "x86_64")]
-        if isa == Isa::Avx512 {
+        if isa == Isa::Avx512 || isa == Isa::Avx2 {
             use x86::{SimdEpilogue, TileIo};
             let (ld, span) = (self.ldc, (MR - 1) * self.ldc + NR);
             assert!(self.c.len() >= span);
@@ -863,7 +1018,13 @@ impl DirectTile<'_> {
             };
             // SAFETY: `run` (the module's) checked `isa.available()`; every
             // pointer's `MR` rows are in bounds by the asserts above.
-            unsafe { x86::tile_avx512(k, a.data, (a.rs, a.ks), b, io, true) };
+            unsafe {
+                if isa == Isa::Avx512 {
+                    x86::tile_avx512(k, a.data, (a.rs, a.ks), b, io, true)
+                } else {
+                    x86::tile_avx2_io(k, a.data, (a.rs, a.ks), b, io)
+                }
+            };
             return true;
         }
         let _ = (isa, k, a, b, epilogue, self);

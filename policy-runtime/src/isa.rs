@@ -46,8 +46,41 @@ impl Isa {
     /// this CPU or target has them).
     pub const ALL: [Self; 4] = [Self::Portable, Self::Avx2, Self::Avx512, Self::Neon];
 
-    /// The widest instruction set this CPU offers (cached by std after the first call).
+    /// The instruction set the passes run on: with the `std` feature, the one
+    /// the `GLIDE_ISA` environment variable names (`portable`, `avx2`,
+    /// `avx512`, `neon`) where this CPU has it, to measure a narrower one
+    /// (every one gives the same bits; the glide CLI refuses another value by
+    /// name, through the trainer's `glide_gemm::Isa::from_env`), else the
+    /// widest this CPU offers. Read once per process.
     pub fn detect() -> Self {
+        #[cfg(feature = "std")]
+        {
+            static CHOSEN: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+            *CHOSEN.get_or_init(|| {
+                let named = std::env::var("GLIDE_ISA").ok().and_then(|name| {
+                    Self::ALL
+                        .into_iter()
+                        .find(|i| i.name() == name && i.available())
+                });
+                named.unwrap_or_else(Self::widest)
+            })
+        }
+        #[cfg(not(feature = "std"))]
+        Self::widest()
+    }
+
+    /// Its name in `GLIDE_ISA`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Portable => "portable",
+            Self::Avx2 => "avx2",
+            Self::Avx512 => "avx512",
+            Self::Neon => "neon",
+        }
+    }
+
+    /// The widest instruction set this CPU offers (cached by std after the first call).
+    pub fn widest() -> Self {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
         {
             if std::is_x86_feature_detected!("avx512f") {

@@ -605,8 +605,12 @@ fn cmd_bench(a: BenchArgs) -> Result<(), TrainError> {
     a.overrides.apply(&mut cfg)?;
     let s = cfg.scenario.scenario();
     println!(
-        "{} on {}/{}/{}",
-        cfg.architecture, s.num_uavs, s.num_mines, s.num_targets
+        "{} on {}/{}/{}, instruction set {} (GLIDE_ISA chooses another)",
+        cfg.architecture,
+        s.num_uavs,
+        s.num_mines,
+        s.num_targets,
+        glide_learn::engine::gemm::Isa::detect().name()
     );
     print!(
         "{}",
@@ -617,6 +621,12 @@ fn cmd_bench(a: BenchArgs) -> Result<(), TrainError> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // GLIDE_ISA picks a narrower instruction set (to measure it); a name the
+    // kernels do not know, or one this CPU lacks, is refused, not ignored.
+    if let Err(e) = glide_learn::engine::gemm::Isa::from_env() {
+        eprintln!("glide: error: {e}");
+        return ExitCode::FAILURE;
+    }
     let result = match cli.command {
         Some(Command::Run(args)) => cmd_run(args),
         Some(Command::Simulate(args)) => simulate::run(&args),
