@@ -164,6 +164,10 @@ struct SwarmFigureArgs {
     /// A sweep of per-size MLPs (its manifest.tsv and runs/<name>/eval.json).
     #[arg(long)]
     sweep: Option<PathBuf>,
+    /// C-GLIDE runs trained on mixed fleets of 1 to N of each, each flown on
+    /// its N (`<run>/eval-u<N>m<N>t<N>.json`): one line through their points.
+    #[arg(long = "mixed")]
+    mixed_runs: Vec<PathBuf>,
     /// The baselines' evaluations (`baseline-<p>-u<U>m<M>t<T>.json`).
     #[arg(long, default_value = "docs/results/swarm")]
     baselines: PathBuf,
@@ -176,6 +180,7 @@ fn cmd_swarm_figure(a: SwarmFigureArgs) -> Result<(), TrainError> {
     let inputs = glide_tools::swarm::SwarmInputs {
         set_runs: a.set_runs,
         sweep: a.sweep,
+        mixed_runs: a.mixed_runs,
         baselines: a.baselines,
     };
     for p in glide_tools::swarm::swarm_figures(&inputs, &a.out)? {

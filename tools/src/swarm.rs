@@ -5,8 +5,9 @@
 //! - `fleet-sweep.png`: the paper's sweep (one count of 1 to 6, the others 4;
 //!   Figs 6-9), success rate, mines triggered and UAVs alive against the
 //!   varied count;
-//! - `fleet-beyond.png`: fleets of N UAVs, N mines and N targets, beyond the
-//!   fleets trained on.
+//! - `fleet-beyond.png`: fleets of N UAVs, N mines and N targets (2 to 64),
+//!   to beyond the fleets trained on, with C-GLIDE trained on mixed fleets
+//!   where given.
 //!
 //! Every point is an evaluation file's mean with its 95% interval as an
 //! error bar; a file that is missing leaves its point out.
@@ -26,6 +27,10 @@ pub struct SwarmInputs {
     pub set_runs: Vec<PathBuf>,
     /// A sweep of per-size MLPs: `<sweep>/manifest.tsv` and `<sweep>/runs/<name>/eval.json`.
     pub sweep: Option<PathBuf>,
+    /// C-GLIDE runs trained on mixed fleets, each flown on its largest fleet
+    /// (`<run>/eval-u<N>m<N>t<N>.json`): one line through their points (the
+    /// first run with a fleet's file gives its point).
+    pub mixed_runs: Vec<PathBuf>,
     /// `baseline-<planner|scripted|random>-u<U>m<M>t<T>.json`.
     pub baselines: PathBuf,
 }
@@ -121,6 +126,18 @@ fn series(inputs: &SwarmInputs) -> Result<Vec<Series>> {
             });
         }
     }
+    if !inputs.mixed_runs.is_empty() {
+        let runs = inputs.mixed_runs.clone();
+        out.push(Series {
+            label: "C-GLIDE on mixed fleets of 1 to N of each, flown on N".into(),
+            color: TAB10[8],
+            file: Box::new(move |p| {
+                runs.iter()
+                    .map(|d| d.join(format!("eval-{}.json", tag(p))))
+                    .find(|f| f.is_file())
+            }),
+        });
+    }
     for (k, (p, label)) in [
         ("planner", "planner"),
         ("scripted", "scripted pilot"),
@@ -154,7 +171,7 @@ fn panel(
     points: &[Fleet],
     metric: (&str, &str),
     all: &[Series],
-    legend: bool,
+    legend: Option<SeriesLabelPosition>,
 ) -> Result<()> {
     let mut lines = Vec::new();
     let mut top: f64 = if metric.0 == "success_rate" { 1.0 } else { 0.0 };
@@ -206,7 +223,7 @@ fn panel(
                 color.stroke_width(2),
             ))
             .map_err(|e| err(&e))?;
-        if legend {
+        if legend.is_some() {
             drawn.label(&s.label).legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(3))
             });
@@ -231,12 +248,12 @@ fn panel(
                 .map_err(|e| err(&e))?;
         }
     }
-    if legend {
+    if let Some(position) = legend {
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::LowerLeft)
+            .position(position)
             .label_font(("sans-serif", 13))
             .draw()
             .map_err(|e| err(&e))?;
@@ -291,7 +308,7 @@ pub fn swarm_figures(inputs: &SwarmInputs, out: &Path) -> Result<Vec<PathBuf>> {
                     &points,
                     metric,
                     &all,
-                    r == 0 && c == 0,
+                    (r == 0 && c == 0).then_some(SeriesLabelPosition::LowerLeft),
                 )?;
             }
         }
@@ -309,7 +326,7 @@ pub fn swarm_figures(inputs: &SwarmInputs, out: &Path) -> Result<Vec<PathBuf>> {
             &caption,
         )?;
         let cells = body.split_evenly((1, METRICS.len()));
-        let ns = [4usize, 8, 16, 32, 64];
+        let ns = [2usize, 4, 8, 16, 32, 64];
         let xs: Vec<f64> = (0..ns.len()).map(|i| i as f64).collect();
         let names: Vec<String> = ns.iter().map(|n| n.to_string()).collect();
         let points: Vec<Fleet> = ns.iter().map(|&n| (n, n, n)).collect();
@@ -323,7 +340,8 @@ pub fn swarm_figures(inputs: &SwarmInputs, out: &Path) -> Result<Vec<PathBuf>> {
                 &points,
                 metric,
                 &all,
-                c == 0,
+                // Where no line runs: the upper left of the UAVs alive.
+                (c + 1 == METRICS.len()).then_some(SeriesLabelPosition::UpperLeft),
             )?;
         }
         root.present().map_err(|e| err(&e))
