@@ -556,32 +556,34 @@ mod x86 {
         }
     }
 
-    /// A whole `MR x NR` tile through `io` on AVX2: [`tile_avx2`]'s 6 x 16
-    /// sub-tiles (the same sums in the same order), each starting from
-    /// `io.src` and leaving through the epilogue in registers, straight to
-    /// `io.dst`: no round trip through a stack buffer.
+    /// [`super::tile_portable`] on AVX2 as 6 x 16 sub-tiles of 12 ymm
+    /// accumulators, the first `halves` 16 columns (1 or 2) of the tile,
+    /// each sub-tile starting from `io.src` and leaving through the epilogue
+    /// in registers, to `io.dst` (C itself, or the stack buffer).
     ///
     /// # Safety
-    /// The CPU has AVX2 and FMA; bounds as [`body_avx512`] with `NV = 2`.
+    /// The CPU has AVX2 and FMA; bounds as [`body_avx512`] with `NV = halves`.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn tile_avx2_io(
+    pub(super) unsafe fn tile_avx2(
         k: usize,
         a: &[f32],
         (rs, ks): (usize, usize),
         (b, ldb): (&[f32], usize),
         io: TileIo,
+        halves: usize,
     ) {
         const H: usize = MR / 2;
         let (ap, bp) = (a.as_ptr(), b.as_ptr());
         let (dst, ld) = io.dst;
         let zero = _mm256_setzero_ps();
         for ih in 0..2 {
-            for jh in 0..NR / 16 {
+            for jh in 0..halves.min(NR / 16) {
                 let mut c = [[zero; 2]; H];
                 if let Some((src, lds)) = io.src {
                     for (i, ci) in c.iter_mut().enumerate() {
-                        // SAFETY: row `ih * H + i < MR` of `src` holds `NR`
-                        // values (the contract); columns `jh * 16 .. + 16 <= NR`.
+                        // SAFETY: row `ih * H + i < MR` of `src` holds
+                        // `16 * halves` values (the contract); columns
+                        // `jh * 16 .. + 16 <= 16 * halves`.
                         unsafe {
                             let o = src.add((ih * H + i) * lds + jh * 16);
                             ci[0] = _mm256_loadu_ps(o);
@@ -590,7 +592,9 @@ mod x86 {
                     }
                 }
                 for p in 0..k {
-                    // SAFETY: as in `tile_avx2`.
+                    // SAFETY: `p < k`: 16 values of row `p` of `b` from
+                    // column `jh * 16`, and term `p` of `a`'s rows
+                    // `ih * H + i < MR`, lie in the slices (the contract).
                     unsafe {
                         let brow = bp.add(p * ldb + jh * 16);
                         let b0 = _mm256_loadu_ps(brow);
@@ -604,7 +608,8 @@ mod x86 {
                     }
                 }
                 // SAFETY: called below with `i < H` and `v < 2` only: row
-                // `ih * H + i < MR` of `dst` holds `NR` values (the contract).
+                // `ih * H + i < MR` of `dst` holds `16 * halves` values (the
+                // contract).
                 let out = |i: usize, v: usize, y: __m256| unsafe {
                     _mm256_storeu_ps(dst.add((ih * H + i) * ld + jh * 16 + 8 * v), y)
                 };
@@ -618,7 +623,7 @@ mod x86 {
                         }
                     }
                     SimdEpilogue::Bias { bias, relu } => {
-                        // SAFETY: the bias holds `NR` values (the contract).
+                        // SAFETY: the bias holds `16 * halves` values (the contract).
                         let bias: [__m256; 2] = core::array::from_fn(|v| unsafe {
                             _mm256_loadu_ps(bias.add(jh * 16 + 8 * v))
                         });
@@ -635,7 +640,8 @@ mod x86 {
                         for (i, ci) in c.iter().enumerate() {
                             for (v, &x) in ci.iter().enumerate() {
                                 // SAFETY: row `ih * H + i < MR` of the gate
-                                // holds `NR` values, `lg` apart (the contract).
+                                // holds `16 * halves` values, `lg` apart (the
+                                // contract).
                                 let g = unsafe {
                                     _mm256_loadu_ps(gate.add((ih * H + i) * lg + jh * 16 + 8 * v))
                                 };
@@ -644,63 +650,6 @@ mod x86 {
                                 out(i, v, _mm256_and_ps(live, x));
                             }
                         }
-                    }
-                }
-            }
-        }
-    }
-
-    /// [`super::tile_portable`] as 6 x 16 sub-tiles of 12 ymm accumulators,
-    /// as many column halves as `cols` needs.
-    ///
-    /// # Safety
-    /// The CPU has AVX2 and FMA; bounds as [`body_avx512`].
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn tile_avx2(
-        k: usize,
-        a: &[f32],
-        (rs, ks): (usize, usize),
-        (b, ldb): (&[f32], usize),
-        acc: &mut [f32; MR * NR],
-        cols: usize,
-        zero: bool,
-    ) {
-        const H: usize = MR / 2;
-        let (ap, bp, out) = (a.as_ptr(), b.as_ptr(), acc.as_mut_ptr());
-        for ih in 0..2 {
-            for jh in 0..cols.div_ceil(16) {
-                let mut c = [[_mm256_setzero_ps(); 2]; H];
-                for (i, ci) in c.iter_mut().enumerate().filter(|_| !zero) {
-                    // SAFETY: `acc` holds `MR * NR` values; row `ih * H + i <
-                    // MR`, columns `jh * 16 .. + 16 <= NR`.
-                    unsafe {
-                        let o = out.add((ih * H + i) * NR + jh * 16);
-                        ci[0] = _mm256_loadu_ps(o);
-                        ci[1] = _mm256_loadu_ps(o.add(8));
-                    }
-                }
-                for p in 0..k {
-                    // SAFETY: `p < k`: 16 values of row `p` of `b` from
-                    // column `jh * 16 < NR`, and term `p` of `a`'s rows
-                    // `ih * H + i < MR`, lie in the slices (the contract).
-                    unsafe {
-                        let brow = bp.add(p * ldb + jh * 16);
-                        let b0 = _mm256_loadu_ps(brow);
-                        let b1 = _mm256_loadu_ps(brow.add(8));
-                        let arow = ap.add(p * ks + ih * H * rs);
-                        for (i, ci) in c.iter_mut().enumerate() {
-                            let ai = _mm256_set1_ps(*arow.add(i * rs));
-                            ci[0] = _mm256_fmadd_ps(ai, b0, ci[0]);
-                            ci[1] = _mm256_fmadd_ps(ai, b1, ci[1]);
-                        }
-                    }
-                }
-                for (i, ci) in c.iter().enumerate() {
-                    // SAFETY: as the loads from `acc` above.
-                    unsafe {
-                        let o = out.add((ih * H + i) * NR + jh * 16);
-                        _mm256_storeu_ps(o, ci[0]);
-                        _mm256_storeu_ps(o.add(8), ci[1]);
                     }
                 }
             }
@@ -818,8 +767,11 @@ fn tile(
                 return unsafe { x86::tile_avx512(k, a.data, strides, (b, ldb), io, cols > 16) };
             }
             Isa::Avx2 => {
+                let io = x86::TileIo::buffer(acc, zero);
                 // SAFETY: as for AVX-512 (AVX2 and FMA checked by `run`).
-                return unsafe { x86::tile_avx2(k, a.data, strides, (b, ldb), acc, cols, zero) };
+                return unsafe {
+                    x86::tile_avx2(k, a.data, strides, (b, ldb), io, cols.div_ceil(16))
+                };
             }
             Isa::Portable | Isa::Neon => {}
         }
@@ -1022,7 +974,7 @@ impl DirectTile<'_> {
                 if isa == Isa::Avx512 {
                     x86::tile_avx512(k, a.data, (a.rs, a.ks), b, io, true)
                 } else {
-                    x86::tile_avx2_io(k, a.data, (a.rs, a.ks), b, io)
+                    x86::tile_avx2(k, a.data, (a.rs, a.ks), b, io, NR / 16)
                 }
             };
             return true;
