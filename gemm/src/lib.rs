@@ -14,8 +14,9 @@
 //! Layout: a tile is `MR` rows of A by `NR` columns of B. B is packed into
 //! zero-padded panels `[k][NR]` (a panel's `KC` terms stay in L1 while the
 //! work item's A panels stream past), each A panel k-major (`[k][MR]`,
-//! zero-padded). A full tile's sums go from registers straight to C with
-//! the epilogue applied there; edge tiles pass through a stack buffer. Sums
+//! zero-padded). On AVX2 and AVX-512 a full tile's sums go from registers
+//! straight to C with the epilogue applied there; edge tiles, and every tile
+//! of the portable and NEON kernels, pass through a stack buffer. Sums
 //! longer than `KC` terms park in C between blocks, the epilogue applied after
 //! the last (parking an f32 and reloading it changes no bit). Buffers are
 //! reused, never freed between products.
@@ -59,13 +60,20 @@ impl Isa {
 
     /// The instruction set the products run on: the one the `GLIDE_ISA`
     /// environment variable names ([`Isa::from_env`]) where it is valid, else
-    /// the widest this CPU offers. Read once per process.
+    /// the widest this CPU offers (saying so on stderr where `GLIDE_ISA` is
+    /// set but invalid). Read once per process.
     pub fn detect() -> Self {
         static CHOSEN: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
         *CHOSEN.get_or_init(|| match Self::from_env() {
             Ok(Some(isa)) => isa,
-            // Refused by name where a program checks `from_env` (the glide CLI does).
-            Ok(None) | Err(_) => Self::widest(),
+            Ok(None) => Self::widest(),
+            // Refused by name where a program checks `from_env` first (the
+            // glide CLI does); said once here for every other caller.
+            Err(e) => {
+                let widest = Self::widest();
+                eprintln!("glide-gemm: {e}; using {} instead", widest.name());
+                widest
+            }
         })
     }
 
@@ -1244,6 +1252,10 @@ mod tests {
             // Longer than KC: partial sums parked in C and reloaded.
             (29, 600, 70),
             (13, 2 * KC + 1, 3),
+            // One column panel of whole tiles: A read in place, C written
+            // directly (and, beyond KC, resumed from C).
+            (48, 40, 32),
+            (48, 300, 32),
         ];
         for isa in on_this_cpu("products") {
             for &(m, k, n) in &shapes {
@@ -1281,7 +1293,7 @@ mod tests {
     fn epilogues() {
         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for isa in on_this_cpu("epilogues") {
-            for &(m, k, n) in &[(5, 3, 4), (50, 300, 70), (24, 40, 64)] {
+            for &(m, k, n) in &[(5, 3, 4), (50, 300, 70), (24, 40, 64), (48, 300, 32)] {
                 let mut ad = pseudo(m * k, 3);
                 ad[0] = f32::NAN; // row 0's sums are NaN
                 let bd = pseudo(k * n, 4);

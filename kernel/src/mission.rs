@@ -280,28 +280,29 @@ impl<Up: Link, Down: Link, const UAVS: usize, const MINES: usize, const TARGETS:
 
     /// Writes the global observation in the layout of a fleet of `to`, every
     /// entity this episode lacks as zeros (`observe::pad`): what one network
-    /// reads on fleets of several sizes. `out` is as long as `to`'s.
+    /// reads on fleets of several sizes. `out` is as long as `to`'s; a `to`
+    /// smaller than the episode's fleet, or another length, is refused before
+    /// anything is written.
     pub fn write_global_observation_padded(
         &self,
         to: Counts,
         out: &mut [f32],
     ) -> Result<(), PadError> {
-        let own = self.world.global_obs_dim();
         let from = self.world.scenario().counts();
-        if from == to || own > out.len() {
-            // The same layout, or an `out` too short even for our own.
-            return self.write_global_observation(out).map_err(PadError::Length);
-        }
+        let mission = self.world.scenario().rules.extends_observation();
+        pad::check_global(from, to, out.len(), mission)?;
+        let own = self.world.global_obs_dim();
         self.write_global_observation(&mut out[..own])
             .map_err(PadError::Length)?;
-        let mission = self.world.scenario().rules.extends_observation();
-        pad::pad_global_observation_in_place(out, from, to, mission)
+        if from != to {
+            pad::pad_global_observation_in_place(out, from, to, mission)?;
+        }
+        Ok(())
     }
 
     /// Writes UAV `i`'s local view in the layout of a fleet of `to`
     /// (`write_global_observation_padded`); all zeros for a UAV `i` this
-    /// episode lacks. Panics unless `i` is below `to.uavs`, as
-    /// `write_local_observation` unless below the episode's.
+    /// episode lacks; `PadError::NoSuchUav` for an `i` of no UAV of `to`.
     pub fn write_local_observation_padded(
         &self,
         i: usize,
@@ -309,22 +310,25 @@ impl<Up: Link, Down: Link, const UAVS: usize, const MINES: usize, const TARGETS:
         out: &mut [f32],
     ) -> Result<(), PadError> {
         let from = self.world.scenario().counts();
-        if i >= from.uavs && i < to.uavs {
-            let mission = self.world.scenario().rules.extends_observation();
-            pad::check_local(from, to, out.len(), mission)?;
+        let mission = self.world.scenario().rules.extends_observation();
+        pad::check_local(from, to, out.len(), mission)?;
+        if i >= to.uavs {
+            return Err(PadError::NoSuchUav {
+                uav: i,
+                uavs: to.uavs,
+            });
+        }
+        if i >= from.uavs {
             out.fill(0.0);
             return Ok(());
         }
         let own = self.network.view(i).obs_dim();
-        if from == to || own > out.len() {
-            return self
-                .write_local_observation(i, out)
-                .map_err(PadError::Length);
-        }
         self.write_local_observation(i, &mut out[..own])
             .map_err(PadError::Length)?;
-        let mission = self.network.view(i).has_mission_block();
-        pad::pad_local_observation_in_place(out, from, to, mission)
+        if from != to {
+            pad::pad_local_observation_in_place(out, from, to, mission)?;
+        }
+        Ok(())
     }
 }
 

@@ -385,7 +385,7 @@ fn run_envs(envs: &mut [Env], outs: &mut [EnvRollout], spec: &RolloutSpec<'_>) -
 fn write_global(env: &Env, out: &mut [f32]) -> Result<()> {
     env.mission
         .write_global_observation_padded(env.spec.fleet.max, out)
-        .map_err(|e| TrainError::Other(format!("padding a global observation: {e}")))
+        .map_err(|e| TrainError::Other(format!("writing a global observation: {e}")))
 }
 
 /// UAV `i`'s local view in the layout of its fleet's largest counts, or
@@ -393,7 +393,7 @@ fn write_global(env: &Env, out: &mut [f32]) -> Result<()> {
 fn write_local(env: &Env, i: usize, out: &mut [f32]) -> Result<()> {
     env.mission
         .write_local_observation_padded(i, env.spec.fleet.max, out)
-        .map_err(|e| TrainError::Other(format!("padding a local observation: {e}")))
+        .map_err(|e| TrainError::Other(format!("writing UAV {i}'s local view: {e}")))
 }
 
 impl EnvRollout {

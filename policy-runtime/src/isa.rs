@@ -51,18 +51,34 @@ impl Isa {
     /// `avx512`, `neon`) where this CPU has it, to measure a narrower one
     /// (every one gives the same bits; the glide CLI refuses another value by
     /// name, through the trainer's `glide_gemm::Isa::from_env`), else the
-    /// widest this CPU offers. Read once per process.
+    /// widest this CPU offers, saying so once on stderr where `GLIDE_ISA` is
+    /// set but not usable. Read once per process.
     pub fn detect() -> Self {
         #[cfg(feature = "std")]
         {
             static CHOSEN: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
             *CHOSEN.get_or_init(|| {
-                let named = std::env::var("GLIDE_ISA").ok().and_then(|name| {
-                    Self::ALL
-                        .into_iter()
-                        .find(|i| i.name() == name && i.available())
-                });
-                named.unwrap_or_else(Self::widest)
+                let widest = Self::widest();
+                let name = std::env::var("GLIDE_ISA").unwrap_or_default();
+                if name.is_empty() {
+                    return widest;
+                }
+                match Self::ALL.into_iter().find(|i| i.name() == name) {
+                    Some(isa) if isa.available() => isa,
+                    // Said once, not silently replaced (the glide CLI refuses it).
+                    found => {
+                        let why = if found.is_some() {
+                            "this CPU does not have it"
+                        } else {
+                            "not portable, avx2, avx512 or neon"
+                        };
+                        std::eprintln!(
+                            "glide-policy-runtime: GLIDE_ISA={name:?} ignored ({why}); using {}",
+                            widest.name()
+                        );
+                        widest
+                    }
+                }
             })
         }
         #[cfg(not(feature = "std"))]

@@ -131,11 +131,7 @@ impl Missions {
     }
 
     fn max(&self) -> Counts {
-        Counts {
-            uavs: self.scenario.num_uavs,
-            mines: self.scenario.num_mines,
-            targets: self.scenario.num_targets,
-        }
+        self.scenario.counts()
     }
 
     /// The counts of the episode of layout `seed`.

@@ -610,12 +610,13 @@ fn cmd_bench(a: BenchArgs) -> Result<(), TrainError> {
     a.overrides.apply(&mut cfg)?;
     let s = cfg.scenario.scenario();
     println!(
-        "{} on {}/{}/{}, instruction set {} (GLIDE_ISA chooses another)",
+        "{} on {}/{}/{}, instruction set {} (update), {} (rollout actors); GLIDE_ISA chooses another",
         cfg.architecture,
         s.num_uavs,
         s.num_mines,
         s.num_targets,
-        glide_learn::engine::gemm::Isa::detect().name()
+        glide_learn::engine::gemm::Isa::detect().name(),
+        glide_policy_runtime::Isa::detect().name()
     );
     print!(
         "{}",

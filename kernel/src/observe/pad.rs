@@ -43,6 +43,13 @@ pub enum PadError {
     Length(ObservationError),
     /// An observation of no UAV (there is none).
     NoUav,
+    /// A UAV index outside the larger layout's fleet.
+    NoSuchUav {
+        /// The index asked for.
+        uav: usize,
+        /// The layout's UAVs.
+        uavs: usize,
+    },
 }
 
 impl fmt::Display for PadError {
@@ -55,6 +62,13 @@ impl fmt::Display for PadError {
             ),
             Self::Length(e) => e.fmt(f),
             Self::NoUav => f.write_str("an observation of a fleet of no UAV"),
+            Self::NoSuchUav { uav, uavs } => {
+                write!(
+                    f,
+                    "UAV {uav} of a layout of {uavs} UAVs (0 to {})",
+                    uavs - 1
+                )
+            }
         }
     }
 }
@@ -94,6 +108,17 @@ fn check(
         }
     }
     Ok(())
+}
+
+/// Checks the counts and that `len` is the length of a global observation of `to`.
+pub(crate) fn check_global(
+    from: Counts,
+    to: Counts,
+    len: usize,
+    mission: bool,
+) -> Result<(), PadError> {
+    let from_len = dim(from, mission, global_obs_dim);
+    check(from, to, (from_len, len), mission, global_obs_dim)
 }
 
 /// Checks the counts and that `len` is the length of a local view of `to`.
@@ -297,9 +322,51 @@ mod tests {
         }
     }
 
-    /// The mission's padded writers (in place) give the copying pads' bits,
-    /// on every view, for fleets that grow in one count or all, and zeros
-    /// for the UAVs an episode lacks.
+    /// Copies `n` entries of `width` values from the front of `src` into the
+    /// front of `dst`, zeros the rest of `dst`'s `m` entries; returns the
+    /// rests: the padding written out block by block, front to back, as a
+    /// reference independent of `Blocks::spread`.
+    fn part<'a, 'b>(
+        src: &'a [f32],
+        dst: &'b mut [f32],
+        width: usize,
+        n: usize,
+        m: usize,
+    ) -> (&'a [f32], &'b mut [f32]) {
+        let (s, src) = src.split_at(width * n);
+        let (d, dst) = dst.split_at_mut(width * m);
+        d[..s.len()].copy_from_slice(s);
+        d[s.len()..].fill(0.0);
+        (src, dst)
+    }
+
+    fn reference_global(obs: &[f32], from: Counts, to: Counts, mission: bool, out: &mut [f32]) {
+        let (s, d) = part(obs, out, PER_TARGET, from.targets, to.targets);
+        let (s, d) = part(s, d, PER_MINE, from.mines, to.mines);
+        let (s, d) = part(s, d, PER_UAV, from.uavs, to.uavs);
+        if mission {
+            let (s, d) = part(s, d, PER_UAV_MISSION, from.uavs, to.uavs);
+            d.copy_from_slice(s);
+        }
+    }
+
+    fn reference_local(obs: &[f32], from: Counts, to: Counts, mission: bool, out: &mut [f32]) {
+        let (s, d) = part(obs, out, PER_UAV, 1, 1);
+        let (s, d) = part(s, d, PER_TARGET, from.targets, to.targets);
+        let (s, d) = part(s, d, PER_MINE, from.mines, to.mines);
+        let (s, d) = part(s, d, PER_UAV, from.uavs - 1, to.uavs - 1);
+        let (s, d) = part(s, d, 1, 1, 1);
+        if mission {
+            let (s, d) = part(s, d, PER_UAV_MISSION, 1, 1);
+            let (s, d) = part(s, d, PER_UAV_MISSION, from.uavs - 1, to.uavs - 1);
+            d.copy_from_slice(s);
+        }
+    }
+
+    /// The mission's padded writers (in place) give the block-by-block
+    /// reference's bits, on every view, for fleets that grow in one count or
+    /// all, zeros for the UAVs an episode lacks; and refuse, before writing,
+    /// a smaller fleet, a wrong length and a UAV of no UAV of the layout.
     #[test]
     fn the_missions_padded_writers_are_the_pads() {
         let to = Counts {
@@ -323,7 +390,7 @@ mod tests {
                 m.write_global_observation(own).unwrap();
                 let (mut want, mut got) = ([0.0f32; 128], [7.0f32; 128]);
                 let n = global_obs_dim(to.uavs, to.mines, to.targets) + block(to.uavs);
-                pad_global_observation(own, from, to, mission, &mut want[..n]).unwrap();
+                reference_global(own, from, to, mission, &mut want[..n]);
                 m.write_global_observation_padded(to, &mut got[..n])
                     .unwrap();
                 assert_eq!(want[..n], got[..n], "{from:?}");
@@ -337,7 +404,7 @@ mod tests {
                         let mut own = [0.0f32; 128];
                         let own = &mut own[..m.view(i).obs_dim()];
                         m.write_local_observation(i, own).unwrap();
-                        pad_local_observation(own, from, to, mission, &mut want[..n]).unwrap();
+                        reference_local(own, from, to, mission, &mut want[..n]);
                     }
                     assert_eq!(want[..n], got[..n], "{from:?}, UAV {i}");
                 }
@@ -346,6 +413,20 @@ mod tests {
                 assert!(matches!(err, Err(PadError::Length(_))), "{err:?}");
                 let err = m.write_global_observation_padded(to, &mut got[..3]);
                 assert!(matches!(err, Err(PadError::Length(_))), "{err:?}");
+                let err = m.write_local_observation_padded(to.uavs, to, &mut got[..n]);
+                assert_eq!(
+                    err,
+                    Err(PadError::NoSuchUav {
+                        uav: to.uavs,
+                        uavs: to.uavs
+                    })
+                );
+                // A smaller layout is named as such, whatever the length.
+                let small = Counts { mines: 0, ..to };
+                let err = m.write_global_observation_padded(small, &mut got[..3]);
+                assert!(matches!(err, Err(PadError::Shrinks { .. })), "{err:?}");
+                let err = m.write_local_observation_padded(0, small, &mut got[..3]);
+                assert!(matches!(err, Err(PadError::Shrinks { .. })), "{err:?}");
             }
         }
     }
