@@ -947,7 +947,7 @@ impl TrainConfig {
         let widths =
             |layers: &[crate::nets::Dense]| layers.iter().map(|d| d.d_out as u64).sum::<u64>();
         let activations = widths(&l.actor) * actor_rows + widths(&l.critic);
-        // The set body's pass (`engine::set`), per actor row: every slot's
+        // The set body's fused pass (`model::mean_field`), per actor row: every slot's
         // row, its presence, its code; the counts and the dense input; in a
         // minibatch the codes' and the input's gradients too.
         let (set_forward, set_backward) = l.set.as_ref().map_or((0, 0), |set| {

@@ -9,9 +9,9 @@ mod common;
 use common::pseudo;
 use glide_kernel::spec::Value;
 use glide_learn::config::{Architecture, TrainConfig};
-use glide_learn::engine::fused::Fused;
 use glide_learn::engine::gemm::Isa;
-use glide_learn::engine::{self, Batch, Engine, EngineKind, LossConfig, LossStats, Targets, loss};
+use glide_learn::engine::{Batch, Engine, EngineKind, LossConfig, LossStats, Targets, loss};
+use glide_learn::model::for_layout;
 use glide_learn::nets::{InputChoice, NetLayout};
 
 fn layout(architecture: Architecture, input: InputChoice) -> NetLayout {
@@ -153,8 +153,8 @@ fn fused_gradients_match_burns_on_every_architecture() {
     for (architecture, l) in models() {
         let p = params(&l);
         let b = batch(&l, 90);
-        let mut burn = engine::new(EngineKind::Burn, l.clone());
-        let mut fused = engine::new(EngineKind::Fused, l.clone());
+        let mut burn = for_layout(l.clone()).engine(EngineKind::Burn);
+        let mut fused = for_layout(l.clone()).engine(EngineKind::Fused);
         let (vb, lb) = burn.evaluate(&p, &b);
         let (vf, lf) = fused.evaluate(&p, &b);
         for (x, y) in vb.iter().zip(&vf).chain(lb.iter().zip(&lf)) {
@@ -229,7 +229,7 @@ fn fused_run(l: &NetLayout, isa: Isa, threads: usize) -> (Vec<f32>, Vec<f32>, Ve
     pool.install(|| {
         let p = params(l);
         let b = batch(l, 77);
-        let mut e = Fused::with_isa(l.clone(), isa).unwrap();
+        let mut e = for_layout(l.clone()).fused(isa).unwrap();
         assert_eq!(e.isa(), isa);
         let (values, log_prob) = e.evaluate(&p, &b);
         let mut grad = vec![f32::NAN; l.len];
@@ -268,7 +268,7 @@ fn cpu_has(isa: Isa) -> bool {
 }
 
 /// Every instruction set this CPU has gives the portable kernel's bits with
-/// 1-3 threads; one it lacks is refused (`Fused::with_isa` errs), never run
+/// 1-3 threads; one it lacks is refused (`Model::fused` errs), never run
 /// as another under its name. Prints which sets were compared.
 #[test]
 fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
@@ -278,7 +278,7 @@ fn fused_engine_bits_do_not_depend_on_isa_or_threads() {
         let (mut ran, mut absent) = (Vec::new(), Vec::new());
         for isa in Isa::ALL {
             if !cpu_has(isa) {
-                let refused = Fused::with_isa(l.clone(), isa).map(|_| ());
+                let refused = for_layout(l.clone()).fused(isa).map(|_| ());
                 assert_eq!(
                     refused,
                     Err(UnavailableIsa(isa)),
@@ -330,8 +330,11 @@ fn leaving_out_dead_uavs_rows_changes_no_bit() {
     for (architecture, l) in models() {
         let p = params(&l);
         let n = l.num_uavs;
-        let mut reference = Fused::new(l.clone()).with_dead_rows_skipped(false);
-        let mut skipping = Fused::new(l.clone());
+        let mut reference = for_layout(l.clone())
+            .fused(Isa::detect())
+            .unwrap()
+            .with_dead_rows_skipped(false);
+        let mut skipping = for_layout(l.clone()).fused(Isa::detect()).unwrap();
         for (what, dead) in cases {
             let b = common::batch(&l, 300, |r, u| dead(r, u, n));
             let dead_rows = b.mask.iter().filter(|&&m| m == 0.0).count() / 3;
@@ -379,7 +382,7 @@ fn the_teacher_term_alone_clones_the_teacher() {
         for (architecture, l) in models() {
             let mut p = params(&l);
             let b = batch(&l, 48);
-            let mut e = engine::new(kind, l.clone());
+            let mut e = for_layout(l.clone()).engine(kind);
             let mut t = targets(e.as_mut(), &p, &b, false);
             t.advantage.iter_mut().for_each(|a| *a = 0.0);
             t.teacher_action = pseudo(b.actions.len(), 11);

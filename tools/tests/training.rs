@@ -9,8 +9,9 @@ use common::pseudo;
 use glide_kernel::spec::Value;
 use glide_learn::checkpoint::Checkpoint;
 use glide_learn::config::{Architecture, TeacherChoice, TeacherConfig, TrainConfig};
-use glide_learn::engine::{self, Batch, EngineKind, LossConfig, Targets};
+use glide_learn::engine::{Batch, EngineKind, LossConfig, Targets};
 use glide_learn::error::TrainError;
+use glide_learn::model::for_layout;
 use glide_learn::ppo;
 use glide_learn::run::{self, RunDir, TrainOptions};
 use glide_learn::scenario::ScenarioConfig;
@@ -75,8 +76,8 @@ fn exported_policies_match_both_engines_within_1e_5() {
         let mut t = Trainer::new(cfg).unwrap();
         t.update().unwrap(); // move the weights away from their initial values
         let b = batch(&t, 5);
-        let mut burn = engine::new(EngineKind::Burn, t.layout().clone());
-        let mut fused = engine::new(EngineKind::Fused, t.layout().clone());
+        let mut burn = for_layout(t.layout().clone()).engine(EngineKind::Burn);
+        let mut fused = for_layout(t.layout().clone()).engine(EngineKind::Fused);
         let burn = burn.means_of(t.params(), &b);
         let fused = fused.means_of(t.params(), &b);
         let bytes = t.policy_bytes(None);
@@ -132,7 +133,7 @@ fn loss_matches_the_plain_formulas(kind: EngineKind) {
     let b = batch(&t, 6);
     let l = t.layout();
     let n3 = 3 * l.num_uavs;
-    let mut engine = engine::new(kind, l.clone());
+    let mut engine = for_layout(l.clone()).engine(kind);
     let means = engine.means_of(t.params(), &b);
     let values = engine.values_of(t.params(), &b.global_obs);
     let log_std = &t.params()[l.log_std..l.log_std + n3];
@@ -585,7 +586,6 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// the training arithmetic must update them (and say so).
 #[test]
 fn fused_training_runs_have_pinned_bits() {
-    use glide_learn::engine::fused::Fused;
     use glide_learn::engine::gemm::Isa;
     // Engine version 1 for the MLPs (pinned before version 2 existed), the
     // mean-field set body (pinned when it was added) on version 2.
@@ -642,7 +642,7 @@ fn fused_training_runs_have_pinned_bits() {
                 threads,
                 ..cfg.clone()
             };
-            let engine = Box::new(Fused::with_isa(cfg.net_layout(), isa).unwrap());
+            let engine = Box::new(cfg.model().fused(isa).unwrap());
             let mut t = Trainer::with_engine(cfg, engine).unwrap();
             while !t.finished() {
                 t.update().unwrap();

@@ -1,16 +1,32 @@
 //! The batched passes on burn: actor means and log-probabilities, values, and
 //! the PPO loss with its gradient by autodiff. The stacked actors are one
-//! batched matmul per layer.
+//! batched matmul per layer; a model's layers in front of them come as an
+//! [`Encoder`] (`Model::burn_encoder`), written in the model's module.
 
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Gradients, Tensor, TensorData};
 
 use super::{Batch, Engine, LossConfig, LossStats, Targets};
-use crate::nets::NetLayout;
+use crate::nets::{Dense, NetLayout};
+
+/// A model's actor layers in front of the dense ones, on burn (the fused
+/// engine's [`super::fused::Encoder`] in burn's tensors, which autodiff
+/// differentiates). It runs on a single actor network (`NetLayout::stacks == 1`).
+pub trait Encoder: Send {
+    /// Its parameters in the flat vector, each a weight `[d_in, d_out]` and
+    /// a bias `[d_out]`; [`Encoder::forward`] gets them in this order.
+    fn params(&self) -> Vec<Dense>;
+
+    /// The dense layers' input `[rows, d_in]` (of the actor's first dense
+    /// layer) of actor rows `x` (`[rows, actor_in]`), with `params`' weights
+    /// `[d_in, d_out]` and biases `[1, d_out]`.
+    fn forward(&self, params: &[(Tensor<2>, Tensor<2>)], x: Tensor<2>) -> Tensor<2>;
+}
 
 struct Params {
-    /// The set body's encoders, `[w, E]` and `[1, E]` (none for the dense body).
-    encoders: Vec<(Tensor<2>, Tensor<2>)>,
+    /// The encoder's parameters, weights `[d_in, d_out]` and biases
+    /// `[1, d_out]` (none without an encoder).
+    encoder: Vec<(Tensor<2>, Tensor<2>)>,
     actor: Vec<(Tensor<3>, Tensor<3>)>,
     log_std: Tensor<2>,
     critic: Vec<(Tensor<2>, Tensor<2>)>,
@@ -23,6 +39,8 @@ pub struct Frozen(Params);
 pub struct Model {
     layout: NetLayout,
     device: Device,
+    /// The actor's layers in front of the dense ones, if its model has any.
+    encoder: Option<Box<dyn Encoder>>,
 }
 
 fn tensor<const D: usize>(v: &[f32], shape: [usize; D], device: &Device) -> Tensor<D> {
@@ -41,6 +59,7 @@ impl Model {
         Self {
             layout,
             device: Device::flex().autodiff(),
+            encoder: None,
         }
     }
 
@@ -49,7 +68,20 @@ impl Model {
         Self {
             layout,
             device: Device::flex(),
+            encoder: None,
         }
+    }
+
+    /// The networks with `encoder` in front of the actor's dense layers (see
+    /// [`Encoder`]; `Model::engine` gives a model's).
+    ///
+    /// # Panics
+    ///
+    /// Where the layout has more than one actor network.
+    pub fn with_encoder(mut self, encoder: Box<dyn Encoder>) -> Self {
+        assert_eq!(self.layout.stacks, 1, "an encoder runs on one shared actor");
+        self.encoder = Some(encoder);
+        self
     }
 
     /// The layout.
@@ -74,14 +106,14 @@ impl Model {
                 )
             })
             .collect();
-        let encoders = l
-            .set
+        let encoder = self
+            .encoder
             .iter()
-            .flat_map(|set| set.encoders.iter())
+            .flat_map(|e| e.params())
             .map(|d| {
                 (
                     g2(tensor(
-                        &flat[d.weight..d.bias],
+                        &flat[d.weight..d.weight + d.d_in * d.d_out],
                         [d.d_in, d.d_out],
                         &self.device,
                     )),
@@ -108,50 +140,22 @@ impl Model {
             })
             .collect();
         Params {
-            encoders,
+            encoder,
             actor,
             log_std,
             critic,
         }
     }
 
-    /// The set body's input `[1, rows, own + 3E]` from entity tables
-    /// `[rows, actor_in]`: the own features, then per kind the mean over
-    /// the present slots of `ReLU(row W_k + b_k)` (0 where none).
-    fn pooled(&self, p: &Params, rows: usize, table: Tensor<2>) -> Tensor<3> {
-        let set = self.layout.set.as_ref().expect("the set body");
-        let mut parts = vec![table.clone().narrow(1, 0, set.own)];
-        for (k, (w, b)) in p.encoders.iter().enumerate() {
-            let (slots, d_in) = (set.slots[k], set.encoders[k].d_in);
-            if slots == 0 {
-                parts.push(Tensor::zeros([rows, set.width], &self.device));
-                continue;
-            }
-            let block = table
-                .clone()
-                .narrow(1, set.offset[k], slots * (1 + d_in))
-                .reshape([rows, slots, 1 + d_in]);
-            let present = block.clone().narrow(2, 0, 1);
-            let rows_of = block.narrow(2, 1, d_in).reshape([rows * slots, d_in]);
-            let code =
-                relu(rows_of.matmul(w.clone()) + b.clone()).reshape([rows, slots, set.width]);
-            let sum = (code * present.clone())
-                .sum_dim(1)
-                .reshape([rows, set.width]);
-            let count = present.sum_dim(1).reshape([rows, 1]).clamp_min(1.0);
-            parts.push(sum / count);
-        }
-        let width = set.own + parts.len().saturating_sub(1) * set.width;
-        Tensor::cat(parts, 1).reshape([1, rows, width])
-    }
-
     /// Actor means `[rows, 3N]`.
     fn means(&self, p: &Params, batch: &Batch) -> Tensor<2> {
         let l = &self.layout;
         let per_stack = batch.actor_obs.len() / (l.stacks * l.actor_in);
-        let mut h = if l.set.is_some() {
-            let table = tensor(&batch.actor_obs, [per_stack, l.actor_in], &self.device);
-            self.pooled(p, per_stack, table)
+        let mut h = if let Some(encoder) = &self.encoder {
+            let x = tensor(&batch.actor_obs, [per_stack, l.actor_in], &self.device);
+            let encoded = encoder.forward(&p.encoder, x);
+            let [rows, width] = encoded.dims();
+            encoded.reshape([1, rows, width])
         } else {
             tensor(
                 &batch.actor_obs,
@@ -388,8 +392,8 @@ impl Model {
             t.grad(&grads)
                 .map(|g| g.into_data().try_to_vec::<f32>().expect("f32"))
         };
-        let encoders = l.set.iter().flat_map(|set| set.encoders.iter());
-        for (d, (w, b)) in encoders.zip(&p.encoders) {
+        let encoder = self.encoder.iter().flat_map(|e| e.params());
+        for (d, (w, b)) in encoder.zip(&p.encoder) {
             put(d.weight, v2(w));
             put(d.bias, v2(b));
         }

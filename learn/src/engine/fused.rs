@@ -12,13 +12,18 @@
 //! D-GLIDE's actors run on the live UAVs' rows only (`LiveRows`): a dead
 //! UAV's action is masked out of the loss, so its row would contribute only
 //! zero products to every gradient, and leaving it out changes no value.
+//!
+//! A model whose actor has layers in front of the dense ones (the mean-field
+//! model's entity encoders) brings them as an [`Encoder`]
+//! (`Model::fused_encoder`): the engine runs it before the dense layers and
+//! hands it the dense input's gradient after them; the model's module owns
+//! its arithmetic.
 
 use rayon::prelude::*;
 
 use super::buffers::{carve, resize_exact};
 use super::gemm::{self, Epilogue, Gemm, Isa, MatRef, UnavailableIsa};
 use super::loss::{self, LossGrad};
-use super::set::SetPass;
 use super::{Batch, Engine, LossConfig, LossStats, Targets};
 use crate::nets::NetLayout;
 
@@ -47,8 +52,30 @@ pub struct Fused {
     skip_dead: bool,
     /// The live rows' buffers, kept between passes.
     live: LiveRows,
-    /// The set body's pass (`engine::set`), for a layout with one.
-    set: SetPass,
+    /// The actor's layers in front of the dense ones, if its model has any.
+    encoder: Option<Box<dyn Encoder>>,
+    /// The gradient of the encoder's output, written by the backward pass.
+    d_encoded: Vec<f32>,
+}
+
+/// A model's actor layers in front of the dense ones, on the fused engine:
+/// from a batch's actor rows to the dense layers' input, and from that
+/// input's gradient to its own parameters' gradients. It runs on a single
+/// actor network (one shared actor: `NetLayout::stacks == 1`), and keeps its
+/// buffers between passes.
+pub trait Encoder: Send {
+    /// Encodes `rows` actor rows `x` (`[rows, actor_in]`) with `params` (the
+    /// flat parameter vector); the result is [`Encoder::output`].
+    fn forward(&mut self, isa: Isa, params: &[f32], x: &[f32], rows: usize);
+
+    /// The dense layers' input of the last forward pass, `[rows, d_in]` of
+    /// the actor's first dense layer.
+    fn output(&self) -> &[f32];
+
+    /// Writes its parameters' gradients into `grad` (laid out like the flat
+    /// parameters) from `d_output`, the gradient of the last forward pass's
+    /// output.
+    fn backward(&mut self, isa: Isa, d_output: &[f32], grad: &mut [f32]);
 }
 
 /// Whether the fused engine runs `layout`'s actors on the live UAVs' rows
@@ -137,11 +164,24 @@ impl Fused {
             wgrad_t: vec![Vec::new(); nets.len()],
             skip_dead: true,
             live: LiveRows::default(),
-            set: SetPass::default(),
+            encoder: None,
+            d_encoded: Vec::new(),
             nets,
             layout,
             isa,
         }
+    }
+
+    /// The engine with `encoder` in front of the actor's dense layers (see
+    /// [`Encoder`]; `Model::engine` gives a model's).
+    ///
+    /// # Panics
+    ///
+    /// Where the layout has more than one actor network.
+    pub fn with_encoder(mut self, encoder: Box<dyn Encoder>) -> Self {
+        assert_eq!(self.layout.stacks, 1, "an encoder runs on one shared actor");
+        self.encoder = Some(encoder);
+        self
     }
 
     /// The instruction set in use.
@@ -228,21 +268,31 @@ impl Fused {
             .collect()
     }
 
-    /// Runs the set body's encoders over the actor's entity tables in
-    /// `inputs` (a layout without the set body: nothing) and returns their
-    /// pass, taken out of `self` (to be put back), whose `input` the dense
-    /// layers read instead ([`with_set_input`]).
-    fn set_forward(
+    /// Runs the encoder, if any, over the actor rows in `inputs` and returns
+    /// it, taken out of `self` (to be put back), its output what the dense
+    /// layers read instead ([`with_encoded`]).
+    ///
+    /// # Panics
+    ///
+    /// Where the actor rows are not as wide as the first dense layer's input
+    /// and there is no encoder to make them so (an engine built without its
+    /// model's encoder: `Model::engine` builds it with).
+    fn encode(
         &mut self,
         params: &[f32],
         inputs: &[Option<(&[f32], usize)>],
-    ) -> Option<SetPass> {
-        let set = self.layout.set.as_ref()?;
-        let mut pass = std::mem::take(&mut self.set);
-        if let Some((table, rows)) = inputs[0] {
-            pass.forward(self.isa, set, params, (table, self.layout.actor_in), rows);
+    ) -> Option<Box<dyn Encoder>> {
+        let Some(mut encoder) = self.encoder.take() else {
+            assert_eq!(
+                self.layout.actor_in, self.layout.actor[0].d_in,
+                "this layout's actor needs its model's encoder (Model::engine)"
+            );
+            return None;
+        };
+        if let Some((x, rows)) = inputs[0] {
+            encoder.forward(self.isa, params, x, rows);
         }
-        Some(pass)
+        Some(encoder)
     }
 
     /// Runs every selected network layer by layer; `acts` holds the results.
@@ -280,7 +330,7 @@ impl Fused {
     /// `(dY^T X)^T` instead (256 rows), the same multiply-adds in the same
     /// order (the product inside an FMA commutes), then transposed.
     ///
-    /// With `d_input` (the set body), the actor's first layer's input
+    /// With `d_input` (an encoder's), the actor's first layer's input
     /// gradient `dY W^T` is written there too.
     fn backward(
         &mut self,
@@ -359,7 +409,7 @@ impl Fused {
                 } else if net != critic
                     && let Some(dx) = d_input.take()
                 {
-                    // The pooled encodings' gradient, for the set body's encoders.
+                    // The encoder's output gradient, for its own parameters.
                     resize_exact(dx, rows * d.d_in);
                     products.push(Gemm {
                         a: MatRef::new(dy, rows, d.d_out),
@@ -451,15 +501,15 @@ impl Fused {
     }
 }
 
-/// The networks' inputs with the actor's replaced by the set body's dense
-/// input (`pass.input`), where there is a pass.
-fn with_set_input<'b>(
+/// The networks' inputs with the actor's replaced by the encoder's output,
+/// where there is an encoder.
+fn with_encoded<'b>(
     inputs: &[Option<(&'b [f32], usize)>],
-    pass: Option<&'b SetPass>,
+    encoder: Option<&'b dyn Encoder>,
 ) -> Vec<Option<(&'b [f32], usize)>> {
     let mut out = inputs.to_vec();
-    if let (Some(pass), Some((_, rows))) = (pass, out[0]) {
-        out[0] = Some((&pass.input[..], rows));
+    if let (Some(encoder), Some((_, rows))) = (encoder, out[0]) {
+        out[0] = Some((encoder.output(), rows));
     }
     out
 }
@@ -472,8 +522,8 @@ impl Engine for Fused {
     fn evaluate(&mut self, params: &[f32], batch: &Batch) -> (Vec<f32>, Vec<f32>) {
         let live = self.take_live_rows(batch);
         let inputs = self.inputs(batch, Nets::All, live.as_ref());
-        let pass = self.set_forward(params, &inputs);
-        self.forward(params, &with_set_input(&inputs, pass.as_ref()));
+        let encoder = self.encode(params, &inputs);
+        self.forward(params, &with_encoded(&inputs, encoder.as_deref()));
         let l = &self.layout;
         let log_std = &params[l.log_std_range()];
         let means = self.means(batch.rows, live.as_ref());
@@ -481,9 +531,7 @@ impl Engine for Fused {
         if let Some(live) = live {
             self.live = live; // its buffers, for the next pass
         }
-        if let Some(pass) = pass {
-            self.set = pass;
-        }
+        self.encoder = encoder;
         (self.values(), per_uav)
     }
 
@@ -508,11 +556,9 @@ impl Engine for Fused {
     fn means_of(&mut self, params: &[f32], batch: &Batch) -> Vec<f32> {
         // Every row: the means of dead UAVs too.
         let inputs = self.inputs(batch, Nets::All, None);
-        let pass = self.set_forward(params, &inputs);
-        self.forward(params, &with_set_input(&inputs, pass.as_ref()));
-        if let Some(pass) = pass {
-            self.set = pass;
-        }
+        let encoder = self.encode(params, &inputs);
+        self.forward(params, &with_encoded(&inputs, encoder.as_deref()));
+        self.encoder = encoder;
         self.means(batch.rows, None)
     }
 
@@ -526,9 +572,11 @@ impl Engine for Fused {
     ) -> LossStats {
         let live = self.take_live_rows(batch);
         let inputs = self.inputs(batch, Nets::All, live.as_ref());
-        let mut pass = self.set_forward(params, &inputs);
-        let mut d_input = pass.as_mut().map(|p| std::mem::take(&mut p.d_input));
-        let inputs = with_set_input(&inputs, pass.as_ref());
+        let encoder = self.encode(params, &inputs);
+        let mut d_encoded = encoder
+            .is_some()
+            .then(|| std::mem::take(&mut self.d_encoded));
+        let inputs = with_encoded(&inputs, encoder.as_deref());
         self.forward(params, &inputs);
         let l = self.layout.clone();
         let log_std = &params[l.log_std_range()];
@@ -543,12 +591,12 @@ impl Engine for Fused {
         self.seed_output_grads(&g, batch.rows, live.as_ref());
         // Every other parameter's gradient is written by `backward`.
         grad[l.log_std_range()].copy_from_slice(&g.log_std);
-        self.backward(params, &inputs, grad, d_input.as_mut());
+        self.backward(params, &inputs, grad, d_encoded.as_mut());
         drop(inputs);
-        if let (Some(mut pass), Some(set)) = (pass, l.set.as_ref()) {
-            pass.d_input = d_input.unwrap_or_default();
-            pass.backward(self.isa, set, grad);
-            self.set = pass;
+        if let (Some(mut encoder), Some(d_encoded)) = (encoder, d_encoded) {
+            encoder.backward(self.isa, &d_encoded, grad);
+            self.encoder = Some(encoder);
+            self.d_encoded = d_encoded; // its buffer, for the next pass
         }
         if let Some(live) = live {
             self.live = live; // its buffers, for the next pass

@@ -3,20 +3,23 @@
 //! gradients go out as flat vectors laid out by [`NetLayout`], so the engines
 //! are interchangeable and checked against each other.
 //!
-//! - [`fused::Fused`] (the default): a forward and backward pass written for
-//!   the fixed MLP architecture on [`gemm`], both cores, one fixed sequence of
-//!   rounded operations, so a run gives the same bits on every CPU (x86_64,
-//!   aarch64) and thread count.
+//! - [`fused::Fused`] (the default): a forward and backward pass of the
+//!   dense layers on [`gemm`], both cores, one fixed sequence of rounded
+//!   operations, so a run gives the same bits on every CPU (x86_64, aarch64)
+//!   and thread count.
 //! - [`burn::Model`]: burn's autodiff on its flex CPU backend, the reference
-//!   the fused engine's gradients are tested against, and the starting point
-//!   for models the fused engine does not cover.
+//!   the fused engine's gradients are tested against.
+//!
+//! Both run the dense layers (actors and critic) themselves; a model with
+//! layers in front of its actor's dense ones gives each engine an encoder
+//! ([`fused::Encoder`], [`burn::Encoder`]), written in the model's own
+//! module (`crate::model`). `Model::engine` builds an engine with them.
 
-mod buffers;
+pub(crate) mod buffers;
 pub mod burn;
 pub mod fused;
 pub use glide_gemm as gemm;
 pub mod loss;
-mod set;
 pub use glide_gemm::profile;
 
 use serde::{Deserialize, Serialize};
@@ -139,12 +142,4 @@ pub trait Engine: Send {
         cfg: &LossConfig,
         grad: &mut [f32],
     ) -> LossStats;
-}
-
-/// An engine of `kind` for `layout`.
-pub fn new(kind: EngineKind, layout: NetLayout) -> Box<dyn Engine> {
-    match kind {
-        EngineKind::Fused => Box::new(fused::Fused::new(layout)),
-        EngineKind::Burn => Box::new(burn::Model::new(layout)),
-    }
 }

@@ -1,6 +1,8 @@
-//! The fused engine's pass through the set body's entity encoders (the
-//! mean-field model, [`crate::model::MeanField`]): from a batch of entity
-//! tables to the dense layers' input, and back to the encoders' gradients.
+//! The mean-field model ([`MeanField`]): each UAV's local view as sets of
+//! entities, each kind through its own encoder and pooled by the mean, in
+//! front of the paper's dense layers; its encoders on the fused engine
+//! (`SetEncoder`) and on burn (`BurnSetEncoder`), which
+//! `learn/tests/engines.rs` checks against each other.
 //!
 //! Forward, per kind `k` of entity: every slot's row (present or not) of
 //! every table row is gathered into `X_k [rows * slots, w]`, encoded as
@@ -11,19 +13,155 @@
 //! Backward, from the dense layers' input gradient `dP`: a present slot's
 //! code gradient is `dP_k / count`, gated by `C_k > 0`, an absent slot's 0;
 //! then `dW_k = X_k^T dC_k` and `db_k` = the column sums of `dC_k`. Every
-//! value is a fixed sequence of rounded operations, as the rest of the
+//! value is a fixed sequence of rounded operations, as the rest of the fused
 //! engine, so the same bits on every instruction set and thread count.
 
+use ::burn::tensor::Tensor;
+use ::burn::tensor::activation::relu;
+use glide_policy_runtime::input::ENTITY_KINDS;
+use glide_policy_runtime::{ActorInput, Entities};
 use rayon::prelude::*;
 
-use super::buffers::{carve, resize_exact as resize};
-use super::gemm::{self, Epilogue, Gemm, Isa, MatRef};
-use crate::nets::SetLayout;
-use glide_policy_runtime::input::ENTITY_KINDS;
+use super::{Model, Observations, sample_major_rows};
+use crate::engine::buffers::{carve, resize_exact as resize};
+use crate::engine::gemm::{self, Epilogue, Gemm, Isa, MatRef};
+use crate::engine::{burn, fused};
+use crate::nets::{Dense, NetLayout, SetLayout};
+
+/// The set body (mean-field): each UAV's local view as sets of targets,
+/// mines and teammates, each kind through its own encoder and pooled by the
+/// mean, then the paper's dense layers; one shared actor for every UAV,
+/// whose parameters do not depend on the counts
+/// ([`glide_policy_runtime::Entities`], `docs/policy-format.md`).
+///
+/// A batch row is a UAV's entity table ([`glide_policy_runtime::Entities::write_table`]):
+/// the same rows the runtime streams on board.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeanField {
+    layout: NetLayout,
+}
+
+impl MeanField {
+    /// The model of `layout`, which must have the set body.
+    ///
+    /// # Panics
+    ///
+    /// Where `layout` has none (`TrainConfig::model` builds it only with one).
+    pub fn new(layout: NetLayout) -> Self {
+        assert!(
+            layout.set.is_some(),
+            "the mean-field model needs the set body"
+        );
+        Self { layout }
+    }
+
+    fn set(&self) -> &SetLayout {
+        self.layout
+            .set
+            .as_ref()
+            .expect("the set body (MeanField::new)")
+    }
+}
+
+impl Model for MeanField {
+    fn layout(&self) -> &NetLayout {
+        &self.layout
+    }
+
+    fn actor_inputs(&self, obs: Observations<'_>, idx: &[usize], out: &mut Vec<f32>) {
+        let l = &self.layout;
+        let ActorInput::Entities(scales) = l.input else {
+            unreachable!("the set body reads the entities (MeanField::new)")
+        };
+        let (n, dl, din) = (l.num_uavs, l.local_dim, l.actor_in);
+        sample_major_rows(out, idx, n, din, |s, i, row| {
+            let view = &obs.local[(s * n + i) * dl..][..dl];
+            Entities::of(&scales, view, n, l.num_mines, l.num_targets, l.mission).write_table(row)
+        });
+    }
+
+    fn fused_encoder(&self) -> Option<Box<dyn fused::Encoder>> {
+        Some(Box::new(SetEncoder {
+            set: self.set().clone(),
+            width: self.layout.actor_in,
+            pass: SetPass::default(),
+        }))
+    }
+
+    fn burn_encoder(&self) -> Option<Box<dyn burn::Encoder>> {
+        Some(Box::new(BurnSetEncoder {
+            set: self.set().clone(),
+        }))
+    }
+}
+
+/// The set body's encoders on the fused engine.
+pub(crate) struct SetEncoder {
+    set: SetLayout,
+    /// An entity table's width (the actor input's).
+    width: usize,
+    pass: SetPass,
+}
+
+impl fused::Encoder for SetEncoder {
+    fn forward(&mut self, isa: Isa, params: &[f32], x: &[f32], rows: usize) {
+        self.pass
+            .forward(isa, &self.set, params, (x, self.width), rows);
+    }
+
+    fn output(&self) -> &[f32] {
+        &self.pass.input
+    }
+
+    fn backward(&mut self, isa: Isa, d_output: &[f32], grad: &mut [f32]) {
+        self.pass.backward(isa, &self.set, d_output, grad);
+    }
+}
+
+/// The set body's encoders on burn.
+pub(crate) struct BurnSetEncoder {
+    set: SetLayout,
+}
+
+impl burn::Encoder for BurnSetEncoder {
+    fn params(&self) -> Vec<Dense> {
+        self.set.encoders.to_vec()
+    }
+
+    /// The own features, then per kind the mean over the present slots of
+    /// `ReLU(row W_k + b_k)` (0 where none).
+    fn forward(&self, params: &[(Tensor<2>, Tensor<2>)], table: Tensor<2>) -> Tensor<2> {
+        let set = &self.set;
+        let [rows, _] = table.dims();
+        let device = table.device();
+        let mut parts = vec![table.clone().narrow(1, 0, set.own)];
+        for (k, (w, b)) in params.iter().enumerate() {
+            let (slots, d_in) = (set.slots[k], set.encoders[k].d_in);
+            if slots == 0 {
+                parts.push(Tensor::zeros([rows, set.width], &device));
+                continue;
+            }
+            let block = table
+                .clone()
+                .narrow(1, set.offset[k], slots * (1 + d_in))
+                .reshape([rows, slots, 1 + d_in]);
+            let present = block.clone().narrow(2, 0, 1);
+            let rows_of = block.narrow(2, 1, d_in).reshape([rows * slots, d_in]);
+            let code =
+                relu(rows_of.matmul(w.clone()) + b.clone()).reshape([rows, slots, set.width]);
+            let sum = (code * present.clone())
+                .sum_dim(1)
+                .reshape([rows, set.width]);
+            let count = present.sum_dim(1).reshape([rows, 1]).clamp_min(1.0);
+            parts.push(sum / count);
+        }
+        Tensor::cat(parts, 1)
+    }
+}
 
 /// The set body's buffers, kept between passes.
 #[derive(Default)]
-pub(super) struct SetPass {
+struct SetPass {
     /// Per kind, every slot's row, `[rows * slots, w]`.
     x: [Vec<f32>; ENTITY_KINDS],
     /// Per kind, whether each slot is present, `[rows * slots]`.
@@ -35,9 +173,7 @@ pub(super) struct SetPass {
     /// Per kind, the codes' gradients, `[rows * slots, E]`.
     d_codes: [Vec<f32>; ENTITY_KINDS],
     /// The dense layers' input, `[rows, own + 3E]`.
-    pub input: Vec<f32>,
-    /// Its gradient, written by the engine's backward pass.
-    pub d_input: Vec<f32>,
+    input: Vec<f32>,
     /// Table rows of the last forward pass.
     rows: usize,
 }
@@ -45,7 +181,7 @@ pub(super) struct SetPass {
 impl SetPass {
     /// The dense layers' input of `rows` entity tables `table`
     /// (`[rows, width]`) into `self.input`.
-    pub fn forward(
+    fn forward(
         &mut self,
         isa: Isa,
         set: &SetLayout,
@@ -131,12 +267,11 @@ impl SetPass {
             });
     }
 
-    /// The encoders' gradients from `self.d_input` (the dense layers' input
+    /// The encoders' gradients from `d_input` (the dense layers' input
     /// gradient of the last forward pass) into `grad`.
-    pub fn backward(&mut self, isa: Isa, set: &SetLayout, grad: &mut [f32]) {
+    fn backward(&mut self, isa: Isa, set: &SetLayout, d_input: &[f32], grad: &mut [f32]) {
         let (rows, e) = (self.rows, set.width);
         let dense_in = set.own + ENTITY_KINDS * e;
-        let d_input = &self.d_input;
         for k in 0..ENTITY_KINDS {
             let slots = set.slots[k];
             let d_codes = &mut self.d_codes[k];

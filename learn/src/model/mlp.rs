@@ -1,81 +1,12 @@
-//! Models: one kind of network as the trainer sees it. A [`Model`] owns
-//! where its parameters live ([`NetLayout`]), how its actors' inputs are
-//! assembled from a rollout's observations, the backends that run its
-//! forward and backward passes ([`Engine`]: the fused engine and burn, checked
-//! against each other), and its export to the policy format.
-//!
-//! [`Mlp`] is the paper's network in its three architectures (C-GLIDE's joint
-//! actor, D-GLIDE's actor per UAV, D-GLIDE's shared actor), over any input
-//! stage the runtime has ([`glide_policy_runtime::input`]). An input is
-//! assembled by the runtime's own code in both places it is needed: the
-//! rollouts run the exported file (whose actor builds its input), and the
-//! training batches here call the same function, so what the actor learns
-//! from is what it flies on.
-//!
-//! Adding a model: a type implementing [`Model`] here (its layout, inputs,
-//! passes on both backends, export), and its part of the policy format in
-//! the runtime (`docs/architecture.md`, "How to add").
+//! The paper's MLP ([`Mlp`]): dense layers with ReLU between them, in the
+//! three architectures, over any input stage the runtime has. The engines'
+//! own dense layers are its whole network, so it brings no encoder.
 
-use glide_policy_runtime::{ActorInput, Architecture, EncodeError, Entities, Precision};
+use glide_policy_runtime::{ActorInput, Architecture};
 use rayon::prelude::*;
 
-use crate::engine::{self, Engine, EngineKind};
+use super::{Model, Observations, sample_major_rows};
 use crate::nets::NetLayout;
-
-/// A rollout's observations, flattened sample-major: what a model's actor
-/// inputs are assembled from.
-#[derive(Clone, Copy, Debug)]
-pub struct Observations<'a> {
-    /// Global observations, `[samples, global_dim]`.
-    pub global: &'a [f32],
-    /// Every UAV's local view, `[samples, N, local_dim]` (empty for C-GLIDE).
-    pub local: &'a [f32],
-}
-
-/// One kind of network, as training, checkpoints and export see it.
-pub trait Model: Send + Sync + std::fmt::Debug {
-    /// Where each parameter lives in the flat vector.
-    fn layout(&self) -> &NetLayout;
-
-    /// Initial parameters of a run of `seed`, the actors' log-stds at
-    /// `init_log_std` (the layout's orthogonal initialization, unless a
-    /// model needs its own).
-    fn init(&self, seed: u64, init_log_std: f32) -> Vec<f32> {
-        self.layout().init(seed, init_log_std)
-    }
-
-    /// The actor inputs of samples `idx` of `obs` into `out`, in the order
-    /// its engines read them (`engine::Batch::actor_obs`).
-    fn actor_inputs(&self, obs: Observations<'_>, idx: &[usize], out: &mut Vec<f32>);
-
-    /// A backend of `kind` for its passes (both engines read the layout).
-    fn engine(&self, kind: EngineKind) -> Box<dyn Engine> {
-        engine::new(kind, self.layout().clone())
-    }
-
-    /// The policy file of its actors in `flat` (all of them, or only UAV
-    /// `only`'s where each UAV has its own), at `precision`;
-    /// `action_scale` the scenario's largest acceleration, m/s^2 (the
-    /// layout says the body: `export::policy_bytes`).
-    fn export(
-        &self,
-        flat: &[f32],
-        action_scale: f32,
-        only: Option<usize>,
-        precision: Precision,
-    ) -> Result<Vec<u8>, EncodeError> {
-        crate::export::policy_bytes(self.layout(), flat, action_scale, only, precision)
-    }
-}
-
-/// The model of `layout`: [`MeanField`] where it has the set body, else [`Mlp`].
-pub fn for_layout(layout: NetLayout) -> Box<dyn Model> {
-    if layout.set.is_some() {
-        Box::new(MeanField::new(layout))
-    } else {
-        Box::new(Mlp::new(layout))
-    }
-}
 
 /// The paper's MLP: dense layers with ReLU between them, in any of the three
 /// architectures, over any input stage.
@@ -89,7 +20,7 @@ impl Mlp {
     ///
     /// # Panics
     ///
-    /// Where `layout` has the set body ([`MeanField`]'s; [`for_layout`]
+    /// Where `layout` has the set body ([`super::MeanField`]'s; [`super::for_layout`]
     /// picks the model of a layout).
     pub fn new(layout: NetLayout) -> Self {
         assert!(layout.set.is_none(), "a set-body layout is MeanField's");
@@ -149,78 +80,13 @@ impl Model for Mlp {
     }
 }
 
-/// The set body (mean-field): each UAV's local view as sets of targets,
-/// mines and teammates, each kind through its own encoder and pooled by the
-/// mean, then the paper's dense layers; one shared actor for every UAV,
-/// whose parameters do not depend on the counts
-/// ([`glide_policy_runtime::Entities`], `docs/policy-format.md`).
-///
-/// A batch row is a UAV's entity table ([`glide_policy_runtime::Entities::write_table`]):
-/// the same rows the runtime streams on board.
-#[derive(Clone, Debug, PartialEq)]
-pub struct MeanField {
-    layout: NetLayout,
-}
-
-impl MeanField {
-    /// The model of `layout`, which must have the set body.
-    ///
-    /// # Panics
-    ///
-    /// Where `layout` has none (`TrainConfig::model` builds it only with one).
-    pub fn new(layout: NetLayout) -> Self {
-        assert!(
-            layout.set.is_some(),
-            "the mean-field model needs the set body"
-        );
-        Self { layout }
-    }
-}
-
-impl Model for MeanField {
-    fn layout(&self) -> &NetLayout {
-        &self.layout
-    }
-
-    fn actor_inputs(&self, obs: Observations<'_>, idx: &[usize], out: &mut Vec<f32>) {
-        let l = &self.layout;
-        let ActorInput::Entities(scales) = l.input else {
-            unreachable!("the set body reads the entities (MeanField::new)")
-        };
-        let (n, dl, din) = (l.num_uavs, l.local_dim, l.actor_in);
-        sample_major_rows(out, idx, n, din, |s, i, row| {
-            let view = &obs.local[(s * n + i) * dl..][..dl];
-            Entities::of(&scales, view, n, l.num_mines, l.num_targets, l.mission).write_table(row)
-        });
-    }
-}
-
-/// A shared actor's batch rows, sample-major (every UAV's row of a sample in
-/// turn, `[idx.len() * n, din]` into `out`): `write(sample, uav, row)` writes each.
-fn sample_major_rows(
-    out: &mut Vec<f32>,
-    idx: &[usize],
-    n: usize,
-    din: usize,
-    write: impl Fn(usize, usize, &mut [f32]) + Sync,
-) {
-    out.resize(idx.len() * n * din, 0.0);
-    out.par_chunks_mut(n * din)
-        .zip(idx)
-        .with_min_len(64)
-        .for_each(|(d, &s)| {
-            for (i, row) in d.chunks_exact_mut(din).enumerate() {
-                write(s, i, row);
-            }
-        });
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::nets::InputChoice;
     use glide_kernel::Scenario;
     use glide_policy_runtime::Policy;
+    use glide_policy_runtime::Precision;
 
     /// Local views of `samples` samples with every kind of entry: pseudo-random
     /// values, some mines hidden (`-1, -1, 1`), some entities destroyed (flag 0).
