@@ -299,7 +299,7 @@ pub struct FleetConfig {
 
 impl FleetConfig {
     /// Whether every episode flies the scenario's counts.
-    pub fn is_fixed(&self) -> bool {
+    pub(crate) fn is_fixed(&self) -> bool {
         *self == Self::default()
     }
 }
@@ -490,7 +490,7 @@ fn bad(field: &str, problem: impl Into<String>) -> ConfigError {
 ///   near zero), the sample's gradient was dropped.
 /// - **2**: there the gradient is the clipped term's, `v_old + (v - v_old) - R`,
 ///   as autodiff gives it (burn's engine computes that in both versions).
-pub const ENGINE_VERSION: u32 = 2;
+pub(crate) const ENGINE_VERSION: u32 = 2;
 
 impl TrainConfig {
     /// The network layout this configuration asks for.

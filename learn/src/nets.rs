@@ -73,7 +73,7 @@ pub struct Dense {
 }
 
 /// The encoder width of the set body unless configured (`ppo.encoder_width`).
-pub const DEFAULT_ENCODER_WIDTH: usize = 64;
+pub(crate) const DEFAULT_ENCODER_WIDTH: usize = 64;
 
 /// The set body's part of a layout: the entity table each actor row holds
 /// ([`Entities::write_table`]) and the encoders before the dense layers.
@@ -162,7 +162,7 @@ impl NetLayout {
     ///
     /// As [`Self::with_input`], and for the entities on any architecture but
     /// the shared D-GLIDE actor (`TrainConfig::validate` refuses both by name).
-    pub fn with_encoders(
+    pub(crate) fn with_encoders(
         s: &Scenario,
         architecture: Architecture,
         input: InputChoice,

@@ -8,7 +8,7 @@
 /// a truncated episode's bootstrap is already folded into `reward[t]`).
 /// `next_value`: the value of the observation after the last step.
 /// Returns (advantages, returns).
-pub fn gae(
+pub(crate) fn gae(
     reward: &[f32],
     value: &[f32],
     done: &[bool],

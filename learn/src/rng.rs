@@ -32,7 +32,7 @@ pub fn normal(key: u64) -> f64 {
 }
 
 /// A permutation of `0..n` drawn from `key` (Fisher-Yates).
-pub fn permutation(n: usize, key: u64) -> Vec<usize> {
+pub(crate) fn permutation(n: usize, key: u64) -> Vec<usize> {
     let mut p: Vec<usize> = (0..n).collect();
     for i in (1..n).rev() {
         let j = (uniform(mix(key ^ i as u64)) * (i + 1) as f64) as usize;

@@ -348,7 +348,7 @@ pub fn train(cfg: TrainConfig, runs_dir: &Path, opts: TrainOptions) -> Result<Ve
 }
 
 /// How often a redirected run prints its progress line.
-pub const PROGRESS_LINE_EVERY: Duration = Duration::from_secs(30);
+pub(crate) const PROGRESS_LINE_EVERY: Duration = Duration::from_secs(30);
 
 /// Progress as lines, for a run whose output is not a terminal.
 struct ProgressLines {

@@ -24,7 +24,7 @@ const LOG_SQRT_2PI: f32 = 0.918_938_5;
 
 /// Gradients of the loss.
 #[derive(Clone, Debug, Default)]
-pub struct LossGrad {
+pub(crate) struct LossGrad {
     /// d loss / d mean, `[rows, 3N]`.
     pub means: Vec<f32>,
     /// d loss / d value, `[rows]`.
@@ -67,7 +67,7 @@ pub fn joint(per_uav: &[f32], num_uavs: usize) -> Vec<f32> {
 /// Longer than most functions on purpose: it is the whole PPO objective and
 /// its derivative, to be read against the formulas in one place (CleanRL's
 /// style); the per-sample pieces are `Surrogate`, `RowInputs` and `value_loss`.
-pub fn ppo_loss(
+pub(crate) fn ppo_loss(
     means: &[f32],
     values: &[f32],
     log_std: &[f32],
