@@ -13,15 +13,25 @@ use glide_learn::config::TrainConfig;
 use glide_learn::control::{
     Controller, PlannerController, PolicyController, RandomController, ScriptedController,
 };
+use glide_learn::engine::gemm::Isa;
 use glide_learn::error::{Result, TrainError};
 use glide_learn::eval::{Report, evaluate, table};
 use glide_learn::run::{self, RunDir, TrainOptions};
 
 /// D-GLIDE training throughput of the main job's configuration on the
-/// 2-core development machine, for the time estimate: 7,358 steps/s over
-/// its first 50 updates on two threads (AMD EPYC with AVX-512, 2026-12-24),
-/// so 6M steps in about 14 minutes.
-const STEPS_PER_S: u64 = 7_300;
+/// 2-core development machine (AMD EPYC with AVX-512, two threads), steps/s,
+/// for the time estimate, per instruction set of the update's kernels:
+/// AVX-512 7,358 over its first 50 updates (2026-12-24), so 6M steps in
+/// about 14 minutes; AVX2 (`GLIDE_ISA=avx2` on the same CPU) 3,543
+/// over a whole run (2026-12-25: 1,694 s of rollout and update, 28 minutes
+/// with its evaluation). None where it was not measured.
+fn steps_per_s(isa: Isa) -> Option<u64> {
+    match isa {
+        Isa::Avx512 => Some(7_300),
+        Isa::Avx2 => Some(3_500),
+        Isa::Portable | Isa::Neon => None,
+    }
+}
 
 /// The main job's configuration: `configs/dglide-scripted-teacher-floor-6m.toml`,
 /// the seed 1 of whose published runs (`docs/results/paper-teacher/`) the
@@ -65,15 +75,25 @@ pub fn main_job(runs_dir: &Path, total_steps: Option<u64>, episodes: u32) -> Res
     if done {
         println!("{} is already trained; evaluating it", run.dir.display());
     } else {
+        let isa = Isa::detect();
+        let estimate = match steps_per_s(isa) {
+            Some(rate) => match (cfg.total_steps + rate * 30) / (rate * 60) {
+                0 => format!("under a minute on a 2-core machine with {}", isa.name()),
+                min => format!("about {min} min on a 2-core machine with {}", isa.name()),
+            },
+            None => format!(
+                "its time on the {} kernels is not measured; the progress line shows the rate",
+                isa.name()
+            ),
+        };
         println!(
-            "glide: training D-GLIDE on the paper's 4/4/4 scenario for {} steps, taught by the scripted pilot{} (about {} min on a 2-core machine; Ctrl-C is safe: run `glide` again to continue)",
+            "glide: training D-GLIDE on the paper's 4/4/4 scenario for {} steps, taught by the scripted pilot{} ({estimate}; Ctrl-C is safe: run `glide` again to continue)",
             cfg.total_steps,
             if resume {
                 ", continuing the existing run"
             } else {
                 ""
             },
-            cfg.total_steps / STEPS_PER_S / 60
         );
     }
     // Also for a finished run: its last export may have been interrupted,
