@@ -88,17 +88,13 @@ pub trait Model: Send + Sync + std::fmt::Debug {
     /// A backend of `kind` for its passes, with its encoder (the fused
     /// engine on the instruction set `Isa::detect` chooses).
     fn engine(&self, kind: EngineKind) -> Box<dyn Engine> {
-        let layout = self.layout().clone();
         match kind {
-            EngineKind::Fused => {
-                let engine = fused::Fused::new(layout);
-                Box::new(match self.fused_encoder() {
-                    Some(encoder) => engine.with_encoder(encoder),
-                    None => engine,
-                })
-            }
+            EngineKind::Fused => Box::new(
+                self.fused(Isa::detect())
+                    .expect("Isa::detect chooses an instruction set this CPU has"),
+            ),
             EngineKind::Burn => {
-                let engine = burn::Model::new(layout);
+                let engine = burn::Model::new(self.layout().clone());
                 Box::new(match self.burn_encoder() {
                     Some(encoder) => engine.with_encoder(encoder),
                     None => engine,
