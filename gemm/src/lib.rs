@@ -13,8 +13,9 @@
 //!
 //! Layout: a tile is `MR` rows of A by `NR` columns of B. B is packed into
 //! zero-padded panels `[k][NR]` (a panel's `KC` terms stay in L1 while the
-//! work item's A panels stream past), each A panel k-major (`[k][MR]`,
-//! zero-padded). On AVX2 and AVX-512 a full tile's sums go from registers
+//! work item's A panels stream past); A is read where it lies, row-major or
+//! transposed, except a last panel of fewer than `MR` rows, packed k-major
+//! (`[k][MR]`, zero-padded). On AVX2 and AVX-512 a full tile's sums go from registers
 //! straight to C with the epilogue applied there; edge tiles, and every tile
 //! of the portable and NEON kernels, pass through a stack buffer. Sums
 //! longer than `KC` terms park in C between blocks, the epilogue applied after
@@ -299,9 +300,8 @@ fn align_offset(buf: &[f32]) -> usize {
 }
 
 /// Packs rows `r0..r0 + rows` (at most `MR`) and terms `k0..k0 + kn` of `a`
-/// into one k-major panel `[kn][MR]`, zero-padded: the kernels then find
-/// every A value at a constant offset, with no address arithmetic beside
-/// their FMAs.
+/// into one k-major panel `[kn][MR]`, zero-padded: a last panel of fewer
+/// than `MR` rows, which the kernels (always `MR` rows) cannot read in place.
 #[inline(always)]
 fn pack_a(a: &MatRef<'_>, r0: usize, rows: usize, k0: usize, kn: usize, out: &mut [f32]) {
     debug_assert_eq!(out.len(), kn * MR);
@@ -339,9 +339,9 @@ fn pack_a(a: &MatRef<'_>, r0: usize, rows: usize, k0: usize, kn: usize, out: &mu
     }
 }
 
-/// Where a tile's A values are: row `i`, term `p` at `data[i * rs + p * ks]`.
-/// A packed panel is `rs = 1, ks = MR`; a product with a single column
-/// panel reads A in place instead (packing would cost as much as the sums).
+/// Where a tile's A values are: row `i`, term `p` at `data[i * rs + p * ks]`:
+/// A's own strides for a whole panel read in place, `rs = 1, ks = MR` for a
+/// packed edge panel.
 #[derive(Clone, Copy)]
 struct APanel<'a> {
     data: &'a [f32],
@@ -860,15 +860,23 @@ impl Item<'_, '_> {
             } else {
                 Epilogue::Store
             };
-            // One column panel: each A value is used once, read it in place;
-            // else the item's A panels are packed side by side.
-            let in_place_a = n <= NR && self.rows.is_multiple_of(MR);
-            if !in_place_a {
-                packed.resize(panels * kn * MR, 0.0);
-                for (p, dst) in packed.chunks_exact_mut(kn * MR).take(panels).enumerate() {
-                    let rows = MR.min(self.rows - p * MR);
-                    pack_a(&a, self.r0 + p * MR, rows, k0, kn, dst);
-                }
+            // Whole panels of A are read in place: packing them cost more
+            // than the strided broadcasts (measured: 10-20% of a forward,
+            // input-gradient or weight-gradient product on AVX-512). Only a
+            // last panel of fewer than `MR` rows is packed, zero-padded, so
+            // that the kernels' `MR` rows stay in bounds.
+            let whole = self.rows / MR;
+            if whole < panels {
+                packed.resize(kn * MR, 0.0);
+                let rows = self.rows - whole * MR;
+                pack_a(
+                    &a,
+                    self.r0 + whole * MR,
+                    rows,
+                    k0,
+                    kn,
+                    &mut packed[..kn * MR],
+                );
             }
             // B panel outer (it stays in L1 across the item's A panels),
             // A panels (streamed from L2, sequential) inner.
@@ -878,14 +886,14 @@ impl Item<'_, '_> {
                 for p in 0..panels {
                     let rows = MR.min(self.rows - p * MR);
                     let first = self.r0 + p * MR;
-                    let panel = if in_place_a {
+                    let panel = if p < whole {
                         APanel {
                             data: &a.data[first * a.rs + k0 * a.cs..],
                             rs: a.rs,
                             ks: a.cs,
                         }
                     } else {
-                        APanel::packed(&packed[p * kn * MR..(p + 1) * kn * MR])
+                        APanel::packed(&packed[..kn * MR])
                     };
                     if rows == MR && cols == NR {
                         let at = p * MR * n + q * NR;
@@ -1252,10 +1260,13 @@ mod tests {
             // Longer than KC: partial sums parked in C and reloaded.
             (29, 600, 70),
             (13, 2 * KC + 1, 3),
-            // One column panel of whole tiles: A read in place, C written
+            // Whole tiles only: every A panel read in place, C written
             // directly (and, beyond KC, resumed from C).
             (48, 40, 32),
             (48, 300, 32),
+            // Panels read in place and a packed edge panel, several column
+            // panels, beyond KC.
+            (61, 300, 100),
         ];
         for isa in on_this_cpu("products") {
             for &(m, k, n) in &shapes {
