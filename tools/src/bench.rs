@@ -31,6 +31,9 @@ pub struct BenchReport {
     pub updates: u64,
 }
 
+/// Sets of product shapes `--profile` lists one by one (the slowest).
+const LISTED_REGIONS: usize = 20;
+
 /// Trains `cfg` (its `total_steps` ignored) for one warm-up update and then
 /// `updates` timed ones, writing nothing; with `profile`, the fused engine's
 /// matrix-product regions of the timed updates are timed too.
@@ -116,7 +119,12 @@ impl fmt::Display for BenchReport {
             "matrix-product regions per update: time, rate, regions run, and each product's m x k x n and epilogue:"
         )?;
         let mut total = 0.0;
-        for r in &self.regions {
+        // The actors' live rows vary by minibatch, so D-GLIDE's regions come
+        // in hundreds of shapes: the slowest are listed, the rest summed.
+        let (listed, rest) = self
+            .regions
+            .split_at(self.regions.len().min(LISTED_REGIONS));
+        for r in listed {
             total += r.seconds;
             let shapes: Vec<String> = r
                 .shapes
@@ -125,11 +133,24 @@ impl fmt::Display for BenchReport {
                 .collect();
             writeln!(
                 f,
-                "  {:>7.1} ms {:>6.1} GFLOP/s {:>5}x  {}",
+                "  {:>7.1} ms {:>6.1} GFLOP/s {:>5.1}x  {}",
                 r.seconds / n * 1e3,
                 r.flops() / r.seconds / 1e9,
                 r.calls as f64 / n,
                 shapes.join(", ")
+            )?;
+        }
+        if !rest.is_empty() {
+            let (seconds, flops) = rest
+                .iter()
+                .fold((0.0, 0.0), |(s, f), r| (s + r.seconds, f + r.flops()));
+            total += seconds;
+            writeln!(
+                f,
+                "  {:>7.1} ms {:>6.1} GFLOP/s in {} other sets of shapes",
+                seconds / n * 1e3,
+                flops / seconds / 1e9,
+                rest.len()
             )?;
         }
         writeln!(
