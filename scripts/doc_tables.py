@@ -390,11 +390,12 @@ def seeded(rel_dir, prefix):
 
 
 PAPER_TEACHER = [("dglide-scripted-teacher-3m", "taught, 3M"),
-                 ("dglide-scripted-teacher-floor-6m", "taught, floor 1, 6M")]
+                 ("dglide-scripted-teacher-floor-6m", "taught, floor 1, 6M"),
+                 ("dglide-scripted-teacher-floor-3m", "taught, floor 1, 3M")]
 
 
 @table("paper-teacher",
-       "docs/results/paper-teacher/dglide-scripted-teacher-{3m,floor-6m}-s*/eval.json, "
+       "docs/results/paper-teacher/dglide-scripted-teacher-{3m,floor-6m,floor-3m}-s*/eval.json, "
        "docs/results/{scripted,planner}-eval.json")
 def paper_teacher():
     rows = []

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The taught paper-scenario runs of docs/training.md: each of $CONFIGS (default
 # configs/dglide-scripted-teacher-3m.toml, D-GLIDE taught by the scripted pilot for 3M
-# steps, and dglide-scripted-teacher-floor-6m.toml, its weight then lowered to a floor)
+# steps, dglide-scripted-teacher-floor-6m.toml, its weight then lowered to a floor, and
+# dglide-scripted-teacher-floor-3m.toml, the same in 3M steps: the main job's)
 # with seeds 1-3, each policy evaluated over 500 episodes on layouts disjoint from
 # training, then the learning curves.
 # Resumable: rerun after a crash or Ctrl-C (finished runs are skipped, interrupted
@@ -13,7 +14,7 @@ cd "$(dirname "$0")/.."
 JOBS=${JOBS:-2}
 RUNS=${RUNS:-runs/paper-teacher}
 SEEDS=${SEEDS-1 2 3}
-CONFIGS=${CONFIGS-dglide-scripted-teacher-3m dglide-scripted-teacher-floor-6m}
+CONFIGS=${CONFIGS-dglide-scripted-teacher-3m dglide-scripted-teacher-floor-6m dglide-scripted-teacher-floor-3m}
 glide=$(glide_binary)
 mkdir -p "$RUNS"
 export -f train_and_eval

@@ -20,26 +20,26 @@ use glide_learn::run::{self, RunDir, TrainOptions};
 
 /// D-GLIDE training throughput of the main job's configuration on the
 /// 2-core development machine (AMD EPYC with AVX-512, two threads), steps/s,
-/// for the time estimate, per instruction set of the update's kernels:
-/// AVX-512 7,358 over its first 50 updates (2026-12-24), so 6M steps in
-/// about 14 minutes; AVX2 (`GLIDE_ISA=avx2` on the same CPU) 3,543
-/// over a whole run (2026-12-25: 1,694 s of rollout and update, 28 minutes
-/// with its evaluation). None where it was not measured.
+/// for the time estimate, per instruction set of the update's kernels,
+/// each over a whole run (2026-12-25, rollout and update): AVX-512 9,056
+/// (331 s, 5m33s with its evaluation), AVX2 (`GLIDE_ISA=avx2` on the same
+/// CPU) 4,061 (739 s, 12m22s). None where it was not measured.
 fn steps_per_s(isa: Isa) -> Option<u64> {
     match isa {
-        Isa::Avx512 => Some(7_300),
-        Isa::Avx2 => Some(3_500),
+        Isa::Avx512 => Some(9_000),
+        Isa::Avx2 => Some(4_000),
         Isa::Portable | Isa::Neon => None,
     }
 }
 
-/// The main job's configuration: `configs/dglide-scripted-teacher-floor-6m.toml`,
+/// The main job's configuration: `configs/dglide-scripted-teacher-floor-3m.toml`,
 /// the seed 1 of whose published runs (`docs/results/paper-teacher/`) the
 /// main job trains: D-GLIDE (shared actor) on the paper's 4/4/4 scenario,
-/// taught by the scripted pilot with a weight falling from 10 to 1 over 4M
-/// of its 6M steps.
+/// taught by the scripted pilot with a weight falling from 10 to 1 over 2M
+/// of its 3M steps (before 2026-12-25, `dglide-scripted-teacher-floor-6m.toml`:
+/// the same recipe over 6M steps, which took 28 minutes on AVX2).
 pub const MAIN_JOB_CONFIG: &str =
-    include_str!("../../configs/dglide-scripted-teacher-floor-6m.toml");
+    include_str!("../../configs/dglide-scripted-teacher-floor-3m.toml");
 
 /// [`MAIN_JOB_CONFIG`], for `total_steps` if given.
 pub fn main_job_config(total_steps: Option<u64>) -> Result<TrainConfig> {

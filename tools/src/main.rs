@@ -295,7 +295,7 @@ struct RunArgs {
     #[arg(long, default_value = "runs")]
     runs_dir: PathBuf,
     /// Environment steps of training (default: the main job's configuration's,
-    /// 6M).
+    /// 3M).
     #[arg(long)]
     total_steps: Option<u64>,
     /// Evaluation episodes per policy (at least 1).

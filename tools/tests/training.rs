@@ -803,12 +803,12 @@ fn the_main_job_trains_the_published_taught_configuration() {
     let cfg = glide_tools::job::main_job_config(None).unwrap();
     cfg.validate().unwrap();
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../configs/dglide-scripted-teacher-floor-6m.toml");
+        .join("../configs/dglide-scripted-teacher-floor-3m.toml");
     assert_eq!(cfg, glide_learn::config::load(&file).unwrap());
-    assert_eq!((cfg.seed, cfg.total_steps), (1, 6_000_000));
+    assert_eq!((cfg.seed, cfg.total_steps), (1, 3_000_000));
     assert_eq!(cfg.teacher.policy, TeacherChoice::Scripted);
     let published = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../docs/results/paper-teacher/dglide-scripted-teacher-floor-6m-s1/config.toml");
+        .join("../docs/results/paper-teacher/dglide-scripted-teacher-floor-3m-s1/config.toml");
     let mut saved = glide_learn::config::load_saved(&published).unwrap();
     // Neither enters training (`the_run_name_does_not_enter_training`,
     // `resume_equals_uninterrupted_training` on other thread counts).

@@ -4,8 +4,8 @@
 //!
 //! Small budgets: the training runs 2 updates instead of 1M steps and the
 //! evaluation 5 episodes instead of 100. The steps after the training then
-//! fly the policy the same configuration published after its 6M steps
-//! (`docs/results/paper-teacher/dglide-scripted-teacher-floor-6m-s1`), put
+//! fly the policy the same configuration published after its 3M steps
+//! (`docs/results/paper-teacher/dglide-scripted-teacher-floor-3m-s1`), put
 //! in the run's place, so that their outcomes are the page's. A shape: the
 //! line's words in order, where every word holding a digit may be any word
 //! (counts, rates, times, hashes); `...` skips any lines.
@@ -165,7 +165,7 @@ fn the_tutorials_commands_print_what_it_shows() {
         if args.first().map(String::as_str) == Some("train") {
             // The published policy of this configuration takes the run's place.
             let published = root
-                .join("docs/results/paper-teacher/dglide-scripted-teacher-floor-6m-s1/policy.glpf");
+                .join("docs/results/paper-teacher/dglide-scripted-teacher-floor-3m-s1/policy.glpf");
             std::fs::copy(published, dir.join("runs/tutorial/policy.glpf")).unwrap();
         }
     }
