@@ -299,25 +299,18 @@ fn align_offset(buf: &[f32]) -> usize {
     (LANES - misalign) % LANES
 }
 
-/// Packs rows `r0..r0 + rows` (at most `MR`) and terms `k0..k0 + kn` of `a`
-/// into one k-major panel `[kn][MR]`, zero-padded: a last panel of fewer
-/// than `MR` rows, which the kernels (always `MR` rows) cannot read in place.
+/// Packs rows `r0..r0 + rows` (fewer than `MR`) and terms `k0..k0 + kn` of
+/// `a` into one k-major panel `[kn][MR]`, zero-padded: a last panel, which
+/// the kernels (always `MR` rows) cannot read in place.
 #[inline(always)]
 fn pack_a(a: &MatRef<'_>, r0: usize, rows: usize, k0: usize, kn: usize, out: &mut [f32]) {
-    debug_assert_eq!(out.len(), kn * MR);
-    if rows < MR {
-        out.fill(0.0);
-    }
+    debug_assert!(out.len() == kn * MR && rows < MR);
+    out.fill(0.0);
     if a.rs == 1 {
         // Transposed row-major data: the panel's rows lie side by side.
         for (p, d) in out.chunks_exact_mut(MR).enumerate() {
             let at = (k0 + p) * a.cs + r0;
-            if rows == MR {
-                // A constant length: inline moves, not a memcpy call per term.
-                d.copy_from_slice(&a.data[at..at + MR]);
-            } else {
-                d[..rows].copy_from_slice(&a.data[at..at + rows]);
-            }
+            d[..rows].copy_from_slice(&a.data[at..at + rows]);
         }
     } else if a.cs == 1 {
         // Row-major data: gather one term of every row per panel column.
@@ -879,7 +872,7 @@ impl Item<'_, '_> {
                 );
             }
             // B panel outer (it stays in L1 across the item's A panels),
-            // A panels (streamed from L2, sequential) inner.
+            // A panels (read where they lie, through A's strides) inner.
             for q in 0..n.div_ceil(NR) {
                 let cols = NR.min(n - q * NR);
                 let (bq, ldb) = (&self.b[q * k * NR + k0 * NR..(q + 1) * k * NR], NR);

@@ -26,8 +26,8 @@ use glide_learn::run::{self, RunDir, TrainOptions};
 /// CPU) 4,061 (739 s, 12m22s). None where it was not measured.
 fn steps_per_s(isa: Isa) -> Option<u64> {
     match isa {
-        Isa::Avx512 => Some(9_000),
-        Isa::Avx2 => Some(4_000),
+        Isa::Avx512 => Some(9_056),
+        Isa::Avx2 => Some(4_061),
         Isa::Portable | Isa::Neon => None,
     }
 }
